@@ -1,0 +1,9 @@
+//! hclbf: from a Signal Temporal Logic specification to a Harmonic Control
+//! Lyapunov–Barrier Function on a grid, a safety filter around any policy, and the
+//! checks that prove or refute that the filtered loop is safe.
+//!
+//! See `docs/ARCHITECTURE.md` for the pipeline and the code map.
+
+pub mod stl;
+
+pub use stl::{CmpOp, Formula, Interval, Span, SpanTree};
