@@ -4,6 +4,8 @@
 //!
 //! See `docs/ARCHITECTURE.md` for the pipeline and the code map.
 
+pub mod io;
+pub mod scenario;
 pub mod stl;
 
 pub use stl::{CmpOp, Formula, Interval, Span, SpanTree};

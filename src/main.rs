@@ -1,3 +1,1 @@
-fn main() {
-    println!("hclbf");
-}
+fn main() {}

@@ -1,0 +1,347 @@
+//! Scenario files: the workspace, the specification, and (for the closed loop) the filter,
+//! the policy and the start points.
+//!
+//! A scenario is TOML. Parsing and validation are pure (no I/O): [`Scenario::from_toml`]
+//! takes the text; [`crate::io::read_scenario`] reads a file. Every limit and default lives
+//! in this module.
+
+use serde::{Deserialize, Serialize};
+
+/// The most cells a workspace may have. 2048² cells keep a solve under a few seconds and the
+/// field's storage (a few f64 per cell) under a few hundred MB.
+pub const MAX_CELLS: usize = 2048 * 2048;
+
+/// Default lookahead (seconds): a keep-out region is in the field this long before its
+/// interval opens, so the filter can steer clear of it in time.
+pub const DEFAULT_LOOKAHEAD: f64 = 1.0;
+
+/// Relative tolerance for a workspace side to be a whole number of cells.
+const CELL_FIT_TOLERANCE: f64 = 1e-9;
+
+/// A validated scenario.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Scenario {
+    /// Scenario name (used for report folders).
+    pub name: String,
+    /// The workspace grid.
+    pub workspace: Workspace,
+    /// The specification.
+    pub spec: Spec,
+    /// Start points of the closed loop (may be empty).
+    pub starts: Vec<[f64; 2]>,
+    /// The `[filter]` table as written, validated by the filter module.
+    pub filter: Option<toml::Table>,
+    /// The `[policy]` table as written, validated by the policy module.
+    pub policy: Option<toml::Table>,
+}
+
+/// The workspace: a rectangle of world coordinates cut into square cells.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Workspace {
+    /// Lower-left corner (x, y) in metres.
+    pub origin: [f64; 2],
+    /// Cell side in metres.
+    pub cell: f64,
+    /// Number of cells along x and y.
+    pub cells: [usize; 2],
+}
+
+impl Workspace {
+    /// Upper-right corner.
+    pub fn upper(&self) -> [f64; 2] {
+        [
+            self.origin[0] + self.cell * self.cells[0] as f64,
+            self.origin[1] + self.cell * self.cells[1] as f64,
+        ]
+    }
+}
+
+/// The specification section.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Spec {
+    /// The STL formula as written.
+    pub formula: String,
+    /// Seconds a keep-out region is active before its interval opens.
+    pub lookahead: f64,
+}
+
+/// Why a scenario is invalid. Every message names the key and the fix.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The TOML is malformed, a key is unknown or missing, or a value has the wrong type.
+    #[error("{place}: {message}")]
+    Toml {
+        /// The file (and the TOML parser's line/column, inside the message).
+        place: String,
+        /// The TOML parser's message, naming the key.
+        message: String,
+    },
+    /// A value is out of its range.
+    #[error("{place}: `{key}` {message}")]
+    Invalid {
+        /// The file.
+        place: String,
+        /// The dotted key, e.g. `workspace.x`.
+        key: String,
+        /// What is wrong and how to fix it.
+        message: String,
+    },
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: String,
+    workspace: RawWorkspace,
+    spec: RawSpec,
+    #[serde(default)]
+    start: Vec<RawStart>,
+    filter: Option<toml::Table>,
+    policy: Option<toml::Table>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWorkspace {
+    x: [f64; 2],
+    y: [f64; 2],
+    cell: Option<f64>,
+    cells: Option<[usize; 2]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSpec {
+    formula: String,
+    lookahead: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStart {
+    x: f64,
+    y: f64,
+}
+
+impl Scenario {
+    /// Parses and validates scenario TOML; `place` (usually the file name) prefixes messages.
+    pub fn from_toml(text: &str, place: &str) -> Result<Scenario, ScenarioError> {
+        let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Toml {
+            place: place.to_owned(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        let invalid = |key: &str, message: String| ScenarioError::Invalid {
+            place: place.to_owned(),
+            key: key.to_owned(),
+            message,
+        };
+        if raw.name.trim().is_empty()
+            || !raw
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        {
+            return Err(invalid(
+                "name",
+                format!(
+                    "= {:?}: use letters, digits, `-`, `_` or `.` (it names the report folder)",
+                    raw.name
+                ),
+            ));
+        }
+        let ws = &raw.workspace;
+        for (key, r) in [("workspace.x", ws.x), ("workspace.y", ws.y)] {
+            if !(r[0].is_finite() && r[1].is_finite()) || r[0] >= r[1] {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "= [{}, {}] is empty or inverted; write [low, high] with low < high",
+                        r[0], r[1]
+                    ),
+                ));
+            }
+        }
+        let (wx, wy) = (ws.x[1] - ws.x[0], ws.y[1] - ws.y[0]);
+        let (cell, cells) = match (ws.cell, ws.cells) {
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    "workspace.cell",
+                    "and `workspace.cells` are both given; keep one".into(),
+                ));
+            }
+            (None, None) => {
+                return Err(invalid(
+                    "workspace.cell",
+                    "is missing; give the cell side in metres (`cell = 0.01`) or the cell counts (`cells = [80, 80]`)".into(),
+                ));
+            }
+            (Some(c), None) => {
+                if !(c.is_finite() && c > 0.0) {
+                    return Err(invalid(
+                        "workspace.cell",
+                        format!("= {c} must be a positive number of metres"),
+                    ));
+                }
+                let fit = |w: f64, key: &str| -> Result<usize, ScenarioError> {
+                    let n = (w / c).round();
+                    if n < 1.0 || ((n * c) - w).abs() > CELL_FIT_TOLERANCE * w {
+                        return Err(invalid(
+                            "workspace.cell",
+                            format!(
+                                "= {c} does not divide the {key} side {w} into whole cells; pick a divisor of {w} or give `cells`"
+                            ),
+                        ));
+                    }
+                    check_count(n, &invalid)
+                };
+                (c, [fit(wx, "x")?, fit(wy, "y")?])
+            }
+            (None, Some([nx, ny])) => {
+                if nx == 0 || ny == 0 {
+                    return Err(invalid(
+                        "workspace.cells",
+                        "has a zero count; give at least one cell per axis".into(),
+                    ));
+                }
+                let (cx, cy) = (wx / nx as f64, wy / ny as f64);
+                if (cx - cy).abs() > CELL_FIT_TOLERANCE * cx.max(cy) {
+                    return Err(invalid(
+                        "workspace.cells",
+                        format!(
+                            "= [{nx}, {ny}] gives cells of {cx} by {cy} m; cells are square, so make the counts proportional to the sides {wx} and {wy}"
+                        ),
+                    ));
+                }
+                check_count(nx as f64, &invalid)?;
+                check_count(ny as f64, &invalid)?;
+                (cx, [nx, ny])
+            }
+        };
+        if cells[0].saturating_mul(cells[1]) > MAX_CELLS {
+            return Err(invalid(
+                "workspace",
+                format!(
+                    "has {} x {} = {} cells, more than the limit of {MAX_CELLS}; use a coarser `cell`",
+                    cells[0],
+                    cells[1],
+                    cells[0] as u128 * cells[1] as u128
+                ),
+            ));
+        }
+        let lookahead = raw.spec.lookahead.unwrap_or(DEFAULT_LOOKAHEAD);
+        if !(lookahead.is_finite() && lookahead >= 0.0) {
+            return Err(invalid(
+                "spec.lookahead",
+                format!("= {lookahead} must be a non-negative number of seconds"),
+            ));
+        }
+        if raw.spec.formula.trim().is_empty() {
+            return Err(invalid(
+                "spec.formula",
+                "is empty; write the STL specification".into(),
+            ));
+        }
+        let mut starts = Vec::with_capacity(raw.start.len());
+        for (k, s) in raw.start.iter().enumerate() {
+            if !(s.x.is_finite() && s.y.is_finite()) {
+                return Err(invalid(
+                    &format!("start[{k}]"),
+                    "has a non-finite coordinate".into(),
+                ));
+            }
+            starts.push([s.x, s.y]);
+        }
+        Ok(Scenario {
+            name: raw.name,
+            workspace: Workspace {
+                origin: [ws.x[0], ws.y[0]],
+                cell,
+                cells,
+            },
+            spec: Spec {
+                formula: raw.spec.formula,
+                lookahead,
+            },
+            starts,
+            filter: raw.filter,
+            policy: raw.policy,
+        })
+    }
+}
+
+fn check_count(
+    n: f64,
+    invalid: &dyn Fn(&str, String) -> ScenarioError,
+) -> Result<usize, ScenarioError> {
+    if n > MAX_CELLS as f64 {
+        return Err(invalid(
+            "workspace.cell",
+            format!(
+                "gives {n} cells along one side, more than the limit of {MAX_CELLS} cells in all; use a coarser `cell`"
+            ),
+        ));
+    }
+    Ok(n as usize)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TABLETOP: &str = r#"
+name = "tabletop"
+[workspace]
+x = [-0.40, 0.40]
+y = [-0.40, 0.40]
+cell = 0.01
+[spec]
+formula = "F[0,30](x >= 0.20 & x <= 0.30 & y >= 0.20 & y <= 0.30)"
+[[start]]
+x = -0.3
+y = -0.3
+"#;
+
+    #[test]
+    fn parses_the_tabletop() {
+        let s = Scenario::from_toml(TABLETOP, "t.toml").unwrap();
+        assert_eq!(s.workspace.cells, [80, 80]);
+        assert_eq!(s.workspace.origin, [-0.4, -0.4]);
+        assert_eq!(s.spec.lookahead, DEFAULT_LOOKAHEAD);
+        assert_eq!(s.starts, vec![[-0.3, -0.3]]);
+    }
+
+    fn err(text: &str) -> String {
+        Scenario::from_toml(text, "s.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn unknown_and_missing_keys_are_named() {
+        let e = err(&TABLETOP.replace("cell = 0.01", "cell = 0.01\ncolour = 3"));
+        assert!(e.contains("colour"), "{e}");
+        let e = err(&TABLETOP.replace("y = [-0.40, 0.40]\n", ""));
+        assert!(e.contains("`y`") || e.contains("y"), "{e}");
+        assert!(e.starts_with("s.toml"), "{e}");
+    }
+
+    #[test]
+    fn ranges_and_cells_are_checked() {
+        let e = err(&TABLETOP.replace("x = [-0.40, 0.40]", "x = [0.40, -0.40]"));
+        assert!(e.contains("workspace.x") && e.contains("inverted"), "{e}");
+        let e = err(&TABLETOP.replace("cell = 0.01", "cell = 0.03"));
+        assert!(
+            e.contains("workspace.cell") && e.contains("whole cells"),
+            "{e}"
+        );
+        let e = err(&TABLETOP.replace("cell = 0.01", "cell = 0.00001"));
+        assert!(e.contains("limit"), "{e}");
+        let e = err(&TABLETOP.replace("cell = 0.01", "cells = [80, 40]"));
+        assert!(e.contains("square"), "{e}");
+        let s =
+            Scenario::from_toml(&TABLETOP.replace("cell = 0.01", "cells = [40, 40]"), "s").unwrap();
+        assert!((s.workspace.cell - 0.02).abs() < 1e-15);
+        let e = err(&TABLETOP.replace("cell = 0.01", ""));
+        assert!(e.contains("workspace.cell") && e.contains("missing"), "{e}");
+        let e = err(&TABLETOP.replace("[spec]", "[spec]\nlookahead = -1"));
+        assert!(e.contains("spec.lookahead"), "{e}");
+    }
+}
