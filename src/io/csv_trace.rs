@@ -236,7 +236,7 @@ fn uniform_period(times: &[f64], lines: &[u64], name: &str) -> Result<Option<f64
     let mean = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
     for (k, w) in times.windows(2).enumerate() {
         let step = w[1] - w[0];
-        if !(step > 0.0) || !close(step, mean) {
+        if step.is_nan() || step <= 0.0 || !close(step, mean) {
             return Err(CsvTraceError::NonUniform {
                 place: format!("{name}:{}", lines[k + 1]),
                 step,
