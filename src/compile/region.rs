@@ -1,0 +1,211 @@
+//! Axis-aligned regions described by conjunctions of STL atoms, and their relation to grid
+//! cells.
+
+use serde::Serialize;
+
+use crate::stl::CmpOp;
+
+/// Variables a region may constrain, in axis order.
+pub const AXES: [&str; 2] = ["x", "y"];
+
+/// Cell squares are widened by this fraction of the cell side before any test against a
+/// region, so that rounding in `origin + i * cell` can only make a cell *more* unsafe and
+/// *less* of a goal, never the other way (see docs/COMPILE.md).
+pub const SQUARE_SLACK: f64 = 1e-9;
+
+/// One end of an interval: a value and whether the end point belongs to the interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct End {
+    /// The coordinate (may be ±∞).
+    pub value: f64,
+    /// Whether the end point itself is included.
+    pub closed: bool,
+}
+
+/// An interval of one axis with open or closed ends.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct AxisRange {
+    /// Lower end.
+    pub lo: End,
+    /// Upper end.
+    pub hi: End,
+}
+
+impl AxisRange {
+    /// The whole line.
+    pub const ALL: AxisRange = AxisRange {
+        lo: End {
+            value: f64::NEG_INFINITY,
+            closed: false,
+        },
+        hi: End {
+            value: f64::INFINITY,
+            closed: false,
+        },
+    };
+
+    /// Whether `v` lies in the range.
+    pub fn contains(&self, v: f64) -> bool {
+        let above = if self.lo.closed {
+            v >= self.lo.value
+        } else {
+            v > self.lo.value
+        };
+        let below = if self.hi.closed {
+            v <= self.hi.value
+        } else {
+            v < self.hi.value
+        };
+        above && below
+    }
+
+    /// Whether no number lies in the range.
+    pub fn is_empty(&self) -> bool {
+        self.lo.value > self.hi.value
+            || (self.lo.value == self.hi.value && !(self.lo.closed && self.hi.closed))
+    }
+
+    /// Whether the closed interval `[a, b]` meets the range.
+    pub fn meets_closed(&self, a: f64, b: f64) -> bool {
+        let lo_ok = if self.hi.closed {
+            a <= self.hi.value
+        } else {
+            a < self.hi.value
+        };
+        let hi_ok = if self.lo.closed {
+            b >= self.lo.value
+        } else {
+            b > self.lo.value
+        };
+        !self.is_empty() && lo_ok && hi_ok
+    }
+
+    /// Whether the closed interval `[a, b]` lies inside the range.
+    pub fn contains_closed(&self, a: f64, b: f64) -> bool {
+        self.contains(a) && self.contains(b)
+    }
+
+    /// Intersects with the half-line or point given by `op c`. `!=` is not an interval and
+    /// is rejected by the caller.
+    fn restrict(&mut self, op: CmpOp, c: f64) {
+        let tighten_lo = |lo: &mut End, e: End| {
+            if e.value > lo.value || (e.value == lo.value && !e.closed) {
+                *lo = e;
+            }
+        };
+        let tighten_hi = |hi: &mut End, e: End| {
+            if e.value < hi.value || (e.value == hi.value && !e.closed) {
+                *hi = e;
+            }
+        };
+        let closed = End {
+            value: c,
+            closed: true,
+        };
+        let open = End {
+            value: c,
+            closed: false,
+        };
+        match op {
+            CmpOp::Ge => tighten_lo(&mut self.lo, closed),
+            CmpOp::Gt => tighten_lo(&mut self.lo, open),
+            CmpOp::Le => tighten_hi(&mut self.hi, closed),
+            CmpOp::Lt => tighten_hi(&mut self.hi, open),
+            CmpOp::Eq => {
+                tighten_lo(&mut self.lo, closed);
+                tighten_hi(&mut self.hi, closed);
+            }
+            CmpOp::Ne => unreachable!("`!=` atoms are rejected before restrict"),
+        }
+    }
+}
+
+/// A box: one [`AxisRange`] per axis of [`AXES`], the set where a conjunction of atoms holds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Region {
+    /// Ranges along x and y.
+    pub axes: [AxisRange; 2],
+}
+
+impl Region {
+    /// The whole plane.
+    pub fn everything() -> Region {
+        Region {
+            axes: [AxisRange::ALL; 2],
+        }
+    }
+
+    /// Intersects with the atom `axis op c` (`op` not `!=`).
+    pub fn restrict(&mut self, axis: usize, op: CmpOp, c: f64) {
+        self.axes[axis].restrict(op, c);
+    }
+
+    /// Whether the point lies in the region.
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        self.axes.iter().zip(p).all(|(r, v)| r.contains(v))
+    }
+
+    /// Whether the region holds no point.
+    pub fn is_empty(&self) -> bool {
+        self.axes.iter().any(AxisRange::is_empty)
+    }
+
+    /// Whether the closed square `[lo, hi]`, widened by [`SQUARE_SLACK`]·`side`, meets the
+    /// region. Used for keep-out: a `true` here makes the cell unsafe.
+    pub fn meets_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
+        let e = SQUARE_SLACK * side;
+        (0..2).all(|k| self.axes[k].meets_closed(lo[k] - e, hi[k] + e))
+    }
+
+    /// Whether the closed square `[lo, hi]`, widened by [`SQUARE_SLACK`]·`side`, lies
+    /// inside the region. Used for keep-in (a `false` makes the cell unsafe) and goals (a
+    /// `true` makes it a goal): widening makes both conservative.
+    pub fn contains_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
+        let e = SQUARE_SLACK * side;
+        (0..2).all(|k| self.axes[k].contains_closed(lo[k] - e, hi[k] + e))
+    }
+}
+
+impl std::fmt::Display for Region {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (k, r) in self.axes.iter().enumerate() {
+            if k > 0 {
+                write!(f, " × ")?;
+            }
+            let l = if r.lo.closed { '[' } else { '(' };
+            let h = if r.hi.closed { ']' } else { ')' };
+            write!(f, "{}{l}{}, {}{h}", AXES[k], r.lo.value, r.hi.value)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn open_and_closed_ends() {
+        let mut r = Region::everything();
+        r.restrict(0, CmpOp::Gt, 1.0);
+        r.restrict(0, CmpOp::Le, 2.0);
+        assert!(!r.contains([1.0, 0.0]));
+        assert!(r.contains([2.0, 0.0]));
+        // A square ending exactly at the open end does not meet it (up to the slack).
+        assert!(!r.axes[0].meets_closed(0.0, 1.0));
+        assert!(r.axes[0].meets_closed(0.0, 1.0 + 1e-12));
+        assert!(r.axes[0].meets_closed(2.0, 3.0));
+        r.restrict(0, CmpOp::Lt, 1.0);
+        assert!(r.is_empty());
+    }
+
+    #[test]
+    fn equality_is_a_closed_point() {
+        let mut r = Region::everything();
+        r.restrict(1, CmpOp::Eq, 0.5);
+        assert!(r.contains([7.0, 0.5]));
+        assert!(!r.contains([7.0, 0.5000001]));
+        assert!(r.meets_square([0.0, 0.4], [1.0, 0.5], 0.1));
+        assert!(!r.contains_square([0.0, 0.4], [1.0, 0.5], 0.1));
+    }
+}
