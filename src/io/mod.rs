@@ -1,11 +1,16 @@
-//! File formats: reading traces and scenarios, writing fields and reports.
+//! File formats: reading traces and scenarios, writing fields, pictures and reports.
 //!
 //! Everything that touches the file system lives here or in the binary; the numeric
-//! kernels (`stl`, `grid`, `solve`, `field`, `filter`) take and return in-memory values.
+//! kernels (`stl`, `compile`, `grid`, `solve`, `field`, `filter`, `render`) take and return
+//! in-memory values.
 
+pub mod atomic;
 pub mod csv_trace;
+pub mod picture;
 
+pub use atomic::write_atomic;
 pub use csv_trace::{CsvTrace, CsvTraceError, parse_csv_trace, read_csv_trace};
+pub use picture::{png_bytes, svg_document};
 
 use std::path::Path;
 
