@@ -6,11 +6,9 @@
 
 pub mod atomic;
 pub mod csv_trace;
-pub mod picture;
 
 pub use atomic::write_atomic;
 pub use csv_trace::{CsvTrace, CsvTraceError, parse_csv_trace, read_csv_trace};
-pub use picture::{png_bytes, svg_document};
 
 use std::path::Path;
 
