@@ -6,4 +6,7 @@
 
 pub mod stl;
 
-pub use stl::{CmpOp, Formula, Interval, Span, SpanTree};
+pub use stl::{
+    CmpOp, EvalError, Formula, Interval, ParseError, Span, SpanTree, Trace, TraceError, parse,
+    parse_with_spans, robustness, satisfied,
+};

@@ -1,7 +1,16 @@
 //! Signal Temporal Logic: syntax, semantics and the fragment audit.
 //!
 //! Invariant: this module does no I/O. Traces come in as in-memory columns.
+//! The syntax, semantics and fragment are specified in `docs/STL.md`.
 
 pub mod ast;
+pub mod eval;
+pub mod parse;
+mod print;
+pub mod trace;
+mod window;
 
 pub use ast::{CmpOp, Formula, Interval, Span, SpanTree};
+pub use eval::{EvalError, robustness, satisfied};
+pub use parse::{ParseError, parse, parse_with_spans};
+pub use trace::{Trace, TraceError};
