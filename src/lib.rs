@@ -8,4 +8,7 @@ pub mod io;
 pub mod scenario;
 pub mod stl;
 
-pub use stl::{CmpOp, Formula, Interval, Span, SpanTree};
+pub use stl::{
+    CmpOp, EvalError, Formula, Interval, ParseError, Span, SpanTree, Trace, TraceError, parse,
+    parse_with_spans, robustness, satisfied,
+};
