@@ -19,7 +19,7 @@ pub struct CsvTrace {
 #[derive(Debug, thiserror::Error)]
 pub enum CsvTraceError {
     /// The file could not be opened or read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         /// The file.
         path: String,
@@ -231,16 +231,17 @@ fn uniform_period(times: &[f64], lines: &[u64], name: &str) -> Result<Option<f64
     if times.len() < 2 {
         return Ok(None);
     }
-    // The mean step over the whole column is less sensitive to decimal rounding than the
-    // first step; every step must agree with it.
+    // Every step must agree with the first; the period is the mean step, which is less
+    // sensitive to decimal rounding of the written times than any single step.
+    let first = times[1] - times[0];
     let mean = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
     for (k, w) in times.windows(2).enumerate() {
         let step = w[1] - w[0];
-        if step.is_nan() || step <= 0.0 || !close(step, mean) {
+        if step.is_nan() || step <= 0.0 || !close(step, first) {
             return Err(CsvTraceError::NonUniform {
                 place: format!("{name}:{}", lines[k + 1]),
                 step,
-                first: times[1] - times[0],
+                first,
             });
         }
     }
@@ -271,7 +272,7 @@ mod tests {
         let gap = "time,x\n0,0\n1,0\n3,0\n";
         let e = parse_csv_trace(gap, "t.csv", None).unwrap_err();
         assert!(matches!(e, CsvTraceError::NonUniform { .. }), "{e}");
-        assert!(e.to_string().contains("t.csv:3"), "{e}");
+        assert!(e.to_string().contains("t.csv:4"), "{e}");
     }
 
     #[test]
