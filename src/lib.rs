@@ -7,3 +7,12 @@
 pub mod stl;
 
 pub use stl::{CmpOp, Formula, Interval, Span, SpanTree};
+pub mod field;
+pub mod grid;
+pub mod solve;
+
+pub use field::{Field, FieldError, stall_cells};
+pub use grid::{CellKind, Grid, GridError, Mask, MaskError, unreachable_free_cells};
+pub use solve::{
+    Direct, LaplaceSolver, Multigrid, Solution, SolveError, SolveSettings, SolveStats, Sor,
+};

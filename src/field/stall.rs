@@ -1,0 +1,55 @@
+//! The discrete strict maximum principle, checked on the stored values.
+//!
+//! In exact arithmetic every free cell joined to a goal has a face neighbour with strictly
+//! larger W. Where rounding breaks that, steepest descent on the grid can stall; these
+//! functions find such cells and follow the descent.
+
+use super::Field;
+use crate::grid::{CellKind, goal_components};
+
+/// Free cells joined to a goal that have no face neighbour with strictly larger stored
+/// log W (ghost cells outside the grid count as −∞), in increasing index order.
+pub fn stall_cells(field: &Field) -> Vec<usize> {
+    let mask = field.mask();
+    let reach = goal_components(&mask);
+    let grid = field.grid();
+    let lw = field.log_w();
+    (0..grid.len())
+        .filter(|&c| field.kinds()[c] == CellKind::Free && reach[c])
+        .filter(|&c| !grid.neighbors(c).any(|n| lw[n] > lw[c]))
+        .collect()
+}
+
+/// Where steepest descent on the grid ends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Descent {
+    /// A goal cell was reached after `steps` moves.
+    Goal { steps: usize, at: usize },
+    /// No neighbour has strictly larger log W at cell `at` (which is not a goal).
+    Stalled { steps: usize, at: usize },
+}
+
+/// Follow the face neighbour of largest stored log W from `start` until a goal or a
+/// cell without a strictly larger neighbour. Terminates because log W strictly increases.
+pub fn descend(field: &Field, start: usize) -> Descent {
+    let grid = field.grid();
+    let lw = field.log_w();
+    let mut at = start.min(grid.len() - 1);
+    let mut steps = 0;
+    loop {
+        if field.kinds()[at] == CellKind::Goal {
+            return Descent::Goal { steps, at };
+        }
+        let best = grid
+            .neighbors(at)
+            .filter(|&n| lw[n] > lw[at])
+            .max_by(|&a, &b| lw[a].total_cmp(&lw[b]));
+        match best {
+            Some(n) => {
+                at = n;
+                steps += 1;
+            }
+            None => return Descent::Stalled { steps, at },
+        }
+    }
+}

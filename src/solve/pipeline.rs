@@ -1,0 +1,188 @@
+//! The pipeline every solver shares: linear solve for W, then log-space refinement of
+//! the cells where W is too small for the linear solve's absolute accuracy.
+
+use super::direct::direct_solve;
+use super::system::{LinearSolve, Problem};
+use super::{Solution, SolveError, SolveSettings, SolveStats};
+use crate::field::Field;
+use crate::grid::{CellKind, Mask, goal_components};
+
+/// Smallest W (relative to the round's scale) a direct refinement round accepts. The
+/// Dirichlet data dropped by underflow is < 1e-307 relative, so accepted cells keep
+/// ≥ 50 digits of headroom over it.
+const DIRECT_ACCEPT: f64 = 1e-250;
+
+pub(crate) fn run<L: LinearSolve>(
+    lin: &L,
+    mask: &Mask,
+    warm: Option<&Field>,
+    settings: &SolveSettings,
+) -> Result<Solution, SolveError> {
+    if mask.count(CellKind::Goal) == 0 {
+        return Err(SolveError::NoGoal);
+    }
+    if let Some(w) = warm
+        && w.grid() != mask.grid()
+    {
+        return Err(SolveError::WarmGridMismatch);
+    }
+    let grid = mask.grid();
+    let [nx, ny] = grid.shape();
+    let kinds = mask.kinds();
+    let reach = goal_components(mask);
+    let free: Vec<bool> = (0..grid.len())
+        .map(|c| kinds[c] == CellKind::Free && reach[c])
+        .collect();
+    let mut b = vec![0.0; grid.len()];
+    for c in 0..grid.len() {
+        if free[c] {
+            b[c] = grid
+                .neighbors(c)
+                .filter(|&n| kinds[n] == CellKind::Goal)
+                .count() as f64;
+        }
+    }
+    let problem = Problem { nx, ny, free, b };
+    let x0: Option<Vec<f64>> = warm.map(|f| {
+        let w = f.w_values();
+        (0..grid.len())
+            .map(|c| if problem.free[c] { w[c] } else { 0.0 })
+            .collect()
+    });
+    let out = lin.solve_linear(
+        &problem,
+        x0.as_deref(),
+        settings.tolerance(),
+        settings.max_iterations(),
+    )?;
+
+    let mut log_w: Vec<f64> = (0..grid.len())
+        .map(|c| match kinds[c] {
+            CellKind::Goal => 0.0,
+            _ if problem.free[c] && out.x[c] > 0.0 => out.x[c].min(1.0).ln(),
+            _ => f64::NEG_INFINITY,
+        })
+        .collect();
+    let mut stats = SolveStats {
+        solver: lin.name(),
+        iterations: out.iterations,
+        relative_residual: out.relative_residual,
+        deep_rounds: 0,
+        deep_cells: 0,
+        unreachable: (0..grid.len())
+            .filter(|&c| kinds[c] == CellKind::Free && !reach[c])
+            .collect(),
+        unresolved: Vec::new(),
+    };
+    if settings.deep_threshold() > 0.0 {
+        refine(lin, &problem, &mut log_w, settings, &mut stats)?;
+    } else {
+        stats.unresolved = (0..grid.len())
+            .filter(|&c| problem.free[c] && log_w[c] == f64::NEG_INFINITY)
+            .collect();
+    }
+    Ok(Solution {
+        field: Field::from_parts(mask, log_w),
+        stats,
+    })
+}
+
+/// Re-solve, in rounds, every free cell whose log W is below `ln(deep_threshold)`.
+fn refine<L: LinearSolve>(
+    lin: &L,
+    p: &Problem,
+    log_w: &mut [f64],
+    settings: &SolveSettings,
+    stats: &mut SolveStats,
+) -> Result<(), SolveError> {
+    let (nx, ny) = (p.nx, p.ny);
+    let cut = settings.deep_threshold().ln();
+    let mut deep: Vec<bool> = (0..p.len()).map(|c| p.free[c] && log_w[c] < cut).collect();
+    let mut remaining = deep.iter().filter(|&&d| d).count();
+    stats.deep_cells = remaining;
+    while remaining > 0 {
+        // Bounding box of the deep cells, so each round costs the size of what is left.
+        let (mut i0, mut i1, mut j0, mut j1) = (nx, 0, ny, 0);
+        for c in (0..p.len()).filter(|&c| deep[c]) {
+            let (i, j) = (c % nx, c / nx);
+            i0 = i0.min(i);
+            i1 = i1.max(i + 1);
+            j0 = j0.min(j);
+            j1 = j1.max(j + 1);
+        }
+        let (sx, sy) = (i1 - i0, j1 - j0);
+        let global = |si: usize, sj: usize| (j0 + sj) * nx + i0 + si;
+        // The round's scale: the largest log W bordering the deep region.
+        let mut scale = f64::NEG_INFINITY;
+        for c in (0..p.len()).filter(|&c| deep[c]) {
+            for n in neighbors(nx, ny, c) {
+                if !deep[n] {
+                    scale = scale.max(log_w[n]);
+                }
+            }
+        }
+        if scale == f64::NEG_INFINITY {
+            break;
+        }
+        let mut sub = Problem {
+            nx: sx,
+            ny: sy,
+            free: vec![false; sx * sy],
+            b: vec![0.0; sx * sy],
+        };
+        for sj in 0..sy {
+            for si in 0..sx {
+                let c = global(si, sj);
+                if deep[c] {
+                    let k = sj * sx + si;
+                    sub.free[k] = true;
+                    sub.b[k] = neighbors(nx, ny, c)
+                        .filter(|&n| !deep[n])
+                        .map(|n| (log_w[n] - scale).exp())
+                        .sum();
+                }
+            }
+        }
+        let (x, accept) = if remaining <= settings.direct_limit() {
+            (direct_solve(&sub)?.x, DIRECT_ACCEPT)
+        } else {
+            let out =
+                lin.solve_linear(&sub, None, settings.tolerance(), settings.max_iterations())?;
+            (out.x, settings.deep_threshold())
+        };
+        let mut progressed = 0;
+        for sj in 0..sy {
+            for si in 0..sx {
+                let c = global(si, sj);
+                let v = x[sj * sx + si];
+                if deep[c] && v >= accept {
+                    log_w[c] = scale + v.min(1.0).ln();
+                    deep[c] = false;
+                    progressed += 1;
+                }
+            }
+        }
+        stats.deep_rounds += 1;
+        remaining -= progressed;
+        if progressed == 0 {
+            break;
+        }
+    }
+    stats.unresolved = (0..p.len()).filter(|&c| deep[c]).collect();
+    for &c in &stats.unresolved {
+        log_w[c] = f64::NEG_INFINITY;
+    }
+    Ok(())
+}
+
+fn neighbors(nx: usize, ny: usize, c: usize) -> impl Iterator<Item = usize> {
+    let (i, j) = (c % nx, c / nx);
+    [
+        (i > 0).then(|| c - 1),
+        (i + 1 < nx).then(|| c + 1),
+        (j > 0).then(|| c - nx),
+        (j + 1 < ny).then(|| c + nx),
+    ]
+    .into_iter()
+    .flatten()
+}

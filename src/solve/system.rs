@@ -1,0 +1,83 @@
+//! The linear system on free cells: 4 x_c − Σ_{free face neighbours} x_n = b_c.
+//!
+//! Vectors are full-grid (`nx·ny`) with zeros on non-free cells, so every solver shares
+//! one indexing. Non-free neighbours are Dirichlet data and live in `b`.
+
+/// A masked 5-point Laplace system on an `nx`×`ny` block of cells.
+#[derive(Clone, Debug)]
+pub(crate) struct Problem {
+    pub nx: usize,
+    pub ny: usize,
+    pub free: Vec<bool>,
+    pub b: Vec<f64>,
+}
+
+impl Problem {
+    pub fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// `y = A x` on free cells, 0 elsewhere.
+    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let (nx, ny) = (self.nx, self.ny);
+        for j in 0..ny {
+            let row = j * nx;
+            for i in 0..nx {
+                let c = row + i;
+                y[c] = if self.free[c] {
+                    let mut s = 4.0 * x[c];
+                    if i > 0 {
+                        s -= x[c - 1];
+                    }
+                    if i + 1 < nx {
+                        s -= x[c + 1];
+                    }
+                    if j > 0 {
+                        s -= x[c - nx];
+                    }
+                    if j + 1 < ny {
+                        s -= x[c + nx];
+                    }
+                    s
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+
+    /// `r = b − A x`, returning ‖r‖₂.
+    pub fn residual(&self, x: &[f64], r: &mut [f64]) -> f64 {
+        self.apply(x, r);
+        let mut s = 0.0;
+        for ((r, &f), &b) in r.iter_mut().zip(&self.free).zip(&self.b) {
+            *r = if f { b - *r } else { 0.0 };
+            s += *r * *r;
+        }
+        s.sqrt()
+    }
+
+    pub fn b_norm(&self) -> f64 {
+        self.b.iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+}
+
+/// What a linear solve produced.
+#[derive(Clone, Debug)]
+pub(crate) struct LinearOutcome {
+    pub x: Vec<f64>,
+    pub iterations: usize,
+    pub relative_residual: f64,
+}
+
+/// A solver of [`Problem`]s to a relative residual `tol`.
+pub(crate) trait LinearSolve {
+    fn name(&self) -> &'static str;
+    fn solve_linear(
+        &self,
+        p: &Problem,
+        x0: Option<&[f64]>,
+        tol: f64,
+        max_iterations: usize,
+    ) -> Result<LinearOutcome, super::SolveError>;
+}
