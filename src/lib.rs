@@ -4,10 +4,22 @@
 //!
 //! See `docs/ARCHITECTURE.md` for the pipeline and the code map.
 
+pub mod compile;
+pub mod field;
+pub mod grid;
 pub mod io;
+pub mod render;
 pub mod scenario;
+pub mod solve;
 pub mod stl;
 
+pub use compile::{CompileError, CompiledSpec, PhaseKey, Schedule, compile_formula};
+pub use field::{Field, FieldError, stall_cells};
+pub use grid::{CellKind, Grid, GridError, Mask, MaskError, unreachable_free_cells};
+pub use scenario::{Scenario, ScenarioError};
+pub use solve::{
+    Direct, LaplaceSolver, Multigrid, Solution, SolveError, SolveSettings, SolveStats, Sor,
+};
 pub use stl::{
     CmpOp, EvalError, Formula, Interval, ParseError, Span, SpanTree, Trace, TraceError, parse,
     parse_with_spans, robustness, satisfied,
