@@ -8,6 +8,7 @@ pub mod compile;
 pub mod field;
 pub mod grid;
 pub mod io;
+pub mod problem;
 pub mod render;
 pub mod scenario;
 pub mod solve;
@@ -16,6 +17,7 @@ pub mod stl;
 pub use compile::{CompileError, CompiledSpec, PhaseKey, Schedule, compile_formula};
 pub use field::{Field, FieldError, stall_cells};
 pub use grid::{CellKind, Grid, GridError, Mask, MaskError, unreachable_free_cells};
+pub use problem::{FieldCache, PhaseField, Problem, ProblemError};
 pub use scenario::{Scenario, ScenarioError};
 pub use solve::{
     Direct, LaplaceSolver, Multigrid, Solution, SolveError, SolveSettings, SolveStats, Sor,

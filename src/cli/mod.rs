@@ -1,7 +1,9 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own module and returns an
 //! [`Outcome`]; errors (bad input, unreadable files) become exit code 2 in `main`.
 
+mod plot;
 mod robustness;
+mod solve;
 
 use clap::{Parser, Subcommand};
 
@@ -37,24 +39,31 @@ enum Command {
     /// Quantitative robustness and Boolean satisfaction of an STL formula on a CSV trace.
     #[command(after_help = EXIT_CODES)]
     Robustness(robustness::Args),
+    /// Compile a scenario and solve the field of one phase; write it as JSON or NumPy.
+    #[command(after_help = EXIT_CODES)]
+    Solve(solve::Args),
+    /// Draw the field of one phase: heat map of V, descent arrows, goal and unsafe cells.
+    #[command(after_help = EXIT_CODES)]
+    Plot(plot::Args),
 }
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Robustness(args) => robustness::run(args),
+        Command::Solve(args) => solve::run(args),
+        Command::Plot(args) => plot::run(args),
     }
 }
 
-/// A robustness value for JSON: finite numbers as numbers, infinities as "inf"/"-inf".
-pub fn json_number(v: f64) -> serde_json::Value {
-    if v == f64::INFINITY {
-        "inf".into()
-    } else if v == f64::NEG_INFINITY {
-        "-inf".into()
-    } else {
-        serde_json::Number::from_f64(v)
-            .map(serde_json::Value::Number)
-            .unwrap_or_else(|| "nan".into())
-    }
+/// Reads a scenario file and takes it through parsing and compilation.
+pub fn load_problem(path: &std::path::Path) -> anyhow::Result<hclbf::Problem> {
+    let scenario = hclbf::io::read_scenario(path)?;
+    Ok(hclbf::Problem::new(scenario, &path.display().to_string())?)
+}
+
+/// Writes a file whole or not at all, with the path in the error.
+pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
+    use anyhow::Context;
+    hclbf::io::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }

@@ -6,7 +6,9 @@ use anyhow::Context;
 use hclbf::io::read_csv_trace;
 use hclbf::stl::{Trace, parse, robustness, satisfied};
 
-use super::{Outcome, json_number};
+use hclbf::io::json_f64;
+
+use super::Outcome;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -40,7 +42,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if args.json {
         let out = serde_json::json!({
             "time": (0..shown).map(|i| i as f64 * trace.period()).collect::<Vec<_>>(),
-            "robustness": rho[..shown].iter().map(|&v| json_number(v)).collect::<Vec<_>>(),
+            "robustness": rho[..shown].iter().map(|&v| json_f64(v)).collect::<Vec<_>>(),
             "satisfied": &sat[..shown],
         });
         println!("{out}");

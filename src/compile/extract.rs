@@ -53,7 +53,9 @@ pub struct CompiledSpec {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum CompileError {
     /// A subformula is outside the fragments the compiler handles; `hclbf audit` explains.
-    #[error("`{subformula}` cannot be compiled: {reason} (run `hclbf audit` for the fragment rules)")]
+    #[error(
+        "`{subformula}` cannot be compiled: {reason} (run `hclbf audit` for the fragment rules)"
+    )]
     Unsupported {
         /// The offending subformula, printed.
         subformula: String,
@@ -166,7 +168,10 @@ fn bounded(f: &Formula, i: &Interval) -> Result<[f64; 2], CompileError> {
         Some(hi) if i.lo.is_finite() && hi.is_finite() && 0.0 <= i.lo && i.lo <= hi => {
             Ok([i.lo, hi])
         }
-        _ => Err(unsupported(f, "the interval must be bounded, [a,b] with 0 <= a <= b")),
+        _ => Err(unsupported(
+            f,
+            "the interval must be bounded, [a,b] with 0 <= a <= b",
+        )),
     }
 }
 
@@ -229,7 +234,10 @@ fn add_atom(
         )
     })?;
     if op == CmpOp::Ne {
-        return Err(unsupported(f, "`!=` is not a box (it is a plane minus a line)"));
+        return Err(unsupported(
+            f,
+            "`!=` is not a box (it is a plane minus a line)",
+        ));
     }
     region.restrict(axis, op, c);
     Ok(())
@@ -267,7 +275,10 @@ mod tests {
 
     #[test]
     fn rejections() {
-        assert_eq!(compile("G[0,5] !(x > 1)").unwrap_err(), CompileError::NoGoal);
+        assert_eq!(
+            compile("G[0,5] !(x > 1)").unwrap_err(),
+            CompileError::NoGoal
+        );
         for s in [
             "F[0,5](z > 1)",
             "F[0,5] G[0,1] (x > 1)",

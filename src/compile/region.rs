@@ -8,9 +8,10 @@ use crate::stl::CmpOp;
 /// Variables a region may constrain, in axis order.
 pub const AXES: [&str; 2] = ["x", "y"];
 
-/// Cell squares are widened by this fraction of the cell side before any test against a
-/// region, so that rounding in `origin + i * cell` can only make a cell *more* unsafe and
-/// *less* of a goal, never the other way (see docs/COMPILE.md).
+/// Cell squares are widened by this fraction of the cell side before a safety test against a
+/// region (keep-out, keep-in), so that rounding in `origin + i * cell` can only make a cell
+/// *more* unsafe, and shrunk by it before a goal test, so that a goal box aligned with cell
+/// edges keeps its border cells (see docs/COMPILE.md).
 pub const SQUARE_SLACK: f64 = 1e-9;
 
 /// One end of an interval: a value and whether the end point belongs to the interval.
@@ -158,11 +159,20 @@ impl Region {
     }
 
     /// Whether the closed square `[lo, hi]`, widened by [`SQUARE_SLACK`]·`side`, lies
-    /// inside the region. Used for keep-in (a `false` makes the cell unsafe) and goals (a
-    /// `true` makes it a goal): widening makes both conservative.
+    /// inside the region. Used for keep-in: a `false` makes the cell unsafe, and widening
+    /// makes that conservative.
     pub fn contains_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
         let e = SQUARE_SLACK * side;
         (0..2).all(|k| self.axes[k].contains_closed(lo[k] - e, hi[k] + e))
+    }
+
+    /// Whether the closed square `[lo, hi]`, shrunk by [`SQUARE_SLACK`]·`side`, lies inside
+    /// the region. Used for goals: a goal box whose edges fall on cell edges (up to the
+    /// rounding of `origin + i·cell`) keeps its border cells. Goals carry no safety claim;
+    /// a goal cell may stick out of its box by at most the slack.
+    pub fn holds_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
+        let e = SQUARE_SLACK * side;
+        (0..2).all(|k| self.axes[k].contains_closed(lo[k] + e, hi[k] - e))
     }
 }
 

@@ -116,11 +116,7 @@ impl Schedule {
         let mut stats = MaskStats::default();
         for (idx, kind) in kinds.iter_mut().enumerate() {
             let (lo, hi) = grid.cell_square(idx);
-            if goal
-                .regions
-                .iter()
-                .any(|r| r.contains_square(lo, hi, side))
-            {
+            if goal.regions.iter().any(|r| r.holds_square(lo, hi, side)) {
                 *kind = CellKind::Goal;
                 stats.goal_cells_requested += 1;
             }

@@ -424,9 +424,11 @@ impl Parser<'_> {
                 self.enter()?;
                 self.bump();
                 let iv = self.interval()?;
-                // Like RTAMT, the body extends over `and`/`or`/`implies` to its right,
-                // but not over `until`.
-                let a = self.implies_level()?;
+                // Like RTAMT (checked against rtamt 0.4.10) and like `not`, a prefix
+                // temporal operator binds tighter than every binary operator:
+                // `F[0,1](A) & B` is `(F[0,1] A) & B`, so a conjunction of `G`/`F`
+                // conjuncts needs no parentheses around each conjunct.
+                let a = self.unary()?;
                 self.leave();
                 let span = Span {
                     start: t.start,
@@ -682,7 +684,7 @@ mod tests {
 
     #[test]
     fn precedence() {
-        // not > and > or > implies; temporal prefixes take and/or/implies; until lowest.
+        // not = temporal prefixes > and > or > implies > until.
         assert_eq!(
             p("a > 0 or b > 0 and c > 0"),
             p("a > 0 or (b > 0 and c > 0)")
@@ -693,10 +695,14 @@ mod tests {
             p("(a > 0 or b > 0) implies c > 0")
         );
         assert_eq!(p("a > 0 -> b > 0 -> c > 0"), p("(a > 0 -> b > 0) -> c > 0"));
-        assert_eq!(p("G[0,1] a > 0 and b > 0"), p("G[0,1] (a > 0 and b > 0)"));
+        assert_eq!(p("G[0,1] a > 0 and b > 0"), p("(G[0,1] a > 0) and b > 0"));
         assert_eq!(
             p("a > 0 and F[0,1] b > 0 or c > 0"),
-            p("a > 0 and (F[0,1] (b > 0 or c > 0))")
+            p("(a > 0 and (F[0,1] b > 0)) or c > 0")
+        );
+        assert_eq!(
+            p("F[0,1](a > 0) & G[0,2] !(b > 0 & c > 0)"),
+            p("(F[0,1](a > 0)) & (G[0,2] (!(b > 0 & c > 0)))")
         );
         assert_eq!(p("G[0,1] a > 0 U b > 0"), p("(G[0,1] a > 0) U b > 0"));
         assert_eq!(p("a > 0 U b > 0 U c > 0"), p("(a > 0 U b > 0) U c > 0"));

@@ -102,8 +102,12 @@ mod tests {
                 "a > 0 implies (b > 0 or c > 1e300)",
             ),
             (
-                "G F[0,1] true & false",
+                "G F[0,1] (true & false)",
                 "always eventually[0,1] (true and false)",
+            ),
+            (
+                "G F[0,1] true & false",
+                "(always eventually[0,1] true) and false",
             ),
             ("!!(x != 0)", "not not x != 0"),
             ("!(G x>0)", "not (always x > 0)"),

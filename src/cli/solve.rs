@@ -1,0 +1,147 @@
+//! `hclbf solve`: the field of one phase of a scenario.
+
+use std::path::PathBuf;
+
+use hclbf::io::{field_json, npy_f64, npy_kinds};
+use hclbf::{CellKind, PhaseField, Problem, stall_cells};
+use serde_json::json;
+
+use super::{Outcome, load_problem, write_file};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// One JSON document: geometry, phase, kinds, V and log W.
+    Json,
+    /// NumPy arrays of shape (ny, nx): V in OUT, log W in OUT.log_w.npy, kinds (0 free,
+    /// 1 goal, 2 unsafe) in OUT.kinds.npy.
+    Npy,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// The time (seconds) whose phase to solve.
+    #[arg(long, default_value_t = 0.0)]
+    at: f64,
+    /// Which goal is current (0 = the first by deadline).
+    #[arg(long, default_value_t = 0)]
+    goal: usize,
+    /// Write the field here (written whole or not at all).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Json)]
+    format: Format,
+}
+
+/// Solves the phase at (`at`, `goal`), validating both.
+pub fn solve_phase(problem: &Problem, at: f64, goal: usize) -> anyhow::Result<PhaseField> {
+    if !(at.is_finite() && at >= 0.0) {
+        anyhow::bail!("--at {at}: give a time in seconds, finite and >= 0");
+    }
+    let goals = problem.schedule.spec.goals.len();
+    if goal >= goals {
+        anyhow::bail!("--goal {goal}: the specification has {goals} goal(s), numbered from 0");
+    }
+    let key = problem.schedule.key_at(at, goal);
+    Ok(problem.solve(&key, at, None)?)
+}
+
+/// The phase description used in JSON outputs.
+pub fn phase_json(problem: &Problem, phase: &PhaseField, at: f64) -> serde_json::Value {
+    let spec = &problem.schedule.spec;
+    json!({
+        "t": at,
+        "goal": phase.key.goal,
+        "goal_formula": spec.goals[phase.key.goal].source,
+        "active": spec.constraints.iter().zip(&phase.key.active)
+            .filter(|(_, on)| **on).map(|(c, _)| c.source.clone()).collect::<Vec<_>>(),
+        "goal_cells_requested": phase.mask_stats.goal_cells_requested,
+        "goal_cells_overruled": phase.mask_stats.goal_cells_overruled,
+    })
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let problem = load_problem(&args.scenario)?;
+    let phase = solve_phase(&problem, args.at, args.goal)?;
+    let field = &phase.field;
+    let stalls = stall_cells(field);
+    let s = &phase.stats;
+    let solver = json!({
+        "solver": s.solver,
+        "iterations": s.iterations,
+        "relative_residual": s.relative_residual,
+        "deep_rounds": s.deep_rounds,
+        "deep_cells": s.deep_cells,
+        "unreachable_free_cells": s.unreachable.len(),
+        "unresolved_cells": s.unresolved.len(),
+        "stall_cells": stalls.len(),
+    });
+    let [nx, ny] = field.grid().shape();
+    if let Some(out) = &args.out {
+        match args.format {
+            Format::Json => {
+                let doc = field_json(
+                    field,
+                    &problem.scenario.name,
+                    phase_json(&problem, &phase, args.at),
+                    solver.clone(),
+                );
+                write_file(out, serde_json::to_string(&doc)?.as_bytes())?;
+            }
+            Format::Npy => {
+                let stem = out.with_extension("");
+                write_file(out, &npy_f64(&[ny, nx], field.values()))?;
+                write_file(
+                    &stem.with_extension("log_w.npy"),
+                    &npy_f64(&[ny, nx], field.log_w()),
+                )?;
+                write_file(
+                    &stem.with_extension("kinds.npy"),
+                    &npy_kinds(&[ny, nx], field.kinds()),
+                )?;
+            }
+        }
+    }
+    let count = |k: CellKind| field.kinds().iter().filter(|&&c| c == k).count();
+    println!(
+        "scenario:  {} ({})",
+        problem.scenario.name,
+        args.scenario.display()
+    );
+    println!(
+        "grid:      {nx} x {ny} cells of {} m from ({}, {})",
+        field.grid().cell(),
+        field.grid().origin()[0],
+        field.grid().origin()[1]
+    );
+    println!(
+        "phase:     t = {}, goal {} `{}`, {} active constraint(s)",
+        args.at,
+        phase.key.goal,
+        problem.schedule.spec.goals[phase.key.goal].source,
+        phase.key.active.iter().filter(|a| **a).count()
+    );
+    println!(
+        "cells:     {} free, {} goal ({} overruled by unsafe), {} unsafe",
+        count(CellKind::Free),
+        count(CellKind::Goal),
+        phase.mask_stats.goal_cells_overruled,
+        count(CellKind::Unsafe)
+    );
+    println!(
+        "solver:    {} in {} iterations, relative residual {:.1e}; {} cells refined in log space",
+        s.solver, s.iterations, s.relative_residual, s.deep_cells
+    );
+    println!(
+        "checks:    {} stall cells, {} free cells with no path to the goal, {} unresolved",
+        stalls.len(),
+        s.unreachable.len(),
+        s.unresolved.len()
+    );
+    if let Some(out) = &args.out {
+        println!("wrote:     {}", out.display());
+    }
+    Ok(Outcome::Ok)
+}

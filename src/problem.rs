@@ -1,0 +1,175 @@
+//! A scenario taken through the pipeline: parsed formula, compiled schedule, grid, and the
+//! solved field of any phase (solved once per phase key, warm-started from the last one).
+
+use std::collections::HashMap;
+
+use crate::compile::{CompileError, MaskStats, PhaseKey, Schedule, compile_formula};
+use crate::field::Field;
+use crate::grid::{Grid, GridError, Mask};
+use crate::scenario::Scenario;
+use crate::solve::{LaplaceSolver, Multigrid, SolveError, SolveStats};
+use crate::stl::{Formula, ParseError, parse};
+
+/// Why a scenario could not be taken through the pipeline.
+#[derive(Debug, thiserror::Error)]
+pub enum ProblemError {
+    /// `spec.formula` does not parse.
+    #[error("{place}: `spec.formula` does not parse: {error}")]
+    Parse {
+        /// The scenario file.
+        place: String,
+        /// The parser's located error (line and column within the formula).
+        error: ParseError,
+    },
+    /// The formula is outside the fragments the compiler handles, or has no usable goal.
+    #[error("{place}: {error}")]
+    Compile {
+        /// The scenario file.
+        place: String,
+        /// What cannot be compiled, and the fix.
+        error: CompileError,
+    },
+    /// The workspace does not make a valid grid.
+    #[error("{place}: the workspace is not a valid grid: {error}")]
+    Grid {
+        /// The scenario file.
+        place: String,
+        /// The grid's error.
+        error: GridError,
+    },
+    /// The Laplace solve failed.
+    #[error("{place}: solving the field at t = {t}: {error}")]
+    Solve {
+        /// The scenario file.
+        place: String,
+        /// The phase time.
+        t: f64,
+        /// The solver's error.
+        error: SolveError,
+    },
+}
+
+/// A scenario with everything derived from it that does not depend on time.
+#[derive(Debug)]
+pub struct Problem {
+    /// The validated scenario.
+    pub scenario: Scenario,
+    /// Where it came from (for messages).
+    pub place: String,
+    /// The parsed formula.
+    pub formula: Formula,
+    /// The compiled schedule.
+    pub schedule: Schedule,
+    /// The workspace grid.
+    pub grid: Grid,
+}
+
+/// A solved phase.
+#[derive(Clone, Debug)]
+pub struct PhaseField {
+    /// The phase.
+    pub key: PhaseKey,
+    /// The field.
+    pub field: Field,
+    /// How the solve went.
+    pub stats: SolveStats,
+    /// Goal-cell counts of the mask.
+    pub mask_stats: MaskStats,
+}
+
+impl Problem {
+    /// Parses and compiles a scenario; `place` names it in messages.
+    pub fn new(scenario: Scenario, place: &str) -> Result<Problem, ProblemError> {
+        let place = place.to_owned();
+        let formula = parse(&scenario.spec.formula).map_err(|error| ProblemError::Parse {
+            place: place.clone(),
+            error,
+        })?;
+        let spec = compile_formula(&formula).map_err(|error| ProblemError::Compile {
+            place: place.clone(),
+            error,
+        })?;
+        let ws = &scenario.workspace;
+        let grid = Grid::new(ws.origin, ws.cell, ws.cells).map_err(|error| ProblemError::Grid {
+            place: place.clone(),
+            error,
+        })?;
+        let schedule = Schedule::new(spec, scenario.spec.lookahead);
+        Ok(Problem {
+            scenario,
+            place,
+            formula,
+            schedule,
+            grid,
+        })
+    }
+
+    /// The mask of phase `key` (`t` is only used in messages).
+    pub fn mask(&self, key: &PhaseKey, t: f64) -> Result<(Mask, MaskStats), ProblemError> {
+        self.schedule
+            .mask(&self.grid, key, t)
+            .map_err(|error| ProblemError::Compile {
+                place: self.place.clone(),
+                error,
+            })
+    }
+
+    /// Solves phase `key` with the default solver, warm-started from `warm` if given.
+    pub fn solve(
+        &self,
+        key: &PhaseKey,
+        t: f64,
+        warm: Option<&Field>,
+    ) -> Result<PhaseField, ProblemError> {
+        let (mask, mask_stats) = self.mask(key, t)?;
+        let solution =
+            Multigrid::default()
+                .solve(&mask, warm)
+                .map_err(|error| ProblemError::Solve {
+                    place: self.place.clone(),
+                    t,
+                    error,
+                })?;
+        Ok(PhaseField {
+            key: key.clone(),
+            field: solution.field,
+            stats: solution.stats,
+            mask_stats,
+        })
+    }
+}
+
+/// Solved fields by phase key, each solved once; a new phase is warm-started from the
+/// field solved last.
+#[derive(Debug, Default)]
+pub struct FieldCache {
+    fields: HashMap<PhaseKey, PhaseField>,
+    last: Option<PhaseKey>,
+}
+
+impl FieldCache {
+    /// An empty cache.
+    pub fn new() -> FieldCache {
+        FieldCache::default()
+    }
+
+    /// The field of phase `key`, solving it on first use.
+    pub fn get(
+        &mut self,
+        problem: &Problem,
+        key: &PhaseKey,
+        t: f64,
+    ) -> Result<&PhaseField, ProblemError> {
+        if !self.fields.contains_key(key) {
+            let warm = self
+                .last
+                .as_ref()
+                .and_then(|k| self.fields.get(k))
+                .map(|p| &p.field);
+            let solved = problem.solve(key, t, warm)?;
+            self.fields.insert(key.clone(), solved);
+        }
+        self.last = Some(key.clone());
+        Ok(&self.fields[key])
+    }
+}
