@@ -7,6 +7,6 @@
 pub mod stl;
 
 pub use stl::{
-    CmpOp, EvalError, Formula, Interval, ParseError, Span, SpanTree, Trace, TraceError, parse,
-    parse_with_spans, robustness, satisfied,
+    Audit, CmpOp, Diagnostic, EvalError, Formula, FragmentClass, Interval, ParseError, Span,
+    SpanTree, Trace, TraceError, audit, parse, parse_with_spans, robustness, satisfied,
 };

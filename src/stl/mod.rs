@@ -4,13 +4,16 @@
 //! The syntax, semantics and fragment are specified in `docs/STL.md`.
 
 pub mod ast;
+pub mod audit;
 pub mod eval;
 pub mod parse;
 mod print;
+pub mod strategy;
 pub mod trace;
 mod window;
 
 pub use ast::{CmpOp, Formula, Interval, Span, SpanTree};
+pub use audit::{Audit, Diagnostic, FragmentClass, audit};
 pub use eval::{EvalError, robustness, satisfied};
 pub use parse::{ParseError, parse, parse_with_spans};
 pub use trace::{Trace, TraceError};

@@ -424,9 +424,9 @@ impl Parser<'_> {
                 self.enter()?;
                 self.bump();
                 let iv = self.interval()?;
-                // Like RTAMT, the body extends over `and`/`or`/`implies` to its right,
-                // but not over `until`.
-                let a = self.implies_level()?;
+                // Prefix operators bind tightest, so `G[0,1] a & F[2,3] b` is a
+                // conjunction as in the paper (RTAMT would nest it; see docs/STL.md).
+                let a = self.unary()?;
                 self.leave();
                 let span = Span {
                     start: t.start,
@@ -682,7 +682,7 @@ mod tests {
 
     #[test]
     fn precedence() {
-        // not > and > or > implies; temporal prefixes take and/or/implies; until lowest.
+        // Prefix operators (not, always, eventually) > and > or > implies > until.
         assert_eq!(
             p("a > 0 or b > 0 and c > 0"),
             p("a > 0 or (b > 0 and c > 0)")
@@ -693,10 +693,14 @@ mod tests {
             p("(a > 0 or b > 0) implies c > 0")
         );
         assert_eq!(p("a > 0 -> b > 0 -> c > 0"), p("(a > 0 -> b > 0) -> c > 0"));
-        assert_eq!(p("G[0,1] a > 0 and b > 0"), p("G[0,1] (a > 0 and b > 0)"));
+        assert_eq!(p("G[0,1] a > 0 and b > 0"), p("(G[0,1] a > 0) and b > 0"));
         assert_eq!(
             p("a > 0 and F[0,1] b > 0 or c > 0"),
-            p("a > 0 and (F[0,1] (b > 0 or c > 0))")
+            p("(a > 0 and (F[0,1] b > 0)) or c > 0")
+        );
+        assert_eq!(
+            p("G[0,1] not F x > 0 & y > 0"),
+            p("(G[0,1] (not (F x > 0))) & y > 0")
         );
         assert_eq!(p("G[0,1] a > 0 U b > 0"), p("(G[0,1] a > 0) U b > 0"));
         assert_eq!(p("a > 0 U b > 0 U c > 0"), p("(a > 0 U b > 0) U c > 0"));

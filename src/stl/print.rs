@@ -2,7 +2,8 @@
 //!
 //! The output uses RTAMT's keywords and parenthesises every operand that is not a
 //! predicate, a constant or a negation, so it reads the same under this crate's
-//! precedence and under RTAMT's (which differs: there `or` binds tighter than `and`).
+//! precedence and under RTAMT's (which differs: there `or` binds tighter than `and`, and
+//! a prefix temporal operator's body extends over `and`/`or`/`implies`).
 //! `parse(&f.to_string()) == Ok(f)` for every formula whose variables are identifiers
 //! ([`super::parse::is_identifier`]), whose constants are finite and whose intervals are
 //! valid. Numbers print in Rust's shortest round-trip form, so the round trip is exact.
@@ -103,7 +104,7 @@ mod tests {
             ),
             (
                 "G F[0,1] true & false",
-                "always eventually[0,1] (true and false)",
+                "(always eventually[0,1] true) and false",
             ),
             ("!!(x != 0)", "not not x != 0"),
             ("!(G x>0)", "not (always x > 0)"),

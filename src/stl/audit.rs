@@ -1,0 +1,801 @@
+//! The fragment audit: is a formula inside the STL fragment the HCLBF construction
+//! accepts (Fawn & Scheutz, FMAS 2025, §3.1), inside its extension, or outside — and if
+//! outside, where, why, and what equivalent formula would be inside.
+//!
+//! The classes and every reason are listed in `docs/STL.md`. The audit is syntactic: it
+//! judges the formula as written; rewrites that would bring it inside are offered as
+//! suggestions, never applied silently. Every suggestion is equivalent to the conjunct
+//! it replaces in both semantics, robustness included, because it is built only from
+//! lattice identities (De Morgan, distributivity, `¬(x ≥ c) ≡ x < c`, `¬G ≡ F¬`,
+//! `G[a,b] G[c,d] ≡ G[a+c,b+d]`); no tautology or absorption is simplified away.
+
+use serde::{Deserialize, Serialize};
+
+use super::ast::{CmpOp, Formula, Interval, Span, SpanTree};
+use super::parse::MAX_DEPTH;
+
+/// Where a formula stands relative to the paper's fragment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FragmentClass {
+    /// A conjunction of `G[a,b]`/`F[a,b]` (`0 <= a < b`) over conjunctions of (negated)
+    /// atoms on `x`/`y`.
+    Paper,
+    /// Additionally keep-out boxes `G[a,b] not (box)` and goal unions `F[a,b] (box or box)`.
+    Extended,
+    /// Anything else; the diagnostics say why.
+    Outside,
+}
+
+/// One offending subformula.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Diagnostic {
+    /// Its source span, when the parser's [`SpanTree`] was given.
+    pub span: Option<Span>,
+    /// The offending subformula, printed.
+    pub subformula: String,
+    /// Why it is outside the fragment.
+    pub reason: String,
+    /// An equivalent formula inside the fragment that replaces the enclosing top-level
+    /// conjunct, when one exists (given on the conjunct's first diagnostic only).
+    pub suggestion: Option<String>,
+}
+
+/// The result of [`audit`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Audit {
+    /// The class of the whole formula.
+    pub class: FragmentClass,
+    /// Empty unless `class` is `Outside`.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// The spatial coordinates the fragment's atoms may read.
+pub const SPATIAL_VARS: [&str; 2] = ["x", "y"];
+
+/// Largest number of clauses (or of literals per clause) a suggested rewrite may have.
+const REWRITE_LIMIT: usize = 64;
+
+/// Classifies `f`; with `spans` (from [`super::parse::parse_with_spans`] on the same
+/// formula) the diagnostics carry source spans. Never fails.
+pub fn audit(f: &Formula, spans: Option<&SpanTree>) -> Audit {
+    let root = At { f, s: spans };
+    if depth(f) > MAX_DEPTH {
+        return Audit {
+            class: FragmentClass::Outside,
+            diagnostics: vec![Diagnostic {
+                span: spans.map(|s| s.span),
+                subformula: "(formula)".to_string(),
+                reason: format!("the formula is nested deeper than {MAX_DEPTH} levels"),
+                suggestion: None,
+            }],
+        };
+    }
+    let mut class = FragmentClass::Paper;
+    let mut diagnostics = Vec::new();
+    for c in flatten(root, Kind::And) {
+        let mut diags = Vec::new();
+        let level = conjunct(c, &mut diags);
+        if !diags.is_empty()
+            && let Some(r) = rewrite_conjunct(c.f)
+        {
+            diags[0].suggestion = Some(r.to_string());
+        }
+        class = class.max(if diags.is_empty() {
+            level
+        } else {
+            FragmentClass::Outside
+        });
+        diagnostics.extend(diags);
+    }
+    Audit { class, diagnostics }
+}
+
+/// Tree depth, without recursion.
+fn depth(f: &Formula) -> usize {
+    let mut max = 0;
+    let mut stack = vec![(f, 1usize)];
+    while let Some((node, d)) = stack.pop() {
+        max = max.max(d);
+        if d > MAX_DEPTH {
+            break;
+        }
+        for k in 0..2 {
+            if let Some(c) = child(node, k) {
+                stack.push((c, d + 1));
+            }
+        }
+    }
+    max
+}
+
+fn child(f: &Formula, k: usize) -> Option<&Formula> {
+    match (f, k) {
+        (Formula::Not(a) | Formula::Always(_, a) | Formula::Eventually(_, a), 0) => Some(a),
+        (
+            Formula::And(a, b)
+            | Formula::Or(a, b)
+            | Formula::Implies(a, b)
+            | Formula::Until(_, a, b),
+            _,
+        ) => Some(if k == 0 { a } else { b }),
+        _ => None,
+    }
+}
+
+/// A subformula with its spans, if known.
+#[derive(Clone, Copy)]
+struct At<'a> {
+    f: &'a Formula,
+    s: Option<&'a SpanTree>,
+}
+
+impl<'a> At<'a> {
+    fn child(self, k: usize) -> At<'a> {
+        At {
+            f: child(self.f, k).expect("caller matched the node kind"),
+            s: self.s.and_then(|s| s.children.get(k)),
+        }
+    }
+
+    fn diag(self, reason: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            span: self.s.map(|s| s.span),
+            subformula: self.f.to_string(),
+            reason: reason.into(),
+            suggestion: None,
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    And,
+    Or,
+}
+
+/// The operands of a (nested) conjunction or disjunction, left to right.
+fn flatten(at: At<'_>, kind: Kind) -> Vec<At<'_>> {
+    let mut out = Vec::new();
+    let mut stack = vec![at];
+    while let Some(a) = stack.pop() {
+        let split = matches!(
+            (a.f, kind),
+            (Formula::And(..), Kind::And) | (Formula::Or(..), Kind::Or)
+        );
+        if split {
+            stack.push(a.child(1));
+            stack.push(a.child(0));
+        } else {
+            out.push(a);
+        }
+    }
+    out
+}
+
+fn spatial(var: &str) -> bool {
+    SPATIAL_VARS.contains(&var)
+}
+
+fn atom_ok(f: &Formula) -> bool {
+    matches!(f, Formula::Pred { var, op, c } if spatial(var) && *op != CmpOp::Ne && c.is_finite())
+}
+
+/// An atom or a negated atom of the fragment.
+fn literal_ok(f: &Formula) -> bool {
+    match f {
+        Formula::Not(a) => atom_ok(a),
+        other => atom_ok(other),
+    }
+}
+
+/// Classifies one top-level conjunct, pushing a diagnostic per offending subformula.
+fn conjunct(c: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
+    match c.f {
+        Formula::Always(iv, _) | Formula::Eventually(iv, _) => {
+            let always = matches!(c.f, Formula::Always(..));
+            interval(c, iv, out);
+            if always {
+                always_body(c.child(0), out)
+            } else {
+                eventually_body(c.child(0), out)
+            }
+        }
+        Formula::Until(..) => {
+            out.push(c.diag("`until` is outside the fragment (only `always` and `eventually`)"));
+            FragmentClass::Outside
+        }
+        Formula::Not(a) if matches!(**a, Formula::Always(..) | Formula::Eventually(..)) => {
+            out.push(c.diag(
+                "negation of a temporal operator: only atoms may be negated \
+                 (`not always φ` is `eventually not φ`)",
+            ));
+            FragmentClass::Outside
+        }
+        Formula::Pred { .. } | Formula::True | Formula::False => {
+            out.push(c.diag(
+                "a bare atom with no temporal operator: every conjunct must be a single \
+                 bounded `always` or `eventually`",
+            ));
+            FragmentClass::Outside
+        }
+        Formula::Not(a) if matches!(**a, Formula::Pred { .. }) => {
+            out.push(c.diag(
+                "a bare negated atom with no temporal operator: every conjunct must be a \
+                 single bounded `always` or `eventually`",
+            ));
+            FragmentClass::Outside
+        }
+        Formula::Or(..) => {
+            out.push(c.diag(
+                "disjunction at the top level: the fragment is a conjunction of \
+                 temporal constraints",
+            ));
+            FragmentClass::Outside
+        }
+        Formula::Implies(..) => {
+            out.push(c.diag(
+                "implication is outside the fragment: the fragment is a conjunction of \
+                 temporal constraints",
+            ));
+            FragmentClass::Outside
+        }
+        Formula::Not(_) => {
+            out.push(c.diag("negation of a non-atom: only atoms may be negated"));
+            FragmentClass::Outside
+        }
+        Formula::And(..) => unreachable!("conjunctions are flattened"),
+    }
+}
+
+fn interval(c: At<'_>, iv: &Interval, out: &mut Vec<Diagnostic>) {
+    let op = if matches!(c.f, Formula::Always(..)) {
+        "always"
+    } else {
+        "eventually"
+    };
+    match iv.hi {
+        None => out.push(c.diag(format!(
+            "unbounded interval: the fragment needs a bounded `{op}[a,b]` with 0 <= a < b"
+        ))),
+        Some(hi) if !(iv.lo.is_finite() && hi.is_finite() && iv.lo >= 0.0 && hi >= iv.lo) => out
+            .push(c.diag(format!(
+                "invalid interval [{}, {hi}]: bounds must be finite with 0 <= a < b",
+                iv.lo
+            ))),
+        Some(hi) if hi == iv.lo => out.push(c.diag(format!(
+            "point interval [{hi}, {hi}]: the fragment needs 0 <= a < b"
+        ))),
+        Some(_) => {}
+    }
+}
+
+/// `G` body: a conjunction of literals (paper) and keep-out boxes `not (box)` (extended).
+fn always_body(body: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
+    let mut class = FragmentClass::Paper;
+    for item in flatten(body, Kind::And) {
+        if literal_ok(item.f) {
+            continue;
+        }
+        if let Formula::Not(inner) = item.f
+            && matches!(**inner, Formula::And(..))
+        {
+            let before = out.len();
+            for lit in flatten(item.child(0), Kind::And) {
+                if !literal_ok(lit.f) {
+                    offence(lit, Context::Box, out);
+                }
+            }
+            if out.len() == before {
+                class = class.max(FragmentClass::Extended);
+            }
+            continue;
+        }
+        offence(item, Context::Always, out);
+    }
+    class
+}
+
+/// `F` body: one box (paper) or a disjunction of boxes (extended).
+fn eventually_body(body: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
+    let boxes = flatten(body, Kind::Or);
+    for b in &boxes {
+        for lit in flatten(*b, Kind::And) {
+            if !literal_ok(lit.f) {
+                offence(lit, Context::Box, out);
+            }
+        }
+    }
+    if boxes.len() > 1 {
+        FragmentClass::Extended
+    } else {
+        FragmentClass::Paper
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Context {
+    /// Directly in an `always` body's conjunction.
+    Always,
+    /// Inside a box: a conjunction of literals.
+    Box,
+}
+
+/// Reports why `at` (not a fragment literal) is out of place, and descends into its
+/// operands to report what else is wrong in them.
+fn offence(at: At<'_>, ctx: Context, out: &mut Vec<Diagnostic>) {
+    match at.f {
+        Formula::Pred { var, op, c } => {
+            let mut why = Vec::new();
+            if !spatial(var) {
+                why.push(format!(
+                    "variable `{var}` is not a spatial coordinate (only `x` and `y`)"
+                ));
+            }
+            if *op == CmpOp::Ne {
+                why.push(format!(
+                    "`!=` is not an atom of the fragment (write `not ({var} == {c})`)"
+                ));
+            }
+            if !c.is_finite() {
+                why.push(format!("the constant {c} is not finite"));
+            }
+            out.push(at.diag(why.join("; ")));
+        }
+        Formula::True | Formula::False => out.push(
+            at.diag("a constant `true`/`false` is not an atom of the fragment (simplify it away)"),
+        ),
+        Formula::Not(a) if matches!(**a, Formula::Pred { .. }) => offence(at.child(0), ctx, out),
+        Formula::Not(_) => {
+            let hint = if ctx == Context::Always {
+                " (directly under `always`, `not (a and b)` is allowed as a keep-out box)"
+            } else {
+                ""
+            };
+            out.push(at.diag(format!(
+                "negation of a non-atom: only atoms may be negated{hint}"
+            )));
+            descend(at.child(0), out);
+        }
+        Formula::Always(..) | Formula::Eventually(..) => {
+            out.push(at.diag("nested temporal operator: temporal operators may not be nested"))
+        }
+        Formula::Until(..) => out.push(
+            at.diag("`until` is outside the fragment, and temporal operators may not be nested"),
+        ),
+        Formula::Or(..) => {
+            let reason = if ctx == Context::Always {
+                "disjunction under `always` (a keep-out box is written `not (a and b)`)"
+            } else {
+                "disjunction inside a conjunction: a goal region is a box or a \
+                 disjunction of boxes"
+            };
+            out.push(at.diag(reason));
+            descend(at.child(0), out);
+            descend(at.child(1), out);
+        }
+        Formula::Implies(..) => {
+            out.push(at.diag("implication is outside the fragment"));
+            descend(at.child(0), out);
+            descend(at.child(1), out);
+        }
+        Formula::And(..) => {
+            descend(at.child(0), out);
+            descend(at.child(1), out);
+        }
+    }
+}
+
+/// Inside an already reported node: reports only atoms and temporal operators that are
+/// wrong in themselves.
+fn descend(at: At<'_>, out: &mut Vec<Diagnostic>) {
+    match at.f {
+        Formula::Pred { .. } if !atom_ok(at.f) => offence(at, Context::Box, out),
+        Formula::Always(..) | Formula::Eventually(..) | Formula::Until(..) => {
+            offence(at, Context::Box, out)
+        }
+        Formula::Not(_) | Formula::And(..) | Formula::Or(..) | Formula::Implies(..) => {
+            descend(at.child(0), out);
+            if !matches!(at.f, Formula::Not(_)) {
+                descend(at.child(1), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+// ---- Suggested rewrites -------------------------------------------------------------
+
+/// A Boolean combination of fragment literals, negations pushed to the atoms.
+enum Nnf {
+    Top,
+    Bot,
+    Lit(Formula),
+    And(Vec<Nnf>),
+    Or(Vec<Nnf>),
+}
+
+/// `¬l` as a fragment literal: flips the comparison (exact in both semantics, since
+/// `-(x - c) == c - x` in floating point), `¬(x == c)` stays a negated atom.
+fn negate_literal(l: &Formula) -> Formula {
+    match l {
+        Formula::Not(a) => (**a).clone(),
+        Formula::Pred { var, op, c } => {
+            let flipped = match op {
+                CmpOp::Ge => CmpOp::Lt,
+                CmpOp::Gt => CmpOp::Le,
+                CmpOp::Le => CmpOp::Gt,
+                CmpOp::Lt => CmpOp::Ge,
+                CmpOp::Eq | CmpOp::Ne => {
+                    return Formula::Not(Box::new(Formula::Pred {
+                        var: var.clone(),
+                        op: CmpOp::Eq,
+                        c: *c,
+                    }));
+                }
+            };
+            Formula::Pred {
+                var: var.clone(),
+                op: flipped,
+                c: *c,
+            }
+        }
+        other => Formula::Not(Box::new(other.clone())),
+    }
+}
+
+/// `f` (or `¬f` when `neg`) in negation normal form over fragment literals; `None` if it
+/// contains a temporal operator or a non-spatial or non-finite atom.
+fn nnf(f: &Formula, neg: bool) -> Option<Nnf> {
+    Some(match f {
+        Formula::True => {
+            if neg {
+                Nnf::Bot
+            } else {
+                Nnf::Top
+            }
+        }
+        Formula::False => {
+            if neg {
+                Nnf::Top
+            } else {
+                Nnf::Bot
+            }
+        }
+        Formula::Pred { var, op, c } => {
+            if !spatial(var) || !c.is_finite() {
+                return None;
+            }
+            // `x != c` is the negated atom `not (x == c)`.
+            let lit = if *op == CmpOp::Ne {
+                Formula::Not(Box::new(Formula::Pred {
+                    var: var.clone(),
+                    op: CmpOp::Eq,
+                    c: *c,
+                }))
+            } else {
+                f.clone()
+            };
+            Nnf::Lit(if neg { negate_literal(&lit) } else { lit })
+        }
+        Formula::Not(a) => nnf(a, !neg)?,
+        Formula::And(a, b) | Formula::Or(a, b) => {
+            let conj = matches!(f, Formula::And(..)) != neg;
+            let parts = vec![nnf(a, neg)?, nnf(b, neg)?];
+            if conj {
+                Nnf::And(parts)
+            } else {
+                Nnf::Or(parts)
+            }
+        }
+        Formula::Implies(a, b) => {
+            // a -> b = ¬a ∨ b; negated: a ∧ ¬b.
+            if neg {
+                Nnf::And(vec![nnf(a, false)?, nnf(b, true)?])
+            } else {
+                Nnf::Or(vec![nnf(a, true)?, nnf(b, false)?])
+            }
+        }
+        Formula::Always(..) | Formula::Eventually(..) | Formula::Until(..) => return None,
+    })
+}
+
+/// Conjunctive normal form as clauses of literals (`dual`: disjunctive normal form as
+/// terms), by distribution, which is exact for min/max. `Ok(None)` is the neutral
+/// element (no clauses), `Err(())` a size blow-up or an absorbing constant.
+fn normal_form(n: &Nnf, dual: bool) -> Result<Vec<Vec<Formula>>, ()> {
+    // In CNF, `And` concatenates and `Or` distributes; in DNF the roles swap.
+    let (concat, distribute) = match (n, dual) {
+        (Nnf::And(p), false) | (Nnf::Or(p), true) => (Some(p), None),
+        (Nnf::Or(p), false) | (Nnf::And(p), true) => (None, Some(p)),
+        _ => (None, None),
+    };
+    if let Some(parts) = concat {
+        let mut out = Vec::new();
+        for p in parts {
+            out.extend(normal_form(p, dual)?);
+            if out.len() > REWRITE_LIMIT {
+                return Err(());
+            }
+        }
+        return Ok(out);
+    }
+    if let Some(parts) = distribute {
+        let mut acc: Vec<Vec<Formula>> = vec![vec![]];
+        for p in parts {
+            let cs = normal_form(p, dual)?;
+            let mut next = Vec::new();
+            for a in &acc {
+                for c in &cs {
+                    let mut merged = a.clone();
+                    for l in c {
+                        if !merged.contains(l) {
+                            merged.push(l.clone());
+                        }
+                    }
+                    if merged.len() > REWRITE_LIMIT {
+                        return Err(());
+                    }
+                    next.push(merged);
+                }
+            }
+            if next.len() > REWRITE_LIMIT {
+                return Err(());
+            }
+            acc = next;
+        }
+        return Ok(acc);
+    }
+    match n {
+        Nnf::Lit(l) => Ok(vec![vec![l.clone()]]),
+        // Constants would need absorption or a neutral element the fragment cannot
+        // write; no rewrite is offered.
+        _ => Err(()),
+    }
+}
+
+fn conjunction(items: Vec<Formula>) -> Option<Formula> {
+    items
+        .into_iter()
+        .reduce(|a, b| Formula::And(Box::new(a), Box::new(b)))
+}
+
+fn disjunction(items: Vec<Formula>) -> Option<Formula> {
+    items
+        .into_iter()
+        .reduce(|a, b| Formula::Or(Box::new(a), Box::new(b)))
+}
+
+/// `0 <= lo <= hi`, both finite.
+fn valid(iv: &Interval) -> bool {
+    matches!(iv.hi, Some(hi) if iv.lo.is_finite() && hi.is_finite() && iv.lo >= 0.0 && hi >= iv.lo)
+}
+
+fn good_interval(iv: &Interval) -> bool {
+    matches!(iv.hi, Some(hi) if iv.lo.is_finite() && hi.is_finite() && iv.lo >= 0.0 && hi > iv.lo)
+}
+
+/// An equivalent formula for a top-level conjunct that is inside the fragment.
+fn rewrite_conjunct(f: &Formula) -> Option<Formula> {
+    let r = match f {
+        Formula::Not(a) => match &**a {
+            Formula::Always(iv, b) => {
+                rewrite_conjunct(&Formula::Eventually(*iv, Box::new(Formula::Not(b.clone()))))
+            }
+            Formula::Eventually(iv, b) => {
+                rewrite_conjunct(&Formula::Always(*iv, Box::new(Formula::Not(b.clone()))))
+            }
+            Formula::Not(b) => rewrite_conjunct(b),
+            _ => None,
+        },
+        Formula::Always(iv, b) | Formula::Eventually(iv, b) => {
+            let always = matches!(f, Formula::Always(..));
+            // G[a,b] G[c,d] φ = G[a+c, b+d] φ, also at the end of a finite trace, since
+            // the inner windows tile the outer one and empty windows are neutral.
+            match (&**b, always) {
+                (Formula::Always(iv2, b2), true) | (Formula::Eventually(iv2, b2), false) => {
+                    if let (Some(h1), Some(h2)) = (iv.hi, iv2.hi)
+                        && valid(iv)
+                        && valid(iv2)
+                    {
+                        let merged = Interval::bounded(iv.lo + iv2.lo, h1 + h2);
+                        let inner = (**b2).clone();
+                        return rewrite_conjunct(&if always {
+                            Formula::Always(merged, Box::new(inner))
+                        } else {
+                            Formula::Eventually(merged, Box::new(inner))
+                        });
+                    }
+                    return None;
+                }
+                _ => {}
+            }
+            if !good_interval(iv) {
+                return None;
+            }
+            let n = nnf(b, false)?;
+            if always {
+                let clauses = normal_form(&n, false).ok()?;
+                let mut units = Vec::new();
+                let mut conjuncts = Vec::new();
+                for c in clauses {
+                    if c.len() == 1 {
+                        units.extend(c);
+                    } else {
+                        // l1 ∨ … ∨ lk = ¬(¬l1 ∧ … ∧ ¬lk): a keep-out box.
+                        let keep_out = conjunction(c.iter().map(negate_literal).collect())?;
+                        conjuncts.push(Formula::Always(
+                            *iv,
+                            Box::new(Formula::Not(Box::new(keep_out))),
+                        ));
+                    }
+                }
+                if let Some(u) = conjunction(units) {
+                    conjuncts.insert(0, Formula::Always(*iv, Box::new(u)));
+                }
+                conjunction(conjuncts)
+            } else {
+                let terms = normal_form(&n, true).ok()?;
+                let boxes = terms
+                    .into_iter()
+                    .map(conjunction)
+                    .collect::<Option<Vec<_>>>()?;
+                Some(Formula::Eventually(*iv, Box::new(disjunction(boxes)?)))
+            }
+        }
+        _ => None,
+    }?;
+    // Offer only what the audit itself accepts.
+    let mut scratch = Vec::new();
+    let ok = flatten(At { f: &r, s: None }, Kind::And)
+        .into_iter()
+        .all(|c| conjunct(c, &mut scratch) != FragmentClass::Outside && scratch.is_empty());
+    ok.then_some(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stl::parse::{parse, parse_with_spans};
+
+    fn run(src: &str) -> Audit {
+        let (f, s) = parse_with_spans(src).unwrap();
+        audit(&f, Some(&s))
+    }
+
+    #[test]
+    fn paper_examples_are_paper() {
+        for src in [
+            "F[1,2] (x > 0 and not x > 2)",
+            "G[0,3] (x > 0 & y > 0)",
+            "G[0,5] x >= 1 & F[2,9] (y == 3 & x < 4 & !(y <= 1))",
+        ] {
+            assert_eq!(run(src).class, FragmentClass::Paper, "{src}");
+            assert!(run(src).diagnostics.is_empty());
+        }
+    }
+
+    #[test]
+    fn extended_boxes() {
+        for src in [
+            "G[0,5] not (x > 1 and x < 2 and y > 1 and y < 2)",
+            "F[0,5] ((x > 1 and x < 2) or (y > 3 and y < 4))",
+            "G[0,5] (x >= 0 & !(x > 1 & y > 1)) & F[1,2] x > 3",
+        ] {
+            let a = run(src);
+            assert_eq!(a.class, FragmentClass::Extended, "{src}: {a:?}");
+            assert!(a.diagnostics.is_empty());
+        }
+    }
+
+    #[test]
+    fn outside_with_spans_reasons_and_suggestions() {
+        let src = "G[0,5] !((x > 1 & x < 2) | (y > 1 & y < 2))";
+        let a = run(src);
+        assert_eq!(a.class, FragmentClass::Outside);
+        assert_eq!(a.diagnostics.len(), 1);
+        let d = &a.diagnostics[0];
+        assert!(d.reason.contains("negation of a non-atom"), "{d:?}");
+        let span = d.span.unwrap();
+        assert_eq!(
+            &src[span.start..span.end],
+            "!((x > 1 & x < 2) | (y > 1 & y < 2))"
+        );
+        let s = parse(d.suggestion.as_ref().unwrap()).unwrap();
+        assert_eq!(
+            s,
+            parse("G[0,5] !(x > 1 & x < 2) & G[0,5] !(y > 1 & y < 2)").unwrap()
+        );
+
+        let a = run("G[0,5] (x > 1 | y > 2)");
+        assert!(
+            a.diagnostics[0]
+                .reason
+                .contains("disjunction under `always`")
+        );
+        assert_eq!(
+            parse(a.diagnostics[0].suggestion.as_ref().unwrap()).unwrap(),
+            parse("G[0,5] !(x <= 1 & y <= 2)").unwrap()
+        );
+
+        let a = run("!(G[0,2] x > 1)");
+        assert_eq!(
+            parse(a.diagnostics[0].suggestion.as_ref().unwrap()).unwrap(),
+            parse("F[0,2] x <= 1").unwrap()
+        );
+
+        let a = run("G[0,2] x != 1");
+        assert!(a.diagnostics[0].reason.contains("`!=`"));
+        assert_eq!(
+            parse(a.diagnostics[0].suggestion.as_ref().unwrap()).unwrap(),
+            parse("G[0,2] !(x == 1)").unwrap()
+        );
+
+        let a = run("G[0,1] G[2,3] x > 0");
+        assert!(a.diagnostics[0].reason.contains("nested temporal"));
+        assert_eq!(
+            parse(a.diagnostics[0].suggestion.as_ref().unwrap()).unwrap(),
+            parse("G[2,4] x > 0").unwrap()
+        );
+    }
+
+    #[test]
+    fn every_reason() {
+        let cases = [
+            ("x > 1", "bare atom"),
+            ("!(x > 1)", "bare negated atom"),
+            ("G x > 1", "unbounded interval"),
+            ("F[2,2] x > 1", "point interval"),
+            ("G[0,1] z > 1", "variable `z`"),
+            ("x > 0 U[0,1] y > 0", "`until`"),
+            ("G[0,1] (x > 0 -> y > 0)", "implication"),
+            ("x > 0 -> G[0,1] y > 0", "implication"),
+            (
+                "G[0,1] x > 0 | F[0,1] y > 0",
+                "disjunction at the top level",
+            ),
+            ("G[0,1] (x > 0 & F[0,1] y > 0)", "nested temporal"),
+            (
+                "F[0,1] (x > 0 & (y > 0 | y < -1))",
+                "disjunction inside a conjunction",
+            ),
+            ("F[0,1] !(x > 0 & y > 0)", "negation of a non-atom"),
+            ("G[0,1] true", "constant"),
+            ("!(x > 0 & y > 0)", "negation of a non-atom"),
+        ];
+        for (src, reason) in cases {
+            let a = run(src);
+            assert_eq!(a.class, FragmentClass::Outside, "{src}");
+            assert!(
+                a.diagnostics.iter().any(|d| d.reason.contains(reason)),
+                "{src}: {:?}",
+                a.diagnostics
+            );
+        }
+        // One diagnostic per offending subformula.
+        let a = run("G[0,1] (z > 0 & w > 0) & F x > 0");
+        assert_eq!(a.diagnostics.len(), 3);
+    }
+
+    #[test]
+    fn serde_names_are_lowercase() {
+        assert_eq!(
+            serde_json::to_string(&FragmentClass::Extended).unwrap(),
+            "\"extended\""
+        );
+    }
+
+    #[test]
+    fn deep_formula_is_reported_not_overflowed() {
+        let mut f = parse("x > 0").unwrap();
+        for _ in 0..10_000 {
+            f = Formula::Not(Box::new(f));
+        }
+        let a = audit(&f, None);
+        assert_eq!(a.class, FragmentClass::Outside);
+        assert!(a.diagnostics[0].reason.contains("deeper"));
+        while let Formula::Not(inner) = f {
+            f = *inner;
+        }
+    }
+}
