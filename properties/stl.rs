@@ -220,7 +220,7 @@ fn mutate(src: &str, edits: &[(usize, u8, char)]) -> String {
 }
 
 proptest! {
-    #![proptest_config(config("counterexamples/proptest/stl.txt", 512))]
+    #![proptest_config(config("counterexamples/proptest/stl.txt", 2000))]
 
     #[test]
     fn fast_robustness_equals_naive(f in arb_formula(VARS, 5), t in arb_trace(VARS, 1..18)) {
@@ -240,8 +240,12 @@ proptest! {
         let rho = robustness(&f, &t).unwrap();
         let sat = naive::<bool>(&f, &t);
         for (i, (r, s)) in rho.iter().zip(&sat).enumerate() {
-            prop_assert!(!(*r > 0.0 && !s), "rho {} > 0 but violated at {} of {}", r, i, f);
-            prop_assert!(!(*r < 0.0 && *s), "rho {} < 0 but satisfied at {} of {}", r, i, f);
+            if *r > 0.0 {
+                prop_assert!(*s, "rho {} > 0 but violated at {} of {}", r, i, f);
+            }
+            if *r < 0.0 {
+                prop_assert!(!*s, "rho {} < 0 but satisfied at {} of {}", r, i, f);
+            }
         }
     }
 
