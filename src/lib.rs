@@ -4,6 +4,7 @@
 //!
 //! See `docs/ARCHITECTURE.md` for the pipeline and the code map.
 
+pub mod check;
 pub mod compile;
 pub mod field;
 pub mod grid;
@@ -23,6 +24,6 @@ pub use solve::{
     Direct, LaplaceSolver, Multigrid, Solution, SolveError, SolveSettings, SolveStats, Sor,
 };
 pub use stl::{
-    CmpOp, EvalError, Formula, Interval, ParseError, Span, SpanTree, Trace, TraceError, parse,
-    parse_with_spans, robustness, satisfied,
+    Audit, CmpOp, Diagnostic, EvalError, Formula, FragmentClass, Interval, ParseError, Span,
+    SpanTree, Trace, TraceError, audit, parse, parse_with_spans, robustness, satisfied,
 };

@@ -8,6 +8,13 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    // Die quietly on a closed pipe (`hclbf audit --json | head`) like other Unix filters,
+    // instead of panicking inside `println!`.
+    // SAFETY: called first thing, before any other thread exists; SIG_DFL is always valid.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let args = cli::Cli::parse();
     match cli::run(args) {
         Ok(outcome) => ExitCode::from(outcome as u8),

@@ -8,7 +8,7 @@ use crate::field::Field;
 use crate::grid::{Grid, GridError, Mask};
 use crate::scenario::Scenario;
 use crate::solve::{LaplaceSolver, Multigrid, SolveError, SolveStats};
-use crate::stl::{Formula, ParseError, parse};
+use crate::stl::{Audit, Formula, FragmentClass, ParseError, audit, parse_with_spans};
 
 /// Why a scenario could not be taken through the pipeline.
 #[derive(Debug, thiserror::Error)]
@@ -21,7 +21,15 @@ pub enum ProblemError {
         /// The parser's located error (line and column within the formula).
         error: ParseError,
     },
-    /// The formula is outside the fragments the compiler handles, or has no usable goal.
+    /// The formula is outside the fragments; `hclbf audit` shows each offending subformula.
+    #[error("{place}: `spec.formula` is outside the fragments the compiler accepts: {}; run `hclbf audit {place}` for spans and equivalent formulas", .audit.diagnostics.iter().map(|d| format!("`{}`: {}", d.subformula, d.reason)).collect::<Vec<_>>().join("; "))]
+    Outside {
+        /// The scenario file.
+        place: String,
+        /// The audit, with one diagnostic per offending subformula.
+        audit: Audit,
+    },
+    /// The formula cannot be compiled (no goal, a goal with no cell).
     #[error("{place}: {error}")]
     Compile {
         /// The scenario file.
@@ -58,6 +66,8 @@ pub struct Problem {
     pub place: String,
     /// The parsed formula.
     pub formula: Formula,
+    /// Its fragment audit (never `Outside` in a built problem).
+    pub audit: Audit,
     /// The compiled schedule.
     pub schedule: Schedule,
     /// The workspace grid.
@@ -81,10 +91,15 @@ impl Problem {
     /// Parses and compiles a scenario; `place` names it in messages.
     pub fn new(scenario: Scenario, place: &str) -> Result<Problem, ProblemError> {
         let place = place.to_owned();
-        let formula = parse(&scenario.spec.formula).map_err(|error| ProblemError::Parse {
-            place: place.clone(),
-            error,
-        })?;
+        let (formula, spans) =
+            parse_with_spans(&scenario.spec.formula).map_err(|error| ProblemError::Parse {
+                place: place.clone(),
+                error,
+            })?;
+        let audit = audit(&formula, Some(&spans));
+        if audit.class == FragmentClass::Outside {
+            return Err(ProblemError::Outside { place, audit });
+        }
         let spec = compile_formula(&formula).map_err(|error| ProblemError::Compile {
             place: place.clone(),
             error,
@@ -99,6 +114,7 @@ impl Problem {
             scenario,
             place,
             formula,
+            audit,
             schedule,
             grid,
         })

@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own module and returns an
 //! [`Outcome`]; errors (bad input, unreadable files) become exit code 2 in `main`.
 
+mod audit;
 mod plot;
 mod robustness;
 mod solve;
@@ -39,6 +40,10 @@ enum Command {
     /// Quantitative robustness and Boolean satisfaction of an STL formula on a CSV trace.
     #[command(after_help = EXIT_CODES)]
     Robustness(robustness::Args),
+    /// Classify a formula against the paper's fragment and our extended one; for a scenario,
+    /// also compile it and check the field of every phase.
+    #[command(after_help = EXIT_CODES)]
+    Audit(audit::Args),
     /// Compile a scenario and solve the field of one phase; write it as JSON or NumPy.
     #[command(after_help = EXIT_CODES)]
     Solve(solve::Args),
@@ -51,6 +56,7 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Robustness(args) => robustness::run(args),
+        Command::Audit(args) => audit::run(args),
         Command::Solve(args) => solve::run(args),
         Command::Plot(args) => plot::run(args),
     }

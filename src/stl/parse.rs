@@ -684,7 +684,7 @@ mod tests {
 
     #[test]
     fn precedence() {
-        // not = temporal prefixes > and > or > implies > until.
+        // Prefix operators (not, always, eventually) > and > or > implies > until.
         assert_eq!(
             p("a > 0 or b > 0 and c > 0"),
             p("a > 0 or (b > 0 and c > 0)")
@@ -703,6 +703,10 @@ mod tests {
         assert_eq!(
             p("F[0,1](a > 0) & G[0,2] !(b > 0 & c > 0)"),
             p("(F[0,1](a > 0)) & (G[0,2] (!(b > 0 & c > 0)))")
+        );
+        assert_eq!(
+            p("G[0,1] not F x > 0 & y > 0"),
+            p("(G[0,1] (not (F x > 0))) & y > 0")
         );
         assert_eq!(p("G[0,1] a > 0 U b > 0"), p("(G[0,1] a > 0) U b > 0"));
         assert_eq!(p("a > 0 U b > 0 U c > 0"), p("(a > 0 U b > 0) U c > 0"));
