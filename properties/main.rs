@@ -6,4 +6,5 @@
 //! - `PROPTEST_CASES=N` raises (or lowers) every suite's case count for a deep run.
 
 mod common;
+mod compile;
 mod stl;

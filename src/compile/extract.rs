@@ -175,7 +175,8 @@ fn bounded(f: &Formula, i: &Interval) -> Result<[f64; 2], CompileError> {
     }
 }
 
-/// The box where a conjunction of literals (atoms and negated atoms on `x`/`y`) holds.
+/// The box where a conjunction of literals (atoms and negated atoms on `x`/`y`) holds; a
+/// `!=` literal (written `x != c` or `!(x == c)`) removes a line from it.
 fn literal_box(f: &Formula) -> Result<Region, CompileError> {
     let mut region = Region::everything();
     add_literals(f, &mut region)?;
@@ -198,12 +199,7 @@ fn add_literals(f: &Formula, region: &mut Region) -> Result<(), CompileError> {
                     CmpOp::Le => CmpOp::Gt,
                     CmpOp::Lt => CmpOp::Ge,
                     CmpOp::Ne => CmpOp::Eq,
-                    CmpOp::Eq => {
-                        return Err(unsupported(
-                            f,
-                            "a negated equality is not a box (it is a plane minus a line)",
-                        ));
-                    }
+                    CmpOp::Eq => CmpOp::Ne,
                 };
                 add_atom(f, var, negated, *c, region)
             }
@@ -233,12 +229,6 @@ fn add_atom(
             &format!("the variable `{var}` is not a workspace axis (use x or y)"),
         )
     })?;
-    if op == CmpOp::Ne {
-        return Err(unsupported(
-            f,
-            "`!=` is not a box (it is a plane minus a line)",
-        ));
-    }
     region.restrict(axis, op, c);
     Ok(())
 }
@@ -283,7 +273,6 @@ mod tests {
             "F[0,5](z > 1)",
             "F[0,5] G[0,1] (x > 1)",
             "G (x > 1) & F[0,1](x > 2)",
-            "F[0,5](x != 1)",
             "G[0,5](x > 1 | y > 1) & F[0,1](x > 2)",
             "x > 1 & F[0,1](x > 2)",
         ] {

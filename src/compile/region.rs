@@ -86,8 +86,8 @@ impl AxisRange {
         self.contains(a) && self.contains(b)
     }
 
-    /// Intersects with the half-line or point given by `op c`. `!=` is not an interval and
-    /// is rejected by the caller.
+    /// Intersects with the half-line or point given by `op c`. `!=` is not an interval; the
+    /// region keeps it as an excluded line.
     fn restrict(&mut self, op: CmpOp, c: f64) {
         let tighten_lo = |lo: &mut End, e: End| {
             if e.value > lo.value || (e.value == lo.value && !e.closed) {
@@ -116,16 +116,19 @@ impl AxisRange {
                 tighten_lo(&mut self.lo, closed);
                 tighten_hi(&mut self.hi, closed);
             }
-            CmpOp::Ne => unreachable!("`!=` atoms are rejected before restrict"),
+            CmpOp::Ne => {}
         }
     }
 }
 
-/// A box: one [`AxisRange`] per axis of [`AXES`], the set where a conjunction of atoms holds.
+/// A box: one [`AxisRange`] per axis of [`AXES`], the set where a conjunction of atoms holds,
+/// less the lines `x = c` / `y = c` of its `!=` literals (`x != c`, `!(x == c)`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Region {
     /// Ranges along x and y.
     pub axes: [AxisRange; 2],
+    /// Per axis, the coordinates excluded by `!=` literals.
+    pub excluded: [Vec<f64>; 2],
 }
 
 impl Region {
@@ -133,26 +136,41 @@ impl Region {
     pub fn everything() -> Region {
         Region {
             axes: [AxisRange::ALL; 2],
+            excluded: [Vec::new(), Vec::new()],
         }
     }
 
-    /// Intersects with the atom `axis op c` (`op` not `!=`).
+    /// Intersects with the atom `axis op c`.
     pub fn restrict(&mut self, axis: usize, op: CmpOp, c: f64) {
-        self.axes[axis].restrict(op, c);
+        if op == CmpOp::Ne {
+            self.excluded[axis].push(c);
+        } else {
+            self.axes[axis].restrict(op, c);
+        }
     }
 
     /// Whether the point lies in the region.
     pub fn contains(&self, p: [f64; 2]) -> bool {
-        self.axes.iter().zip(p).all(|(r, v)| r.contains(v))
+        (0..2).all(|k| self.axes[k].contains(p[k]) && !self.excluded[k].contains(&p[k]))
     }
 
     /// Whether the region holds no point.
     pub fn is_empty(&self) -> bool {
-        self.axes.iter().any(AxisRange::is_empty)
+        (0..2).any(|k| {
+            let r = &self.axes[k];
+            r.is_empty() || (r.lo.value == r.hi.value && self.excluded[k].contains(&r.lo.value))
+        })
+    }
+
+    /// Whether an excluded line of axis `k` meets the closed interval `[a, b]`.
+    fn cut(&self, k: usize, a: f64, b: f64) -> bool {
+        self.excluded[k].iter().any(|&c| a <= c && c <= b)
     }
 
     /// Whether the closed square `[lo, hi]`, widened by [`SQUARE_SLACK`]·`side`, meets the
-    /// region. Used for keep-out: a `true` here makes the cell unsafe.
+    /// box. Used for keep-out: a `true` here makes the cell unsafe. The `!=` lines are not
+    /// subtracted (a square meeting the box only on such a line is still called meeting),
+    /// which errs toward unsafe.
     pub fn meets_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
         let e = SQUARE_SLACK * side;
         (0..2).all(|k| self.axes[k].meets_closed(lo[k] - e, hi[k] + e))
@@ -163,7 +181,9 @@ impl Region {
     /// makes that conservative.
     pub fn contains_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
         let e = SQUARE_SLACK * side;
-        (0..2).all(|k| self.axes[k].contains_closed(lo[k] - e, hi[k] + e))
+        (0..2).all(|k| {
+            self.axes[k].contains_closed(lo[k] - e, hi[k] + e) && !self.cut(k, lo[k] - e, hi[k] + e)
+        })
     }
 
     /// Whether the closed square `[lo, hi]`, shrunk by [`SQUARE_SLACK`]·`side`, lies inside
@@ -172,7 +192,9 @@ impl Region {
     /// a goal cell may stick out of its box by at most the slack.
     pub fn holds_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
         let e = SQUARE_SLACK * side;
-        (0..2).all(|k| self.axes[k].contains_closed(lo[k] + e, hi[k] - e))
+        (0..2).all(|k| {
+            self.axes[k].contains_closed(lo[k] + e, hi[k] - e) && !self.cut(k, lo[k] + e, hi[k] - e)
+        })
     }
 }
 
@@ -185,6 +207,9 @@ impl std::fmt::Display for Region {
             let l = if r.lo.closed { '[' } else { '(' };
             let h = if r.hi.closed { ']' } else { ')' };
             write!(f, "{}{l}{}, {}{h}", AXES[k], r.lo.value, r.hi.value)?;
+            for c in &self.excluded[k] {
+                write!(f, " ≠ {c}")?;
+            }
         }
         Ok(())
     }

@@ -110,6 +110,32 @@ impl Schedule {
         key: &PhaseKey,
         t: f64,
     ) -> Result<(Mask<2>, MaskStats), CompileError> {
+        let (mask, stats) = self.mask_unchecked(grid, key);
+        let goal = &self.spec.goals[key.goal];
+        let side = grid.cell();
+        if stats.goal_cells_requested == stats.goal_cells_overruled {
+            let why = if stats.goal_cells_requested == 0 {
+                format!(
+                    "no cell of side {side} lies entirely inside the goal box; use a finer `workspace.cell` or a larger box"
+                )
+            } else {
+                format!(
+                    "all {} goal cells are overruled by active unsafe regions (unsafe overrules goal); move the goal or the obstacle",
+                    stats.goal_cells_requested
+                )
+            };
+            return Err(CompileError::EmptyGoal {
+                goal: goal.source.clone(),
+                t,
+                why,
+            });
+        }
+        Ok((mask, stats))
+    }
+
+    /// The mask of a phase without the check that a goal cell is left (for the soundness
+    /// suite, which checks the unsafe cells of every mask).
+    pub fn mask_unchecked(&self, grid: &Grid<2>, key: &PhaseKey) -> (Mask<2>, MaskStats) {
         let side = grid.cell();
         let goal = &self.spec.goals[key.goal];
         let mut kinds = vec![CellKind::Free; grid.len()];
@@ -137,24 +163,52 @@ impl Schedule {
                 *kind = CellKind::Unsafe;
             }
         }
-        if stats.goal_cells_requested == stats.goal_cells_overruled {
-            let why = if stats.goal_cells_requested == 0 {
-                format!(
-                    "no cell of side {side} lies entirely inside the goal box; use a finer `workspace.cell` or a larger box"
-                )
-            } else {
-                format!(
-                    "all {} goal cells are overruled by active unsafe regions (unsafe overrules goal); move the goal or the obstacle",
-                    stats.goal_cells_requested
-                )
-            };
-            return Err(CompileError::EmptyGoal {
-                goal: goal.source.clone(),
-                t,
-                why,
-            });
-        }
         let mask = Mask::new(grid.clone(), kinds).expect("kinds has one entry per cell");
-        Ok((mask, stats))
+        (mask, stats)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compile::compile_formula;
+    use crate::stl::parse;
+
+    #[test]
+    fn keep_out_marks_every_cell_touching_the_closed_box() {
+        let f = parse("F[0,10](x >= 0.5 & y >= 0.5) & G[0,10] !(x <= 0 & y <= 0)").unwrap();
+        let s = Schedule::new(compile_formula(&f).unwrap(), 0.0);
+        let grid = Grid::new([-1.0, -1.0], 0.125, [16, 16]).unwrap();
+        let (m, stats) = s.mask(&grid, &s.key_at(1.0, 0), 1.0).unwrap();
+        // The box (-inf, 0] x (-inf, 0] touches the cells of column 8 and row 8 on its edges.
+        assert_eq!(m.kind(grid.index([8, 4]).unwrap()), CellKind::Unsafe);
+        assert_eq!(m.kind(grid.index([8, 8]).unwrap()), CellKind::Unsafe);
+        assert_eq!(m.kind(grid.index([9, 4]).unwrap()), CellKind::Free);
+        assert_eq!(m.kind(grid.index([9, 9]).unwrap()), CellKind::Free);
+        assert_eq!(m.count(CellKind::Unsafe), 9 * 9);
+        // The goal [0.5, inf) x [0.5, inf) holds whole cells 12..16 on each axis.
+        assert_eq!(stats.goal_cells_requested, 16);
+    }
+
+    #[test]
+    fn phases_follow_lookahead_and_closed_windows() {
+        let f = parse("F[0,30](x >= 0.5) & G[4,12] !(x <= 0 & y <= 0)").unwrap();
+        let s = Schedule::new(compile_formula(&f).unwrap(), 1.0);
+        let ph = s.phases(0);
+        let spans: Vec<(f64, f64, bool)> =
+            ph.iter().map(|p| (p.t0, p.t1, p.key.active[0])).collect();
+        assert_eq!(
+            spans,
+            vec![
+                (0.0, 3.0, false),
+                (3.0, 12.0, true),
+                (12.0, f64::INFINITY, false)
+            ]
+        );
+        assert!(
+            s.key_at(12.0, 0).active[0],
+            "windows are closed at their end"
+        );
+        assert!(!s.key_at(12.0 + 1e-9, 0).active[0]);
     }
 }
