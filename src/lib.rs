@@ -6,4 +6,7 @@
 
 pub mod stl;
 
-pub use stl::{CmpOp, Formula, Interval, Span, SpanTree};
+pub use stl::{
+    Audit, CmpOp, Diagnostic, EvalError, Formula, FragmentClass, Interval, ParseError, Span,
+    SpanTree, Trace, TraceError, audit, parse, parse_with_spans, robustness, satisfied,
+};
