@@ -39,6 +39,7 @@ import math
 import os
 import random
 import sys
+from decimal import Decimal
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rtamt_venv  # noqa: E402
@@ -55,7 +56,11 @@ INF = float("inf")
 # subformulas happen often (min/max tie-breaking and zero robustness get exercised).
 GRID_STEP = 0.25
 GRID_K = 6  # values k * 0.25 for k in [-6, 6], i.e. [-1.5, 1.5]
-PERIODS = [1.0, 1.0, 1.0, 0.5, 0.5, 0.25, 2.0]
+# Periods as decimal strings: bounds are written as exact decimal multiples of them (RTAMT
+# divides the literal bound exactly, so `3 * 0.1` must be written `0.3`, not
+# `0.30000000000000004`). 0.1 is not a binary fraction, which exercises our tolerance for
+# bound/period quotients such as 0.3 / 0.1 = 2.9999999999999996.
+PERIODS = ["1", "1", "1", "0.5", "0.5", "0.25", "2", "0.1"]
 CMP_OPS = [">=", ">", "<=", "<", "==", "!="]
 FLIP = {">=": "<=", ">": "<", "<=": ">=", "<": ">", "==": "==", "!=": "!="}
 # RTAMT's offline bounded until is O(n * b^2) in Python; keep its windows modest.
@@ -78,10 +83,14 @@ def fmt_num(v):
     return repr(v)
 
 
+def fmt_seconds(samples, period):
+    return format((Decimal(samples) * Decimal(period)).normalize(), "f")
+
+
 def fmt_interval(iv, period, style):
     lo, hi = iv
     sep = ":" if style else ","
-    return f"[{fmt_num(lo * period)}{sep}{fmt_num(hi * period)}]"
+    return f"[{fmt_seconds(lo, period)}{sep}{fmt_seconds(hi, period)}]"
 
 
 def render(node, period, ours):
@@ -189,7 +198,7 @@ def _spec(formula, period, names):
         spec.declare_var(name, "float")
     spec.spec = formula
     spec.parse()
-    spec.set_sampling_period(period, "s", 0.1)
+    spec.set_sampling_period(float(period), "s", 0.1)
     return spec
 
 
@@ -207,7 +216,7 @@ def _evaluate_without_period_check(spec, dataset):
 def rtamt_robustness(formula, period, cols):
     n = len(next(iter(cols.values())))
     names = sorted(cols)
-    times = [i * period for i in range(n)]
+    times = [i * float(period) for i in range(n)]
 
     def dataset():
         # fresh lists: RTAMT's timed operators extend their operand lists in place
@@ -355,7 +364,7 @@ def edge_cases(gen):
     for n in (1, 2, 3, 7):
         for k in TEMPORAL:
             for iv in windows + [(0, None)]:
-                period = [1.0, 0.5][idx % 2]
+                period = ["1", "0.5"][idx % 2]
                 a = pred("x", [">=", "<", "==", ">", "<=", "!="][idx % 6], 0.25 * (idx % 3), idx % 4 == 0)
                 if k == "until":
                     b = pred("x", ["<=", ">", "!=", "==", ">=", "<"][idx % 6], -0.25 * (idx % 3), False)
@@ -368,7 +377,7 @@ def edge_cases(gen):
         for flipped in (False, True):
             f = pred("x", op, 0.5, flipped)
             cols = {"x": [0.5, 0.25, 0.75, -0.5]}
-            cases.append(make_case(f"edge-{idx:03}", f, 4, 1.0, gen, cols))
+            cases.append(make_case(f"edge-{idx:03}", f, 4, "1", gen, cols))
             idx += 1
     return cases
 
@@ -403,14 +412,14 @@ def check_coverage(cases):
         n = len(next(iter(c["cols"].values())))
         walk(c["tree"], n)
         bump(f"depth {depth(c['tree'])}")
-        bump(f"period {fmt_num(c['period'])}")
+        bump(f"period {c['period']}")
         bump(f"{len(c['cols'])} variable(s)")
         if n == 1:
             bump("length 1")
     need = [f"pred {op}" for op in CMP_OPS] + ["pred flipped", "not", "and", "or", "implies"]
     need += [f"{k} {b}" for k in TEMPORAL for b in ("bounded", "unbounded")]
     need += ["window past trace end", "window starts past trace end", "length 1"]
-    need += [f"depth {d}" for d in (2, 3, 4)] + ["period 1", "period 0.5", "2 variable(s)"]
+    need += [f"depth {d}" for d in (2, 3, 4)] + ["period 1", "period 0.5", "period 0.1", "2 variable(s)"]
     missing = [key for key in need if count.get(key, 0) < 15]
     if missing:
         raise AssertionError(f"coverage too thin (< 15 occurrences): {missing}")
@@ -457,7 +466,7 @@ def build():
                     "id": c["id"],
                     "formula": ours,
                     "rtamt_formula": rt_formula,
-                    "period": c["period"],
+                    "period": float(c["period"]),
                     "signals": c["cols"],
                     "robustness": [encode(v) for v in rob],
                 }
