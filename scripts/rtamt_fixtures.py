@@ -327,6 +327,19 @@ class Gen:
         return {"k": k, "style": style % 2, "a": a, "b": b}
 
 
+class LongGen(Gen):
+    """Long traces (200-800 samples) with windows of 3-150 samples (until: 3-40), well
+    inside the trace: many window slides, so evictions and ties in a sliding-window
+    min/max (e.g. a monotone deque) are exercised far more than on the short traces."""
+
+    def length(self):
+        return self.r.randint(200, 800)
+
+    def interval(self, n, until):
+        lo = self.r.randint(0, 20)
+        return (lo, lo + self.r.randint(3, 40 if until else 150))
+
+
 BOOL = ["not", "and", "or", "implies"]
 TEMPORAL = ["always", "eventually", "until"]
 
@@ -442,6 +455,8 @@ def build():
         "unbounded": random_cases(gen, "unb", 60, [2, 3, 4], BOOL + TEMPORAL * 2, 1.0, TEMPORAL),
         "mixed": random_cases(gen, "mix", 110, [2, 3, 4, 4], BOOL + TEMPORAL, 0.3),
         "edge": edge_cases(gen),
+        # own generator stream, so adding this group left the other files unchanged
+        "long": random_cases(LongGen(SEED + 1), "long", 24, [2, 3, 3], BOOL + TEMPORAL * 2, 0.2),
     }
     all_cases = [c for cs in groups.values() for c in cs]
     coverage = check_coverage(all_cases)
