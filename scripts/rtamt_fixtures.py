@@ -439,6 +439,94 @@ def check_coverage(cases):
     return count
 
 
+# Precedence probes: unparenthesised text, whose meaning depends on each parser's
+# precedence and associativity rules. For `p op1 q op2 r` (and `pre p op q`) both
+# groupings are evaluated by RTAMT on a trace where they differ, RTAMT's reading of the
+# text is recorded, and it must be one of the two (and match the reference evaluator).
+PREC_BINARY = [
+    ("and", "and", None),
+    ("or", "or", None),
+    ("implies", "implies", None),
+    ("until", "until", (0, None)),
+    ("until02", "until[0,2]", (0, 2)),
+]
+PREC_PREFIX = [
+    ("not", "not", None),
+    ("always", "always", (0, None)),
+    ("eventually", "eventually", (0, None)),
+    ("always01", "always[0,1]", (0, 1)),
+    ("eventually12", "eventually[1,2]", (1, 2)),
+]
+
+
+def _bin(kind, iv, a, b):
+    if kind.startswith("until"):
+        return {"k": "until", "iv": iv, "a": a, "b": b}
+    return {"k": kind, "a": a, "b": b}
+
+
+def _pre(kind, iv, a):
+    if kind == "not":
+        return {"k": "not", "a": a}
+    return {"k": kind.rstrip("0123456789"), "iv": iv, "a": a}
+
+
+def precedence_cases():
+    r = random.Random(SEED + 2)
+    p, q, z = (pred(v, ">", 0.0, False) for v in "xyz")
+    text = {"x": "x > 0", "y": "y > 0", "z": "z > 0"}
+    probes = []
+    for k1, t1, iv1 in PREC_BINARY:
+        for k2, t2, iv2 in PREC_BINARY:
+            left = _bin(k2, iv2, _bin(k1, iv1, p, q), z)
+            right = _bin(k1, iv1, p, _bin(k2, iv2, q, z))
+            probes.append((f"prec-{k1}-{k2}", f"{text['x']} {t1} {text['y']} {t2} {text['z']}", left, right))
+    for kp, tp, ivp in PREC_PREFIX:
+        for k2, t2, iv2 in PREC_BINARY:
+            left = _bin(k2, iv2, _pre(kp, ivp, p), q)
+            right = _pre(kp, ivp, _bin(k2, iv2, p, q))
+            probes.append((f"prec-{kp}-{k2}", f"{tp} {text['x']} {t2} {text['y']}", left, right))
+    cases = []
+    for cid, src, left, right in probes:
+        names = sorted(variables(left))
+        for _attempt in range(400):
+            n = r.randint(2, 6)
+            cols = {v: [r.randint(-4, 4) * GRID_STEP for _ in range(n)] for v in names}
+            rob_l = rtamt_robustness(render(left, "1", False), "1", cols)
+            rob_r = rtamt_robustness(render(right, "1", False), "1", cols)
+            if rob_l != rob_r:
+                break
+        rob = rtamt_robustness(src, "1", cols)
+        if rob_l == rob_r:
+            reads_as = None  # the groupings are equivalent (associativity, or a -> (b or c))
+        elif rob == rob_l:
+            reads_as = "left"
+        elif rob == rob_r:
+            reads_as = "right"
+        else:
+            raise AssertionError(f"{cid}: RTAMT reads `{src}` as neither grouping")
+        tree = right if reads_as == "right" else left
+        cases.append(
+            {
+                "id": cid,
+                "tree": tree,
+                "text": src,
+                "period": "1",
+                "cols": cols,
+                "groupings": {
+                    "left": render(left, "1", False),
+                    "right": render(right, "1", False),
+                },
+                "grouping_robustness": {
+                    "left": [encode(v) for v in rob_l],
+                    "right": [encode(v) for v in rob_r],
+                },
+                "rtamt_reads_as": reads_as,
+            }
+        )
+    return cases
+
+
 def encode(v):
     if v == INF:
         return "inf"
@@ -457,6 +545,7 @@ def build():
         "edge": edge_cases(gen),
         # own generator stream, so adding this group left the other files unchanged
         "long": random_cases(LongGen(SEED + 1), "long", 24, [2, 3, 3], BOOL + TEMPORAL * 2, 0.2),
+        "precedence": precedence_cases(),
     }
     all_cases = [c for cs in groups.values() for c in cs]
     coverage = check_coverage(all_cases)
@@ -465,8 +554,9 @@ def build():
         out = []
         for c in cases:
             n = len(next(iter(c["cols"].values())))
-            rt_formula = render(c["tree"], c["period"], ours=False)
-            ours = render(c["tree"], c["period"], ours=True)
+            # precedence probes keep their unparenthesised text on both sides
+            rt_formula = c.get("text") or render(c["tree"], c["period"], ours=False)
+            ours = c.get("text") or render(c["tree"], c["period"], ours=True)
             rob = rtamt_robustness(rt_formula, c["period"], c["cols"])
             ref = reference(c["tree"], c["cols"], n)
             bad = [i for i in range(n) if not same(rob[i], ref[i])]
@@ -476,16 +566,18 @@ def build():
                     f"{c['id']}: RTAMT disagrees with the definition at index {i}: "
                     f"{rob[i]} vs {ref[i]} for {rt_formula}"
                 )
-            out.append(
-                {
-                    "id": c["id"],
-                    "formula": ours,
-                    "rtamt_formula": rt_formula,
-                    "period": float(c["period"]),
-                    "signals": c["cols"],
-                    "robustness": [encode(v) for v in rob],
-                }
-            )
+            case = {
+                "id": c["id"],
+                "formula": ours,
+                "rtamt_formula": rt_formula,
+                "period": float(c["period"]),
+                "signals": c["cols"],
+                "robustness": [encode(v) for v in rob],
+            }
+            for key in ("groupings", "grouping_robustness", "rtamt_reads_as"):
+                if key in c:
+                    case[key] = c[key]
+            out.append(case)
         doc = {
             "generator": "scripts/rtamt_fixtures.py",
             "rtamt": rtamt_venv.RTAMT_VERSION,

@@ -24,11 +24,39 @@ const MIN_CASES: usize = 300;
 /// Absolute tolerance on finite robustness values (see the module doc).
 const TOL: f64 = 1e-9;
 
+/// Why the `UNTIL_PRECEDENCE` cases differ.
+const UNTIL_PRECEDENCE_REASON: &str = "precedence of `until`: RTAMT 0.4.10 binds `until` \
+     tighter than and/or/implies (`a and b until c` = `a and (b until c)`), our grammar \
+     (docs/STL.md) binds it loosest (`(a and b) until c`); the semantics agree, only the \
+     parse of unparenthesised text differs";
+
+/// Precedence probes (`precedence.json`) whose unparenthesised text we read differently
+/// from RTAMT, all for [`UNTIL_PRECEDENCE_REASON`].
+const UNTIL_PRECEDENCE: [&str; 12] = [
+    "prec-and-until",
+    "prec-and-until02",
+    "prec-or-until",
+    "prec-or-until02",
+    "prec-implies-until",
+    "prec-implies-until02",
+    "prec-until-and",
+    "prec-until-or",
+    "prec-until-implies",
+    "prec-until02-and",
+    "prec-until02-or",
+    "prec-until02-implies",
+];
+
 /// Cases where we deliberately differ from RTAMT, with the reason. Each entry must name an
 /// existing case, and we must really differ there (otherwise the entry is stale and the
-/// test fails), so the list can neither hide agreement nor rot. Keep in sync with
-/// `docs/RTAMT.md`.
-const KNOWN_DIVERGENCES: &[(&str, &str)] = &[];
+/// test fails), so the list can neither hide agreement nor rot. A precedence probe listed
+/// here must moreover match RTAMT's robustness of the *other* grouping exactly, so the
+/// difference is proven to be the parse alone. Keep in sync with `docs/RTAMT.md`.
+fn known_divergence(id: &str) -> Option<&'static str> {
+    UNTIL_PRECEDENCE
+        .contains(&id)
+        .then_some(UNTIL_PRECEDENCE_REASON)
+}
 
 #[derive(Deserialize)]
 struct FixtureFile {
@@ -44,6 +72,24 @@ struct Case {
     period: f64,
     signals: BTreeMap<String, Vec<f64>>,
     robustness: Vec<Value>,
+    /// Precedence probes only: the two fully parenthesised readings of `formula`.
+    groupings: Option<Groupings>,
+    /// Precedence probes only: RTAMT's robustness of each reading.
+    grouping_robustness: Option<GroupingRobustness>,
+    /// Precedence probes only: `"left"`/`"right"`, or null if both readings are equivalent.
+    rtamt_reads_as: Option<String>,
+}
+
+#[derive(Deserialize)]
+struct Groupings {
+    left: String,
+    right: String,
+}
+
+#[derive(Deserialize)]
+struct GroupingRobustness {
+    left: Vec<Value>,
+    right: Vec<Value>,
 }
 
 /// A robustness value as stored: a JSON number, or `"inf"` / `"-inf"`.
@@ -140,8 +186,14 @@ fn agree(ours: f64, rtamt: f64) -> bool {
     }
 }
 
-/// Evaluates one case; `Err` describes every disagreement (or the failure to evaluate).
+/// Evaluates one case against RTAMT's values; `Err` describes every disagreement.
 fn check(l: &Loaded) -> Result<(), String> {
+    check_against(l, &l.expected, "RTAMT")
+}
+
+/// Evaluates one case against `expected`; `Err` describes every disagreement (or the
+/// failure to evaluate).
+fn check_against(l: &Loaded, expected: &[f64], whose: &str) -> Result<(), String> {
     let c = &l.case;
     let where_ = format!(
         "case {} ({}): formula `{}` (RTAMT: `{}`), period {}",
@@ -150,19 +202,19 @@ fn check(l: &Loaded) -> Result<(), String> {
     let f = stl::parse(&c.formula).map_err(|e| format!("{where_}: our parser rejects it: {e}"))?;
     let rob = stl::robustness(&f, &trace_of(c))
         .map_err(|e| format!("{where_}: evaluation fails: {e}"))?;
-    if rob.len() != l.expected.len() {
+    if rob.len() != expected.len() {
         return Err(format!(
-            "{where_}: we return {} values, RTAMT {}",
+            "{where_}: we return {} values, {whose} {}",
             rob.len(),
-            l.expected.len()
+            expected.len()
         ));
     }
     let bad: Vec<String> = rob
         .iter()
-        .zip(&l.expected)
+        .zip(expected)
         .enumerate()
         .filter(|(_, (o, r))| !agree(**o, **r))
-        .map(|(i, (o, r))| format!("index {i}: ours {o}, RTAMT {r}"))
+        .map(|(i, (o, r))| format!("index {i}: ours {o}, {whose} {r}"))
         .collect();
     if bad.is_empty() {
         Ok(())
@@ -177,30 +229,95 @@ fn robustness_agrees_with_rtamt_at_every_index() {
     let mut failures = Vec::new();
     let mut diverged_as_documented = 0;
     for l in &cases {
-        let known = KNOWN_DIVERGENCES.iter().find(|(id, _)| *id == l.case.id);
-        match (check(l), known) {
+        match (check(l), known_divergence(&l.case.id)) {
             (Ok(()), None) => {}
             (Err(msg), None) => failures.push(msg),
-            (Err(_), Some(_)) => diverged_as_documented += 1,
-            (Ok(()), Some((id, why))) => failures.push(format!(
-                "case {id} is listed in KNOWN_DIVERGENCES ({why}) but now agrees with RTAMT: \
-                 remove the entry"
+            (Err(_), Some(why)) => {
+                diverged_as_documented += 1;
+                if let Err(msg) = matches_the_other_grouping(l) {
+                    failures.push(format!("{msg} (listed as a known divergence: {why})"));
+                }
+            }
+            (Ok(()), Some(why)) => failures.push(format!(
+                "case {} is listed as a known divergence ({why}) but now agrees with RTAMT: \
+                 remove the entry",
+                l.case.id
             )),
         }
     }
-    for (id, _) in KNOWN_DIVERGENCES {
+    for id in UNTIL_PRECEDENCE {
         assert!(
-            cases.iter().any(|l| l.case.id == *id),
-            "KNOWN_DIVERGENCES names case {id}, which no fixture holds"
+            cases.iter().any(|l| l.case.id == id),
+            "the known divergences name case {id}, which no fixture holds"
         );
     }
-    assert_eq!(diverged_as_documented, KNOWN_DIVERGENCES.len());
     assert!(
         failures.is_empty(),
         "{} of {} RTAMT cases disagree:\n{}",
         failures.len(),
         cases.len(),
         failures.join("\n")
+    );
+    assert_eq!(diverged_as_documented, UNTIL_PRECEDENCE.len());
+}
+
+/// RTAMT's robustness of the grouping RTAMT does *not* read a precedence probe as.
+fn other_grouping(l: &Loaded) -> Result<(&str, Vec<f64>), String> {
+    let c = &l.case;
+    let (Some(g), Some(r), Some(reads)) = (&c.groupings, &c.grouping_robustness, &c.rtamt_reads_as)
+    else {
+        return Err(format!(
+            "case {}: not a precedence probe with two distinct readings",
+            c.id
+        ));
+    };
+    let (text, values) = match reads.as_str() {
+        "left" => (&g.right, &r.right),
+        "right" => (&g.left, &r.left),
+        other => return Err(format!("case {}: rtamt_reads_as is {other:?}", c.id)),
+    };
+    Ok((text, values.iter().map(|v| v.to_f64(&c.id)).collect()))
+}
+
+fn matches_the_other_grouping(l: &Loaded) -> Result<(), String> {
+    let (text, values) = other_grouping(l)?;
+    check_against(l, &values, &format!("RTAMT on `{text}`"))
+}
+
+/// Precedence probes: unparenthesised text must parse to RTAMT's reading (checked as trees,
+/// against our parse of RTAMT's fully parenthesised grouping), except for the documented
+/// `until` precedence difference, where it must parse to the other grouping.
+#[test]
+fn unparenthesised_text_groups_like_rtamt() {
+    let mut probes = 0;
+    for l in load() {
+        let c = &l.case;
+        let (Some(g), Some(reads)) = (&c.groupings, &c.rtamt_reads_as) else {
+            continue;
+        };
+        probes += 1;
+        let ours = stl::parse(&c.formula).unwrap_or_else(|e| panic!("case {}: {e}", c.id));
+        let (theirs, other) = match reads.as_str() {
+            "left" => (&g.left, &g.right),
+            "right" => (&g.right, &g.left),
+            x => panic!("case {}: rtamt_reads_as is {x:?}", c.id),
+        };
+        let want = if known_divergence(&c.id).is_some() {
+            other
+        } else {
+            theirs
+        };
+        let want_tree = stl::parse(&want.replace("!==", "!="))
+            .unwrap_or_else(|e| panic!("case {} `{want}`: {e}", c.id));
+        assert_eq!(
+            ours, want_tree,
+            "case {}: we read `{}` as `{ours}`, expected `{want}` (RTAMT reads `{theirs}`)",
+            c.id, c.formula
+        );
+    }
+    assert!(
+        probes >= 30,
+        "only {probes} precedence probes with distinct readings"
     );
 }
 
@@ -212,7 +329,7 @@ fn satisfaction_matches_the_sign_of_rtamt_robustness() {
     let mut failures = Vec::new();
     let mut checked = 0usize;
     for l in load() {
-        if KNOWN_DIVERGENCES.iter().any(|(id, _)| *id == l.case.id) {
+        if known_divergence(&l.case.id).is_some() {
             continue;
         }
         let c = &l.case;
