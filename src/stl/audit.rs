@@ -367,8 +367,8 @@ fn offence(at: At<'_>, ctx: Context, out: &mut Vec<Diagnostic>) {
             let reason = if ctx == Context::Always {
                 "disjunction under `always` (a keep-out box is written `not (a and b)`)"
             } else {
-                "disjunction inside a conjunction: a goal region is a box or a \
-                 disjunction of boxes"
+                "disjunction inside a box: a box is a conjunction of atoms (a goal under \
+                 `eventually` may be a disjunction of boxes, nothing else may)"
             };
             out.push(at.diag(reason));
             descend(at.child(0), out);
@@ -757,10 +757,15 @@ mod tests {
             ("G[0,1] (x > 0 & F[0,1] y > 0)", "nested temporal"),
             (
                 "F[0,1] (x > 0 & (y > 0 | y < -1))",
-                "disjunction inside a conjunction",
+                "disjunction inside a box",
             ),
             ("F[0,1] !(x > 0 & y > 0)", "negation of a non-atom"),
             ("G[0,1] true", "constant"),
+            (
+                "G[0,1] !(x > 0 & (y > 0 | y < -1))",
+                "disjunction inside a box",
+            ),
+            ("G[0,1] !!(x > 0)", "negation of a non-atom"),
             ("!(x > 0 & y > 0)", "negation of a non-atom"),
         ];
         for (src, reason) in cases {
@@ -772,6 +777,19 @@ mod tests {
                 a.diagnostics
             );
         }
+        let bad = Formula::Always(
+            Interval::bounded(0.0, 1.0),
+            Box::new(Formula::Pred {
+                var: "x".into(),
+                op: CmpOp::Gt,
+                c: f64::INFINITY,
+            }),
+        );
+        assert!(
+            audit(&bad, None).diagnostics[0]
+                .reason
+                .contains("not finite")
+        );
         // One diagnostic per offending subformula.
         let a = run("G[0,1] (z > 0 & w > 0) & F x > 0");
         assert_eq!(a.diagnostics.len(), 3);

@@ -660,6 +660,19 @@ mod tests {
         assert_eq!(p("x !== 1"), pred("x", CmpOp::Ne, 1.0));
         assert_eq!(p("x == 1E2"), pred("x", CmpOp::Eq, 100.0));
         assert_eq!(p("x>-3"), pred("x", CmpOp::Gt, -3.0));
+        assert_eq!(p("x >= 5."), pred("x", CmpOp::Ge, 5.0));
+        assert_eq!(p("x>=+.5"), pred("x", CmpOp::Ge, 0.5));
+        assert_eq!(p("x = 2"), pred("x", CmpOp::Eq, 2.0));
+        assert_eq!(p("x_1 < 1e+2"), pred("x_1", CmpOp::Lt, 100.0));
+        assert_eq!(p(" G [ 0 , 5 ]\n\t( x>0 )"), p("G[0,5] x > 0"));
+        assert_eq!(
+            p("always[2,inf] x > 0"),
+            Formula::Always(
+                Interval { lo: 2.0, hi: None },
+                Box::new(pred("x", CmpOp::Gt, 0.0))
+            )
+        );
+        assert_eq!(p("inf > 0"), pred("inf", CmpOp::Gt, 0.0));
         for (a, b) in [
             ("always[0,5] x > 0", "G[0:5] x > 0"),
             ("eventually[1,2] x > 0", "F[1,2] x > 0"),

@@ -65,7 +65,7 @@ impl Extremum {
 fn sliding<T: Lattice>(sig: &[T], w: usize, ext: Extremum) -> Vec<T> {
     let n = sig.len();
     let w = w.clamp(1, n.max(1));
-    let mut out = Vec::with_capacity(n);
+    let mut out = vec![T::BOT; n];
     // Each index is pushed exactly once, so a flat buffer of n slots never overflows;
     // live entries are buf[head..tail], indices decreasing, values strictly improving.
     let mut buf = vec![0usize; n];
@@ -90,9 +90,8 @@ fn sliding<T: Lattice>(sig: &[T], w: usize, ext: Extremum) -> Vec<T> {
         while buf[head] > last {
             head += 1;
         }
-        out.push(sig[buf[head]]);
+        out[s] = sig[buf[head]];
     }
-    out.reverse();
     out
 }
 
