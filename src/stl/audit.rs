@@ -60,7 +60,7 @@ const REWRITE_LIMIT: usize = 64;
 /// formula) the diagnostics carry source spans. Never fails.
 pub fn audit(f: &Formula, spans: Option<&SpanTree>) -> Audit {
     let root = At { f, s: spans };
-    if depth(f) > MAX_DEPTH {
+    if f.depth() > MAX_DEPTH {
         return Audit {
             class: FragmentClass::Outside,
             diagnostics: vec![Diagnostic {
@@ -89,24 +89,6 @@ pub fn audit(f: &Formula, spans: Option<&SpanTree>) -> Audit {
         diagnostics.extend(diags);
     }
     Audit { class, diagnostics }
-}
-
-/// Tree depth, without recursion.
-fn depth(f: &Formula) -> usize {
-    let mut max = 0;
-    let mut stack = vec![(f, 1usize)];
-    while let Some((node, d)) = stack.pop() {
-        max = max.max(d);
-        if d > MAX_DEPTH {
-            break;
-        }
-        for k in 0..2 {
-            if let Some(c) = child(node, k) {
-                stack.push((c, d + 1));
-            }
-        }
-    }
-    max
 }
 
 fn child(f: &Formula, k: usize) -> Option<&Formula> {

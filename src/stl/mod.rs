@@ -8,6 +8,7 @@ pub mod audit;
 pub mod eval;
 pub mod parse;
 mod print;
+mod query;
 pub mod strategy;
 pub mod trace;
 mod window;
