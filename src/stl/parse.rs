@@ -47,6 +47,14 @@ impl std::error::Error for ParseError {}
 
 const END: &str = "end of input";
 
+impl std::str::FromStr for Formula {
+    type Err = ParseError;
+
+    fn from_str(src: &str) -> Result<Formula, ParseError> {
+        parse(src)
+    }
+}
+
 /// Parses a formula.
 pub fn parse(src: &str) -> Result<Formula, ParseError> {
     parse_with_spans(src).map(|(f, _)| f)
@@ -673,6 +681,7 @@ mod tests {
             )
         );
         assert_eq!(p("inf > 0"), pred("inf", CmpOp::Gt, 0.0));
+        assert_eq!("x >= 0.5".parse::<Formula>(), Ok(x));
         for (a, b) in [
             ("always[0,5] x > 0", "G[0:5] x > 0"),
             ("eventually[1,2] x > 0", "F[1,2] x > 0"),
