@@ -27,6 +27,10 @@ How RTAMT is driven (read from rtamt 0.4.10's source, see docs/RTAMT.md):
   therefore run the same interpreter steps minus that check (`_evaluate_without_period_check`);
   for every n >= 2 case both paths are run and must agree, which validates the workaround.
 
+`precedence.json` holds unparenthesised precedence probes (`precedence_cases`): for each,
+RTAMT's robustness of the text and of both possible groupings, and which grouping RTAMT
+reads; everywhere else every operand is parenthesised, so precedence cannot matter.
+
 Each formula is checked three ways before it is written: RTAMT parses and evaluates it, an
 independent naive evaluator of the textbook definitions (`reference`) agrees with RTAMT at
 every index (a disagreement is reported and stops the script, so a fixture never encodes an

@@ -4,6 +4,9 @@
 //! (seeded; `--check` verifies they are current). Each case holds a formula in our syntax,
 //! the same formula in RTAMT's syntax, a trace (period + columns) and RTAMT's robustness at
 //! every sample, `"inf"`/`"-inf"` standing for the infinities. No Python is needed here.
+//! The formulas are fully parenthesised, except in `precedence.json`, whose probes are
+//! unparenthesised on purpose and also carry RTAMT's robustness of both groupings.
+//! Background, RTAMT's conventions and every known divergence: `docs/RTAMT.md`.
 //!
 //! Tolerance: 1e-9 absolute on finite values. Both sides only ever compute `x - c`,
 //! `c - x`, `|x - c|`, negation, `min` and `max` on values of magnitude <= ~3, so any
