@@ -24,6 +24,7 @@ print(f"date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC}"
 print(f"nproc: {subprocess.check_output(['nproc']).decode().strip()}")
 model = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
 print(f"cpu: {model}")
+print(f"load average (1, 5, 15 min): {open('/proc/loadavg').read().split()[:3]}")
 print()
 print("| formula | ours µs/sample | RTAMT µs/sample | RTAMT / ours |")
 print("|---|---:|---:|---:|")
