@@ -47,6 +47,14 @@ impl std::error::Error for ParseError {}
 
 const END: &str = "end of input";
 
+impl std::str::FromStr for Formula {
+    type Err = ParseError;
+
+    fn from_str(src: &str) -> Result<Formula, ParseError> {
+        parse(src)
+    }
+}
+
 /// Parses a formula.
 pub fn parse(src: &str) -> Result<Formula, ParseError> {
     parse_with_spans(src).map(|(f, _)| f)
@@ -662,6 +670,20 @@ mod tests {
         assert_eq!(p("x !== 1"), pred("x", CmpOp::Ne, 1.0));
         assert_eq!(p("x == 1E2"), pred("x", CmpOp::Eq, 100.0));
         assert_eq!(p("x>-3"), pred("x", CmpOp::Gt, -3.0));
+        assert_eq!(p("x >= 5."), pred("x", CmpOp::Ge, 5.0));
+        assert_eq!(p("x>=+.5"), pred("x", CmpOp::Ge, 0.5));
+        assert_eq!(p("x = 2"), pred("x", CmpOp::Eq, 2.0));
+        assert_eq!(p("x_1 < 1e+2"), pred("x_1", CmpOp::Lt, 100.0));
+        assert_eq!(p(" G [ 0 , 5 ]\n\t( x>0 )"), p("G[0,5] x > 0"));
+        assert_eq!(
+            p("always[2,inf] x > 0"),
+            Formula::Always(
+                Interval { lo: 2.0, hi: None },
+                Box::new(pred("x", CmpOp::Gt, 0.0))
+            )
+        );
+        assert_eq!(p("inf > 0"), pred("inf", CmpOp::Gt, 0.0));
+        assert_eq!("x >= 0.5".parse::<Formula>(), Ok(x));
         for (a, b) in [
             ("always[0,5] x > 0", "G[0:5] x > 0"),
             ("eventually[1,2] x > 0", "F[1,2] x > 0"),
