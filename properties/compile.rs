@@ -273,9 +273,8 @@ proptest! {
         let spec = compile_formula(&f).expect("accepted formulas compile");
         let schedule = Schedule::new(spec, 0.5);
         let key = schedule.key_at(t, goal);
-        let body = match &schedule.spec.goals[key.goal].source {
-            s => hclbf::stl::parse(s).expect("printed formulas parse"),
-        };
+        let body = hclbf::stl::parse(&schedule.spec.goals[key.goal].source)
+            .expect("printed formulas parse");
         let Formula::Eventually(_, body) = body else {
             return Err(TestCaseError::fail("goal source is an eventually"));
         };
