@@ -27,28 +27,10 @@ const MIN_CASES: usize = 300;
 /// Absolute tolerance on finite robustness values (see the module doc).
 const TOL: f64 = 1e-9;
 
-/// Why the `UNTIL_PRECEDENCE` cases differ.
-const UNTIL_PRECEDENCE_REASON: &str = "precedence of `until`: RTAMT 0.4.10 binds `until` \
-     tighter than and/or/implies (`a and b until c` = `a and (b until c)`), our grammar \
-     (docs/STL.md) binds it loosest (`(a and b) until c`); the semantics agree, only the \
-     parse of unparenthesised text differs";
-
-/// Precedence probes (`precedence.json`) whose unparenthesised text we read differently
-/// from RTAMT, all for [`UNTIL_PRECEDENCE_REASON`].
-const UNTIL_PRECEDENCE: [&str; 12] = [
-    "prec-and-until",
-    "prec-and-until02",
-    "prec-or-until",
-    "prec-or-until02",
-    "prec-implies-until",
-    "prec-implies-until02",
-    "prec-until-and",
-    "prec-until-or",
-    "prec-until-implies",
-    "prec-until02-and",
-    "prec-until02-or",
-    "prec-until02-implies",
-];
+/// Cases where we read text differently from RTAMT on purpose. None at present: our
+/// grammar follows RTAMT's precedence (docs/STL.md), including `until` binding tighter than
+/// `and`/`or`/`implies`. An entry here must name an existing case where we really differ.
+const KNOWN_DIVERGENCES: [(&str, &str); 0] = [];
 
 /// Cases where we deliberately differ from RTAMT, with the reason. Each entry must name an
 /// existing case, and we must really differ there (otherwise the entry is stale and the
@@ -56,9 +38,10 @@ const UNTIL_PRECEDENCE: [&str; 12] = [
 /// here must moreover match RTAMT's robustness of the *other* grouping exactly, so the
 /// difference is proven to be the parse alone. Keep in sync with `docs/RTAMT.md`.
 fn known_divergence(id: &str) -> Option<&'static str> {
-    UNTIL_PRECEDENCE
-        .contains(&id)
-        .then_some(UNTIL_PRECEDENCE_REASON)
+    KNOWN_DIVERGENCES
+        .iter()
+        .find(|(case, _)| *case == id)
+        .map(|(_, why)| *why)
 }
 
 #[derive(Deserialize)]
@@ -248,7 +231,7 @@ fn robustness_agrees_with_rtamt_at_every_index() {
             )),
         }
     }
-    for id in UNTIL_PRECEDENCE {
+    for (id, _) in KNOWN_DIVERGENCES {
         assert!(
             cases.iter().any(|l| l.case.id == id),
             "the known divergences name case {id}, which no fixture holds"
@@ -261,7 +244,7 @@ fn robustness_agrees_with_rtamt_at_every_index() {
         cases.len(),
         failures.join("\n")
     );
-    assert_eq!(diverged_as_documented, UNTIL_PRECEDENCE.len());
+    assert_eq!(diverged_as_documented, KNOWN_DIVERGENCES.len());
 }
 
 /// RTAMT's robustness of the grouping RTAMT does *not* read a precedence probe as.

@@ -68,7 +68,7 @@ pub fn parse_with_spans(src: &str) -> Result<(Formula, SpanTree), ParseError> {
         pos: 0,
         nesting: 0,
     };
-    let node = p.until_level()?;
+    let node = p.implies_level()?;
     let t = p.peek();
     if t.kind != Tok::Eof {
         let what = match t.kind {
@@ -366,13 +366,15 @@ impl Parser<'_> {
         self.make(f, span, vec![(l.spans, l.depth), (r.spans, r.depth)], op)
     }
 
+    // Precedence, loosest first, as in RTAMT 0.4.10 (checked by the precedence probes of
+    // tests/rtamt.rs): implies < or < and < until < prefix operators.
     fn until_level(&mut self) -> Result<Node, ParseError> {
-        let mut l = self.implies_level()?;
+        let mut l = self.unary()?;
         while self.peek().kind == Tok::Until {
             let op = self.pos;
             self.bump();
             let iv = self.interval()?;
-            let r = self.implies_level()?;
+            let r = self.unary()?;
             l = self.binary(l, r, op, |a, b| Formula::Until(iv, a, b))?;
         }
         Ok(l)
@@ -401,11 +403,11 @@ impl Parser<'_> {
     }
 
     fn and_level(&mut self) -> Result<Node, ParseError> {
-        let mut l = self.unary()?;
+        let mut l = self.until_level()?;
         while self.peek().kind == Tok::And {
             let op = self.pos;
             self.bump();
-            let r = self.unary()?;
+            let r = self.until_level()?;
             l = self.binary(l, r, op, Formula::And)?;
         }
         Ok(l)
@@ -483,7 +485,7 @@ impl Parser<'_> {
             Tok::LParen => {
                 self.enter()?;
                 self.bump();
-                let mut inner = self.until_level()?;
+                let mut inner = self.implies_level()?;
                 if self.peek().kind != Tok::RParen {
                     return Err(self.error_at(
                         self.pos,
@@ -706,7 +708,7 @@ mod tests {
 
     #[test]
     fn precedence() {
-        // Prefix operators (not, always, eventually) > and > or > implies > until.
+        // Prefix operators (not, always, eventually) > until > and > or > implies.
         assert_eq!(
             p("a > 0 or b > 0 and c > 0"),
             p("a > 0 or (b > 0 and c > 0)")
@@ -734,8 +736,9 @@ mod tests {
         assert_eq!(p("a > 0 U b > 0 U c > 0"), p("(a > 0 U b > 0) U c > 0"));
         assert_eq!(
             p("a > 0 and b > 0 U c > 0 or d > 0"),
-            p("(a > 0 and b > 0) U (c > 0 or d > 0)")
+            p("(a > 0 and (b > 0 U c > 0)) or d > 0")
         );
+        assert_eq!(p("a > 0 U b > 0 -> c > 0"), p("(a > 0 U b > 0) -> c > 0"));
         assert_eq!(p("not G x > 0"), Formula::Not(Box::new(p("G x > 0"))));
     }
 
