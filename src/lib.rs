@@ -4,6 +4,7 @@
 //!
 //! See `docs/ARCHITECTURE.md` for the pipeline and the code map.
 
+pub mod filter;
 pub mod stl;
 
 pub use stl::{CmpOp, Formula, Interval, Span, SpanTree};

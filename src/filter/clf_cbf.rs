@@ -1,0 +1,235 @@
+//! The `clf-cbf` filter: a QP solved with clarabel,
+//!
+//! ```text
+//! minimise ‖ũ − u‖² + ρ s²   over (ũ, s)
+//! s.t.     ∇Vᵀũ ≤ α (c − V)          (hard barrier)
+//!          ∇Vᵀũ ≤ −kα V + s,  s ≥ 0  (soft Lyapunov decrease)
+//!          |ũ_i| ≤ u_max             (velocity bound)
+//! ```
+//! then the sampled-data step. The clarabel problem is built once; each step overwrites
+//! `q`, the values of `A` (same sparsity) and `b`.
+
+use std::iter::zip;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+use super::{
+    BarrierField, Fallback, FilterError, FilterOutput, FilterSettings, FilterStats, FilterStatus,
+    Infeasibility, SafetyFilter, check_level, finite2, hold, sampled_step, sanitize,
+};
+
+/// Relative tolerance to which the QP solution must satisfy the (row-normalised) hard
+/// barrier: clarabel's feasibility tolerance is 1e-8; 1e-7 leaves room for the clamp
+/// to the box. The sampled-data step, not this tolerance, carries the safety guarantee.
+pub const QP_BARRIER_TOL: f64 = 1e-7;
+
+/// The `clf-cbf` filter (owns its clarabel solver, hence `&mut self` to filter).
+pub struct ClfCbfFilter {
+    settings: FilterSettings,
+    stats: FilterStats,
+    solver: DefaultSolver<f64>,
+}
+
+impl std::fmt::Debug for ClfCbfFilter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ClfCbfFilter")
+            .field("settings", &self.settings)
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Nonzeros of `A` in CSC order: col 0 rows (0,1,3,4), col 1 rows (0,1,5,6), col 2 rows (1,2).
+fn a_values(an: [f64; 2], inv_scale: f64) -> [f64; 10] {
+    [
+        an[0], an[0], 1.0, -1.0, an[1], an[1], 1.0, -1.0, -inv_scale, -1.0,
+    ]
+}
+
+impl ClfCbfFilter {
+    /// A `clf-cbf` filter for fields like `field`: fails unless `level ≤ c* − margin`.
+    pub fn new<F: BarrierField + ?Sized>(
+        settings: FilterSettings,
+        field: &F,
+    ) -> Result<Self, FilterError> {
+        check_level(&settings, field)?;
+        let p = CscMatrix::new(
+            3,
+            3,
+            vec![0, 1, 2, 3],
+            vec![0, 1, 2],
+            vec![1.0, 1.0, settings.rho()],
+        );
+        // Representative values; every entry is overwritten before each solve. Structural
+        // zeros are kept (dropzeros off) so that a zero gradient component fits the pattern.
+        let a = CscMatrix::new(
+            7,
+            3,
+            vec![0, 4, 8, 10],
+            vec![0, 1, 3, 4, 0, 1, 5, 6, 1, 2],
+            a_values([1.0, 1.0], 1.0).to_vec(),
+        );
+        let m = settings.u_max();
+        let b = [1.0, 1.0, 0.0, m, m, m, m];
+        let cones = [SupportedConeT::NonnegativeConeT(7)];
+        // Data updates need presolve and zero-dropping off; equilibration is off because
+        // the rows are normalised by hand each step (an equilibration computed once at
+        // setup would be wrong for later gradients).
+        let qp_settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .equilibrate_enable(false)
+            .max_iter(100)
+            .build()
+            .map_err(|e| FilterError::SolverSetup(e.to_string()))?;
+        let solver = DefaultSolver::new(&p, &[0.0, 0.0, 0.0], &a, &b, &cones, qp_settings)
+            .map_err(|e| FilterError::SolverSetup(e.to_string()))?;
+        Ok(ClfCbfFilter {
+            settings,
+            stats: FilterStats::default(),
+            solver,
+        })
+    }
+
+    /// Solve the QP for gradient `a`, value `v`, nominal `u`. Returns the velocity part and
+    /// the decision, or the infeasibility (with the fallback command).
+    fn solve(&mut self, a: [f64; 2], v: f64, u: [f64; 2]) -> ([f64; 2], FilterStatus) {
+        let s = self.settings;
+        let m = s.u_max();
+        let b_bar = s.alpha() * (s.level() - v);
+        let b_lyap = -s.k_alpha() * v;
+        let dot = a[0] * u[0] + a[1] * u[1];
+        let in_box = u[0].abs() <= m && u[1].abs() <= m;
+        if in_box && dot <= b_bar && dot <= b_lyap {
+            // s = 0 and ũ = u is feasible with zero cost: the optimum, returned bit-exact.
+            return (u, FilterStatus::Accepted);
+        }
+        let descent = [-m * sign(a[0]), -m * sign(a[1])];
+        // min over the box of ∇Vᵀũ is −u_max ‖∇V‖₁.
+        if -m * (a[0].abs() + a[1].abs()) > b_bar {
+            return (
+                descent,
+                FilterStatus::Infeasible {
+                    reason: Infeasibility::BarrierBoundIncompatible,
+                    fallback: Fallback::BoxDescent,
+                },
+            );
+        }
+        let sc = a[0].abs().max(a[1].abs());
+        let (an, inv) = if sc > 0.0 {
+            ([a[0] / sc, a[1] / sc], 1.0 / sc)
+        } else {
+            (a, 1.0)
+        };
+        let q = [-u[0], -u[1], 0.0];
+        let av = a_values(an, inv);
+        let b = [b_bar * inv, b_lyap * inv, 0.0, m, m, m, m];
+        // Index/value zips: clarabel's allocation-free update form.
+        const IDX: [usize; 10] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9];
+        let updated = self
+            .solver
+            .update_q(&zip(IDX[..3].iter(), q.iter()))
+            .and_then(|_| self.solver.update_A(&zip(IDX.iter(), av.iter())))
+            .and_then(|_| self.solver.update_b(&zip(IDX[..7].iter(), b.iter())));
+        let failed = FilterStatus::Infeasible {
+            reason: Infeasibility::SolverFailed,
+            fallback: Fallback::BoxDescent,
+        };
+        if updated.is_err() {
+            return (descent, failed);
+        }
+        self.solver.solve();
+        let sol = &self.solver.solution;
+        if !matches!(
+            sol.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
+            return (descent, failed);
+        }
+        // Clamp: clarabel's iterate may exceed the box by its feasibility tolerance.
+        let x = [sol.x[0].clamp(-m, m), sol.x[1].clamp(-m, m)];
+        let viol = an[0] * x[0] + an[1] * x[1] - b_bar * inv;
+        if !(finite2(x) && viol <= QP_BARRIER_TOL * (1.0 + (b_bar * inv).abs() + m)) {
+            return (descent, failed);
+        }
+        (x, FilterStatus::Projected)
+    }
+
+    fn step<F: BarrierField + ?Sized>(
+        &mut self,
+        field: &F,
+        p: [f64; 2],
+        u: [f64; 2],
+    ) -> FilterOutput {
+        let s = self.settings;
+        let (un, nonfinite) = sanitize(u);
+        if !finite2(p) {
+            return hold(p, u, Infeasibility::NonFinitePosition, nonfinite);
+        }
+        if check_level(&s, field).is_err() {
+            return hold(p, u, Infeasibility::LevelNotCertified, nonfinite);
+        }
+        let v = field.value(p);
+        let a = field.gradient(p);
+        if !(v.is_finite() && finite2(a)) {
+            return hold(p, u, Infeasibility::NonFiniteField, nonfinite);
+        }
+        let (cont, status) = self.solve(a, v, un);
+        let st = sampled_step(
+            field,
+            p,
+            cont,
+            s.dt(),
+            s.level(),
+            s.margin(),
+            s.max_halvings(),
+        );
+        let status = if st.accepted {
+            status
+        } else {
+            FilterStatus::Infeasible {
+                reason: Infeasibility::StepRejected,
+                fallback: Fallback::ZeroVelocity,
+            }
+        };
+        FilterOutput {
+            command: st.command,
+            next: st.next,
+            intervened: nonfinite || st.command != u,
+            status,
+            nominal_was_nonfinite: nonfinite,
+            halvings: if st.accepted { st.halvings } else { 0 },
+        }
+    }
+}
+
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+impl<F: BarrierField + ?Sized> SafetyFilter<F> for ClfCbfFilter {
+    fn name(&self) -> &'static str {
+        "clf-cbf"
+    }
+    fn settings(&self) -> &FilterSettings {
+        &self.settings
+    }
+    fn filter(&mut self, field: &F, p: [f64; 2], u: [f64; 2], _t: f64) -> FilterOutput {
+        let out = self.step(field, p, u);
+        self.stats.record(&out);
+        out
+    }
+    fn stats(&self) -> FilterStats {
+        self.stats
+    }
+}

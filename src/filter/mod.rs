@@ -1,0 +1,195 @@
+//! Safety filters: given a position `p`, a nominal velocity `u` (from a policy through the
+//! admittance map) and the time, return the command actually applied.
+//!
+//! Three filters implement [`SafetyFilter`]:
+//! - [`PaperFilter`] (`paper`): the paper's rule, `∇Vᵀu ≤ −kα V`, closed-form projection,
+//!   no velocity bound, no sampled-data check (kept as published, so the harness can show
+//!   where it fails);
+//! - [`BarrierFilter`] (`barrier`): `∇Vᵀu ≤ α (c − V)` for a level `c` below the certified
+//!   level `c*`, closed-form projection, then the sampled-data step;
+//! - [`ClfCbfFilter`] (`clf-cbf`): a QP (clarabel) with the hard barrier, a soft Lyapunov
+//!   decrease and a velocity bound, then the sampled-data step.
+//!
+//! No filter returns a non-finite command. A non-finite nominal command is replaced by the
+//! zero command *before* filtering (so the fallback is itself filtered: for `paper` the
+//! projected zero command is the field's descent direction scaled to satisfy the
+//! condition exactly), flagged in [`FilterOutput::nominal_was_nonfinite`] and counted.
+//! See `docs/FILTERS.md` for the sampled-data theorem.
+//!
+//! Invariant: no I/O in this module.
+
+pub mod analytic;
+mod barrier;
+mod clf_cbf;
+mod error;
+mod field;
+mod halfspace;
+mod paper;
+mod sampled;
+pub mod segment;
+mod settings;
+
+pub use barrier::BarrierFilter;
+pub use clf_cbf::ClfCbfFilter;
+pub use error::FilterError;
+pub use field::BarrierField;
+pub use halfspace::{HalfspaceProjection, project_halfspace};
+pub use paper::PaperFilter;
+pub use sampled::{SampledStep, sampled_step, successor};
+pub use settings::{FilterSettings, FilterSettingsBuilder, defaults};
+
+/// A safety filter, generic over the field it reads (so it can be boxed as
+/// `Box<dyn SafetyFilter<Field>>`).
+pub trait SafetyFilter<F: BarrierField + ?Sized> {
+    /// Short name: `paper`, `barrier`, `clf-cbf`.
+    fn name(&self) -> &'static str;
+    /// The settings the filter was built with.
+    fn settings(&self) -> &FilterSettings;
+    /// Filter the nominal velocity `u` at position `p` and time `t` (the current filters
+    /// are time-invariant; `t` is part of the interface for time-varying ones).
+    fn filter(&mut self, field: &F, p: [f64; 2], u: [f64; 2], t: f64) -> FilterOutput;
+    /// Counters since construction.
+    fn stats(&self) -> FilterStats;
+}
+
+/// What a filter returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterOutput {
+    /// The velocity to apply. Always finite.
+    pub command: [f64; 2],
+    /// The successor `p + command · Δt`, computed exactly as the filter checked it (use
+    /// this point, not a recomputation, to keep the sampled-data guarantee bit-for-bit).
+    /// Equal to `p` when `p` is not finite.
+    pub next: [f64; 2],
+    /// Whether `command` differs from the nominal `u`.
+    pub intervened: bool,
+    /// The filter's decision.
+    pub status: FilterStatus,
+    /// The nominal had a NaN or infinite component and was replaced by zero before
+    /// filtering.
+    pub nominal_was_nonfinite: bool,
+    /// How many times the sampled-data step halved the command (0 for `paper`).
+    pub halvings: u32,
+}
+
+/// The filter's decision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FilterStatus {
+    /// The (finite) nominal satisfied the filter's constraints and was kept.
+    Accepted,
+    /// The nominal was replaced by the solution of the filter's projection / QP.
+    Projected,
+    /// No command satisfies the constraints (or they could not be evaluated);
+    /// `fallback` says what was applied instead.
+    Infeasible {
+        /// Why.
+        reason: Infeasibility,
+        /// What was applied instead.
+        fallback: Fallback,
+    },
+}
+
+/// Why a filter could not produce a command satisfying its constraints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Infeasibility {
+    /// The position has a NaN or infinite coordinate.
+    NonFinitePosition,
+    /// The field returned a NaN or infinite value or gradient at `p`.
+    NonFiniteField,
+    /// `∇V(p) = 0` and the constraint's right-hand side is negative: the half-space is
+    /// empty (or the projection overflowed).
+    EmptyHalfspace,
+    /// The field's certified level `c*` is not above the filter's level `c` plus margin.
+    LevelNotCertified,
+    /// `clf-cbf`: the hard barrier and the velocity bound have no common point.
+    BarrierBoundIncompatible,
+    /// `clf-cbf`: clarabel did not return a solution satisfying the hard constraints.
+    SolverFailed,
+    /// Sampled-data step: no halving of the command gave a safe step.
+    StepRejected,
+}
+
+/// What a filter applied when its constraints were infeasible.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fallback {
+    /// Zero velocity: the position is held.
+    ZeroVelocity,
+    /// `−u_max · sign(∇V)`: the point of the velocity box that decreases `V` fastest
+    /// (then checked by the sampled-data step like any command).
+    BoxDescent,
+}
+
+/// Counters of a filter since construction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FilterStats {
+    /// Calls to `filter`.
+    pub steps: u64,
+    /// Steps with status `Accepted`.
+    pub accepted: u64,
+    /// Steps with status `Projected`.
+    pub projected: u64,
+    /// Steps with status `Infeasible`.
+    pub infeasible: u64,
+    /// Steps whose nominal was non-finite.
+    pub nonfinite_nominal: u64,
+    /// Steps where the sampled-data check halved the command at least once.
+    pub shrunk: u64,
+}
+
+impl FilterStats {
+    fn record(&mut self, out: &FilterOutput) {
+        self.steps += 1;
+        match out.status {
+            FilterStatus::Accepted => self.accepted += 1,
+            FilterStatus::Projected => self.projected += 1,
+            FilterStatus::Infeasible { .. } => self.infeasible += 1,
+        }
+        self.nonfinite_nominal += u64::from(out.nominal_was_nonfinite);
+        self.shrunk += u64::from(out.halvings > 0);
+    }
+}
+
+fn finite2(x: [f64; 2]) -> bool {
+    x[0].is_finite() && x[1].is_finite()
+}
+
+/// Replace a non-finite nominal by zero; the flag says whether it happened.
+fn sanitize(u: [f64; 2]) -> ([f64; 2], bool) {
+    if finite2(u) {
+        (u, false)
+    } else {
+        ([0.0, 0.0], true)
+    }
+}
+
+/// Check the configured level against the field's certified level.
+fn check_level<F: BarrierField + ?Sized>(s: &FilterSettings, field: &F) -> Result<(), FilterError> {
+    let c_star = field.certified_level();
+    if !c_star.is_finite() {
+        return Err(FilterError::FieldLevelNotFinite(c_star));
+    }
+    if s.level() <= c_star - s.margin() {
+        Ok(())
+    } else {
+        Err(FilterError::LevelNotCertified {
+            level: s.level(),
+            c_star,
+            margin: s.margin(),
+        })
+    }
+}
+
+/// The output for a step where nothing can be evaluated: hold the position.
+fn hold(p: [f64; 2], u: [f64; 2], reason: Infeasibility, nonfinite: bool) -> FilterOutput {
+    FilterOutput {
+        command: [0.0, 0.0],
+        next: p,
+        intervened: u != [0.0, 0.0],
+        status: FilterStatus::Infeasible {
+            reason,
+            fallback: Fallback::ZeroVelocity,
+        },
+        nominal_was_nonfinite: nonfinite,
+        halvings: 0,
+    }
+}

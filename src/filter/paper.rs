@@ -1,0 +1,73 @@
+//! The paper's filter (Fawn & Scheutz, FMAS 2025): keep `u` if `∇V(p)ᵀu ≤ −kα V(p)`, else
+//! project onto that half-space in closed form. No velocity bound, no sampled-data check.
+
+use super::{
+    BarrierField, FilterOutput, FilterSettings, FilterStats, FilterStatus, HalfspaceProjection,
+    Infeasibility, SafetyFilter, finite2, hold, project_halfspace, sanitize, successor,
+};
+
+/// The `paper` filter. `∇V = 0` with `V > 0` makes the half-space empty: the filter then
+/// reports `Infeasible { EmptyHalfspace, ZeroVelocity }` and holds the position.
+#[derive(Debug, Clone)]
+pub struct PaperFilter {
+    settings: FilterSettings,
+    stats: FilterStats,
+}
+
+impl PaperFilter {
+    /// A `paper` filter (uses `k_alpha` and `dt` from the settings).
+    pub fn new(settings: FilterSettings) -> Self {
+        PaperFilter {
+            settings,
+            stats: FilterStats::default(),
+        }
+    }
+
+    fn step<F: BarrierField + ?Sized>(&self, field: &F, p: [f64; 2], u: [f64; 2]) -> FilterOutput {
+        let (un, nonfinite) = sanitize(u);
+        if !finite2(p) {
+            return hold(p, u, Infeasibility::NonFinitePosition, nonfinite);
+        }
+        let v = field.value(p);
+        let a = field.gradient(p);
+        if !(v.is_finite() && finite2(a)) {
+            return hold(p, u, Infeasibility::NonFiniteField, nonfinite);
+        }
+        let (command, status) = match project_halfspace(un, a, -self.settings.k_alpha() * v) {
+            HalfspaceProjection::Inside(x) => (x, FilterStatus::Accepted),
+            HalfspaceProjection::Projected(x) => (x, FilterStatus::Projected),
+            HalfspaceProjection::Empty => {
+                return hold(p, u, Infeasibility::EmptyHalfspace, nonfinite);
+            }
+        };
+        let next = successor(p, command, self.settings.dt());
+        if !finite2(next) {
+            return hold(p, u, Infeasibility::EmptyHalfspace, nonfinite);
+        }
+        FilterOutput {
+            command,
+            next,
+            intervened: nonfinite || command != u,
+            status,
+            nominal_was_nonfinite: nonfinite,
+            halvings: 0,
+        }
+    }
+}
+
+impl<F: BarrierField + ?Sized> SafetyFilter<F> for PaperFilter {
+    fn name(&self) -> &'static str {
+        "paper"
+    }
+    fn settings(&self) -> &FilterSettings {
+        &self.settings
+    }
+    fn filter(&mut self, field: &F, p: [f64; 2], u: [f64; 2], _t: f64) -> FilterOutput {
+        let out = self.step(field, p, u);
+        self.stats.record(&out);
+        out
+    }
+    fn stats(&self) -> FilterStats {
+        self.stats
+    }
+}

@@ -1,0 +1,72 @@
+//! The sampled-data step: shrink a command until the straight motion over one control
+//! period provably stays in the certified sublevel set and meets no unsafe region.
+
+use super::{BarrierField, finite2};
+
+/// `p + u Δt`, the one successor formula used everywhere (so the point the filter
+/// checked is bit-for-bit the point the loop moves to).
+#[inline]
+pub fn successor(p: [f64; 2], u: [f64; 2], dt: f64) -> [f64; 2] {
+    [p[0] + u[0] * dt, p[1] + u[1] * dt]
+}
+
+/// Result of [`sampled_step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampledStep {
+    /// The (possibly halved) command; zero when `accepted` is false.
+    pub command: [f64; 2],
+    /// `successor(p, command, dt)`.
+    pub next: [f64; 2],
+    /// How many halvings were applied before the step passed.
+    pub halvings: u32,
+    /// Whether a halving passed the check (otherwise the command is zero).
+    pub accepted: bool,
+}
+
+/// Find the largest `u · 2^-k`, `k = 0..=max_halvings`, whose step from `p` passes:
+/// `field.segment_max(p, next) ≤ ceiling` and `!field.segment_meets_unsafe(p, next)`, with
+/// `ceiling = level` when `V(p) ≤ level` (invariance of the certified set) and
+/// `ceiling = c* − margin` otherwise (recovery from outside the set: still no unsafe
+/// square is touched). If none passes, the command is zero and the position is held.
+///
+/// Halving a command keeps the continuous barrier condition `∇Vᵀu ≤ α(c − V)` whenever its
+/// right-hand side is non-negative, i.e. inside the certified set; and `2^-k` scaling
+/// is exact in floating point.
+pub fn sampled_step<F: BarrierField + ?Sized>(
+    field: &F,
+    p: [f64; 2],
+    u: [f64; 2],
+    dt: f64,
+    level: f64,
+    margin: f64,
+    max_halvings: u32,
+) -> SampledStep {
+    let v = field.value(p);
+    let ceiling = if v <= level {
+        level
+    } else {
+        field.certified_level() - margin
+    };
+    let mut cmd = u;
+    for k in 0..=max_halvings {
+        let next = successor(p, cmd, dt);
+        if finite2(next)
+            && field.segment_max(p, next) <= ceiling
+            && !field.segment_meets_unsafe(p, next)
+        {
+            return SampledStep {
+                command: cmd,
+                next,
+                halvings: k,
+                accepted: true,
+            };
+        }
+        cmd = [cmd[0] * 0.5, cmd[1] * 0.5];
+    }
+    SampledStep {
+        command: [0.0, 0.0],
+        next: p,
+        halvings: max_halvings,
+        accepted: false,
+    }
+}

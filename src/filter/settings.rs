@@ -1,0 +1,220 @@
+//! Filter settings: validated defaults in one place, built with [`FilterSettingsBuilder`].
+
+use super::FilterError;
+
+/// Validated settings shared by all filters. Build with [`FilterSettings::builder`];
+/// every value in a `FilterSettings` has passed validation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterSettings {
+    k_alpha: f64,
+    alpha: f64,
+    dt: f64,
+    u_max: f64,
+    level: f64,
+    rho: f64,
+    max_halvings: u32,
+    margin: f64,
+}
+
+/// Defaults. One place, so documentation, builder and tests agree.
+pub mod defaults {
+    /// Gain of the paper's decrease condition `∇Vᵀu ≤ −kα V`.
+    pub const K_ALPHA: f64 = 1.0;
+    /// Gain of the barrier condition `∇Vᵀu ≤ α (c − V)`.
+    pub const ALPHA: f64 = 1.0;
+    /// Control period in seconds (`p ← p + u Δt`).
+    pub const DT: f64 = 0.01;
+    /// Per-component velocity bound of the `clf-cbf` filter (world units per second).
+    pub const U_MAX: f64 = 1.0;
+    /// Barrier level `c` (must be below the field's certified level `c*`).
+    pub const LEVEL: f64 = 0.9;
+    /// Weight of the Lyapunov slack in the `clf-cbf` objective.
+    pub const RHO: f64 = 100.0;
+    /// Maximum number of halvings of the command in the sampled-data step before the
+    /// filter falls back to zero velocity. 2^-60 is far below any useful step.
+    pub const MAX_HALVINGS: u32 = 60;
+    /// Rounding margin on V (V is in [0, 1]): `c` must satisfy `c ≤ c* − margin`, and unsafe
+    /// squares are inflated by this much (relative to the cell size) in segment tests.
+    pub const MARGIN: f64 = 1e-9;
+}
+
+impl Default for FilterSettings {
+    fn default() -> Self {
+        FilterSettings {
+            k_alpha: defaults::K_ALPHA,
+            alpha: defaults::ALPHA,
+            dt: defaults::DT,
+            u_max: defaults::U_MAX,
+            level: defaults::LEVEL,
+            rho: defaults::RHO,
+            max_halvings: defaults::MAX_HALVINGS,
+            margin: defaults::MARGIN,
+        }
+    }
+}
+
+impl FilterSettings {
+    /// A builder starting from the defaults in [`defaults`].
+    pub fn builder() -> FilterSettingsBuilder {
+        FilterSettingsBuilder {
+            s: FilterSettings::default(),
+        }
+    }
+    /// `kα > 0`.
+    pub fn k_alpha(&self) -> f64 {
+        self.k_alpha
+    }
+    /// `α > 0`.
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+    /// `Δt > 0`.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// `u_max > 0`.
+    pub fn u_max(&self) -> f64 {
+        self.u_max
+    }
+    /// Barrier level `c`.
+    pub fn level(&self) -> f64 {
+        self.level
+    }
+    /// Slack weight `ρ > 0`.
+    pub fn rho(&self) -> f64 {
+        self.rho
+    }
+    /// Maximum halvings in the sampled-data step.
+    pub fn max_halvings(&self) -> u32 {
+        self.max_halvings
+    }
+    /// Rounding margin.
+    pub fn margin(&self) -> f64 {
+        self.margin
+    }
+}
+
+/// Builder of [`FilterSettings`]; [`FilterSettingsBuilder::build`] validates.
+#[derive(Debug, Clone, Copy)]
+pub struct FilterSettingsBuilder {
+    s: FilterSettings,
+}
+
+impl FilterSettingsBuilder {
+    /// Gain `kα` of the decrease condition (finite, > 0).
+    pub fn k_alpha(mut self, v: f64) -> Self {
+        self.s.k_alpha = v;
+        self
+    }
+    /// Gain `α` of the barrier condition (finite, > 0).
+    pub fn alpha(mut self, v: f64) -> Self {
+        self.s.alpha = v;
+        self
+    }
+    /// Control period `Δt` (finite, > 0).
+    pub fn dt(mut self, v: f64) -> Self {
+        self.s.dt = v;
+        self
+    }
+    /// Velocity bound `u_max` (finite, > 0).
+    pub fn u_max(mut self, v: f64) -> Self {
+        self.s.u_max = v;
+        self
+    }
+    /// Barrier level `c` (finite; checked against the field's `c*` when a filter is built).
+    pub fn level(mut self, v: f64) -> Self {
+        self.s.level = v;
+        self
+    }
+    /// Slack weight `ρ` (finite, > 0).
+    pub fn rho(mut self, v: f64) -> Self {
+        self.s.rho = v;
+        self
+    }
+    /// Maximum number of halvings in the sampled-data step (1..=1000).
+    pub fn max_halvings(mut self, v: u32) -> Self {
+        self.s.max_halvings = v;
+        self
+    }
+    /// Rounding margin (finite, in [1e-15, 1e-3]).
+    pub fn margin(mut self, v: f64) -> Self {
+        self.s.margin = v;
+        self
+    }
+
+    /// Validate and return the settings.
+    pub fn build(self) -> Result<FilterSettings, FilterError> {
+        let s = self.s;
+        positive("k_alpha", s.k_alpha)?;
+        positive("alpha", s.alpha)?;
+        positive("dt", s.dt)?;
+        positive("u_max", s.u_max)?;
+        positive("rho", s.rho)?;
+        if !s.level.is_finite() {
+            return Err(FilterError::InvalidSetting {
+                name: "level",
+                value: s.level,
+                requirement: "a finite number below the field's certified level c*",
+            });
+        }
+        if !(1..=1000).contains(&s.max_halvings) {
+            return Err(FilterError::InvalidSetting {
+                name: "max_halvings",
+                value: f64::from(s.max_halvings),
+                requirement: "an integer in 1..=1000",
+            });
+        }
+        if !(s.margin.is_finite() && (1e-15..=1e-3).contains(&s.margin)) {
+            return Err(FilterError::InvalidSetting {
+                name: "margin",
+                value: s.margin,
+                requirement: "a finite number in [1e-15, 1e-3]",
+            });
+        }
+        Ok(s)
+    }
+}
+
+fn positive(name: &'static str, value: f64) -> Result<(), FilterError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(FilterError::InvalidSetting {
+            name,
+            value,
+            requirement: "a finite number > 0",
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        assert_eq!(
+            FilterSettings::builder().build(),
+            Ok(FilterSettings::default())
+        );
+    }
+
+    #[test]
+    fn rejects_bad_values_naming_the_setting() {
+        for (b, name) in [
+            (FilterSettings::builder().k_alpha(0.0), "k_alpha"),
+            (FilterSettings::builder().alpha(f64::NAN), "alpha"),
+            (FilterSettings::builder().dt(-1.0), "dt"),
+            (FilterSettings::builder().u_max(f64::INFINITY), "u_max"),
+            (FilterSettings::builder().rho(0.0), "rho"),
+            (FilterSettings::builder().level(f64::NAN), "level"),
+            (FilterSettings::builder().max_halvings(0), "max_halvings"),
+            (FilterSettings::builder().margin(0.0), "margin"),
+        ] {
+            match b.build() {
+                Err(FilterError::InvalidSetting { name: n, .. }) => assert_eq!(n, name),
+                other => panic!("{name}: expected InvalidSetting, got {other:?}"),
+            }
+        }
+    }
+}
