@@ -15,27 +15,31 @@ pub enum HalfspaceProjection {
 /// Project `u` onto `{x : aᵀx ≤ b}`.
 ///
 /// `a = 0`: the set is all of R² when `b ≥ 0` (so `u` is `Inside`) and empty when `b < 0`.
-/// The computation is done on `a` and `b` divided by `max(|a₀|, |a₁|)`, which avoids
+/// The computation is done on `a` and `b` divided by the power of two at or below
+/// `max(|a₀|, |a₁|)`, which avoids
 /// overflow and underflow of `‖a‖²` for extreme gradients without changing the set.
 pub fn project_halfspace(u: [f64; 2], a: [f64; 2], b: f64) -> HalfspaceProjection {
     if !(u[0].is_finite() && u[1].is_finite() && a[0].is_finite() && a[1].is_finite()) || b.is_nan()
     {
         return HalfspaceProjection::Empty;
     }
-    let s = a[0].abs().max(a[1].abs());
-    if s == 0.0 {
+    let m = a[0].abs().max(a[1].abs());
+    if m == 0.0 {
         return if b >= 0.0 {
             HalfspaceProjection::Inside(u)
         } else {
             HalfspaceProjection::Empty
         };
     }
+    // A power of two: the scaling is exact, so the Inside decision is the unscaled
+    // `aᵀu ≤ b` whenever that one does not overflow.
+    let s = pow2_below(m);
     let (a, b) = ([a[0] / s, a[1] / s], b / s);
     let viol = a[0] * u[0] + a[1] * u[1] - b;
     if viol <= 0.0 {
         return HalfspaceProjection::Inside(u);
     }
-    // ‖a‖² ∈ [1, 2] after scaling.
+    // ‖a‖² ∈ [1, 8) after scaling.
     let k = viol / (a[0] * a[0] + a[1] * a[1]);
     let out = [u[0] - k * a[0], u[1] - k * a[1]];
     if out[0].is_finite() && out[1].is_finite() {
@@ -45,9 +49,31 @@ pub fn project_halfspace(u: [f64; 2], a: [f64; 2], b: f64) -> HalfspaceProjectio
     }
 }
 
+/// The largest power of two `≤ m`, for finite `m > 0` (subnormals included).
+fn pow2_below(m: f64) -> f64 {
+    let bits = m.to_bits();
+    let exp = (bits >> 52) & 0x7ff;
+    if exp == 0 {
+        // Subnormal: keep the highest set mantissa bit.
+        let mant = bits & ((1u64 << 52) - 1);
+        f64::from_bits(1u64 << (63 - mant.leading_zeros()))
+    } else {
+        f64::from_bits(exp << 52)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pow2_below_is_a_power_of_two_at_most_m() {
+        for m in [1.0, 1.5, 3.0, 1e-300, 5e-324, 1e-310, 1e300, f64::MAX] {
+            let s = pow2_below(m);
+            assert!(s <= m && 2.0 * s > m, "{m}: {s}");
+            assert!(s.to_bits() & ((1u64 << 52) - 1) == 0 || s < f64::MIN_POSITIVE);
+        }
+    }
 
     #[test]
     fn zero_normal_cases() {
@@ -70,7 +96,7 @@ mod tests {
         );
         // Huge gradient: no overflow.
         match project_halfspace([1.0, 0.0], [1e300, 0.0], 0.0) {
-            HalfspaceProjection::Projected(x) => assert_eq!(x, [0.0, 0.0]),
+            HalfspaceProjection::Projected(x) => assert!(x[0].abs() < 1e-15 && x[1] == 0.0),
             o => panic!("{o:?}"),
         }
     }

@@ -30,7 +30,7 @@ pub mod segment;
 mod settings;
 
 pub use barrier::BarrierFilter;
-pub use clf_cbf::ClfCbfFilter;
+pub use clf_cbf::{ClfCbfFilter, QP_BARRIER_TOL};
 pub use error::FilterError;
 pub use field::BarrierField;
 pub use halfspace::{HalfspaceProjection, project_halfspace};
