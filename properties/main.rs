@@ -5,5 +5,6 @@
 //!   and replayed first on every run);
 //! - `PROPTEST_CASES=N` raises (or lowers) every suite's case count for a deep run.
 
+mod barrier;
 mod common;
 mod projection;

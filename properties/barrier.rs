@@ -1,0 +1,284 @@
+//! Barrier suite: the exact segment computations and the sampled-data step of the
+//! `barrier` and `clf-cbf` filters on analytic fields, against dense sampling of the
+//! segment (an independent reference: plain point evaluations and point-in-box tests).
+
+use hclbf::filter::analytic::{QuadraticField, Rect};
+use hclbf::filter::segment::{bilinear, bilinear_segment_max, segment_meets_box};
+use hclbf::filter::{
+    BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, FilterStatus, PaperFilter,
+    SafetyFilter,
+};
+use proptest::prelude::*;
+
+use crate::common;
+
+fn cfg(cases: u32) -> ProptestConfig {
+    common::config("counterexamples/proptest/barrier.txt", cases)
+}
+
+const SAMPLES: usize = 4000;
+
+fn lerp(a: [f64; 2], b: [f64; 2], t: f64) -> [f64; 2] {
+    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+}
+
+fn samples(a: [f64; 2], b: [f64; 2]) -> impl Iterator<Item = [f64; 2]> {
+    (0..=SAMPLES).map(move |k| lerp(a, b, k as f64 / SAMPLES as f64))
+}
+
+fn in_box(p: [f64; 2], r: &Rect) -> bool {
+    (r.lo[0]..=r.hi[0]).contains(&p[0]) && (r.lo[1]..=r.hi[1]).contains(&p[1])
+}
+
+fn vec2(r: f64) -> impl Strategy<Value = [f64; 2]> {
+    [-r..r, -r..r]
+}
+
+fn rect() -> impl Strategy<Value = Rect> {
+    (vec2(3.0), 0.05..1.5f64, 0.05..1.5f64).prop_map(|(lo, w, h)| Rect {
+        lo,
+        hi: [lo[0] + w, lo[1] + h],
+    })
+}
+
+/// A general quadratic (convex, concave or saddle) with 1–3 unsafe boxes.
+fn quadratic_field() -> impl Strategy<Value = QuadraticField> {
+    (
+        0.0..0.5f64,
+        vec2(1.0),
+        [-2.0..2.0f64, -2.0..2.0f64, -2.0..2.0f64],
+        prop::collection::vec(rect(), 1..4),
+    )
+        .prop_map(|(v0, g, h, boxes)| {
+            QuadraticField::new(v0, g, [[h[0], h[1]], [h[1], h[2]]], boxes)
+        })
+}
+
+/// A field, a start point and a level `c` with `V(p) ≤ c ≤ c* − 1e-6`.
+fn scenario() -> impl Strategy<Value = (QuadraticField, [f64; 2], f64)> {
+    (quadratic_field(), vec2(3.0), 0.0..1.0f64).prop_filter_map(
+        "start must be certified-safe",
+        |(f, p, frac)| {
+            let top = f.certified_level() - 1e-6;
+            let v = f.value(p);
+            (v < top).then(|| {
+                let c = v + frac * (top - v);
+                (f, p, c)
+            })
+        },
+    )
+}
+
+/// Check the step `p → next` by dense sampling: V ≤ c + tol at every sample, and no
+/// sample in an unsafe box. `tol` covers the sampling-free part only (rounding of the
+/// evaluation, 1e-12): samples are points of the segment, so the true max is ≥ them.
+fn dense_check(f: &QuadraticField, p: [f64; 2], next: [f64; 2], c: f64) -> Result<(), String> {
+    for q in samples(p, next) {
+        let v = f.value(q);
+        if v > c + 1e-12 {
+            return Err(format!(
+                "V({q:?}) = {v} > c = {c} on the step {p:?} → {next:?}"
+            ));
+        }
+        if let Some(r) = f.unsafe_boxes().iter().find(|r| in_box(q, r)) {
+            return Err(format!(
+                "step {p:?} → {next:?} enters unsafe box {r:?} at {q:?}"
+            ));
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(cfg(256))]
+
+    /// QuadraticField::segment_max is never below a sample, and at most |A|/N² above the
+    /// densest sample (the quadratic's deviation between samples N apart in t).
+    #[test]
+    fn quadratic_segment_max_matches_dense(f in quadratic_field(), a in vec2(3.0), b in vec2(3.0)) {
+        let m = f.segment_max(a, b);
+        let dense = samples(a, b).map(|q| f.value(q)).fold(f64::NEG_INFINITY, f64::max);
+        let d = [b[0] - a[0], b[1] - a[1]];
+        // |A| ≤ ½ ‖H‖_F ‖d‖², ‖H‖_F ≤ 4 for entries in [−2, 2].
+        let curv = 2.0 * (d[0] * d[0] + d[1] * d[1]);
+        prop_assert!(m >= dense - 1e-12, "{m} < {dense}");
+        prop_assert!(m <= dense + curv / (SAMPLES * SAMPLES) as f64 + 1e-12, "{m} ≫ {dense}");
+    }
+
+    /// bilinear_segment_max on one cell: same two-sided bound against dense sampling.
+    #[test]
+    fn bilinear_segment_max_matches_dense(f in [0.0..1.0f64, 0.0..1.0, 0.0..1.0, 0.0..1.0],
+                                          s0 in [0.0..1.0f64, 0.0..1.0], s1 in [0.0..1.0f64, 0.0..1.0]) {
+        let m = bilinear_segment_max(f, s0, s1);
+        let dense = samples(s0, s1).map(|q| bilinear(f, q)).fold(f64::NEG_INFINITY, f64::max);
+        // |A| = |f00 − f10 − f01 + f11| |dx dy| ≤ 2.
+        prop_assert!(m >= dense - 1e-14);
+        prop_assert!(m <= dense + 2.0 / (SAMPLES * SAMPLES) as f64 + 1e-14);
+    }
+
+    /// segment_meets_box: a dense sample in the box implies `true`; `true` implies a dense
+    /// sample within (segment length / N) of the box.
+    #[test]
+    fn box_test_matches_dense(a in vec2(4.0), b in vec2(4.0), r in rect()) {
+        let hit = segment_meets_box(a, b, r.lo, r.hi);
+        if samples(a, b).any(|q| in_box(q, &r)) {
+            prop_assert!(hit);
+        }
+        if hit {
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let e = len / SAMPLES as f64 + 1e-12;
+            let fat = Rect { lo: [r.lo[0] - e, r.lo[1] - e], hi: [r.hi[0] + e, r.hi[1] + e] };
+            prop_assert!(samples(a, b).any(|q| in_box(q, &fat)));
+        }
+    }
+
+    /// One barrier-filter step from a certified-safe start, with an aggressive nominal and a
+    /// long control period: the successor has V ≤ c and the whole segment (dense samples)
+    /// has V ≤ c and meets no unsafe box.
+    #[test]
+    fn barrier_step_is_safe((f, p, c) in scenario(), u in vec2(50.0), dt in 0.01..0.5f64) {
+        let s = FilterSettings::builder().level(c).dt(dt).build().unwrap();
+        let mut filt = BarrierFilter::new(s, &f).unwrap();
+        let out = filt.filter(&f, p, u, 0.0);
+        prop_assert!(f.value(out.next) <= c, "V(next) = {} > {c}", f.value(out.next));
+        prop_assert_eq!(out.next, [p[0] + out.command[0] * dt, p[1] + out.command[1] * dt]);
+        dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+    }
+
+    /// The same for clf-cbf.
+    #[test]
+    fn clf_cbf_step_is_safe((f, p, c) in scenario(), u in vec2(50.0), dt in 0.01..0.5f64,
+                            u_max in 0.5..20.0f64) {
+        let s = FilterSettings::builder().level(c).dt(dt).u_max(u_max).build().unwrap();
+        let mut filt = ClfCbfFilter::new(s, &f).unwrap();
+        let out = filt.filter(&f, p, u, 0.0);
+        prop_assert!(out.command[0].abs() <= u_max && out.command[1].abs() <= u_max);
+        prop_assert!(f.value(out.next) <= c);
+        dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+    }
+
+    /// Closed loop, 40 steps, adversarial nominal (a large multiple of ∇V, the worst
+    /// direction for the barrier) plus a random bias: every iterate and every segment stays
+    /// in {V ≤ c} and out of the unsafe boxes.
+    #[test]
+    fn barrier_closed_loop_stays_safe((f, p0, c) in scenario(), gain in 1.0..100.0f64,
+                                      bias in vec2(5.0), dt in 0.01..0.2f64) {
+        let s = FilterSettings::builder().level(c).dt(dt).build().unwrap();
+        let mut filt = BarrierFilter::new(s, &f).unwrap();
+        let mut p = p0;
+        for _ in 0..40 {
+            let g = f.gradient(p);
+            let u = [gain * g[0] + bias[0], gain * g[1] + bias[1]];
+            let out = filt.filter(&f, p, u, 0.0);
+            dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+            p = out.next;
+        }
+    }
+
+    /// Away from the boundary the policy is left alone: if the continuous condition holds
+    /// (evaluated directly) and dense sampling shows the whole step below c − δ and no
+    /// sample within δ' of a box, the command is the nominal, bit-exact.
+    #[test]
+    fn barrier_leaves_policy_alone((f, p, c) in scenario(), u in vec2(2.0)) {
+        let dt = 0.01;
+        let s = FilterSettings::builder().level(c).dt(dt).build().unwrap();
+        let mut filt = BarrierFilter::new(s, &f).unwrap();
+        let g = f.gradient(p);
+        let cont_ok = g[0] * u[0] + g[1] * u[1] <= s.alpha() * (c - f.value(p));
+        let next = [p[0] + u[0] * dt, p[1] + u[1] * dt];
+        let d2 = (u[0] * dt).powi(2) + (u[1] * dt).powi(2);
+        let delta = 2.0 * d2 / (SAMPLES * SAMPLES) as f64 + 1e-12;
+        let e = d2.sqrt() / SAMPLES as f64 + 1e-9;
+        let clear = samples(p, next).all(|q| {
+            f.value(q) <= c - delta
+                && f.unsafe_boxes().iter().all(|r| {
+                    !in_box(q, &Rect { lo: [r.lo[0] - e, r.lo[1] - e], hi: [r.hi[0] + e, r.hi[1] + e] })
+                })
+        });
+        let out = filt.filter(&f, p, u, 0.0);
+        if cont_ok && clear {
+            prop_assert_eq!(out.command, u);
+            prop_assert_eq!(out.status, FilterStatus::Accepted);
+            prop_assert!(!out.intervened);
+        }
+    }
+}
+
+/// A dome `V = 1 − k‖p‖²` with an unsafe box on its top, a certified-safe start on the
+/// slope and a nominal that jumps across the dome to the mirror point (same V, so an
+/// endpoint-only check would accept it): the segment check must shrink the step.
+fn ridge_scenario() -> impl Strategy<Value = (QuadraticField, [f64; 2], f64, [f64; 2])> {
+    (
+        0.1..0.5f64,
+        0.5..2.0f64,
+        0.05..1.0f64,
+        0.0..std::f64::consts::TAU,
+        0.0..1.0f64,
+        0.8..1.2f64,
+    )
+        .prop_map(|(w, k, lam, th, frac, over)| {
+            let b = Rect {
+                lo: [-w, -w],
+                hi: [w, w],
+            };
+            let f =
+                QuadraticField::new(1.0, [0.0, 0.0], [[-2.0 * k, 0.0], [0.0, -2.0 * k]], vec![b]);
+            let r = std::f64::consts::SQRT_2 * w * (1.0 + lam);
+            let p = [r * th.cos(), r * th.sin()];
+            let top = f.certified_level() - 1e-6;
+            let c = f.value(p) + frac * (top - f.value(p));
+            // Displacement −2p·over, over a unit control period.
+            let u = [-2.0 * p[0] * over, -2.0 * p[1] * over];
+            (f, p, c, u)
+        })
+}
+
+proptest! {
+    #![proptest_config(cfg(256))]
+
+    /// Both sampled-data filters refuse to jump over an unsafe dome top.
+    #[test]
+    fn step_over_a_ridge_is_shrunk((f, p, c, u) in ridge_scenario()) {
+        // A huge α makes the continuous condition slack (V < c), so that only the
+        // sampled-data check stands between the nominal and the dome top.
+        let s = FilterSettings::builder().level(c).dt(1.0).u_max(100.0).alpha(1e9).build().unwrap();
+        let mut barrier = BarrierFilter::new(s, &f).unwrap();
+        let mut clf = ClfCbfFilter::new(s, &f).unwrap();
+        for out in [barrier.filter(&f, p, u, 0.0), clf.filter(&f, p, u, 0.0)] {
+            prop_assert!(f.value(out.next) <= c);
+            dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+        }
+    }
+}
+
+/// The paper's filter has no sampled-data check: with a long control period, the
+/// projected command overshoots the goal into an obstacle behind it. The barrier filter
+/// on the same state stays safe. (V = ‖p‖², unsafe box [−2, −1] × [−0.5, 0.5].)
+#[test]
+fn paper_filter_overshoots_where_barrier_does_not() {
+    let unsafe_box = Rect {
+        lo: [-2.0, -0.5],
+        hi: [-1.0, 0.5],
+    };
+    let f = QuadraticField::radial([0.0, 0.0], 1.0, vec![unsafe_box]);
+    assert_eq!(f.certified_level(), 1.0);
+    let s = FilterSettings::builder()
+        .dt(6.0)
+        .level(0.9)
+        .build()
+        .unwrap();
+    let p = [0.5, 0.0];
+    // Nominal zero: V = 0.25, ∇V = (1, 0), the paper projects 0 to (−0.25, 0).
+    let mut paper = PaperFilter::new(s);
+    let out = paper.filter(&f, p, [0.0, 0.0], 0.0);
+    assert_eq!(out.command, [-0.25, 0.0]);
+    assert_eq!(out.next, [-1.0, 0.0]);
+    assert!(in_box(out.next, &unsafe_box));
+    let mut barrier = BarrierFilter::new(s, &f).unwrap();
+    let out = barrier.filter(&f, p, [-0.25, 0.0], 0.0);
+    assert!(
+        !in_box(out.next, &unsafe_box) && f.value(out.next) <= 0.9,
+        "{out:?}"
+    );
+    assert_eq!(out.halvings, 1);
+}
