@@ -282,3 +282,190 @@ fn paper_filter_overshoots_where_barrier_does_not() {
     );
     assert_eq!(out.halvings, 1);
 }
+
+// ---- The grid field (bilinear interpolant of cell-centre values) ----------------------
+
+use hclbf::Field;
+use hclbf::filter::GridField;
+use hclbf::grid::{CellKind, Grid, Mask};
+
+/// A random grid field: shape 3..10 per axis, random cell size and origin, ~25 % unsafe
+/// cells, one goal, random W on free cells (the filters need no harmonicity, only the
+/// bilinear interpolant, so random W exercises more shapes).
+fn grid_field() -> impl Strategy<Value = Field> {
+    (3usize..10, 3usize..10, 0.1..2.0f64, vec2(5.0)).prop_flat_map(|(nx, ny, h, o)| {
+        let n = nx * ny;
+        (prop::collection::vec((0.0..1.0f64, 1e-3..1.0f64), n), 0..n).prop_map(
+            move |(cells, goal)| {
+                let grid = Grid::new(o, h, [nx, ny]).unwrap();
+                let mut kinds = Vec::with_capacity(n);
+                let mut log_w = Vec::with_capacity(n);
+                for (idx, (u, w)) in cells.iter().enumerate() {
+                    let (k, l) = if idx == goal {
+                        (CellKind::Goal, 0.0)
+                    } else if *u < 0.25 {
+                        (CellKind::Unsafe, f64::NEG_INFINITY)
+                    } else {
+                        (CellKind::Free, w.ln())
+                    };
+                    kinds.push(k);
+                    log_w.push(l);
+                }
+                Field::from_log_w(&Mask::new(grid, kinds).unwrap(), log_w).unwrap()
+            },
+        )
+    })
+}
+
+/// A point of the grid box at fractional position `f ∈ [0, 1)²`.
+fn at(field: &Field, f: [f64; 2]) -> [f64; 2] {
+    let g = field.grid();
+    let (o, u) = (g.origin(), g.upper());
+    [o[0] + f[0] * (u[0] - o[0]), o[1] + f[1] * (u[1] - o[1])]
+}
+
+fn frac2() -> impl Strategy<Value = [f64; 2]> {
+    [0.0..0.999_999f64, 0.0..0.999_999f64]
+}
+
+/// Distance from `q` to the closed square `[lo, hi]` (∞-norm).
+fn dist_to_square(q: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> f64 {
+    let dx = (lo[0] - q[0]).max(q[0] - hi[0]).max(0.0);
+    let dy = (lo[1] - q[1]).max(q[1] - hi[1]).max(0.0);
+    dx.max(dy)
+}
+
+/// Dense check of a step on a grid field, with the field's own `value` and `kind_at`.
+fn grid_dense_check(f: &Field, p: [f64; 2], next: [f64; 2], c: f64) -> Result<(), String> {
+    for q in samples(p, next) {
+        let v = f.value(q);
+        if v > c + 1e-12 {
+            return Err(format!(
+                "V({q:?}) = {v} > c = {c} on the step {p:?} → {next:?}"
+            ));
+        }
+        if f.kind_at(q) == CellKind::Unsafe {
+            return Err(format!(
+                "step {p:?} → {next:?} enters an unsafe cell at {q:?}"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A grid field, a start with `V(p) < c* − 1e-6`, and a level between them.
+fn grid_scenario() -> impl Strategy<Value = (Field, [f64; 2], f64)> {
+    (grid_field(), frac2(), 0.0..1.0f64).prop_filter_map(
+        "start must be certified-safe",
+        |(f, fp, frac)| {
+            let p = at(&f, fp);
+            let top = GridField::new(&f).certified_level() - 1e-6;
+            let v = f.value(p);
+            (v < top).then(|| {
+                let c = v + frac * (top - v);
+                (f, p, c)
+            })
+        },
+    )
+}
+
+proptest! {
+    #![proptest_config(cfg(128))]
+
+    /// GridField::segment_max vs the field's own point evaluations along the segment:
+    /// never below a sample; above the densest sample by at most L/N + C/N², where along
+    /// the segment V is piecewise quadratic in t with slope L ≤ √2·len/h (W ∈ [0, 1]) and
+    /// curvature C ≤ (len/h)², with kinks at patch borders (so a missed peak costs up to
+    /// L/(2N)); exactly 1 if an end is outside.
+    #[test]
+    fn grid_segment_max_matches_dense(f in grid_field(), fa in frac2(), fb in frac2(),
+                                      outside in prop::bool::weighted(0.1)) {
+        let gf = GridField::new(&f);
+        let a = at(&f, fa);
+        let mut b = at(&f, fb);
+        if outside {
+            b[0] = f.grid().upper()[0] + 0.1;
+        }
+        let m = gf.segment_max(a, b);
+        let dense = samples(a, b).map(|q| f.value(q)).fold(f64::NEG_INFINITY, f64::max);
+        if outside {
+            prop_assert_eq!(m, 1.0);
+        } else {
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let r = len / f.grid().cell();
+            let n = SAMPLES as f64;
+            prop_assert!(m >= dense - 1e-12, "{m} < {dense}");
+            prop_assert!(m <= dense + 1.5 * r / n + r * r / (n * n) + 1e-12, "{m} ≫ {dense}");
+        }
+    }
+
+    /// GridField::segment_meets_unsafe vs dense sampling with the field's `kind_at`: a
+    /// sample in an unsafe cell (or outside) implies `true`; `true` implies a sample within
+    /// len/N + 2e-9 h of an unsafe square.
+    #[test]
+    fn grid_unsafe_test_matches_dense(f in grid_field(), fa in frac2(), fb in frac2()) {
+        let gf = GridField::new(&f);
+        let (a, b) = (at(&f, fa), at(&f, fb));
+        let hit = gf.segment_meets_unsafe(a, b);
+        if samples(a, b).any(|q| f.kind_at(q) == CellKind::Unsafe) {
+            prop_assert!(hit);
+        }
+        if hit {
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let e = len / SAMPLES as f64 + 2e-9 * f.grid().cell() + 1e-12;
+            let squares: Vec<_> = (0..f.grid().len())
+                .filter(|&i| f.kinds()[i] == CellKind::Unsafe)
+                .map(|i| f.grid().cell_square(i))
+                .collect();
+            prop_assert!(samples(a, b).any(|q| squares.iter().any(|(lo, hi)| dist_to_square(q, *lo, *hi) <= e)));
+        }
+    }
+
+    /// c* is a lower bound of V on every unsafe square (dense 41×41 samples per square).
+    #[test]
+    fn grid_certified_level_bounds_unsafe_squares(f in grid_field()) {
+        let c = GridField::new(&f).certified_level();
+        prop_assert!(c <= 1.0);
+        for i in (0..f.grid().len()).filter(|&i| f.kinds()[i] == CellKind::Unsafe) {
+            let (lo, hi) = f.grid().cell_square(i);
+            for a in 0..=40 {
+                for b in 0..=40 {
+                    let q = [lo[0] + (hi[0] - lo[0]) * a as f64 / 40.0, lo[1] + (hi[1] - lo[1]) * b as f64 / 40.0];
+                    prop_assert!(f.value(q) >= c - 1e-12);
+                }
+            }
+        }
+    }
+
+    /// Barrier and clf-cbf steps on the grid field: successor in {V ≤ c}, dense samples of
+    /// the segment in {V ≤ c} and in no unsafe cell.
+    #[test]
+    fn grid_filter_steps_are_safe((f, p, c) in grid_scenario(), u in vec2(20.0), dt in 0.01..1.0f64) {
+        let gf = GridField::new(&f);
+        let s = FilterSettings::builder().level(c).dt(dt).u_max(10.0).build().unwrap();
+        let mut barrier = BarrierFilter::new(s, &gf).unwrap();
+        let mut clf = ClfCbfFilter::new(s, &gf).unwrap();
+        for out in [barrier.filter(&gf, p, u, 0.0), clf.filter(&gf, p, u, 0.0)] {
+            prop_assert!(f.value(out.next) <= c);
+            grid_dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+        }
+    }
+
+    /// Closed loop on the grid field, 30 steps of an adversarial nominal (large multiple of
+    /// ∇V plus a bias), barrier filter: every segment stays safe.
+    #[test]
+    fn grid_closed_loop_stays_safe((f, p0, c) in grid_scenario(), gain in 1.0..50.0f64,
+                                   bias in vec2(5.0), dt in 0.05..0.5f64) {
+        let gf = GridField::new(&f);
+        let s = FilterSettings::builder().level(c).dt(dt).build().unwrap();
+        let mut filt = BarrierFilter::new(s, &gf).unwrap();
+        let mut p = p0;
+        for _ in 0..30 {
+            let g = gf.gradient(p);
+            let u = [gain * g[0] + bias[0], gain * g[1] + bias[1]];
+            let out = filt.filter(&gf, p, u, 0.0);
+            grid_dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+            p = out.next;
+        }
+    }
+}

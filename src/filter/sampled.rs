@@ -24,10 +24,16 @@ pub struct SampledStep {
 }
 
 /// Find the largest `u · 2^-k`, `k = 0..=max_halvings`, whose step from `p` passes:
-/// `field.segment_max(p, next) ≤ ceiling` and `!field.segment_meets_unsafe(p, next)`, with
-/// `ceiling = level` when `V(p) ≤ level` (invariance of the certified set) and
-/// `ceiling = c* − margin` otherwise (recovery from outside the set: still no unsafe
-/// square is touched). If none passes, the command is zero and the position is held.
+/// `field.segment_max(p, next) ≤ ceiling`, `field.value(next) ≤ ceiling` and
+/// `!field.segment_meets_unsafe(p, next)`, with `ceiling = level` when `V(p) ≤ level`
+/// (invariance of the certified set) and `ceiling = min(V(p), c* − margin)` otherwise
+/// (recovery from outside the set: V does not rise along the step, and no unsafe square
+/// is touched). If none passes, the command is zero and the position is held.
+///
+/// The separate `value(next)` test makes the invariant hold for the very evaluation the
+/// next step uses to choose its ceiling: `segment_max` and `value` may round differently
+/// (by an ulp or so), and without it a step could end a few ulps above `level` and so
+/// switch the next step into recovery mode.
 ///
 /// Halving a command keeps the continuous barrier condition `∇Vᵀu ≤ α(c − V)` whenever its
 /// right-hand side is non-negative, i.e. inside the certified set; and `2^-k` scaling
@@ -45,12 +51,13 @@ pub fn sampled_step<F: BarrierField + ?Sized>(
     let ceiling = if v <= level {
         level
     } else {
-        field.certified_level() - margin
+        v.min(field.certified_level() - margin)
     };
     let mut cmd = u;
     for k in 0..=max_halvings {
         let next = successor(p, cmd, dt);
         if finite2(next)
+            && field.value(next) <= ceiling
             && field.segment_max(p, next) <= ceiling
             && !field.segment_meets_unsafe(p, next)
         {
