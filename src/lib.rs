@@ -5,6 +5,7 @@
 //! See `docs/ARCHITECTURE.md` for the pipeline and the code map.
 
 pub mod filter;
+pub mod policy;
 pub mod stl;
 
 pub use stl::{CmpOp, Formula, Interval, Span, SpanTree};

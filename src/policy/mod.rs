@@ -1,0 +1,112 @@
+//! Nominal policies: a force on the (virtual) manipulated object, turned into a velocity
+//! by the admittance map `u = α F` ([`Admittance`]). Policies know nothing of safety; the
+//! filters in [`crate::filter`] make their commands safe.
+//!
+//! - [`GoalPolicy`]: `F = K (x_goal − x) − D v`, a spring-damper on a virtual cube,
+//!   blind to obstacles;
+//! - [`TowardNearestUnsafe`], [`AlongGradient`]: adversaries (full force toward the
+//!   nearest unsafe cell centre, or along ∇V, the worst direction for a barrier);
+//! - [`RandomPolicy`]: bounded uniform forces from a seeded SplitMix64 stream;
+//! - [`FnPolicy`] and `Box<dyn Policy>`: the hook for learned policies.
+//!
+//! Invariant: no I/O in this module. Policies may return non-finite forces (a learned
+//! model can); the filters reject those to their documented fallback.
+
+mod adversarial;
+mod basic;
+
+pub use adversarial::{AlongGradient, TowardNearestUnsafe, unsafe_centres};
+pub use basic::{FnPolicy, GoalPolicy, RandomPolicy};
+
+use thiserror::Error;
+
+/// A nominal policy.
+pub trait Policy {
+    /// Short name for reports.
+    fn name(&self) -> &str;
+    /// The force on the object at position `p`, velocity `v`, time `t`, current goal
+    /// `goal` (world units).
+    fn force(&mut self, p: [f64; 2], v: [f64; 2], t: f64, goal: [f64; 2]) -> [f64; 2];
+}
+
+impl<P: Policy + ?Sized> Policy for Box<P> {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+    fn force(&mut self, p: [f64; 2], v: [f64; 2], t: f64, goal: [f64; 2]) -> [f64; 2] {
+        (**self).force(p, v, t, goal)
+    }
+}
+
+/// Invalid policy parameters.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PolicyError {
+    /// A parameter is outside its valid range; the message names it and the range.
+    #[error("policy parameter `{name}` = {value} is invalid: it must be {requirement}")]
+    InvalidParameter {
+        /// The parameter.
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The valid range, in words.
+        requirement: &'static str,
+    },
+    /// An adversary toward unsafe cells was given no unsafe cell.
+    #[error("TowardNearestUnsafe needs at least one target: the field has no unsafe cell")]
+    NoTargets,
+}
+
+pub(crate) fn check(
+    name: &'static str,
+    value: f64,
+    ok: bool,
+    requirement: &'static str,
+) -> Result<(), PolicyError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(PolicyError::InvalidParameter {
+            name,
+            value,
+            requirement,
+        })
+    }
+}
+
+/// The admittance map `u = α F` (velocity per unit force).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Admittance {
+    alpha: f64,
+}
+
+impl Admittance {
+    /// `α` finite and > 0.
+    pub fn new(alpha: f64) -> Result<Self, PolicyError> {
+        check(
+            "alpha",
+            alpha,
+            alpha.is_finite() && alpha > 0.0,
+            "a finite number > 0",
+        )?;
+        Ok(Admittance { alpha })
+    }
+    /// `α`.
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+    /// `α F` (non-finite forces give non-finite velocities, for the filter to reject).
+    pub fn velocity(&self, f: [f64; 2]) -> [f64; 2] {
+        [self.alpha * f[0], self.alpha * f[1]]
+    }
+    /// The nominal velocity of `policy`: `α F(p, v, t, goal)`.
+    pub fn nominal<P: Policy + ?Sized>(
+        &self,
+        policy: &mut P,
+        p: [f64; 2],
+        v: [f64; 2],
+        t: f64,
+        goal: [f64; 2],
+    ) -> [f64; 2] {
+        self.velocity(policy.force(p, v, t, goal))
+    }
+}
