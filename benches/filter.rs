@@ -1,0 +1,92 @@
+//! Filter step benchmarks: one `filter` call including the field evaluation.
+//! Targets: closed form (paper / barrier projection) ≤ 100 ns, clarabel QP ≤ 30 µs.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hclbf::filter::analytic::{QuadraticField, Rect};
+use hclbf::filter::{
+    BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, GridField, PaperFilter,
+    SafetyFilter, project_halfspace,
+};
+use hclbf::grid::{CellKind, Grid, Mask};
+use hclbf::solve::{LaplaceSolver, default_solver};
+
+fn radial() -> QuadraticField {
+    QuadraticField::radial(
+        [0.0, 0.0],
+        2.0,
+        vec![Rect {
+            lo: [1.5, -0.5],
+            hi: [2.5, 0.5],
+        }],
+    )
+}
+
+fn bench_analytic(c: &mut Criterion) {
+    let f = radial();
+    let s = FilterSettings::builder()
+        .level(0.9 * f.certified_level())
+        .dt(0.01)
+        .build()
+        .unwrap();
+    // p on the way to the obstacle, nominal pushing into it: the projection is active.
+    let p = [1.0, 0.1];
+    let u = [1.0, 0.0];
+    c.bench_function("halfspace/closed_form", |b| {
+        b.iter(|| project_halfspace(black_box(u), black_box([0.5, 0.05]), black_box(-0.3)))
+    });
+    let mut paper = PaperFilter::new(s);
+    c.bench_function("analytic/paper/projected", |b| {
+        b.iter(|| paper.filter(&f, black_box(p), black_box(u), 0.0))
+    });
+    let mut barrier = BarrierFilter::new(s, &f).unwrap();
+    c.bench_function("analytic/barrier/projected", |b| {
+        b.iter(|| barrier.filter(&f, black_box(p), black_box(u), 0.0))
+    });
+    let mut clf = ClfCbfFilter::new(s, &f).unwrap();
+    c.bench_function("analytic/clf_cbf/qp", |b| {
+        b.iter(|| clf.filter(&f, black_box(p), black_box(u), 0.0))
+    });
+}
+
+fn bench_grid(c: &mut Criterion) {
+    let grid = Grid::new([0.0, 0.0], 1.0, [64, 64]).unwrap();
+    let mut m = Mask::filled(grid, CellKind::Free);
+    m.set_rect(20, 0, 24, 40, CellKind::Unsafe);
+    m.set_rect(40, 24, 44, 64, CellKind::Unsafe);
+    m.set_rect(56, 56, 60, 60, CellKind::Goal);
+    let field = default_solver().solve(&m, None).unwrap().field;
+    let gf = GridField::new(&field);
+    let s = FilterSettings::builder()
+        .level(0.98 * gf.certified_level())
+        .dt(0.05)
+        .u_max(2.0)
+        .build()
+        .unwrap();
+    // Between the second wall and the goal, pushing toward the wall.
+    let p = [50.3, 50.2];
+    assert!(
+        gf.value(p) <= s.level(),
+        "bench start must be certified-safe"
+    );
+    let u = [-3.0, 0.5];
+    let mut paper = PaperFilter::new(s);
+    c.bench_function("grid/paper", |b| {
+        b.iter(|| paper.filter(&gf, black_box(p), black_box(u), 0.0))
+    });
+    let mut barrier = BarrierFilter::new(s, &gf).unwrap();
+    c.bench_function("grid/barrier", |b| {
+        b.iter(|| barrier.filter(&gf, black_box(p), black_box(u), 0.0))
+    });
+    let mut clf = ClfCbfFilter::new(s, &gf).unwrap();
+    c.bench_function("grid/clf_cbf", |b| {
+        b.iter(|| clf.filter(&gf, black_box(p), black_box(u), 0.0))
+    });
+    c.bench_function("grid/value_gradient", |b| {
+        b.iter(|| (gf.value(black_box(p)), gf.gradient(black_box(p))))
+    });
+}
+
+criterion_group!(benches, bench_analytic, bench_grid);
+criterion_main!(benches);
