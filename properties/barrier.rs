@@ -157,6 +157,23 @@ proptest! {
         dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
     }
 
+    /// Recovery mode: from a start outside the certified set (c < V(p) < c*), a step of
+    /// either sampled-data filter never raises V above V(p) along the segment and meets
+    /// no unsafe box (dense samples).
+    #[test]
+    fn recovery_step_does_not_raise_v((f, p, c) in scenario(), drop in 0.01..1.0f64,
+                                      u in vec2(50.0), dt in 0.01..0.5f64) {
+        let v = f.value(p);
+        let level = c.min(v) - drop;
+        prop_assume!(v > level);
+        let s = FilterSettings::builder().level(level).dt(dt).u_max(20.0).build().unwrap();
+        let mut barrier = BarrierFilter::new(s, &f).unwrap();
+        let mut clf = ClfCbfFilter::new(s, &f).unwrap();
+        for out in [barrier.filter(&f, p, u, 0.0), clf.filter(&f, p, u, 0.0)] {
+            dense_check(&f, p, out.next, v).map_err(TestCaseError::fail)?;
+        }
+    }
+
     /// Closed loop, 40 steps, adversarial nominal (a large multiple of ∇V, the worst
     /// direction for the barrier) plus a random bias: every iterate and every segment stays
     /// in {V ≤ c} and out of the unsafe boxes.

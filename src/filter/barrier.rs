@@ -102,3 +102,68 @@ impl<F: BarrierField + ?Sized> SafetyFilter<F> for BarrierFilter {
         self.stats
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::analytic::{QuadraticField, Rect};
+
+    fn field() -> QuadraticField {
+        // V = ‖p‖², c* = 1 (box at distance 1).
+        QuadraticField::radial(
+            [0.0, 0.0],
+            1.0,
+            vec![Rect {
+                lo: [1.0, -1.0],
+                hi: [2.0, 1.0],
+            }],
+        )
+    }
+
+    #[test]
+    fn level_must_be_below_certified_level() {
+        let f = field();
+        let s = FilterSettings::builder().level(1.0).build().unwrap();
+        assert!(matches!(
+            BarrierFilter::new(s, &f),
+            Err(FilterError::LevelNotCertified { .. })
+        ));
+        let s = FilterSettings::builder().level(0.999).build().unwrap();
+        assert!(BarrierFilter::new(s, &f).is_ok());
+        let none = QuadraticField::radial([0.0, 0.0], 1.0, vec![]);
+        assert!(matches!(
+            BarrierFilter::new(s, &none),
+            Err(FilterError::FieldLevelNotFinite(_))
+        ));
+    }
+
+    #[test]
+    fn stats_count_decisions() {
+        let f = field();
+        let s = FilterSettings::builder()
+            .level(0.5)
+            .dt(0.1)
+            .build()
+            .unwrap();
+        let mut b = BarrierFilter::new(s, &f).unwrap();
+        let p = [0.5, 0.0];
+        // ∇V = (1, 0), α (c − V) = 0.25: (0.1, 0) is kept, (5, 0) projected to (0.25, 0).
+        let o1 = b.filter(&f, p, [0.1, 0.0], 0.0);
+        assert_eq!(
+            (o1.command, o1.status),
+            ([0.1, 0.0], FilterStatus::Accepted)
+        );
+        let o2 = b.filter(&f, p, [5.0, 0.0], 0.0);
+        assert_eq!(
+            (o2.command, o2.status),
+            ([0.25, 0.0], FilterStatus::Projected)
+        );
+        let o3 = b.filter(&f, p, [f64::NAN, 0.0], 0.0);
+        assert!(o3.nominal_was_nonfinite && o3.command == [0.0, 0.0]);
+        let st = SafetyFilter::<QuadraticField>::stats(&b);
+        assert_eq!(
+            (st.steps, st.accepted, st.projected, st.nonfinite_nominal),
+            (3, 2, 1, 1)
+        );
+    }
+}
