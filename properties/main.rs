@@ -5,6 +5,8 @@
 //!   and replayed first on every run);
 //! - `PROPTEST_CASES=N` raises (or lowers) every suite's case count for a deep run.
 
+mod barrier;
 mod common;
 mod compile;
+mod projection;
 mod stl;

@@ -7,8 +7,10 @@
 pub mod check;
 pub mod compile;
 pub mod field;
+pub mod filter;
 pub mod grid;
 pub mod io;
+pub mod policy;
 pub mod problem;
 pub mod render;
 pub mod scenario;
