@@ -14,6 +14,7 @@ pub mod policy;
 pub mod problem;
 pub mod render;
 pub mod scenario;
+pub mod sim;
 pub mod solve;
 pub mod stl;
 

@@ -3,7 +3,9 @@
 
 mod audit;
 mod plot;
+mod replay;
 mod robustness;
+mod simulate;
 mod solve;
 
 use clap::{Parser, Subcommand};
@@ -47,6 +49,13 @@ enum Command {
     /// Compile a scenario and solve the field of one phase; write it as JSON or NumPy.
     #[command(after_help = EXIT_CODES)]
     Solve(solve::Args),
+    /// Run the closed loop (policy, filter, schedule) from a start; check the trajectory.
+    #[command(after_help = EXIT_CODES)]
+    Simulate(simulate::Args),
+    /// Check a recorded trajectory against a scenario: unsafe entries, STL robustness,
+    /// barrier condition per step.
+    #[command(after_help = EXIT_CODES)]
+    Replay(replay::Args),
     /// Draw the field of one phase: heat map of V, descent arrows, goal and unsafe cells.
     #[command(after_help = EXIT_CODES)]
     Plot(plot::Args),
@@ -59,6 +68,8 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Audit(args) => audit::run(args),
         Command::Solve(args) => solve::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Replay(args) => replay::run(args),
     }
 }
 

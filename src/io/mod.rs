@@ -8,11 +8,16 @@ pub mod atomic;
 pub mod csv_trace;
 pub mod field_out;
 pub mod picture;
+pub mod trajectory;
 
 pub use atomic::write_atomic;
 pub use csv_trace::{CsvTrace, CsvTraceError, parse_csv_trace, read_csv_trace};
 pub use field_out::{field_json, json_f64, npy_f64, npy_kinds};
 pub use picture::{png_bytes, svg_document};
+pub use trajectory::{
+    TRAJECTORY_FORMAT, TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory,
+    read_trajectory, text_hash,
+};
 
 use std::path::Path;
 

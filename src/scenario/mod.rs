@@ -5,6 +5,13 @@
 //! takes the text; [`crate::io::read_scenario`] reads a file. Every limit and default lives
 //! in this module.
 
+mod loop_config;
+
+pub use loop_config::{
+    FilterConfig, FilterKind, Level, PolicyConfig, PolicyKind, filter_config, loop_defaults,
+    policy_config,
+};
+
 use serde::{Deserialize, Serialize};
 
 /// The most cells a workspace may have. 2048² cells keep a solve under a few seconds and the
@@ -29,10 +36,10 @@ pub struct Scenario {
     pub spec: Spec,
     /// Start points of the closed loop (may be empty).
     pub starts: Vec<[f64; 2]>,
-    /// The `[filter]` table as written, validated by the filter module.
-    pub filter: Option<toml::Table>,
-    /// The `[policy]` table as written, validated by the policy module.
-    pub policy: Option<toml::Table>,
+    /// The `[filter]` section, validated (defaults where absent).
+    pub filter: FilterConfig,
+    /// The `[policy]` section, validated (defaults where absent).
+    pub policy: PolicyConfig,
 }
 
 /// The workspace: a rectangle of world coordinates cut into square cells.
@@ -263,8 +270,8 @@ impl Scenario {
                 lookahead,
             },
             starts,
-            filter: raw.filter,
-            policy: raw.policy,
+            filter: filter_config(raw.filter.as_ref(), place)?,
+            policy: policy_config(raw.policy.as_ref(), place)?,
         })
     }
 }
@@ -343,5 +350,29 @@ y = -0.3
         assert!(e.contains("workspace.cell") && e.contains("missing"), "{e}");
         let e = err(&TABLETOP.replace("[spec]", "[spec]\nlookahead = -1"));
         assert!(e.contains("spec.lookahead"), "{e}");
+    }
+
+    #[test]
+    fn filter_and_policy_sections() {
+        let s = Scenario::from_toml(TABLETOP, "s").unwrap();
+        assert_eq!(s.filter.kind, FilterKind::Barrier);
+        assert_eq!(s.filter.level, Level::Auto);
+        assert_eq!(s.filter.settings.dt(), loop_defaults::DT);
+        assert_eq!(s.policy.kind, PolicyKind::Goal);
+        let t = format!(
+            "{TABLETOP}\n[filter]\nkind = \"clf-cbf\"\ndt = 0.02\nlevel = 0.5\n[policy]\nkind = \"random\"\nseed = 7\n"
+        );
+        let s = Scenario::from_toml(&t, "s").unwrap();
+        assert_eq!(s.filter.kind, FilterKind::ClfCbf);
+        assert_eq!(s.filter.level, Level::Fixed(0.5));
+        assert_eq!(s.policy.seed, 7);
+        let e = err(&format!("{TABLETOP}\n[filter]\nkind = \"magic\"\n"));
+        assert!(e.contains("[filter]") && e.contains("magic"), "{e}");
+        let e = err(&format!("{TABLETOP}\n[filter]\ndt = -1.0\n"));
+        assert!(e.contains("dt"), "{e}");
+        let e = err(&format!("{TABLETOP}\n[policy]\nstiffness = 1.0\n"));
+        assert!(e.contains("stiffness"), "{e}");
+        let e = err(&format!("{TABLETOP}\n[policy]\nadmittance = 0.0\n"));
+        assert!(e.contains("policy.admittance"), "{e}");
     }
 }

@@ -1,0 +1,232 @@
+//! `hclbf simulate`: one closed-loop run of a scenario.
+
+use std::path::PathBuf;
+
+use hclbf::Problem;
+use hclbf::filter::FilterSettings;
+use hclbf::io::{TRAJECTORY_FORMAT, TrajectoryFile, TrajectoryStep, text_hash};
+use hclbf::scenario::{FilterKind, Level, PolicyKind};
+use hclbf::sim::{Nominal, SimOptions, Simulation, SolvedPhases, horizon, simulate};
+use serde_json::json;
+
+use super::{Outcome, load_problem, write_file};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// The filter (default: the scenario's `[filter] kind`, else `barrier`).
+    #[arg(long, value_parser = ["none", "paper", "barrier", "clf-cbf"])]
+    filter: Option<String>,
+    /// The nominal policy (default: the scenario's `[policy] kind`, else `goal`).
+    #[arg(long, value_parser = ["goal", "adversarial", "adversarial-gradient", "random"])]
+    policy: Option<String>,
+    /// Start point `X,Y` (default: the scenario's first `[[start]]`).
+    #[arg(long, value_parser = parse_point)]
+    start: Option<[f64; 2]>,
+    /// Number of control steps (default: the specification's horizon / dt).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Control period in seconds (default: the scenario's `[filter] dt`).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Seed of the random policy (default: the scenario's `[policy] seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Keep running after every goal is reached.
+    #[arg(long)]
+    no_stop: bool,
+    /// Write the trajectory here (`hclbf-trajectory/1` JSON, written whole or not at all).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+pub fn parse_point(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [x, y] = parts[..] else {
+        return Err(format!("`{s}`: give the point as X,Y"));
+    };
+    let num = |t: &str| {
+        t.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("`{t}` is not a finite number"))
+    };
+    Ok([num(x)?, num(y)?])
+}
+
+pub fn filter_kind(name: &str) -> FilterKind {
+    match name {
+        "none" => FilterKind::None,
+        "paper" => FilterKind::Paper,
+        "clf-cbf" => FilterKind::ClfCbf,
+        _ => FilterKind::Barrier,
+    }
+}
+
+pub fn policy_kind(name: &str) -> PolicyKind {
+    match name {
+        "adversarial" => PolicyKind::Adversarial,
+        "adversarial-gradient" => PolicyKind::AdversarialGradient,
+        "random" => PolicyKind::Random,
+        _ => PolicyKind::Goal,
+    }
+}
+
+/// The filter settings of the scenario with `dt` replaced.
+pub fn with_dt(s: &FilterSettings, dt: f64) -> anyhow::Result<FilterSettings> {
+    Ok(FilterSettings::builder()
+        .k_alpha(s.k_alpha())
+        .alpha(s.alpha())
+        .dt(dt)
+        .u_max(s.u_max())
+        .level(s.level())
+        .rho(s.rho())
+        .max_halvings(s.max_halvings())
+        .margin(s.margin())
+        .build()
+        .map_err(|e| anyhow::anyhow!("--dt {dt}: {e}"))?)
+}
+
+/// The JSON record of filter settings.
+pub fn filter_json(kind: FilterKind, s: &FilterSettings, level: Level) -> serde_json::Value {
+    json!({
+        "kind": kind.name(),
+        "k_alpha": s.k_alpha(),
+        "alpha": s.alpha(),
+        "dt": s.dt(),
+        "u_max": s.u_max(),
+        "level": match level { Level::Auto => json!("auto"), Level::Fixed(c) => json!(c) },
+    })
+}
+
+/// A simulation as a trajectory file.
+pub fn trajectory_file(
+    problem: &Problem,
+    scenario_text: &str,
+    filter: serde_json::Value,
+    policy: serde_json::Value,
+    sim: &Simulation,
+    dt: f64,
+) -> TrajectoryFile {
+    let mut steps: Vec<TrajectoryStep> = sim
+        .steps
+        .iter()
+        .map(|s| TrajectoryStep {
+            t: s.t,
+            p: s.p,
+            u_nominal: Some(s.u_nominal),
+            u: Some(s.u),
+            v: Some(s.v),
+            intervened: Some(s.intervened),
+            status: Some(s.status.clone()),
+        })
+        .collect();
+    steps.push(TrajectoryStep {
+        t: sim.steps.len() as f64 * dt,
+        p: sim.final_point,
+        u_nominal: None,
+        u: None,
+        v: None,
+        intervened: None,
+        status: None,
+    });
+    TrajectoryFile {
+        format: TRAJECTORY_FORMAT.into(),
+        scenario: problem.scenario.name.clone(),
+        scenario_hash: Some(text_hash(scenario_text)),
+        filter,
+        policy,
+        steps,
+        summary: json!({ "summary": sim.summary, "violations": sim.violations }),
+    }
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let problem = load_problem(&args.scenario)?;
+    let text = std::fs::read_to_string(&args.scenario)?;
+    let sc = &problem.scenario;
+    let kind = args.filter.as_deref().map_or(sc.filter.kind, filter_kind);
+    let dt = args.dt.unwrap_or(sc.filter.settings.dt());
+    let settings = with_dt(&sc.filter.settings, dt)?;
+    let mut pcfg = sc.policy.clone();
+    if let Some(p) = &args.policy {
+        pcfg.kind = policy_kind(p);
+    }
+    if let Some(seed) = args.seed {
+        pcfg.seed = seed;
+    }
+    let start = match (args.start, sc.starts.first()) {
+        (Some(s), _) => s,
+        (None, Some(s)) => *s,
+        (None, None) => anyhow::bail!(
+            "{}: the scenario has no [[start]]; pass --start X,Y",
+            args.scenario.display()
+        ),
+    };
+    let steps = args
+        .steps
+        .unwrap_or_else(|| (horizon(&problem) / dt).ceil().max(1.0) as usize);
+    let phases = SolvedPhases::solve(&problem)?;
+    let opts = SimOptions {
+        filter: kind,
+        settings,
+        level: sc.filter.level,
+        admittance: pcfg.admittance,
+        steps,
+        stop_at_goal: !args.no_stop,
+    };
+    let mut nominal = Nominal::from_config(&pcfg)?;
+    let sim = simulate(&problem, &phases, &opts, &mut nominal, start)?;
+    let s = &sim.summary;
+    println!(
+        "scenario:  {} from ({}, {}), filter {}, policy {}, dt {} s",
+        sc.name,
+        start[0],
+        start[1],
+        kind.name(),
+        nominal.name(),
+        dt
+    );
+    let reached: Vec<String> = s
+        .goals_reached
+        .iter()
+        .enumerate()
+        .map(|(k, r)| match r {
+            Some(t) => format!("goal {k} at t = {t:.2} s"),
+            None => format!("goal {k} not reached"),
+        })
+        .collect();
+    println!("steps:     {} ({})", s.steps, reached.join(", "));
+    println!(
+        "filter:    {} interventions, {} infeasible steps, {} non-finite nominal commands",
+        s.interventions, s.infeasible_steps, s.nonfinite_nominal
+    );
+    println!(
+        "safety:    {} unsafe entries (points and segments); min distance to unsafe {:.4} m",
+        s.violations, s.min_distance_to_unsafe
+    );
+    for v in sim.violations.iter().take(5) {
+        println!(
+            "  step {} t = {:.3}: {:?} from ({:.4}, {:.4}) to ({:.4}, {:.4}), cell {:?}",
+            v.step, v.t, v.kind, v.p[0], v.p[1], v.q[0], v.q[1], v.cell
+        );
+    }
+    if let Some(out) = &args.out {
+        let file = trajectory_file(
+            &problem,
+            &text,
+            filter_json(kind, &settings, sc.filter.level),
+            json!(pcfg),
+            &sim,
+            dt,
+        );
+        write_file(out, serde_json::to_string(&file)?.as_bytes())?;
+        println!("wrote:     {}", out.display());
+    }
+    Ok(if sim.violations.is_empty() {
+        Outcome::Ok
+    } else {
+        Outcome::Problem
+    })
+}

@@ -1,0 +1,185 @@
+//! Trajectory files (`hclbf-trajectory/1`): what `hclbf simulate` writes and `hclbf replay`
+//! reads. A robot's recording needs only `dt` (or uniformly spaced `t`) and per step `t`
+//! and `p`; everything else is optional.
+
+use serde::{Deserialize, Serialize};
+
+/// The format tag written into every file.
+pub const TRAJECTORY_FORMAT: &str = "hclbf-trajectory/1";
+
+/// One sample.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryStep {
+    /// Time (s).
+    pub t: f64,
+    /// Position (world x, y).
+    pub p: [f64; 2],
+    /// Nominal velocity, if recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_nominal: Option<[f64; 2]>,
+    /// Applied velocity, if recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u: Option<[f64; 2]>,
+    /// V(p) as the recorder saw it, if recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v: Option<f64>,
+    /// Whether the filter intervened, if recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intervened: Option<bool>,
+    /// Filter status, if recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub status: Option<String>,
+}
+
+/// A trajectory file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryFile {
+    /// Must be [`TRAJECTORY_FORMAT`].
+    pub format: String,
+    /// Scenario name.
+    pub scenario: String,
+    /// FNV-1a 64-bit hash of the scenario file's text, hex.
+    #[serde(default)]
+    pub scenario_hash: Option<String>,
+    /// Filter settings (free-form, for the record).
+    #[serde(default)]
+    pub filter: serde_json::Value,
+    /// Policy settings (free-form, for the record).
+    #[serde(default)]
+    pub policy: serde_json::Value,
+    /// The samples; the last one is the final position.
+    pub steps: Vec<TrajectoryStep>,
+    /// Summary as the writer saw it (for the record).
+    #[serde(default)]
+    pub summary: serde_json::Value,
+}
+
+/// Why a trajectory file is unusable.
+#[derive(Debug, thiserror::Error)]
+pub enum TrajectoryError {
+    /// The file could not be read.
+    #[error("cannot read {path}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The JSON is malformed or misses a required key.
+    #[error(
+        "{path}: not a trajectory file ({message}); it needs `format`, `scenario` and `steps` with `t` and `p`"
+    )]
+    Parse {
+        /// The file.
+        path: String,
+        /// serde's message with line and column.
+        message: String,
+    },
+    /// The format tag is not one this version reads.
+    #[error("{path}: format `{found}` is not `{TRAJECTORY_FORMAT}`")]
+    Format {
+        /// The file.
+        path: String,
+        /// The tag found.
+        found: String,
+    },
+    /// A sample is unusable.
+    #[error("{path}: step {step}: {message}")]
+    Step {
+        /// The file.
+        path: String,
+        /// Index of the step.
+        step: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// FNV-1a (64 bit) of `text`, as 16 hex digits: identifies the scenario a file was made with.
+pub fn text_hash(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.as_bytes() {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Reads and validates a trajectory file: at least two samples, finite, strictly increasing
+/// times.
+pub fn read_trajectory(path: &std::path::Path) -> Result<TrajectoryFile, TrajectoryError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| TrajectoryError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    parse_trajectory(&text, &name)
+}
+
+/// Parses and validates trajectory JSON; `name` is used in messages.
+pub fn parse_trajectory(text: &str, name: &str) -> Result<TrajectoryFile, TrajectoryError> {
+    let file: TrajectoryFile = serde_json::from_str(text).map_err(|e| TrajectoryError::Parse {
+        path: name.to_owned(),
+        message: e.to_string(),
+    })?;
+    if file.format != TRAJECTORY_FORMAT {
+        return Err(TrajectoryError::Format {
+            path: name.to_owned(),
+            found: file.format,
+        });
+    }
+    let bad = |step: usize, message: String| TrajectoryError::Step {
+        path: name.to_owned(),
+        step,
+        message,
+    };
+    if file.steps.len() < 2 {
+        return Err(bad(0, "a trajectory needs at least two samples".into()));
+    }
+    for (k, s) in file.steps.iter().enumerate() {
+        if !(s.t.is_finite() && s.p[0].is_finite() && s.p[1].is_finite()) {
+            return Err(bad(k, format!("t = {}, p = {:?} is not finite", s.t, s.p)));
+        }
+        if k > 0 && s.t <= file.steps[k - 1].t {
+            return Err(bad(
+                k,
+                format!(
+                    "time {} does not increase (previous {})",
+                    s.t,
+                    file.steps[k - 1].t
+                ),
+            ));
+        }
+    }
+    Ok(file)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn corrupted_files_are_named_errors() {
+        let e =
+            parse_trajectory("{\"format\": \"hclbf-trajectory/1\", \"scen", "t.json").unwrap_err();
+        assert!(matches!(e, TrajectoryError::Parse { .. }), "{e}");
+        let ok = r#"{"format":"hclbf-trajectory/1","scenario":"s","steps":[{"t":0,"p":[0,0]},{"t":0.1,"p":[0,1]}]}"#;
+        assert!(parse_trajectory(ok, "t").is_ok());
+        let back = ok.replace("\"t\":0.1", "\"t\":0");
+        assert!(matches!(
+            parse_trajectory(&back, "t"),
+            Err(TrajectoryError::Step { step: 1, .. })
+        ));
+        let fmt = ok.replace("trajectory/1", "trajectory/9");
+        assert!(matches!(
+            parse_trajectory(&fmt, "t"),
+            Err(TrajectoryError::Format { .. })
+        ));
+    }
+
+    #[test]
+    fn hash_is_stable() {
+        assert_eq!(text_hash(""), "cbf29ce484222325");
+        assert_ne!(text_hash("a"), text_hash("b"));
+    }
+}

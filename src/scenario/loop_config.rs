@@ -1,0 +1,240 @@
+//! The closed-loop sections of a scenario: `[filter]` and `[policy]`, typed and validated,
+//! with every default in one place ([`loop_defaults`]).
+
+use serde::{Deserialize, Serialize};
+
+use super::ScenarioError;
+use crate::filter::{FilterSettings, defaults as filter_defaults};
+
+/// Defaults of the closed-loop keys that the filter module does not own.
+pub mod loop_defaults {
+    /// Control period (s): robosuite's 20 Hz, the paper's setting.
+    pub const DT: f64 = 0.05;
+    /// Velocity bound of `clf-cbf` (m/s per axis).
+    pub const U_MAX: f64 = 0.1;
+    /// Stiffness `K` of the goal policy `F = K (x_goal − x) − D v` (N/m).
+    pub const K: f64 = 1.0;
+    /// Damping `D` of the goal policy (N·s/m).
+    pub const D: f64 = 0.2;
+    /// Force saturation (N).
+    pub const F_MAX: f64 = 1.0;
+    /// Admittance `α` of `u = α F` (m/s per N): 1 N gives 0.1 m/s.
+    pub const ADMITTANCE: f64 = 0.1;
+    /// Seed of the random policy.
+    pub const SEED: u64 = 0;
+    /// How far below the certified level `c*` the automatic barrier level sits.
+    pub const AUTO_LEVEL_GAP: f64 = 1e-6;
+}
+
+/// Which safety filter the loop runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FilterKind {
+    /// No filter: the nominal command is applied (to show what the filter prevents).
+    None,
+    /// The paper's rule.
+    Paper,
+    /// The sampled-data barrier filter.
+    Barrier,
+    /// The CLF-CBF quadratic program.
+    ClfCbf,
+}
+
+impl FilterKind {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            FilterKind::None => "none",
+            FilterKind::Paper => "paper",
+            FilterKind::Barrier => "barrier",
+            FilterKind::ClfCbf => "clf-cbf",
+        }
+    }
+}
+
+/// The barrier level `c`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Level {
+    /// `c = c* − AUTO_LEVEL_GAP` for each phase's field.
+    Auto,
+    /// A fixed `c`, which must be below every phase's `c*`.
+    Fixed(f64),
+}
+
+/// The `[filter]` section.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FilterConfig {
+    /// Which filter.
+    pub kind: FilterKind,
+    /// Validated gains, period and bound (the level inside is replaced per phase when
+    /// `level` is `Auto`).
+    #[serde(skip)]
+    pub settings: FilterSettings,
+    /// The barrier level.
+    pub level: Level,
+}
+
+/// Which nominal policy drives the loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PolicyKind {
+    /// Spring-damper toward the current goal, blind to obstacles.
+    Goal,
+    /// Full force toward the nearest unsafe cell.
+    Adversarial,
+    /// Full force along ∇V: the worst direction for a barrier.
+    AdversarialGradient,
+    /// Bounded uniform random forces, seeded.
+    Random,
+}
+
+impl PolicyKind {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PolicyKind::Goal => "goal",
+            PolicyKind::Adversarial => "adversarial",
+            PolicyKind::AdversarialGradient => "adversarial-gradient",
+            PolicyKind::Random => "random",
+        }
+    }
+}
+
+/// The `[policy]` section.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PolicyConfig {
+    /// Which policy.
+    pub kind: PolicyKind,
+    /// Stiffness of the goal policy.
+    pub k: f64,
+    /// Damping of the goal policy.
+    pub d: f64,
+    /// Force bound of every policy.
+    pub f_max: f64,
+    /// Admittance `α` of `u = α F`.
+    pub admittance: f64,
+    /// Seed of the random policy.
+    pub seed: u64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFilter {
+    kind: Option<FilterKind>,
+    k_alpha: Option<f64>,
+    alpha: Option<f64>,
+    dt: Option<f64>,
+    u_max: Option<f64>,
+    level: Option<f64>,
+    rho: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPolicy {
+    kind: Option<PolicyKind>,
+    k: Option<f64>,
+    d: Option<f64>,
+    f_max: Option<f64>,
+    admittance: Option<f64>,
+    seed: Option<u64>,
+}
+
+fn typed<T: for<'de> Deserialize<'de>>(
+    table: Option<&toml::Table>,
+    section: &str,
+    place: &str,
+) -> Result<Option<T>, ScenarioError> {
+    table
+        .map(|t| {
+            toml::Value::Table(t.clone())
+                .try_into::<T>()
+                .map_err(|e| ScenarioError::Toml {
+                    place: place.to_owned(),
+                    message: format!("in [{section}]: {}", e.to_string().trim_end()),
+                })
+        })
+        .transpose()
+}
+
+/// Parses and validates `[filter]` (absent: the defaults, `barrier`).
+pub fn filter_config(
+    table: Option<&toml::Table>,
+    place: &str,
+) -> Result<FilterConfig, ScenarioError> {
+    let raw: Option<RawFilter> = typed(table, "filter", place)?;
+    let raw = raw.unwrap_or(RawFilter {
+        kind: None,
+        k_alpha: None,
+        alpha: None,
+        dt: None,
+        u_max: None,
+        level: None,
+        rho: None,
+    });
+    let mut b = FilterSettings::builder()
+        .k_alpha(raw.k_alpha.unwrap_or(filter_defaults::K_ALPHA))
+        .alpha(raw.alpha.unwrap_or(filter_defaults::ALPHA))
+        .dt(raw.dt.unwrap_or(loop_defaults::DT))
+        .u_max(raw.u_max.unwrap_or(loop_defaults::U_MAX))
+        .rho(raw.rho.unwrap_or(filter_defaults::RHO));
+    if let Some(c) = raw.level {
+        b = b.level(c);
+    }
+    let settings = b.build().map_err(|e| ScenarioError::Invalid {
+        place: place.to_owned(),
+        key: "filter".into(),
+        message: format!("is invalid: {e}"),
+    })?;
+    Ok(FilterConfig {
+        kind: raw.kind.unwrap_or(FilterKind::Barrier),
+        settings,
+        level: raw.level.map_or(Level::Auto, Level::Fixed),
+    })
+}
+
+/// Parses and validates `[policy]` (absent: the defaults, `goal`).
+pub fn policy_config(
+    table: Option<&toml::Table>,
+    place: &str,
+) -> Result<PolicyConfig, ScenarioError> {
+    let raw: Option<RawPolicy> = typed(table, "policy", place)?;
+    let raw = raw.unwrap_or(RawPolicy {
+        kind: None,
+        k: None,
+        d: None,
+        f_max: None,
+        admittance: None,
+        seed: None,
+    });
+    let cfg = PolicyConfig {
+        kind: raw.kind.unwrap_or(PolicyKind::Goal),
+        k: raw.k.unwrap_or(loop_defaults::K),
+        d: raw.d.unwrap_or(loop_defaults::D),
+        f_max: raw.f_max.unwrap_or(loop_defaults::F_MAX),
+        admittance: raw.admittance.unwrap_or(loop_defaults::ADMITTANCE),
+        seed: raw.seed.unwrap_or(loop_defaults::SEED),
+    };
+    let positive = [
+        ("policy.k", cfg.k),
+        ("policy.f_max", cfg.f_max),
+        ("policy.admittance", cfg.admittance),
+    ];
+    for (key, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(ScenarioError::Invalid {
+                place: place.to_owned(),
+                key: key.into(),
+                message: format!("= {v} must be a finite number > 0"),
+            });
+        }
+    }
+    if !(cfg.d.is_finite() && cfg.d >= 0.0) {
+        return Err(ScenarioError::Invalid {
+            place: place.to_owned(),
+            key: "policy.d".into(),
+            message: format!("= {} must be a finite number >= 0", cfg.d),
+        });
+    }
+    Ok(cfg)
+}

@@ -1,0 +1,223 @@
+//! The independent trajectory checker: does a sequence of positions (ours or a robot's)
+//! enter an unsafe cell, by a sample point or by the segment between two samples, while
+//! that cell is unsafe under the specification?
+//!
+//! This is the ground truth the filters are judged by, so it shares no geometry code with
+//! them: unsafe cells come from the specification's own windows (no lookahead), and the
+//! segment test is a slab clip written here.
+
+use serde::Serialize;
+
+use crate::compile::{PhaseKey, Schedule};
+use crate::grid::{CellKind, Grid, Mask};
+
+/// What a trajectory did wrong.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ViolationKind {
+    /// A sample point lies in an unsafe cell's closed square (or outside the workspace).
+    PointInUnsafe,
+    /// The segment between two consecutive samples meets an unsafe cell's closed square
+    /// (or leaves the workspace).
+    SegmentMeetsUnsafe,
+}
+
+/// One violation.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Violation {
+    /// Index of the sample (for a segment: of its first end).
+    pub step: usize,
+    /// Time of that sample.
+    pub t: f64,
+    /// Point or segment.
+    pub kind: ViolationKind,
+    /// The sample point (segment start).
+    pub p: [f64; 2],
+    /// The segment end (equal to `p` for a point violation).
+    pub q: [f64; 2],
+    /// The unsafe cell met (`None`: outside the workspace).
+    pub cell: Option<usize>,
+}
+
+/// Checks trajectories against the specification's unsafe cells over time.
+#[derive(Debug)]
+pub struct TrajectoryChecker {
+    spec_schedule: Schedule,
+    grid: Grid,
+    masks: Vec<(PhaseKey, Mask)>,
+}
+
+impl TrajectoryChecker {
+    /// A checker for `schedule`'s constraints on `grid`. The lookahead is dropped: a cell is
+    /// unsafe exactly while the specification forbids it.
+    pub fn new(schedule: &Schedule, grid: &Grid) -> TrajectoryChecker {
+        TrajectoryChecker {
+            spec_schedule: Schedule::new(schedule.spec.clone(), 0.0),
+            grid: grid.clone(),
+            masks: Vec::new(),
+        }
+    }
+
+    /// The unsafe cells at time `t` (goal-independent: goals do not change unsafe cells).
+    fn mask_at(&mut self, t: f64) -> &Mask {
+        let key = self.spec_schedule.key_at(t, 0);
+        if let Some(k) = self.masks.iter().position(|(k, _)| *k == key) {
+            return &self.masks[k].1;
+        }
+        let (mask, _) = self.spec_schedule.mask_unchecked(&self.grid, &key);
+        self.masks.push((key, mask));
+        &self.masks.last().expect("just pushed").1
+    }
+
+    /// Distance from `p` to the nearest square that is unsafe at `t` (0 inside one; the
+    /// workspace border counts as unsafe).
+    pub fn distance(&mut self, t: f64, p: [f64; 2]) -> f64 {
+        distance_to_unsafe(self.mask_at(t), p)
+    }
+
+    /// All violations of the trajectory `(t_k, p_k)`. A segment `p_k → p_{k+1}` is checked
+    /// against the cells unsafe at `t_k` and at `t_{k+1}` (an obstacle that appears during
+    /// the step counts), a point `p_k` against the cells unsafe at `t_k`.
+    pub fn check(&mut self, times: &[f64], points: &[[f64; 2]]) -> Vec<Violation> {
+        let mut out = Vec::new();
+        for k in 0..points.len().min(times.len()) {
+            let (t, p) = (times[k], points[k]);
+            if let Some(cell) = self.point_hit(t, p) {
+                out.push(Violation {
+                    step: k,
+                    t,
+                    kind: ViolationKind::PointInUnsafe,
+                    p,
+                    q: p,
+                    cell,
+                });
+            }
+            if k + 1 < points.len().min(times.len()) {
+                let q = points[k + 1];
+                let hit = self
+                    .segment_hit(t, p, q)
+                    .or_else(|| self.segment_hit(times[k + 1], p, q));
+                if let Some(cell) = hit {
+                    out.push(Violation {
+                        step: k,
+                        t,
+                        kind: ViolationKind::SegmentMeetsUnsafe,
+                        p,
+                        q,
+                        cell,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// `Some(cell)` if `p` is in an unsafe cell's closed square at `t` (`Some(None)` outside
+    /// the workspace or for a non-finite point).
+    fn point_hit(&mut self, t: f64, p: [f64; 2]) -> Option<Option<usize>> {
+        self.segment_hit(t, p, p)
+    }
+
+    fn segment_hit(&mut self, t: f64, p: [f64; 2], q: [f64; 2]) -> Option<Option<usize>> {
+        let grid = self.grid.clone();
+        let (lo, hi) = (grid.origin(), grid.upper());
+        let inside = |a: [f64; 2]| (0..2).all(|k| a[k] >= lo[k] && a[k] <= hi[k]);
+        if !(inside(p) && inside(q)) {
+            return Some(None);
+        }
+        let mask = self.mask_at(t);
+        let h = grid.cell();
+        let [nx, ny] = grid.shape();
+        // Candidate cells: the index box of the segment's bounding box, one cell wider.
+        let idx = |v: f64, o: f64, n: usize| -> (usize, usize) {
+            let f = ((v - o) / h).floor();
+            let a = (f - 1.0).max(0.0) as usize;
+            let b = ((f + 1.0).max(0.0) as usize).min(n - 1);
+            (a.min(n - 1), b)
+        };
+        let (i0, _) = idx(p[0].min(q[0]), lo[0], nx);
+        let (_, i1) = idx(p[0].max(q[0]), lo[0], nx);
+        let (j0, _) = idx(p[1].min(q[1]), lo[1], ny);
+        let (_, j1) = idx(p[1].max(q[1]), lo[1], ny);
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                let c = j * nx + i;
+                if mask.kind(c) != CellKind::Unsafe {
+                    continue;
+                }
+                let (a, b) = grid.cell_square(c);
+                if clip(p, q, a, b) {
+                    return Some(Some(c));
+                }
+            }
+        }
+        None
+    }
+}
+
+/// Whether the closed segment `[p, q]` meets the closed box `[lo, hi]` (Liang–Barsky).
+fn clip(p: [f64; 2], q: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> bool {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for k in 0..2 {
+        let d = q[k] - p[k];
+        if d == 0.0 {
+            if p[k] < lo[k] || p[k] > hi[k] {
+                return false;
+            }
+            continue;
+        }
+        let (mut a, mut b) = ((lo[k] - p[k]) / d, (hi[k] - p[k]) / d);
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        t0 = t0.max(a);
+        t1 = t1.min(b);
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
+/// Distance from `p` to the nearest unsafe cell square of `mask` (0 inside one; the
+/// workspace border counts as unsafe). Brute force over the unsafe cells: for reports.
+pub fn distance_to_unsafe(mask: &Mask, p: [f64; 2]) -> f64 {
+    let g = mask.grid();
+    let (lo, hi) = (g.origin(), g.upper());
+    let mut d = (p[0] - lo[0])
+        .min(hi[0] - p[0])
+        .min(p[1] - lo[1])
+        .min(hi[1] - p[1])
+        .max(0.0);
+    for (c, k) in mask.kinds().iter().enumerate() {
+        if *k == CellKind::Unsafe {
+            let (a, b) = g.cell_square(c);
+            let dx = (a[0] - p[0]).max(0.0).max(p[0] - b[0]);
+            let dy = (a[1] - p[1]).max(0.0).max(p[1] - b[1]);
+            d = d.min(dx.hypot(dy));
+        }
+    }
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clip_cases() {
+        let (lo, hi) = ([0.0, 0.0], [1.0, 1.0]);
+        assert!(clip([-1.0, 0.5], [2.0, 0.5], lo, hi));
+        assert!(
+            clip([-1.0, -1.0], [0.0, 0.0], lo, hi),
+            "touching a corner counts"
+        );
+        assert!(
+            !clip([-1.0, 0.0], [0.0, -1.0], lo, hi),
+            "passing beside the corner"
+        );
+        assert!(clip([0.5, 0.5], [0.5, 0.5], lo, hi));
+        assert!(!clip([1.5, 0.5], [1.5, 2.0], lo, hi));
+        assert!(clip([1.0, 2.0], [1.0, -2.0], lo, hi), "along the edge");
+    }
+}
