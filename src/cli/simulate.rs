@@ -75,7 +75,7 @@ pub fn policy_kind(name: &str) -> PolicyKind {
 
 /// The filter settings of the scenario with `dt` replaced.
 pub fn with_dt(s: &FilterSettings, dt: f64) -> anyhow::Result<FilterSettings> {
-    Ok(FilterSettings::builder()
+    FilterSettings::builder()
         .k_alpha(s.k_alpha())
         .alpha(s.alpha())
         .dt(dt)
@@ -85,7 +85,7 @@ pub fn with_dt(s: &FilterSettings, dt: f64) -> anyhow::Result<FilterSettings> {
         .max_halvings(s.max_halvings())
         .margin(s.margin())
         .build()
-        .map_err(|e| anyhow::anyhow!("--dt {dt}: {e}"))?)
+        .map_err(|e| anyhow::anyhow!("--dt {dt}: {e}"))
 }
 
 /// The JSON record of filter settings.
