@@ -123,3 +123,192 @@ fn help_documents_exit_codes() {
     let o = hclbf(&["robustness"]);
     assert_eq!(code(&o), 2, "missing arguments are usage errors");
 }
+
+const TABLETOP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/tabletop.toml");
+
+fn scenario_file(body: &str) -> (tempfile::TempDir, String) {
+    let (d, p) = trace_file("s.toml", body);
+    (d, p.to_str().unwrap().to_owned())
+}
+
+#[test]
+fn audit_formula_outside_the_fragment_points_at_the_subformula() {
+    let o = hclbf(&[
+        "audit",
+        "--formula",
+        "G[0,5] !(x > 1 | y < 2) & F[0,3](z < 1)",
+    ]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("outside"), "{t}");
+    assert!(t.contains("^^^"), "a caret line under the span: {t}");
+    assert!(t.contains("equivalent inside the fragment"), "{t}");
+    assert!(t.contains("`z`"), "{t}");
+    let ok = hclbf(&["audit", "--formula", "F[0,3](x > 0 & y < 1)", "--json"]);
+    assert_eq!(code(&ok), 0);
+    let v: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
+    assert_eq!(v["fragment"], "paper");
+}
+
+#[test]
+fn audit_scenario_reports_phases_and_findings() {
+    let o = hclbf(&["audit", TABLETOP, "--json"]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in [
+        "fragment",
+        "stall_cells",
+        "unreachable_free_cells",
+        "findings",
+        "phases",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    assert_eq!(v["stall_cells"], 0);
+    // A start inside an obstacle is an error finding, exit 1.
+    let body = std::fs::read_to_string(TABLETOP).unwrap() + "\n[[start]]\nx = 0.0\ny = 0.0\n";
+    let (_d, s) = scenario_file(&body);
+    let o = hclbf(&["audit", &s]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    assert!(text(&o).contains("start-unsafe"), "{}", text(&o));
+}
+
+#[test]
+fn solve_writes_json_and_npy() {
+    let d = tempfile::tempdir().unwrap();
+    let json_out = d.path().join("f.json");
+    let o = hclbf(&["solve", TABLETOP, "--out", json_out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json_out).unwrap()).unwrap();
+    assert_eq!((v["nx"].as_u64(), v["ny"].as_u64()), (Some(80), Some(80)));
+    assert_eq!(v["kinds"].as_array().unwrap().len(), 6400);
+    assert_eq!(v["v"].as_array().unwrap().len(), 6400);
+    assert!(v["representation"].as_str().unwrap().contains("log_w"));
+    let npy = d.path().join("f.npy");
+    let o = hclbf(&[
+        "solve",
+        TABLETOP,
+        "--format",
+        "npy",
+        "--out",
+        npy.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    for f in ["f.npy", "f.log_w.npy", "f.kinds.npy"] {
+        let b = std::fs::read(d.path().join(f)).unwrap();
+        assert_eq!(&b[..6], b"\x93NUMPY", "{f}");
+    }
+}
+
+#[test]
+fn plot_writes_png_and_svg() {
+    let d = tempfile::tempdir().unwrap();
+    for ext in ["png", "svg"] {
+        let out = d.path().join(format!("f.{ext}"));
+        let o = hclbf(&[
+            "plot",
+            TABLETOP,
+            "--out",
+            out.to_str().unwrap(),
+            "--size",
+            "160",
+        ]);
+        assert_eq!(code(&o), 0, "{}", text(&o));
+        let b = std::fs::read(&out).unwrap();
+        if ext == "png" {
+            assert_eq!(&b[1..4], b"PNG");
+        } else {
+            assert!(String::from_utf8(b).unwrap().contains("<svg"));
+        }
+    }
+    let o = hclbf(&[
+        "plot",
+        TABLETOP,
+        "--out",
+        d.path().join("f.gif").to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 2);
+}
+
+#[test]
+fn bad_scenarios_are_input_errors_naming_the_key() {
+    let base = std::fs::read_to_string(TABLETOP).unwrap();
+    let cases = [
+        (
+            base.replace("cell = 0.01", "cell = 0.01\ncolour = 1"),
+            "colour",
+        ),
+        (base.replace("cell = 0.01", "cell = 0.0001"), "limit"),
+        (
+            base.replace("x = [-0.40, 0.40]", "x = [0.40, -0.40]"),
+            "workspace.x",
+        ),
+        (base.replace("F[0,30]", "F[0,30] G"), "spec.formula"),
+        (base.replace("y <= 0.30)", "y <= 0.30"), "spec.formula"),
+        (
+            base.replace("x >= 0.20 & x <= 0.30", "x >= 0.20 & x <= 0.205"),
+            "goal",
+        ),
+    ];
+    for (body, needle) in cases {
+        let (_d, s) = scenario_file(&body);
+        for cmd in ["solve", "simulate"] {
+            let o = hclbf(&[cmd, &s]);
+            assert_eq!(code(&o), 2, "{cmd} {needle}: {}", text(&o));
+            assert!(text(&o).contains(needle), "{cmd} {needle}: {}", text(&o));
+            assert!(!text(&o).contains("panicked"), "{}", text(&o));
+        }
+    }
+}
+
+#[test]
+fn simulate_and_replay_agree_and_catch_unfiltered_entries() {
+    let d = tempfile::tempdir().unwrap();
+    let unf = d.path().join("none.json");
+    let o = hclbf(&[
+        "simulate",
+        TABLETOP,
+        "--filter",
+        "none",
+        "--out",
+        unf.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        code(&o),
+        1,
+        "the blind goal policy hits the obstacle: {}",
+        text(&o)
+    );
+    let r = hclbf(&[
+        "replay",
+        unf.to_str().unwrap(),
+        "--scenario",
+        TABLETOP,
+        "--json",
+    ]);
+    assert_eq!(code(&r), 1, "{}", text(&r));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert!(!v["unsafe_entries"].as_array().unwrap().is_empty());
+    let safe = d.path().join("barrier.json");
+    let o = hclbf(&[
+        "simulate",
+        TABLETOP,
+        "--filter",
+        "barrier",
+        "--start",
+        "0.15,0.15",
+        "--out",
+        safe.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let r = hclbf(&["replay", safe.to_str().unwrap(), "--scenario", TABLETOP]);
+    assert_eq!(code(&r), 0, "{}", text(&r));
+    assert!(text(&r).contains("0 entries"), "{}", text(&r));
+    // A corrupted file is an input error, not a panic.
+    let bad = d.path().join("bad.json");
+    std::fs::write(&bad, "{\"format\": \"hclbf-trajectory/1\", \"steps\": [").unwrap();
+    let r = hclbf(&["replay", bad.to_str().unwrap(), "--scenario", TABLETOP]);
+    assert_eq!(code(&r), 2, "{}", text(&r));
+    assert!(text(&r).contains("bad.json"), "{}", text(&r));
+}
