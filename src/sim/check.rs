@@ -6,13 +6,13 @@
 //! them: unsafe cells come from the specification's own windows (no lookahead), and the
 //! segment test is a slab clip written here.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::compile::{PhaseKey, Schedule};
 use crate::grid::{CellKind, Grid, Mask};
 
 /// What a trajectory did wrong.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ViolationKind {
     /// A sample point lies in an unsafe cell's closed square (or outside the workspace).
@@ -23,7 +23,7 @@ pub enum ViolationKind {
 }
 
 /// One violation.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Violation {
     /// Index of the sample (for a segment: of its first end).
     pub step: usize,

@@ -3,8 +3,12 @@
 //! checked afterwards by the independent [`TrajectoryChecker`].
 
 mod check;
+mod counterexample;
 
 pub use check::{TrajectoryChecker, Violation, ViolationKind, distance_to_unsafe};
+pub use counterexample::{
+    COUNTEREXAMPLE_FORMAT, Counterexample, CounterexampleError, Expectation,
+};
 
 use serde::Serialize;
 

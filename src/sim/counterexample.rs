@@ -1,0 +1,105 @@
+//! Counterexample files (`hclbf-counterexample/1`): a self-contained closed-loop run that
+//! violates (or once violated) a safety claim — the scenario inline, the filter, the policy
+//! and its seed, the start, the step — and what it violated. `tests/counterexamples.rs`
+//! replays every file under `counterexamples/`.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Nominal, SimError, SimOptions, Simulation, SolvedPhases, Violation, simulate};
+use crate::filter::FilterSettings;
+use crate::problem::Problem;
+use crate::scenario::{FilterKind, Level, PolicyKind, Scenario, ScenarioError};
+
+/// The format tag.
+pub const COUNTEREXAMPLE_FORMAT: &str = "hclbf-counterexample/1";
+
+/// What replaying the file must show.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Expectation {
+    /// A real, expected failure (e.g. the paper's filter at a large Δt): the replay must
+    /// reproduce a violation.
+    Violation,
+    /// A regression case: it once failed, the cause is fixed, the replay must be safe.
+    Safe,
+}
+
+/// A counterexample file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Counterexample {
+    /// Must be [`COUNTEREXAMPLE_FORMAT`].
+    pub format: String,
+    /// Which claim, and why the case is kept.
+    pub description: String,
+    /// What the replay must show.
+    pub expect: Expectation,
+    /// The scenario, as TOML text.
+    pub scenario: String,
+    /// The filter.
+    pub filter: FilterKind,
+    /// Control period (s).
+    pub dt: f64,
+    /// The policy.
+    pub policy: PolicyKind,
+    /// Seed of the random policy.
+    pub seed: u64,
+    /// Start point.
+    pub start: [f64; 2],
+    /// Steps to run.
+    pub steps: usize,
+    /// The first violation when the case was recorded.
+    pub violation: Option<Violation>,
+}
+
+/// Why a counterexample could not be replayed.
+#[derive(Debug, thiserror::Error)]
+pub enum CounterexampleError {
+    /// The inline scenario is invalid.
+    #[error("inline scenario: {0}")]
+    Scenario(#[from] ScenarioError),
+    /// The scenario does not compile.
+    #[error("inline scenario: {0}")]
+    Problem(Box<crate::problem::ProblemError>),
+    /// The run failed.
+    #[error("run: {0}")]
+    Sim(#[from] SimError),
+    /// The settings are invalid.
+    #[error("filter settings: {0}")]
+    Filter(#[from] crate::filter::FilterError),
+}
+
+impl Counterexample {
+    /// Runs the case and returns the simulation.
+    pub fn replay(&self) -> Result<Simulation, CounterexampleError> {
+        let scenario = Scenario::from_toml(&self.scenario, "counterexample")?;
+        let problem = Problem::new(scenario, "counterexample")
+            .map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
+        let phases = SolvedPhases::solve(&problem)
+            .map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
+        let base = problem.scenario.filter.settings;
+        let settings = FilterSettings::builder()
+            .k_alpha(base.k_alpha())
+            .alpha(base.alpha())
+            .dt(self.dt)
+            .u_max(base.u_max())
+            .rho(base.rho())
+            .level(base.level())
+            .build()?;
+        let mut pcfg = problem.scenario.policy.clone();
+        pcfg.kind = self.policy;
+        pcfg.seed = self.seed;
+        let mut nominal = Nominal::from_config(&pcfg).map_err(SimError::from)?;
+        let opts = SimOptions {
+            filter: self.filter,
+            settings,
+            level: match problem.scenario.filter.level {
+                Level::Fixed(c) => Level::Fixed(c),
+                Level::Auto => Level::Auto,
+            },
+            admittance: pcfg.admittance,
+            steps: self.steps,
+            stop_at_goal: true,
+        };
+        Ok(simulate(&problem, &phases, &opts, &mut nominal, self.start)?)
+    }
+}
