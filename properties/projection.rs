@@ -320,7 +320,7 @@ proptest! {
                     prop_assert_eq!(x, u);
                 }
                 let r = qp_reference(a, v, u, &s).expect("feasible QP has a KKT point");
-                prop_assert!(norm([x[0] - r[0], x[1] - r[1]]) <= 1e-5 * (1.0 + norm(r)),
+                prop_assert!(norm([x[0] - r[0], x[1] - r[1]]) <= 1e-9 * (1.0 + norm(r)),
                     "clarabel {x:?} vs reference {r:?}");
             }
             other => panic!("unexpected status {other:?}"),

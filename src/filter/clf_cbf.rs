@@ -156,8 +156,24 @@ impl ClfCbfFilter {
         ) {
             return (descent, failed);
         }
+        let qp = SmallQp {
+            pd: [1.0, 1.0, s.rho()],
+            q,
+            g: [
+                [an[0], an[1], 0.0],
+                [an[0], an[1], -inv],
+                [0.0, 0.0, -1.0],
+                [1.0, 0.0, 0.0],
+                [-1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [0.0, -1.0, 0.0],
+            ],
+            h: b,
+        };
+        let raw = [sol.x[0], sol.x[1], sol.x[2]];
+        let x = qp.polish(raw).unwrap_or(raw);
         // Clamp: clarabel's iterate may exceed the box by its feasibility tolerance.
-        let x = [sol.x[0].clamp(-m, m), sol.x[1].clamp(-m, m)];
+        let x = [x[0].clamp(-m, m), x[1].clamp(-m, m)];
         let viol = an[0] * x[0] + an[1] * x[1] - b_bar * inv;
         if !(finite2(x) && viol <= QP_BARRIER_TOL * (1.0 + (b_bar * inv).abs() + m)) {
             return (descent, failed);
@@ -211,6 +227,118 @@ impl ClfCbfFilter {
             halvings: if st.accepted { st.halvings } else { 0 },
         }
     }
+}
+
+/// The clf-cbf QP in the solver's (row-normalised) form: minimise
+/// `½ xᵀ diag(pd) x + qᵀx` subject to `g x ≤ h`.
+struct SmallQp {
+    pd: [f64; 3],
+    q: [f64; 3],
+    g: [[f64; 3]; 7],
+    h: [f64; 7],
+}
+
+impl SmallQp {
+    /// Active-set polishing of an interior-point solution: among the constraints that are
+    /// nearly tight at `x`, find a subset whose equality-constrained KKT solution is
+    /// primal feasible with non-negative multipliers. The QP is strictly convex, so such a
+    /// point is *the* optimum, exact to rounding. Interior-point solutions of degenerate
+    /// instances (a constraint tight with zero multiplier) are only accurate to about the
+    /// square root of the solver tolerance, hence the polish. `None`: no subset passed
+    /// (the caller keeps the interior-point solution).
+    fn polish(&self, x: [f64; 3]) -> Option<[f64; 3]> {
+        let mut near = [0usize; 7];
+        let mut nn = 0;
+        for i in 0..7 {
+            let gx: f64 = (0..3).map(|k| self.g[i][k] * x[k]).sum();
+            if self.h[i] - gx <= 1e-3 * (1.0 + self.h[i].abs()) {
+                near[nn] = i;
+                nn += 1;
+            }
+        }
+        // 2^nn subsets; more than 5 near-tight rows of 7 does not happen for a 3-variable
+        // QP unless the data are degenerate beyond use, so give up there.
+        if nn > 5 {
+            return None;
+        }
+        for mask in 0u32..(1 << nn) {
+            if mask.count_ones() > 3 {
+                continue;
+            }
+            let mut act = [0usize; 3];
+            let mut na = 0;
+            for (j, &row) in near[..nn].iter().enumerate() {
+                if mask & (1 << j) != 0 {
+                    act[na] = row;
+                    na += 1;
+                }
+            }
+            if let Some(xp) = self.kkt(&act[..na]) {
+                return Some(xp);
+            }
+        }
+        None
+    }
+
+    /// The KKT point with constraints `act` held as equalities, if it is primal feasible
+    /// with non-negative multipliers.
+    // Index loops mirror the block structure of the KKT matrix; iterators would obscure it.
+    #[allow(clippy::needless_range_loop)]
+    fn kkt(&self, act: &[usize]) -> Option<[f64; 3]> {
+        let na = act.len();
+        let n = 3 + na;
+        let mut k = [[0.0f64; 7]; 6];
+        for i in 0..3 {
+            k[i][i] = self.pd[i];
+            k[i][6] = -self.q[i];
+        }
+        for (j, &row) in act.iter().enumerate() {
+            for i in 0..3 {
+                k[i][3 + j] = self.g[row][i];
+                k[3 + j][i] = self.g[row][i];
+            }
+            k[3 + j][6] = self.h[row];
+        }
+        let sol = solve_dense(&mut k, n)?;
+        let xp = [sol[0], sol[1], sol[2]];
+        let feasible = (0..7).all(|i| {
+            let gx: f64 = (0..3).map(|c| self.g[i][c] * xp[c]).sum();
+            gx <= self.h[i] + 1e-12 * (1.0 + self.h[i].abs())
+        });
+        let duals = (0..na).all(|j| sol[3 + j] >= -1e-12);
+        (feasible && duals && xp.iter().all(|v| v.is_finite())).then_some(xp)
+    }
+}
+
+/// Gaussian elimination with partial pivoting on the augmented `n × (n+1)` system stored
+/// in `k` (right-hand side in column 6). `None` if (numerically) singular.
+#[allow(clippy::needless_range_loop)] // row/column indices are the algorithm
+fn solve_dense(k: &mut [[f64; 7]; 6], n: usize) -> Option<[f64; 6]> {
+    for c in 0..n {
+        let piv = (c..n).max_by(|&a, &b| k[a][c].abs().total_cmp(&k[b][c].abs()))?;
+        if k[piv][c].abs() < 1e-12 {
+            return None;
+        }
+        k.swap(c, piv);
+        for r in c + 1..n {
+            let f = k[r][c] / k[c][c];
+            if f != 0.0 {
+                for j in c..n {
+                    k[r][j] -= f * k[c][j];
+                }
+                k[r][6] -= f * k[c][6];
+            }
+        }
+    }
+    let mut x = [0.0; 6];
+    for r in (0..n).rev() {
+        let mut acc = k[r][6];
+        for j in r + 1..n {
+            acc -= k[r][j] * x[j];
+        }
+        x[r] = acc / k[r][r];
+    }
+    Some(x)
 }
 
 fn sign(x: f64) -> f64 {
