@@ -22,8 +22,9 @@ use super::{
 };
 
 /// Relative tolerance to which the QP solution must satisfy the (row-normalised) hard
-/// barrier: clarabel's feasibility tolerance is 1e-8; 1e-7 leaves room for the clamp
-/// to the box. The sampled-data step, not this tolerance, carries the safety guarantee.
+/// barrier when polishing did not apply: clarabel's feasibility tolerance is 1e-8; 1e-7
+/// leaves room for the clamp to the box. The sampled-data step, not this tolerance,
+/// carries the safety guarantee.
 pub const QP_BARRIER_TOL: f64 = 1e-7;
 
 /// The `clf-cbf` filter (owns its clarabel solver, hence `&mut self` to filter).
@@ -80,7 +81,8 @@ impl ClfCbfFilter {
         // setup would be wrong for later gradients). Single-threaded QDLDL and no
         // iterative refinement: on this 10×10 KKT system refinement costs about a third
         // of the solve time and did not improve the agreement with an exact KKT
-        // solution (≈1e-6 either way, the interior-point tolerance dominates).
+        // solution (the interior-point tolerance dominates; `SmallQp::polish` then makes
+        // the solution exact).
         let qp_settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .presolve_enable(false)
