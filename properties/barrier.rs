@@ -90,7 +90,7 @@ fn dense_check(f: &QuadraticField, p: [f64; 2], next: [f64; 2], c: f64) -> Resul
 }
 
 proptest! {
-    #![proptest_config(cfg(256))]
+    #![proptest_config(cfg(1024))]
 
     /// QuadraticField::segment_max is never below a sample, and at most |A|/N² above the
     /// densest sample (the quadratic's deviation between samples N apart in t).
@@ -251,7 +251,7 @@ fn ridge_scenario() -> impl Strategy<Value = (QuadraticField, [f64; 2], f64, [f6
 }
 
 proptest! {
-    #![proptest_config(cfg(256))]
+    #![proptest_config(cfg(1024))]
 
     /// Both sampled-data filters refuse to jump over an unsafe dome top.
     #[test]
@@ -387,7 +387,7 @@ fn grid_scenario() -> impl Strategy<Value = (Field, [f64; 2], f64)> {
 }
 
 proptest! {
-    #![proptest_config(cfg(128))]
+    #![proptest_config(cfg(256))]
 
     /// GridField::segment_max vs the field's own point evaluations along the segment:
     /// never below a sample; above the densest sample by at most L/N + C/N², where along

@@ -163,7 +163,7 @@ fn qp_reference(a: [f64; 2], v: f64, u: [f64; 2], s: &FilterSettings) -> Option<
 }
 
 proptest! {
-    #![proptest_config(cfg(512))]
+    #![proptest_config(cfg(2048))]
 
     /// Closed form = clarabel on the same QP. Tolerance 1e-7·max(1, ‖u‖, |b|/‖a‖): the
     /// reference runs at 1e-12 gap/feasibility tolerance; 1e-7 is the brief's bound,
@@ -364,4 +364,68 @@ fn goal_of(f: &QuadraticField) -> [f64; 2] {
 fn radius_of(f: &QuadraticField) -> f64 {
     let k = f.gradient([1.0, 0.0])[0] - f.gradient([0.0, 0.0])[0];
     (2.0 / k).sqrt()
+}
+
+// ---- The paper filter on the grid field ------------------------------------------------
+
+use hclbf::Field;
+use hclbf::filter::GridField;
+use hclbf::grid::{CellKind, Grid, Mask};
+
+/// A random 6×6 grid field (random W on free cells, ~20 % unsafe, one goal).
+fn small_grid_field() -> impl Strategy<Value = Field> {
+    (
+        prop::collection::vec((0.0..1.0f64, 1e-3..1.0f64), 36),
+        0usize..36,
+    )
+        .prop_map(|(cells, goal)| {
+            let grid = Grid::new([0.0, 0.0], 0.5, [6, 6]).unwrap();
+            let (kinds, log_w): (Vec<_>, Vec<_>) = cells
+                .iter()
+                .enumerate()
+                .map(|(i, (u, w))| {
+                    if i == goal {
+                        (CellKind::Goal, 0.0)
+                    } else if *u < 0.2 {
+                        (CellKind::Unsafe, f64::NEG_INFINITY)
+                    } else {
+                        (CellKind::Free, w.ln())
+                    }
+                })
+                .unzip();
+            Field::from_log_w(&Mask::new(grid, kinds).unwrap(), log_w).unwrap()
+        })
+}
+
+proptest! {
+    #![proptest_config(cfg(512))]
+
+    /// Paper filter on the grid field, with the field's own value and gradient as the
+    /// reference: bit-exact acceptance when ∇Vᵀu ≤ −kα V, else the output satisfies it to
+    /// rounding; where ∇V = 0 and V > 0 (outside the grid, or a flat spot) it holds.
+    #[test]
+    fn paper_on_grid(f in small_grid_field(), fp in [-0.2..3.2f64, -0.2..3.2f64],
+                     u in vec2(5.0), k in 0.1..5.0f64) {
+        let gf = GridField::new(&f);
+        let s = FilterSettings::builder().k_alpha(k).build().unwrap();
+        let mut pf = PaperFilter::new(s);
+        let out = pf.filter(&gf, fp, u, 0.0);
+        let (v, g) = (f.value(fp), f.gradient(fp));
+        prop_assert!(out.command.iter().all(|x| x.is_finite()));
+        if dot(g, u) <= -k * v {
+            prop_assert_eq!(out.command, u);
+            prop_assert_eq!(out.status, FilterStatus::Accepted);
+        } else if g == [0.0, 0.0] {
+            prop_assert_eq!(out.command, [0.0, 0.0]);
+            let empty = matches!(
+                out.status,
+                FilterStatus::Infeasible { reason: Infeasibility::EmptyHalfspace, .. }
+            );
+            prop_assert!(empty, "status {:?}", out.status);
+        } else {
+            prop_assert_eq!(out.status, FilterStatus::Projected);
+            prop_assert!(dot(g, out.command) + k * v
+                <= 1e-12 * (norm(g) * norm(out.command) + k * v.abs()));
+        }
+    }
 }
