@@ -125,3 +125,37 @@ fn paper_filter_jumps_out_of_the_grid_far_from_the_goal() {
         trace[0].out
     );
 }
+
+/// Far from the goal V rounds to nearly 1, above c*: the start is outside the certified
+/// set and the sampled-data step runs in recovery mode (V must not rise along a step;
+/// the exact segment test keeps unsafe cells untouched). The goal policy still makes
+/// progress and never touches an unsafe cell.
+#[test]
+fn barrier_recovers_from_a_far_start() {
+    let f = field();
+    let gf = GridField::new(&f);
+    let c = 0.98 * gf.certified_level();
+    let s = FilterSettings::builder().level(c).dt(0.1).build().unwrap();
+    let mut filt = BarrierFilter::new(s, &gf).unwrap();
+    let mut pol = GoalPolicy::new(1.0, 0.2).unwrap();
+    let adm = Admittance::new(1.0).unwrap();
+    let p0 = [3.0, 3.0];
+    assert!(gf.value(p0) > c);
+    let trace = run_closed_loop(&gf, &mut filt, &mut pol, adm, p0, [21.0, 21.0], 1000);
+    for st in &trace {
+        for k in 0..=200 {
+            let t = k as f64 / 200.0;
+            let q = [
+                st.p[0] + t * (st.out.next[0] - st.p[0]),
+                st.p[1] + t * (st.out.next[1] - st.p[1]),
+            ];
+            assert_ne!(f.kind_at(q), CellKind::Unsafe, "unsafe at {q:?}");
+            assert!(f.value(q) <= gf.value(st.p).max(c) + 1e-12);
+        }
+    }
+    let end = trace.last().unwrap().out.next;
+    assert!(
+        gf.value(end) < gf.value(p0),
+        "no progress: stuck at {end:?}"
+    );
+}

@@ -58,15 +58,7 @@ impl BarrierFilter {
                 )
             }
         };
-        let st = sampled_step(
-            field,
-            p,
-            cont,
-            s.dt(),
-            s.level(),
-            s.margin(),
-            s.max_halvings(),
-        );
+        let st = sampled_step(field, p, cont, s.dt(), s.level(), s.max_halvings());
         let status = if st.accepted {
             status
         } else {

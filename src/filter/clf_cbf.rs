@@ -203,15 +203,7 @@ impl ClfCbfFilter {
             return hold(p, u, Infeasibility::NonFiniteField, nonfinite);
         }
         let (cont, status) = self.solve(a, v, un);
-        let st = sampled_step(
-            field,
-            p,
-            cont,
-            s.dt(),
-            s.level(),
-            s.margin(),
-            s.max_halvings(),
-        );
+        let st = sampled_step(field, p, cont, s.dt(), s.level(), s.max_halvings());
         let status = if st.accepted {
             status
         } else {

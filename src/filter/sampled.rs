@@ -26,9 +26,10 @@ pub struct SampledStep {
 /// Find the largest `u · 2^-k`, `k = 0..=max_halvings`, whose step from `p` passes:
 /// `field.segment_max(p, next) ≤ ceiling`, `field.value(next) ≤ ceiling` and
 /// `!field.segment_meets_unsafe(p, next)`, with `ceiling = level` when `V(p) ≤ level`
-/// (invariance of the certified set) and `ceiling = min(V(p), c* − margin)` otherwise
-/// (recovery from outside the set: V does not rise along the step, and no unsafe square
-/// is touched). If none passes, the command is zero and the position is held.
+/// (invariance of the certified set) and `ceiling = V(p)` otherwise (recovery from
+/// outside the set, e.g. far from the goal where V rounds to nearly 1: V does not rise
+/// along the step, and the exact segment test alone keeps unsafe squares untouched). If
+/// none passes, the command is zero and the position is held.
 ///
 /// The separate `value(next)` test makes the invariant hold for the very evaluation the
 /// next step uses to choose its ceiling: `segment_max` and `value` may round differently
@@ -44,15 +45,10 @@ pub fn sampled_step<F: BarrierField + ?Sized>(
     u: [f64; 2],
     dt: f64,
     level: f64,
-    margin: f64,
     max_halvings: u32,
 ) -> SampledStep {
     let v = field.value(p);
-    let ceiling = if v <= level {
-        level
-    } else {
-        v.min(field.certified_level() - margin)
-    };
+    let ceiling = if v <= level { level } else { v };
     let mut cmd = u;
     for k in 0..=max_halvings {
         let next = successor(p, cmd, dt);
