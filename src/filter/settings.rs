@@ -33,8 +33,9 @@ pub mod defaults {
     /// Maximum number of halvings of the command in the sampled-data step before the
     /// filter falls back to zero velocity. 2^-60 is far below any useful step.
     pub const MAX_HALVINGS: u32 = 60;
-    /// Rounding margin on V (V is in [0, 1]): `c` must satisfy `c ≤ c* − margin`, and unsafe
-    /// squares are inflated by this much (relative to the cell size) in segment tests.
+    /// Rounding margin on V (V is in [0, 1]): the level must satisfy `c ≤ c* − margin`, so
+    /// that rounding in the evaluation of V (a few ulps) cannot carry a certified point
+    /// into an unsafe square. See the theorem in `docs/FILTERS.md`.
     pub const MARGIN: f64 = 1e-9;
 }
 
