@@ -6,3 +6,4 @@
 //! - `PROPTEST_CASES=N` raises (or lowers) every suite's case count for a deep run.
 
 mod common;
+mod dmp;
