@@ -4,7 +4,7 @@
 //! residual, refined cells, stall cells) and the grids are written to
 //! `target/laplace-grids/` for `benches/laplace_baseline.py`.
 
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use hclbf::grid::r#gen::{random_rectangles, serpentine_maze};
 use hclbf::solve::{Direct, LaplaceSolver, Multigrid, SolveSettings, Sor};
 use hclbf::{CellKind, Mask, stall_cells};
@@ -67,15 +67,18 @@ fn bench(c: &mut Criterion) {
     for n in SIZES {
         let m = random_rectangles(n, 40, SEED);
         write_grid(&format!("rect{n}"), &m);
-        let lin = Multigrid::new(linear(1e-8));
-        report(&format!("mg_linear_1e-8/{n}"), &lin, &m);
+        // A fresh solver per iteration: the kept hierarchy must not make cold solves warm.
+        report(
+            &format!("mg_linear_1e-8/{n}"),
+            &Multigrid::new(linear(1e-8)),
+            &m,
+        );
         g.bench_with_input(BenchmarkId::new("mg_linear_1e-8", n), &m, |b, m| {
-            b.iter(|| black_box(lin.solve(m, None).unwrap()))
+            b.iter(|| black_box(Multigrid::new(linear(1e-8)).solve(m, None).unwrap()))
         });
-        let def = Multigrid::default();
-        report(&format!("default/{n}"), &def, &m);
+        report(&format!("default/{n}"), &Multigrid::default(), &m);
         g.bench_with_input(BenchmarkId::new("default", n), &m, |b, m| {
-            b.iter(|| black_box(def.solve(m, None).unwrap()))
+            b.iter(|| black_box(Multigrid::default().solve(m, None).unwrap()))
         });
         if n <= SOR_MAX {
             let sor = Sor::new(linear(1e-8));
@@ -93,31 +96,36 @@ fn bench(c: &mut Criterion) {
         }
     }
 
-    // Warm re-solve after one added obstacle, against a cold solve of the same mask.
+    // Warm re-solve after one added obstacle, against a cold solve of the same mask. The
+    // warm solver is a clone of one that solved the old mask (its kept hierarchy is then
+    // updated locally), and CG starts from the old field.
     let n = 1024;
     let m0 = random_rectangles(n, 40, SEED);
-    let lin = Multigrid::new(linear(1e-8));
-    let before = lin.solve(&m0, None).unwrap().field;
+    let primed = Multigrid::new(linear(1e-8));
+    let before = primed.solve(&m0, None).unwrap().field;
     let mut m1 = m0.clone();
     m1.set_rect(n / 2, n / 3, n / 2 + 8, n / 3 + 8, CellKind::Unsafe);
-    let w = lin.solve(&m1, Some(&before)).unwrap();
+    let w = primed.clone().solve(&m1, Some(&before)).unwrap();
     eprintln!(
         "STATS warm/{n}: iterations={} rel_residual={:.2e}",
         w.stats.iterations, w.stats.relative_residual
     );
     g.bench_function(BenchmarkId::new("mg_linear_warm_obstacle", n), |b| {
-        b.iter(|| black_box(lin.solve(&m1, Some(&before)).unwrap()))
+        b.iter_batched(
+            || primed.clone(),
+            |s| black_box(s.solve(&m1, Some(&before)).unwrap()),
+            BatchSize::LargeInput,
+        )
     });
     g.bench_function(BenchmarkId::new("mg_linear_cold_obstacle", n), |b| {
-        b.iter(|| black_box(lin.solve(&m1, None).unwrap()))
+        b.iter(|| black_box(Multigrid::new(linear(1e-8)).solve(&m1, None).unwrap()))
     });
 
     let maze = serpentine_maze(257, 3);
     write_grid("maze257", &maze);
-    let def = Multigrid::default();
-    report("default_maze/257", &def, &maze);
+    report("default_maze/257", &Multigrid::default(), &maze);
     g.bench_function(BenchmarkId::new("default_maze", 257), |b| {
-        b.iter(|| black_box(def.solve(&maze, None).unwrap()))
+        b.iter(|| black_box(Multigrid::default().solve(&maze, None).unwrap()))
     });
     g.finish();
 }

@@ -12,13 +12,15 @@
 //!   the direct solve represents in `f64` (W > 1e-290), to `LOG_TOL` in ln W.
 
 use crate::common;
-use hclbf::field::{Descent, descend};
+use hclbf::field::{Descent, Field, descend};
+use hclbf::grid::r#gen::serpentine_maze;
 use hclbf::solve::{Direct, LaplaceSolver, Multigrid, SolveSettings};
 use hclbf::{CellKind, Grid, Mask, stall_cells, unreachable_free_cells};
 use proptest::prelude::*;
 
 /// Relative residual of the stencil equation per cell. Cells resolved by the linear solve
-/// have W ≥ 1e-6 with absolute error ~1e-11, so their neighbours' residuals are ≲ 1e-5.
+/// have W ≥ 1e-8 with absolute error ≲ 1e-13, so their residuals are ≲ 1e-5; deep cells
+/// are solved directly (relative accuracy ~1e-13) against that data.
 const REL_RESIDUAL: f64 = 1e-4;
 /// Agreement of ln W with the direct solve (relative agreement of W).
 const LOG_TOL: f64 = 1e-4;
@@ -180,4 +182,68 @@ proptest! {
             }
         }
     }
+}
+
+/// Relative stencil residual of every reachable free cell, from the stored log W.
+fn max_rel_residual(f: &Field, reach: &[bool]) -> f64 {
+    let [nx, ny] = f.grid().shape();
+    let (k, lw) = (f.kinds(), f.log_w());
+    (0..k.len())
+        .filter(|&c| k[c] == CellKind::Free && reach[c])
+        .map(|c| {
+            let s: f64 = nbrs(nx, ny, c).iter().map(|&n| (lw[n] - lw[c]).exp()).sum();
+            (4.0 - s).abs() / 4.0
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The 257² serpentine maze with 3-cell corridors: W spans thousands of decades (it
+/// underflows `f64` in most cells), yet the stored field has no stall cell, descent from
+/// every free cell reaches the goal, and the stencil holds to `REL_RESIDUAL` everywhere.
+#[test]
+fn serpentine_maze_has_no_stall_cells() {
+    let m = serpentine_maze(257, 3);
+    let sol = Multigrid::default().solve(&m, None).unwrap();
+    let f = &sol.field;
+    let reach = naive_reachable(&m);
+    let k = m.kinds();
+    let underflow = f
+        .w_values()
+        .iter()
+        .zip(k)
+        .filter(|&(&w, &k)| k == CellKind::Free && w == 0.0)
+        .count();
+    assert!(
+        underflow > k.len() / 2,
+        "the maze should be deep: only {underflow} cells underflow"
+    );
+    assert!(stall_cells(f).is_empty());
+    // Follow steepest descent (largest neighbour log W, written out here) from every cell,
+    // memoising cells already known to reach the goal so the walk costs O(cells).
+    let [nx, ny] = m.grid().shape();
+    let lw = f.log_w();
+    let mut ok: Vec<bool> = k.iter().map(|&k| k == CellKind::Goal).collect();
+    for start in (0..k.len()).filter(|&c| k[c] == CellKind::Free) {
+        assert!(reach[start]);
+        let mut path = vec![];
+        let mut at = start;
+        while !ok[at] {
+            path.push(at);
+            let next = nbrs(nx, ny, at)
+                .into_iter()
+                .filter(|&n| lw[n] > lw[at])
+                .max_by(|&a, &b| lw[a].total_cmp(&lw[b]));
+            at = next.unwrap_or_else(|| panic!("descent from {start} stalls at {at}"));
+        }
+        for c in path {
+            ok[c] = true;
+        }
+    }
+    let deepest = (0..k.len())
+        .filter(|&c| k[c] == CellKind::Free)
+        .min_by(|&a, &b| lw[a].total_cmp(&lw[b]))
+        .unwrap();
+    assert!(matches!(descend(f, deepest), Descent::Goal { .. }));
+    let r = max_rel_residual(f, &reach);
+    assert!(r <= REL_RESIDUAL, "max relative residual {r:e}");
 }

@@ -44,6 +44,7 @@ impl LinearSolve for Direct {
         _x0: Option<&[f64]>,
         _tol: f64,
         _max_iterations: usize,
+        _top: bool,
     ) -> Result<LinearOutcome, SolveError> {
         direct_solve(p)
     }

@@ -118,15 +118,16 @@ pub struct SolveSettings {
 }
 
 impl SolveSettings {
-    /// Default relative residual of the linear solve.
-    pub const DEFAULT_TOLERANCE: f64 = 1e-10;
+    /// Default relative residual of the linear solve. Multigrid-PCG reaches it in ~15
+    /// iterations at 1024², with a maximum absolute error in W of ~1e-13 (vs direct).
+    pub const DEFAULT_TOLERANCE: f64 = 1e-12;
     /// Default iteration cap (PCG iterations or SOR sweeps).
     pub const DEFAULT_MAX_ITERATIONS: usize = 1_000_000;
     /// Default W below which a cell is re-solved in log space. With the default tolerance
-    /// the linear solve's absolute error is ~1e-11, so cells above this keep ≳5 digits.
-    pub const DEFAULT_DEEP_THRESHOLD: f64 = 1e-6;
+    /// the linear solve's absolute error is ≲1e-13, so cells above this keep ≳5 digits.
+    pub const DEFAULT_DEEP_THRESHOLD: f64 = 1e-8;
     /// Default largest deep region solved directly per refinement round.
-    pub const DEFAULT_DIRECT_LIMIT: usize = 400_000;
+    pub const DEFAULT_DIRECT_LIMIT: usize = 100_000;
 
     /// A builder starting from the defaults.
     pub fn builder() -> SolveSettingsBuilder {

@@ -54,6 +54,7 @@ pub(crate) fn run<L: LinearSolve>(
         x0.as_deref(),
         settings.tolerance(),
         settings.max_iterations(),
+        true,
     )?;
 
     let mut log_w: Vec<f64> = (0..grid.len())
@@ -146,8 +147,13 @@ fn refine<L: LinearSolve>(
         let (x, accept) = if remaining <= settings.direct_limit() {
             (direct_solve(&sub)?.x, DIRECT_ACCEPT)
         } else {
-            let out =
-                lin.solve_linear(&sub, None, settings.tolerance(), settings.max_iterations())?;
+            let out = lin.solve_linear(
+                &sub,
+                None,
+                settings.tolerance(),
+                settings.max_iterations(),
+                false,
+            )?;
             (out.x, settings.deep_threshold())
         };
         let mut progressed = 0;

@@ -45,6 +45,7 @@ impl LinearSolve for Sor {
         x0: Option<&[f64]>,
         tol: f64,
         max_iterations: usize,
+        _top: bool,
     ) -> Result<LinearOutcome, SolveError> {
         let (nx, ny) = (p.nx, p.ny);
         let mut x = x0.map_or_else(|| vec![0.0; p.len()], <[f64]>::to_vec);

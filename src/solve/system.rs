@@ -20,28 +20,26 @@ impl Problem {
     /// `y = A x` on free cells, 0 elsewhere.
     pub fn apply(&self, x: &[f64], y: &mut [f64]) {
         let (nx, ny) = (self.nx, self.ny);
+        let zeros = vec![0.0; nx];
         for j in 0..ny {
-            let row = j * nx;
+            let row = &x[j * nx..(j + 1) * nx];
+            let dn: &[f64] = if j > 0 {
+                &x[(j - 1) * nx..j * nx]
+            } else {
+                &zeros
+            };
+            let up: &[f64] = if j + 1 < ny {
+                &x[(j + 1) * nx..(j + 2) * nx]
+            } else {
+                &zeros
+            };
+            let yrow = &mut y[j * nx..(j + 1) * nx];
+            let frow = &self.free[j * nx..(j + 1) * nx];
             for i in 0..nx {
-                let c = row + i;
-                y[c] = if self.free[c] {
-                    let mut s = 4.0 * x[c];
-                    if i > 0 {
-                        s -= x[c - 1];
-                    }
-                    if i + 1 < nx {
-                        s -= x[c + 1];
-                    }
-                    if j > 0 {
-                        s -= x[c - nx];
-                    }
-                    if j + 1 < ny {
-                        s -= x[c + nx];
-                    }
-                    s
-                } else {
-                    0.0
-                };
+                let left = if i > 0 { row[i - 1] } else { 0.0 };
+                let right = if i + 1 < nx { row[i + 1] } else { 0.0 };
+                let v = 4.0 * row[i] - left - right - dn[i] - up[i];
+                yrow[i] = if frow[i] { v } else { 0.0 };
             }
         }
     }
@@ -79,5 +77,6 @@ pub(crate) trait LinearSolve {
         x0: Option<&[f64]>,
         tol: f64,
         max_iterations: usize,
+        top: bool,
     ) -> Result<LinearOutcome, super::SolveError>;
 }
