@@ -18,11 +18,35 @@ pub fn goal_components<const D: usize>(mask: &Mask<D>) -> Vec<bool> {
             stack.push(idx);
         }
     }
-    while let Some(c) = stack.pop() {
-        for n in grid.neighbors(c) {
-            if !reach[n] && kinds[n] == CellKind::Free {
-                reach[n] = true;
-                stack.push(n);
+    let mut visit = |n: usize, stack: &mut Vec<usize>| {
+        if !reach[n] && kinds[n] == CellKind::Free {
+            reach[n] = true;
+            stack.push(n);
+        }
+    };
+    if D == 2 {
+        // Index arithmetic instead of the generic neighbour iterator (no divisions per
+        // step in the common case).
+        let [nx, ny] = [grid.shape()[0], grid.shape()[1]];
+        while let Some(c) = stack.pop() {
+            let (i, j) = (c % nx, c / nx);
+            if i > 0 {
+                visit(c - 1, &mut stack);
+            }
+            if i + 1 < nx {
+                visit(c + 1, &mut stack);
+            }
+            if j > 0 {
+                visit(c - nx, &mut stack);
+            }
+            if j + 1 < ny {
+                visit(c + nx, &mut stack);
+            }
+        }
+    } else {
+        while let Some(c) = stack.pop() {
+            for n in grid.neighbors(c) {
+                visit(n, &mut stack);
             }
         }
     }

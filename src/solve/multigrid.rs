@@ -130,6 +130,9 @@ impl LinearSolve for Multigrid {
 /// tolerance is below what rounding allows for this problem).
 const STAGNATION: usize = 30;
 
+/// Storage type of coarse stencil coefficients.
+type Coef = f32;
+
 /// Coarsest level: at most this many cells per side.
 const COARSEST: usize = 3;
 /// Symmetric Gauss–Seidel sweep pairs on the coarsest level (≤ 9 unknowns).
@@ -140,7 +143,7 @@ const COARSEST_SWEEPS: usize = 8;
 struct Level {
     nx: usize,
     ny: usize,
-    st: Vec<[f64; 9]>,
+    st: Vec<[Coef; 9]>,
     active: Vec<bool>,
     /// 1 / diagonal on active points (0 elsewhere): a multiply, not a divide, in the
     /// latency-bound Gauss–Seidel chain.
@@ -244,11 +247,13 @@ fn galerkin(nx: usize, ny: usize, active: &[bool], coef: impl Fn(usize, usize) -
             *s = [0.0; 9];
         }
     }
+    // Assembled in f64, stored in `Coef` (halves the traffic of the coarse sweeps).
+    let st: Vec<[Coef; 9]> = st.iter().map(|s| s.map(|v| v as Coef)).collect();
     let n = cx * cy;
     let inv_diag = st
         .iter()
         .zip(&active)
-        .map(|(s, &a)| if a { 1.0 / s[4] } else { 0.0 })
+        .map(|(s, &a)| if a { 1.0 / f64::from(s[4]) } else { 0.0 })
         .collect();
     Level {
         nx: cx,
@@ -306,11 +311,11 @@ fn reassemble(
             let row = rap_row(nx, ny, active, &coef, cx, cy, ii, jj);
             let c = jj * cx + ii;
             let act = row[4] > 0.0;
-            let row = if act { row } else { [0.0; 9] };
+            let row = if act { row } else { [0.0; 9] }.map(|v| v as Coef);
             if row != coarse.st[c] || act != coarse.active[c] {
                 coarse.st[c] = row;
                 coarse.active[c] = act;
-                coarse.inv_diag[c] = if act { 1.0 / row[4] } else { 0.0 };
+                coarse.inv_diag[c] = if act { 1.0 / f64::from(row[4]) } else { 0.0 };
                 changed.push((ii, jj));
             }
         }
@@ -390,7 +395,9 @@ impl Hierarchy {
                 if last.nx <= COARSEST && last.ny <= COARSEST {
                     break;
                 }
-                let next = galerkin(last.nx, last.ny, &last.active, |f, k| last.st[f][k]);
+                let next = galerkin(last.nx, last.ny, &last.active, |f, k| {
+                    f64::from(last.st[f][k])
+                });
                 levels.push(next);
             }
         }
@@ -415,7 +422,14 @@ impl Hierarchy {
                 reassemble(nx, ny, &p.free, fine5, coarse, bx)
             } else {
                 let f = &head[l - 1];
-                reassemble(f.nx, f.ny, &f.active, |c, k| f.st[c][k], coarse, bx)
+                reassemble(
+                    f.nx,
+                    f.ny,
+                    &f.active,
+                    |c, k| f64::from(f.st[c][k]),
+                    coarse,
+                    bx,
+                )
             };
             match next {
                 Some(b) => bx = b,
@@ -620,13 +634,14 @@ fn split(i: usize, n_coarse: usize) -> (usize, f64, usize, f64) {
 
 /// `Σ_k st[k]·x[neighbour k]` over the 9-point stencil at column `i`, rows given.
 #[inline(always)]
-fn stencil_sum(s: &[f64; 9], dn: &[f64], row: &[f64], up: &[f64], i: usize, nx: usize) -> f64 {
-    let mut acc = s[1] * dn[i] + s[7] * up[i];
+fn stencil_sum(s: &[Coef; 9], dn: &[f64], row: &[f64], up: &[f64], i: usize, nx: usize) -> f64 {
+    let c = |k: usize| f64::from(s[k]);
+    let mut acc = c(1) * dn[i] + c(7) * up[i];
     if i > 0 {
-        acc += s[0] * dn[i - 1] + s[3] * row[i - 1] + s[6] * up[i - 1];
+        acc += c(0) * dn[i - 1] + c(3) * row[i - 1] + c(6) * up[i - 1];
     }
     if i + 1 < nx {
-        acc += s[2] * dn[i + 1] + s[5] * row[i + 1] + s[8] * up[i + 1];
+        acc += c(2) * dn[i + 1] + c(5) * row[i + 1] + c(8) * up[i + 1];
     }
     acc
 }
@@ -679,7 +694,7 @@ fn residual9(l: &mut Level) {
         for i in 0..nx {
             let c = j * nx + i;
             let s = &l.st[c];
-            let v = l.r[c] - s[4] * row[i] - stencil_sum(s, dn, row, up, i, nx);
+            let v = l.r[c] - f64::from(s[4]) * row[i] - stencil_sum(s, dn, row, up, i, nx);
             l.res[c] = if l.active[c] { v } else { 0.0 };
         }
     }
@@ -825,7 +840,8 @@ mod tests {
             assert_eq!(a.active, b.active);
             for (sa, sb) in a.st.iter().zip(&b.st) {
                 for k in 0..9 {
-                    assert!((sa[k] - sb[k]).abs() <= 1e-12 * sb[4].abs().max(1.0));
+                    let (a, b) = (f64::from(sa[k]), f64::from(sb[k]));
+                    assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} vs {b}");
                 }
             }
         }

@@ -36,8 +36,7 @@ pub(crate) fn run<L: LinearSolve>(
     let mut b = vec![0.0; grid.len()];
     for c in 0..grid.len() {
         if free[c] {
-            b[c] = grid
-                .neighbors(c)
+            b[c] = neighbors(nx, ny, c)
                 .filter(|&n| kinds[n] == CellKind::Goal)
                 .count() as f64;
         }
