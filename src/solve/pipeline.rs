@@ -112,16 +112,11 @@ fn refine<L: LinearSolve>(
         }
         let (sx, sy) = (i1 - i0, j1 - j0);
         let global = |si: usize, sj: usize| (j0 + sj) * nx + i0 + si;
-        // The round's scale: the largest log W bordering the deep region.
-        let mut scale = f64::NEG_INFINITY;
-        for c in (0..p.len()).filter(|&c| deep[c]) {
-            for n in neighbors(nx, ny, c) {
-                if !deep[n] {
-                    scale = scale.max(log_w[n]);
-                }
-            }
-        }
-        if scale == f64::NEG_INFINITY {
+        // Each 4-connected piece of the deep region gets its own scale: the largest log W
+        // bordering it. Pieces are decoupled in the linear system, so one solve serves all,
+        // and a pocket far below another is not flushed to zero by the other's scale.
+        let (comp, scales) = deep_components(nx, ny, &deep, log_w);
+        if scales.iter().all(|&s| s == f64::NEG_INFINITY) {
             break;
         }
         let mut sub = Problem {
@@ -138,7 +133,7 @@ fn refine<L: LinearSolve>(
                     sub.free[k] = true;
                     sub.b[k] = neighbors(nx, ny, c)
                         .filter(|&n| !deep[n])
-                        .map(|n| (log_w[n] - scale).exp())
+                        .map(|n| (log_w[n] - scales[comp[c]]).exp())
                         .sum();
                 }
             }
@@ -161,7 +156,7 @@ fn refine<L: LinearSolve>(
                 let c = global(si, sj);
                 let v = x[sj * sx + si];
                 if deep[c] && v >= accept {
-                    log_w[c] = scale + v.min(1.0).ln();
+                    log_w[c] = scales[comp[c]] + v.min(1.0).ln();
                     deep[c] = false;
                     progressed += 1;
                 }
@@ -178,6 +173,35 @@ fn refine<L: LinearSolve>(
         log_w[c] = f64::NEG_INFINITY;
     }
     Ok(())
+}
+
+/// Label the 4-connected pieces of `deep` and give each the largest log W of the
+/// non-deep cells bordering it.
+fn deep_components(nx: usize, ny: usize, deep: &[bool], log_w: &[f64]) -> (Vec<usize>, Vec<f64>) {
+    let mut comp = vec![usize::MAX; deep.len()];
+    let mut scales = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..deep.len() {
+        if !deep[start] || comp[start] != usize::MAX {
+            continue;
+        }
+        let id = scales.len();
+        let mut scale = f64::NEG_INFINITY;
+        comp[start] = id;
+        stack.push(start);
+        while let Some(c) = stack.pop() {
+            for n in neighbors(nx, ny, c) {
+                if !deep[n] {
+                    scale = scale.max(log_w[n]);
+                } else if comp[n] == usize::MAX {
+                    comp[n] = id;
+                    stack.push(n);
+                }
+            }
+        }
+        scales.push(scale);
+    }
+    (comp, scales)
 }
 
 fn neighbors(nx: usize, ny: usize, c: usize) -> impl Iterator<Item = usize> {
