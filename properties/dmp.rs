@@ -9,12 +9,13 @@
 //!   steepest descent from every reachable free cell reaching a goal;
 //! - free components without a goal, found by a naive fixed-point flood fill;
 //! - agreement with the pure sparse direct solve (no log-space refinement) on every cell
-//!   the direct solve represents in `f64` (W > 1e-290), to `LOG_TOL` in ln W.
+//!   the direct solve represents in `f64` (W > 1e-290), and with the pure log-space
+//!   relaxation (`LogRelax`) on every cell, to `LOG_TOL` in ln W.
 
 use crate::common;
 use hclbf::field::{Descent, Field, descend};
 use hclbf::grid::r#gen::serpentine_maze;
-use hclbf::solve::{Direct, LaplaceSolver, Multigrid, SolveSettings};
+use hclbf::solve::{Direct, LaplaceSolver, LogRelax, Multigrid, SolveSettings};
 use hclbf::{CellKind, Grid, Mask, stall_cells, unreachable_free_cells};
 use proptest::prelude::*;
 
@@ -170,6 +171,13 @@ proptest! {
         }
         prop_assert!(stalls.is_empty(), "stall cells {:?}", stalls);
         prop_assert_eq!(stall_cells(f), stalls);
+
+        // Agreement with the pure log-space relaxation everywhere, including cells far
+        // below the f64 range (it shares no solver code with the default).
+        let lr = LogRelax::default().solve(&m, None).unwrap();
+        for (c, (&a, &b)) in lw.iter().zip(lr.field.log_w()).enumerate() {
+            prop_assert!(a == b || (a - b).abs() <= LOG_TOL, "cell {c}: ln W {a} vs log-relax {b}");
+        }
 
         // Agreement with the plain direct solve where it is representable.
         let plain = SolveSettings::builder().deep_threshold(0.0).build().unwrap();

@@ -15,14 +15,19 @@
 //!    decades per round). The stored log W then resolves W far below the `f64` range.
 //!
 //! [`Multigrid`] is the default ([`default_solver`]); [`Sor`] and [`Direct`] are references.
+//! [`LogRelax`] is the pure log-space relaxation (Wray et al. 2016): no linear solve at
+//! all, ln W relaxed with log-sum-exp Gauss–Seidel sweeps; slow (O(path length) sweeps),
+//! used as an independent reference for deep corridors.
 
 mod direct;
+mod logrelax;
 mod multigrid;
 mod pipeline;
 mod sor;
 pub(crate) mod system;
 
 pub use direct::Direct;
+pub use logrelax::LogRelax;
 pub use multigrid::Multigrid;
 pub use sor::Sor;
 

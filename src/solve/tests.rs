@@ -180,3 +180,38 @@ fn errors_are_reported() {
         Err(SolveError::NotConverged { .. })
     ));
 }
+
+#[test]
+fn log_relaxation_agrees_with_the_default_on_a_deep_maze() {
+    // W falls to ~e^-400 along this maze: only log-space methods represent it; the two
+    // share no code beyond the mask.
+    let m = r#gen::serpentine_maze(41, 2);
+    let reference = LogRelax::default().solve(&m, None).unwrap();
+    let s = Multigrid::default().solve(&m, None).unwrap();
+    let (a, b) = (s.field.log_w(), reference.field.log_w());
+    assert!(
+        b.iter()
+            .copied()
+            .filter(|l| l.is_finite())
+            .fold(0.0, f64::min)
+            < -300.0
+    );
+    for c in 0..a.len() {
+        assert!(
+            a[c] == b[c] || (a[c] - b[c]).abs() <= LOG_TOL,
+            "cell {c}: {} vs {}",
+            a[c],
+            b[c]
+        );
+    }
+    assert!(stall_cells(&reference.field).is_empty());
+}
+
+#[test]
+fn log_relaxation_matches_the_strip() {
+    let len = 300;
+    let s = LogRelax::default().solve(&strip(len), None).unwrap();
+    for (i, &l) in s.field.log_w().iter().enumerate().skip(1) {
+        assert!((l - strip_exact(len, i)).abs() <= LOG_TOL, "cell {i}");
+    }
+}
