@@ -161,7 +161,7 @@ proptest! {
             let rel = (4.0 - s).abs() / 4.0;
             prop_assert!(rel <= REL_RESIDUAL, "relative residual {rel:e} at cell {c}");
             // Strict principle on the stored values.
-            if !nbrs(nx, ny, c).iter().any(|&n| lw[n] > lw[c]) {
+            if !nbrs(nx, ny, c).iter().any(|&n| lw[n] > lw[c] || k[n] == CellKind::Goal) {
                 stalls.push(c);
             }
             match descend(f, c) {
@@ -239,7 +239,7 @@ fn serpentine_maze_has_no_stall_cells() {
             path.push(at);
             let next = nbrs(nx, ny, at)
                 .into_iter()
-                .filter(|&n| lw[n] > lw[at])
+                .filter(|&n| lw[n] > lw[at] || k[n] == CellKind::Goal)
                 .max_by(|&a, &b| lw[a].total_cmp(&lw[b]));
             at = next.unwrap_or_else(|| panic!("descent from {start} stalls at {at}"));
         }

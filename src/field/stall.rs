@@ -8,15 +8,22 @@ use super::Field;
 use crate::grid::{CellKind, goal_components};
 
 /// Free cells joined to a goal that have no face neighbour with strictly larger stored
-/// log W (ghost cells outside the grid count as −∞), in increasing index order.
+/// log W (ghost cells outside the grid count as −∞), in increasing index order. A goal
+/// neighbour always counts as a way out (a free cell enclosed by goals has W = 1, equal to
+/// them, yet one step reaches a goal).
 pub fn stall_cells(field: &Field) -> Vec<usize> {
     let mask = field.mask();
     let reach = goal_components(&mask);
     let grid = field.grid();
     let lw = field.log_w();
+    let kinds = field.kinds();
     (0..grid.len())
-        .filter(|&c| field.kinds()[c] == CellKind::Free && reach[c])
-        .filter(|&c| !grid.neighbors(c).any(|n| lw[n] > lw[c]))
+        .filter(|&c| kinds[c] == CellKind::Free && reach[c])
+        .filter(|&c| {
+            !grid
+                .neighbors(c)
+                .any(|n| lw[n] > lw[c] || kinds[n] == CellKind::Goal)
+        })
         .collect()
 }
 
@@ -29,8 +36,9 @@ pub enum Descent {
     Stalled { steps: usize, at: usize },
 }
 
-/// Follow the face neighbour of largest stored log W from `start` until a goal or a
-/// cell without a strictly larger neighbour. Terminates because log W strictly increases.
+/// Follow the face neighbour of largest stored log W from `start` (a goal neighbour if
+/// there is one) until a goal or a cell without a strictly larger neighbour. Terminates
+/// because log W strictly increases along the way.
 pub fn descend(field: &Field, start: usize) -> Descent {
     let grid = field.grid();
     let lw = field.log_w();
@@ -40,10 +48,15 @@ pub fn descend(field: &Field, start: usize) -> Descent {
         if field.kinds()[at] == CellKind::Goal {
             return Descent::Goal { steps, at };
         }
+        // Goal neighbours first (see `stall_cells`), then the largest strictly larger one.
         let best = grid
             .neighbors(at)
-            .filter(|&n| lw[n] > lw[at])
-            .max_by(|&a, &b| lw[a].total_cmp(&lw[b]));
+            .find(|&n| field.kinds()[n] == CellKind::Goal)
+            .or_else(|| {
+                grid.neighbors(at)
+                    .filter(|&n| lw[n] > lw[at])
+                    .max_by(|&a, &b| lw[a].total_cmp(&lw[b]))
+            });
         match best {
             Some(n) => {
                 at = n;

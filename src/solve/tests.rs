@@ -215,3 +215,26 @@ fn log_relaxation_matches_the_strip() {
         assert!((l - strip_exact(len, i)).abs() <= LOG_TOL, "cell {i}");
     }
 }
+
+#[test]
+fn free_cell_enclosed_by_goals_is_not_a_stall() {
+    // W = 1 exactly there: no neighbour is strictly larger, yet a goal is one step away.
+    let g = Grid::new([0.0, 0.0], 1.0, [5, 5]).unwrap();
+    let mut m = Mask::filled(g, CellKind::Free);
+    for c in [7, 11, 13, 17] {
+        m.set(c, CellKind::Goal).unwrap();
+    }
+    for solver in [
+        &Multigrid::default() as &dyn LaplaceSolver,
+        &Direct::default(),
+        &LogRelax::default(),
+    ] {
+        let s = solver.solve(&m, None).unwrap();
+        assert!((s.field.log_w()[12]).abs() <= 1e-12, "{}", s.stats.solver);
+        assert!(stall_cells(&s.field).is_empty(), "{}", s.stats.solver);
+        assert!(matches!(
+            crate::field::descend(&s.field, 12),
+            crate::field::Descent::Goal { steps: 1, .. }
+        ));
+    }
+}
