@@ -108,3 +108,61 @@ fn invalid_log_w_is_rejected() {
     assert!(Field::from_log_w(&m, vec![-1.0, -0.5]).is_err());
     assert!(Field::from_log_w(&m, vec![0.0]).is_err());
 }
+
+#[test]
+fn gradient_is_the_derivative_of_value_on_a_solved_field() {
+    use crate::solve::{LaplaceSolver, Multigrid};
+    let m = crate::grid::r#gen::random_rectangles(24, 6, 11);
+    let f = Multigrid::default().solve(&m, None).unwrap().field;
+    let h = 1e-6;
+    let mut checked = 0;
+    // A lattice of points offset from the centre lines (where the interpolant has kinks).
+    for a in 0..97 {
+        for b in 0..89 {
+            let p = [0.013 + a as f64 * 0.2473, 0.029 + b as f64 * 0.2671];
+            let local = [p[0] - 0.5, p[1] - 0.5];
+            let near_kink = |t: f64| (t - t.round()).abs() < 2.0 * h;
+            if p[0] + h >= 24.0 || p[1] + h >= 24.0 || p[0] < h || p[1] < h {
+                continue;
+            }
+            if near_kink(local[0]) || near_kink(local[1]) {
+                continue;
+            }
+            let g = f.gradient(p);
+            let dx = (f.value([p[0] + h, p[1]]) - f.value([p[0] - h, p[1]])) / (2.0 * h);
+            let dy = (f.value([p[0], p[1] + h]) - f.value([p[0], p[1] - h])) / (2.0 * h);
+            // Bilinear: exact in x and y separately, so only rounding (~1e-16/h) remains.
+            assert!(
+                (g[0] - dx).abs() <= 1e-8 && (g[1] - dy).abs() <= 1e-8,
+                "{p:?}: {g:?} vs {dx},{dy}"
+            );
+            let v = f.value(p);
+            assert!((0.0..=1.0).contains(&v));
+            checked += 1;
+        }
+    }
+    assert!(checked > 5000);
+}
+
+#[test]
+fn min_on_cell_bounds_a_solved_field_from_below() {
+    use crate::solve::{LaplaceSolver, Multigrid};
+    let m = crate::grid::r#gen::random_rectangles(16, 4, 2);
+    let f = Multigrid::default().solve(&m, None).unwrap().field;
+    for idx in 0..f.grid().len() {
+        let (lo, hi) = f.grid().cell_square(idx);
+        let mut sampled = f64::INFINITY;
+        for a in 0..=16 {
+            for b in 0..=16 {
+                let x = lo[0] + (hi[0] - lo[0]) * (a as f64 / 16.0) * (1.0 - 1e-12);
+                let y = lo[1] + (hi[1] - lo[1]) * (b as f64 / 16.0) * (1.0 - 1e-12);
+                sampled = sampled.min(f.value([x, y]));
+            }
+        }
+        let exact = f.min_on_cell(idx);
+        assert!(
+            exact <= sampled + 1e-12 && sampled - exact <= 1e-9,
+            "cell {idx}"
+        );
+    }
+}
