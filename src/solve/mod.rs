@@ -14,6 +14,24 @@
 //!    region has at most `direct_limit` cells, else the solver itself (~|log10 threshold|
 //!    decades per round). The stored log W then resolves W far below the `f64` range.
 //!
+//! ```
+//! use hclbf::{CellKind, Grid, LaplaceSolver, Mask, stall_cells};
+//! use hclbf::solve::default_solver;
+//!
+//! // A 2 m × 1 m workspace in 5 cm cells, a wall, and a goal in the far corner.
+//! let grid = Grid::new([0.0, 0.0], 0.05, [40, 20]).unwrap();
+//! let mut mask = Mask::filled(grid, CellKind::Free);
+//! mask.set_rect(18, 0, 20, 15, CellKind::Unsafe);
+//! mask.set_rect(36, 0, 40, 4, CellKind::Goal);
+//! let sol = default_solver().solve(&mask, None).unwrap();
+//! let f = &sol.field;
+//! assert!(stall_cells(f).is_empty());
+//! let p = [0.3, 0.2];
+//! let (v, g) = (f.value(p), f.gradient(p));
+//! assert!(v > 0.0 && v < 1.0 && g[0].is_finite());
+//! assert_eq!(f.value([5.0, 0.2]), 1.0); // outside the workspace
+//! ```
+//!
 //! [`Multigrid`] is the default ([`default_solver`]); [`Sor`] and [`Direct`] are references.
 //! [`LogRelax`] is the pure log-space relaxation (Wray et al. 2016): no linear solve at
 //! all, ln W relaxed with log-sum-exp Gauss–Seidel sweeps; slow (O(path length) sweeps),
