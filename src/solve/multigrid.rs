@@ -455,10 +455,7 @@ impl Hierarchy {
         presmooth(p, r, z);
         // Residual, restricted to level 1.
         let res = &mut self.res0;
-        p.apply(z, res);
-        for ((res, &f), &r) in res.iter_mut().zip(&p.free).zip(r) {
-            *res = if f { r - *res } else { 0.0 };
-        }
+        p.residual_of(r, z, res);
         restrict(nx, ny, res, &mut self.levels[0]);
         vcycle(&mut self.levels, 0);
         prolong_add(nx, ny, &self.levels[0].x, &p.free, z);
@@ -760,8 +757,7 @@ fn pcg(
                     relative_residual: rel,
                 });
             }
-            p.apply(&d, &mut q);
-            let dq = dot(&d, &q);
+            let dq = p.apply_dot(&d, &mut q);
             // A zero or negative curvature means the residual is already at rounding.
             if dq.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 break;

@@ -17,8 +17,10 @@ impl Problem {
         self.nx * self.ny
     }
 
-    /// `y = A x` on free cells, 0 elsewhere.
-    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+    /// Calls `f(c, (A x)_c)` for every cell in index order ((A x)_c = 0 off free cells);
+    /// one streaming pass over `x`.
+    #[inline(always)]
+    fn for_each_ax(&self, x: &[f64], mut f: impl FnMut(usize, f64)) {
         let (nx, ny) = (self.nx, self.ny);
         let zeros = vec![0.0; nx];
         for j in 0..ny {
@@ -33,26 +35,40 @@ impl Problem {
             } else {
                 &zeros
             };
-            let yrow = &mut y[j * nx..(j + 1) * nx];
             let frow = &self.free[j * nx..(j + 1) * nx];
             for i in 0..nx {
                 let left = if i > 0 { row[i - 1] } else { 0.0 };
                 let right = if i + 1 < nx { row[i + 1] } else { 0.0 };
                 let v = 4.0 * row[i] - left - right - dn[i] - up[i];
-                yrow[i] = if frow[i] { v } else { 0.0 };
+                f(j * nx + i, if frow[i] { v } else { 0.0 });
             }
         }
     }
 
+    /// `y = A x` (0 off free cells), returning `xᵀ y` (fused: CG needs both).
+    pub fn apply_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
+        let mut s = 0.0;
+        self.for_each_ax(x, |c, v| {
+            y[c] = v;
+            s += x[c] * v;
+        });
+        s
+    }
+
+    /// `out = rhs − A x` on free cells (0 elsewhere), returning ‖out‖₂.
+    pub fn residual_of(&self, rhs: &[f64], x: &[f64], out: &mut [f64]) -> f64 {
+        let mut s = 0.0;
+        self.for_each_ax(x, |c, v| {
+            let r = if self.free[c] { rhs[c] - v } else { 0.0 };
+            out[c] = r;
+            s += r * r;
+        });
+        s.sqrt()
+    }
+
     /// `r = b − A x`, returning ‖r‖₂.
     pub fn residual(&self, x: &[f64], r: &mut [f64]) -> f64 {
-        self.apply(x, r);
-        let mut s = 0.0;
-        for ((r, &f), &b) in r.iter_mut().zip(&self.free).zip(&self.b) {
-            *r = if f { b - *r } else { 0.0 };
-            s += *r * *r;
-        }
-        s.sqrt()
+        self.residual_of(&self.b, x, r)
     }
 
     pub fn b_norm(&self) -> f64 {
