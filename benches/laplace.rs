@@ -5,7 +5,7 @@
 //! `target/laplace-grids/` for `benches/laplace_baseline.py`.
 
 use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
-use hclbf::grid::r#gen::{random_rectangles, serpentine_maze};
+use hclbf::grid::generate::{random_rectangles, serpentine_maze};
 use hclbf::solve::{Direct, LaplaceSolver, Multigrid, SolveSettings, Sor};
 use hclbf::{CellKind, Mask, stall_cells};
 use std::hint::black_box;

@@ -14,7 +14,7 @@
 
 use crate::common;
 use hclbf::field::{Descent, Field, descend};
-use hclbf::grid::r#gen::serpentine_maze;
+use hclbf::grid::generate::serpentine_maze;
 use hclbf::solve::{Direct, LaplaceSolver, LogRelax, Multigrid, SolveSettings};
 use hclbf::{CellKind, Grid, Mask, stall_cells, unreachable_free_cells};
 use proptest::prelude::*;

@@ -112,7 +112,7 @@ fn invalid_log_w_is_rejected() {
 #[test]
 fn gradient_is_the_derivative_of_value_on_a_solved_field() {
     use crate::solve::{LaplaceSolver, Multigrid};
-    let m = crate::grid::r#gen::random_rectangles(24, 6, 11);
+    let m = crate::grid::generate::random_rectangles(24, 6, 11);
     let f = Multigrid::default().solve(&m, None).unwrap().field;
     let h = 1e-6;
     let mut checked = 0;
@@ -147,7 +147,7 @@ fn gradient_is_the_derivative_of_value_on_a_solved_field() {
 #[test]
 fn min_on_cell_bounds_a_solved_field_from_below() {
     use crate::solve::{LaplaceSolver, Multigrid};
-    let m = crate::grid::r#gen::random_rectangles(16, 4, 2);
+    let m = crate::grid::generate::random_rectangles(16, 4, 2);
     let f = Multigrid::default().solve(&m, None).unwrap().field;
     for idx in 0..f.grid().len() {
         let (lo, hi) = f.grid().cell_square(idx);

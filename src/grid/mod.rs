@@ -6,7 +6,7 @@
 //! Everything outside the grid is unsafe (ghost cells with V = 1).
 
 mod components;
-pub mod r#gen;
+pub mod generate;
 
 pub use components::{goal_components, unreachable_free_cells};
 

@@ -804,7 +804,7 @@ fn pcg(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::r#gen::random_rectangles;
+    use crate::grid::generate::random_rectangles;
 
     fn problem(m: &Mask) -> Problem {
         let [nx, ny] = m.grid().shape();

@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::field::stall_cells;
-use crate::grid::{CellKind, Grid, Mask, r#gen};
+use crate::grid::{CellKind, Grid, Mask, generate};
 
 /// Stated accuracy of the stored log W (= relative accuracy of W): cells resolved by the
 /// linear solve have W ≥ 1e-6 and absolute error ≲ 1e-11 at the default tolerance.
@@ -122,7 +122,7 @@ fn symmetric_problem_has_symmetric_solution() {
 
 #[test]
 fn solvers_agree_on_random_rectangles() {
-    let m = r#gen::random_rectangles(96, 20, 3);
+    let m = generate::random_rectangles(96, 20, 3);
     let d = Direct::default().solve(&m, None).unwrap();
     let mg = Multigrid::default().solve(&m, None).unwrap();
     let sor = Sor::default().solve(&m, None).unwrap();
@@ -141,7 +141,7 @@ fn solvers_agree_on_random_rectangles() {
 
 #[test]
 fn warm_start_reuses_the_previous_field() {
-    let mut m = r#gen::random_rectangles(128, 20, 5);
+    let mut m = generate::random_rectangles(128, 20, 5);
     let cold = Multigrid::default().solve(&m, None).unwrap();
     let free = m
         .kinds()
@@ -174,7 +174,7 @@ fn errors_are_reported() {
     );
     assert!(SolveSettings::builder().max_iterations(0).build().is_err());
     let tiny = SolveSettings::builder().max_iterations(1).build().unwrap();
-    let m = r#gen::random_rectangles(64, 5, 1);
+    let m = generate::random_rectangles(64, 5, 1);
     assert!(matches!(
         Sor::new(tiny).solve(&m, None),
         Err(SolveError::NotConverged { .. })
@@ -185,7 +185,7 @@ fn errors_are_reported() {
 fn log_relaxation_agrees_with_the_default_on_a_deep_maze() {
     // W falls to ~e^-400 along this maze: only log-space methods represent it; the two
     // share no code beyond the mask.
-    let m = r#gen::serpentine_maze(41, 2);
+    let m = generate::serpentine_maze(41, 2);
     let reference = LogRelax::default().solve(&m, None).unwrap();
     let s = Multigrid::default().solve(&m, None).unwrap();
     let (a, b) = (s.field.log_w(), reference.field.log_w());
