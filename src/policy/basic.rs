@@ -1,7 +1,7 @@
 //! Goal-seeking, random and closure-backed policies.
 
 use super::{Policy, PolicyError, check};
-use crate::grid::r#gen::SplitMix64;
+use crate::grid::generate::SplitMix64;
 
 /// `F = K (x_goal − x) − D v`, optionally saturated at `‖F‖ ≤ f_max`.
 #[derive(Debug, Clone, Copy, PartialEq)]

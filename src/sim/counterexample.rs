@@ -74,8 +74,8 @@ impl Counterexample {
         let scenario = Scenario::from_toml(&self.scenario, "counterexample")?;
         let problem = Problem::new(scenario, "counterexample")
             .map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
-        let phases = SolvedPhases::solve(&problem)
-            .map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
+        let phases =
+            SolvedPhases::solve(&problem).map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
         let base = problem.scenario.filter.settings;
         let settings = FilterSettings::builder()
             .k_alpha(base.k_alpha())
@@ -100,6 +100,12 @@ impl Counterexample {
             steps: self.steps,
             stop_at_goal: true,
         };
-        Ok(simulate(&problem, &phases, &opts, &mut nominal, self.start)?)
+        Ok(simulate(
+            &problem,
+            &phases,
+            &opts,
+            &mut nominal,
+            self.start,
+        )?)
     }
 }

@@ -6,9 +6,7 @@ mod check;
 mod counterexample;
 
 pub use check::{TrajectoryChecker, Violation, ViolationKind, distance_to_unsafe};
-pub use counterexample::{
-    COUNTEREXAMPLE_FORMAT, Counterexample, CounterexampleError, Expectation,
-};
+pub use counterexample::{COUNTEREXAMPLE_FORMAT, Counterexample, CounterexampleError, Expectation};
 
 use serde::Serialize;
 

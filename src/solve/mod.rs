@@ -14,15 +14,38 @@
 //!    region has at most `direct_limit` cells, else the solver itself (~|log10 threshold|
 //!    decades per round). The stored log W then resolves W far below the `f64` range.
 //!
+//! ```
+//! use hclbf::{CellKind, Grid, LaplaceSolver, Mask, stall_cells};
+//! use hclbf::solve::default_solver;
+//!
+//! // A 2 m × 1 m workspace in 5 cm cells, a wall, and a goal in the far corner.
+//! let grid = Grid::new([0.0, 0.0], 0.05, [40, 20]).unwrap();
+//! let mut mask = Mask::filled(grid, CellKind::Free);
+//! mask.set_rect(18, 0, 20, 15, CellKind::Unsafe);
+//! mask.set_rect(36, 0, 40, 4, CellKind::Goal);
+//! let sol = default_solver().solve(&mask, None).unwrap();
+//! let f = &sol.field;
+//! assert!(stall_cells(f).is_empty());
+//! let p = [0.3, 0.2];
+//! let (v, g) = (f.value(p), f.gradient(p));
+//! assert!(v > 0.0 && v < 1.0 && g[0].is_finite());
+//! assert_eq!(f.value([5.0, 0.2]), 1.0); // outside the workspace
+//! ```
+//!
 //! [`Multigrid`] is the default ([`default_solver`]); [`Sor`] and [`Direct`] are references.
+//! [`LogRelax`] is the pure log-space relaxation (Wray et al. 2016): no linear solve at
+//! all, ln W relaxed with log-sum-exp Gauss–Seidel sweeps; slow (O(path length) sweeps),
+//! used as an independent reference for deep corridors.
 
 mod direct;
+mod logrelax;
 mod multigrid;
 mod pipeline;
 mod sor;
 pub(crate) mod system;
 
 pub use direct::Direct;
+pub use logrelax::LogRelax;
 pub use multigrid::Multigrid;
 pub use sor::Sor;
 
@@ -118,15 +141,16 @@ pub struct SolveSettings {
 }
 
 impl SolveSettings {
-    /// Default relative residual of the linear solve.
-    pub const DEFAULT_TOLERANCE: f64 = 1e-10;
+    /// Default relative residual of the linear solve. Multigrid-PCG reaches it in ~15
+    /// iterations at 1024², with a maximum absolute error in W of ~1e-13 (vs direct).
+    pub const DEFAULT_TOLERANCE: f64 = 1e-12;
     /// Default iteration cap (PCG iterations or SOR sweeps).
     pub const DEFAULT_MAX_ITERATIONS: usize = 1_000_000;
     /// Default W below which a cell is re-solved in log space. With the default tolerance
-    /// the linear solve's absolute error is ~1e-11, so cells above this keep ≳5 digits.
-    pub const DEFAULT_DEEP_THRESHOLD: f64 = 1e-6;
+    /// the linear solve's absolute error is ≲1e-13, so cells above this keep ≳5 digits.
+    pub const DEFAULT_DEEP_THRESHOLD: f64 = 1e-8;
     /// Default largest deep region solved directly per refinement round.
-    pub const DEFAULT_DIRECT_LIMIT: usize = 400_000;
+    pub const DEFAULT_DIRECT_LIMIT: usize = 100_000;
 
     /// A builder starting from the defaults.
     pub fn builder() -> SolveSettingsBuilder {
