@@ -39,7 +39,7 @@ pub use field::BarrierField;
 pub use grid_field::{GridField, SQUARE_INFLATION};
 pub use halfspace::{HalfspaceProjection, project_halfspace};
 pub use paper::PaperFilter;
-pub use sampled::{SampledStep, sampled_step, successor};
+pub use sampled::{RECOVERY_SLACK, SampledStep, sampled_step, successor};
 pub use settings::{FilterSettings, FilterSettingsBuilder, defaults};
 
 /// A safety filter, generic over the field it reads (so it can be boxed as

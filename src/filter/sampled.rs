@@ -23,10 +23,15 @@ pub struct SampledStep {
     pub accepted: bool,
 }
 
+/// Slack on the recovery ceiling `V(p)`: thousands of ulps of `V ≈ 1` (1.1e-16), far below
+/// any meaningful change of `V`. Safety in recovery rests on the exact segment test, which
+/// the slack does not touch.
+pub const RECOVERY_SLACK: f64 = 1e-12;
+
 /// Find the largest `u · 2^-k`, `k = 0..=max_halvings`, whose step from `p` passes:
 /// `field.segment_max(p, next) ≤ ceiling`, `field.value(next) ≤ ceiling` and
 /// `!field.segment_meets_unsafe(p, next)`, with `ceiling = level` when `V(p) ≤ level`
-/// (invariance of the certified set) and `ceiling = V(p)` otherwise (recovery from
+/// (invariance of the certified set) and `ceiling = V(p) + RECOVERY_SLACK` otherwise (recovery from
 /// outside the set, e.g. far from the goal where V rounds to nearly 1: V does not rise
 /// along the step, and the exact segment test alone keeps unsafe squares untouched). If
 /// none passes, the command is zero and the position is held.
@@ -48,7 +53,15 @@ pub fn sampled_step<F: BarrierField + ?Sized>(
     max_halvings: u32,
 ) -> SampledStep {
     let v = field.value(p);
-    let ceiling = if v <= level { level } else { v };
+    // In recovery the ceiling is V(p) itself, and the segment maximum re-evaluates V(p) by a
+    // different formula (per-patch coordinates), which can round a few ulps above
+    // `field.value(p)`: without a slack every step is rejected there and the loop holds
+    // still forever (found on the tabletop: all 600 steps rejected from a far start).
+    let ceiling = if v <= level {
+        level
+    } else {
+        v + RECOVERY_SLACK
+    };
     let mut cmd = u;
     for k in 0..=max_halvings {
         let next = successor(p, cmd, dt);
