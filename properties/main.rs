@@ -6,6 +6,7 @@
 //! - `PROPTEST_CASES=N` raises (or lowers) every suite's case count for a deep run.
 
 mod barrier;
+mod closed_loop;
 mod common;
 mod compile;
 mod dmp;

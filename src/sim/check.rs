@@ -58,6 +58,22 @@ impl TrajectoryChecker {
         }
     }
 
+    /// A checker of the cells the *filter* sees: the schedule's windows with their lookahead.
+    /// Used to tell an entry from an engulfment (a region appearing in the field over the
+    /// point).
+    pub fn with_lookahead(schedule: &Schedule, grid: &Grid) -> TrajectoryChecker {
+        TrajectoryChecker {
+            spec_schedule: schedule.clone(),
+            grid: grid.clone(),
+            masks: Vec::new(),
+        }
+    }
+
+    /// Whether `p` lies in a closed square that is unsafe at `t`, or outside the workspace.
+    pub fn point_unsafe(&mut self, t: f64, p: [f64; 2]) -> bool {
+        self.point_hit(t, p).is_some()
+    }
+
     /// The unsafe cells at time `t` (goal-independent: goals do not change unsafe cells).
     fn mask_at(&mut self, t: f64) -> &Mask {
         let key = self.spec_schedule.key_at(t, 0);

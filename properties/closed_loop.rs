@@ -1,0 +1,181 @@
+//! Closed-loop safety over random scenarios (docs/FILTERS.md, "closed loop"): for the
+//! `barrier` and `clf-cbf` filters, under any nominal policy (goal-seeking, adversarial,
+//! random) and any control period, no sample point and no segment between consecutive
+//! samples meets a square that is unsafe under the specification at that time — across
+//! phase changes, obstacles appearing included.
+//!
+//! Assumptions checked here, not assumed away: the start is outside every unsafe square at
+//! t = 0; `lookahead ≥ dt` (so a region is in the field one step before it is forbidden);
+//! no region appears in the field *over* the current point (an engulfment is not an entry;
+//! such cases are rejected and the regression `counterexamples/appearing_on_start.json` shows
+//! the engulfment itself).
+//!
+//! The reference is the independent `TrajectoryChecker` (slab clipping against the
+//! specification's own masks), not the filters' geometry. A failure is shrunk by proptest
+//! and then written as a replayable counterexample file under `counterexamples/`.
+
+use hclbf::scenario::{FilterKind, PolicyKind, Scenario};
+use hclbf::sim::{COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, TrajectoryChecker};
+use proptest::prelude::*;
+use proptest::test_runner::{TestError, TestRunner};
+
+use crate::common::config;
+
+#[derive(Clone, Debug)]
+struct Case {
+    toml: String,
+    filter: FilterKind,
+    policy: PolicyKind,
+    seed: u64,
+    dt: f64,
+    start: [f64; 2],
+    steps: usize,
+}
+
+fn arb_box(n: u32) -> impl Strategy<Value = (u32, u32, u32, u32)> {
+    (0..n - 2, 0..n - 2, 1u32..6, 1u32..6)
+        .prop_map(move |(i, j, w, h)| (i, j, (i + w).min(n), (j + h).min(n)))
+}
+
+fn arb_case() -> impl Strategy<Value = Case> {
+    (16u32..=28).prop_flat_map(|n| {
+        (
+            Just(n),
+            arb_box(n),
+            prop::collection::vec((arb_box(n), prop_oneof![3 => Just(None), 1 => (1u32..6, 2u32..8).prop_map(Some)]), 1..=3),
+            prop_oneof![Just(FilterKind::Barrier), Just(FilterKind::ClfCbf)],
+            prop_oneof![
+                Just(PolicyKind::Goal),
+                Just(PolicyKind::Adversarial),
+                Just(PolicyKind::AdversarialGradient),
+                Just(PolicyKind::Random),
+            ],
+            any::<u64>(),
+            prop_oneof![Just(0.05), Just(0.2), 0.01..0.3f64],
+            (0.02..0.98f64, 0.02..0.98f64),
+            prop_oneof![Just(0.05), Just(0.5), 0.01..2.0f64],
+        )
+            .prop_map(|(n, goal, obstacles, filter, policy, seed, dt, start, admittance)| {
+                let h = 1.0 / f64::from(n);
+                let b = |(i0, j0, i1, j1): (u32, u32, u32, u32)| {
+                    format!(
+                        "x >= {} & x <= {} & y >= {} & y <= {}",
+                        f64::from(i0) * h,
+                        f64::from(i1) * h,
+                        f64::from(j0) * h,
+                        f64::from(j1) * h
+                    )
+                };
+                let mut formula = format!("F[0,20]({})", b(goal));
+                for (o, when) in &obstacles {
+                    let (a, w) = when.unwrap_or((0, 20));
+                    formula += &format!(" & G[{a},{}] !({})", a + w, b(*o));
+                }
+                let toml = format!(
+                    "name = \"random\"\n[workspace]\nx = [0.0, 1.0]\ny = [0.0, 1.0]\ncells = [{n}, {n}]\n[spec]\nlookahead = 1.0\nformula = \"{formula}\"\n[filter]\nu_max = 0.5\n[policy]\nf_max = 1.0\nadmittance = {admittance}\n"
+                );
+                Case {
+                    toml,
+                    filter,
+                    policy,
+                    seed,
+                    dt,
+                    start: [start.0, start.1],
+                    steps: 80,
+                }
+            })
+    })
+}
+
+fn counterexample(case: &Case, expect: Expectation, description: &str) -> Counterexample {
+    Counterexample {
+        format: COUNTEREXAMPLE_FORMAT.into(),
+        description: description.into(),
+        expect,
+        scenario: case.toml.clone(),
+        filter: case.filter,
+        dt: case.dt,
+        policy: case.policy,
+        seed: case.seed,
+        start: case.start,
+        steps: case.steps,
+        violation: None,
+    }
+}
+
+/// `Ok(())` when safe or when an assumption does not hold (rejected); `Err` with the
+/// violation otherwise.
+fn check(case: &Case) -> Result<(), TestCaseError> {
+    let scenario = match Scenario::from_toml(&case.toml, "case") {
+        Ok(s) => s,
+        Err(e) => return Err(TestCaseError::reject(e.to_string())),
+    };
+    let problem = match hclbf::Problem::new(scenario, "case") {
+        Ok(p) => p,
+        // A goal box overruled or holding no cell: not a safety question.
+        Err(e) => return Err(TestCaseError::reject(e.to_string())),
+    };
+    let mut spec_checker = TrajectoryChecker::new(&problem.schedule, &problem.grid);
+    if spec_checker.point_unsafe(0.0, case.start) {
+        return Err(TestCaseError::reject("start in an unsafe square"));
+    }
+    let cx = counterexample(case, Expectation::Violation, "");
+    let sim = match cx.replay() {
+        Ok(s) => s,
+        // The automatic level needs c* > gap; a field with no room is not a safety case.
+        Err(e) => return Err(TestCaseError::reject(e.to_string())),
+    };
+    let dt = case.dt;
+    let mut points: Vec<[f64; 2]> = sim.steps.iter().map(|s| s.p).collect();
+    points.push(sim.final_point);
+    let mut field_checker = TrajectoryChecker::with_lookahead(&problem.schedule, &problem.grid);
+    for k in 1..points.len() {
+        let (t0, t1) = ((k - 1) as f64 * dt, k as f64 * dt);
+        if field_checker.point_unsafe(t1, points[k]) && !field_checker.point_unsafe(t0, points[k]) {
+            return Err(TestCaseError::reject(
+                "a region appeared in the field over the point",
+            ));
+        }
+    }
+    if let Some(v) = sim.violations.first() {
+        return Err(TestCaseError::fail(format!(
+            "{} violations; first: step {} t = {:.3} {:?} {:?} -> {:?} (cell {:?})",
+            sim.violations.len(),
+            v.step,
+            v.t,
+            v.kind,
+            v.p,
+            v.q,
+            v.cell
+        )));
+    }
+    Ok(())
+}
+
+#[test]
+fn no_unsafe_entry_in_closed_loop() {
+    let mut cfg = config("counterexamples/proptest/closed_loop.txt", 48);
+    cfg.max_global_rejects = 10_000;
+    let mut runner = TestRunner::new(cfg);
+    match runner.run(&arb_case(), |case| check(&case)) {
+        Ok(()) => {}
+        Err(TestError::Fail(why, case)) => {
+            let mut cx = counterexample(
+                &case,
+                Expectation::Violation,
+                "closed-loop safety (properties/closed_loop.rs): found by proptest, shrunk; \
+                 turn `expect` into \"safe\" once fixed and keep the file as a regression case",
+            );
+            cx.violation = cx.replay().ok().and_then(|s| s.violations.first().cloned());
+            let path = format!(
+                "counterexamples/closed_loop-{}.json",
+                hclbf::io::text_hash(&format!("{case:?}"))
+            );
+            let body = serde_json::to_string_pretty(&cx).expect("serialisable");
+            hclbf::io::write_atomic(std::path::Path::new(&path), body.as_bytes())
+                .expect("write the counterexample");
+            panic!("{why}\nminimal case: {case:?}\ncounterexample written to {path}");
+        }
+        Err(TestError::Abort(why)) => panic!("aborted: {why}"),
+    }
+}
