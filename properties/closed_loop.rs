@@ -129,9 +129,9 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
     let mut points: Vec<[f64; 2]> = sim.steps.iter().map(|s| s.p).collect();
     points.push(sim.final_point);
     let mut field_checker = TrajectoryChecker::with_lookahead(&problem.schedule, &problem.grid);
-    for k in 1..points.len() {
+    for (k, &q) in points.iter().enumerate().skip(1) {
         let (t0, t1) = ((k - 1) as f64 * dt, k as f64 * dt);
-        if field_checker.point_unsafe(t1, points[k]) && !field_checker.point_unsafe(t0, points[k]) {
+        if field_checker.point_unsafe(t1, q) && !field_checker.point_unsafe(t0, q) {
             return Err(TestCaseError::reject(
                 "a region appeared in the field over the point",
             ));
