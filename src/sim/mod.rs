@@ -220,19 +220,36 @@ fn status_text(out: &FilterOutput) -> String {
     }
 }
 
-/// The goal point the policy steers to: the centroid of the phase's goal cells.
-fn goal_point(pf: &PhaseField) -> [f64; 2] {
+/// The points the policy may steer to: for each box of the current goal (a disjunction has
+/// several), the centroid of the phase's goal cells inside it. The policy is given the one
+/// nearest to the current position.
+fn goal_points(pf: &PhaseField, regions: &[crate::compile::Region]) -> Vec<[f64; 2]> {
     let g = pf.field.grid();
-    let (mut s, mut n) = ([0.0, 0.0], 0.0);
-    for (i, k) in pf.field.kinds().iter().enumerate() {
-        if *k == CellKind::Goal {
+    let mut out = Vec::new();
+    for r in regions {
+        let (mut s, mut n) = ([0.0, 0.0], 0.0);
+        for (i, k) in pf.field.kinds().iter().enumerate() {
             let c = g.center(i);
-            s[0] += c[0];
-            s[1] += c[1];
-            n += 1.0;
+            if *k == CellKind::Goal && r.contains(c) {
+                s[0] += c[0];
+                s[1] += c[1];
+                n += 1.0;
+            }
+        }
+        if n > 0.0 {
+            out.push([s[0] / n, s[1] / n]);
         }
     }
-    [s[0] / n, s[1] / n]
+    out
+}
+
+fn nearest_point(points: &[[f64; 2]], p: [f64; 2]) -> [f64; 2] {
+    let d2 = |q: &[f64; 2]| (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2);
+    points
+        .iter()
+        .copied()
+        .min_by(|a, b| d2(a).total_cmp(&d2(b)))
+        .unwrap_or(p)
 }
 
 fn build_filter<'f>(
@@ -300,7 +317,8 @@ pub fn simulate(
             .expect("SolvedPhases holds every key the schedule produces");
         let gf = &grid_fields[idx];
         let pf = &phases.fields[idx];
-        let target = goal_point(pf);
+        let targets = goal_points(pf, &spec.goals[key.goal].regions);
+        let target = nearest_point(&targets, p);
         let u_nominal = match nominal {
             Nominal::Policy(pol) => admittance.nominal(pol.as_mut(), p, v, t, target),
             Nominal::Adversarial { f_max } => {
@@ -371,6 +389,9 @@ pub fn simulate(
             if goal + 1 < spec.goals.len() {
                 goal += 1;
             }
+        } else if goals_reached[goal].is_none() && t1 > b && goal + 1 < spec.goals.len() {
+            // The deadline passed: the goal is missed (reported), the next one takes over.
+            goal += 1;
         }
         key = problem.schedule.key_at(t1, goal);
         if opts.stop_at_goal && goals_reached.iter().all(Option::is_some) {
