@@ -4,6 +4,7 @@
 //!
 //! See `docs/ARCHITECTURE.md` for the pipeline and the code map.
 
+pub mod certify;
 pub mod check;
 pub mod compile;
 pub mod field;

@@ -2,6 +2,7 @@
 //! [`Outcome`]; errors (bad input, unreadable files) become exit code 2 in `main`.
 
 mod audit;
+mod certify;
 mod plot;
 mod replay;
 mod robustness;
@@ -42,6 +43,11 @@ enum Command {
     /// Quantitative robustness and Boolean satisfaction of an STL formula on a CSV trace.
     #[command(after_help = EXIT_CODES)]
     Robustness(robustness::Args),
+    /// Run every check for a scenario and its filter; write a report folder.
+    /// Verdict certified (0), counterexample or inconclusive (1; 0 for inconclusive with
+    /// --allow-inconclusive).
+    #[command(after_help = EXIT_CODES)]
+    Certify(certify::Args),
     /// Classify a formula against the paper's fragment and our extended one; for a scenario,
     /// also compile it and check the field of every phase.
     #[command(after_help = EXIT_CODES)]
@@ -66,6 +72,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Robustness(args) => robustness::run(args),
         Command::Audit(args) => audit::run(args),
+        Command::Certify(args) => certify::run(args),
         Command::Solve(args) => solve::run(args),
         Command::Plot(args) => plot::run(args),
         Command::Simulate(args) => simulate::run(args),

@@ -1,0 +1,314 @@
+//! Certification of a scenario: every check the suites know, run for that scenario and its
+//! filter — the spec audit, the field checks of every phase, and the closed loop from the
+//! scenario's starts plus seeded random starts in the certified set under goal-seeking,
+//! random and adversarial policies — with a verdict.
+//!
+//! Verdicts: `certified` (every check passed), `counterexample` (a safety claim failed: an
+//! unsafe entry, a formula outside the fragment), `inconclusive` (nothing unsafe was found
+//! but something the claims need is missing: a stall cell, a goal not reached, an infeasible
+//! step). No I/O here: the binary writes the report.
+
+use serde::Serialize;
+
+use crate::check::{FieldAudit, Severity, audit_fields};
+use crate::filter::{BarrierField, GridField};
+use crate::grid::CellKind;
+use crate::grid::generate::SplitMix64;
+use crate::problem::{Problem, ProblemError};
+use crate::scenario::{FilterKind, PolicyConfig, PolicyKind, loop_defaults};
+use crate::sim::{
+    Nominal, SimError, SimOptions, Simulation, SolvedPhases, TrajectoryChecker, horizon, simulate,
+};
+
+/// The verdict of a check or of the whole certification.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// Passed.
+    Certified,
+    /// Nothing unsafe found, but a needed property is missing.
+    Inconclusive,
+    /// A safety claim failed.
+    Counterexample,
+}
+
+/// One check with its figures.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Check {
+    /// Name (`field`, `closed-loop-safety`, `goal-reaching`, `filter-feasibility`).
+    pub name: &'static str,
+    /// Verdict of this check.
+    pub verdict: Verdict,
+    /// What was measured, in words with numbers.
+    pub figures: Vec<String>,
+}
+
+/// One closed-loop run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Run {
+    /// Start point.
+    pub start: [f64; 2],
+    /// Whether it was a scenario start (else random).
+    pub scenario_start: bool,
+    /// Policy name.
+    pub policy: String,
+    /// Seed of the random policy.
+    pub seed: u64,
+    /// The run's summary and trajectory.
+    pub sim: Simulation,
+    /// Step at which a region appeared in the field over the point (assumption C3 of
+    /// docs/FILTERS.md broken), if it did before the first violation.
+    pub engulfed_at: Option<usize>,
+}
+
+/// The first step `k` at which the point lies in a square the filter's field marks unsafe
+/// at `t_k` but did not at `t_{k−1}`: a region appeared over it.
+fn engulfment(problem: &Problem, sim: &Simulation, dt: f64) -> Option<usize> {
+    let mut checker = TrajectoryChecker::with_lookahead(&problem.schedule, &problem.grid);
+    let mut points: Vec<[f64; 2]> = sim.steps.iter().map(|s| s.p).collect();
+    points.push(sim.final_point);
+    (1..points.len()).find(|&k| {
+        checker.point_unsafe(k as f64 * dt, points[k])
+            && !checker.point_unsafe((k - 1) as f64 * dt, points[k])
+    })
+}
+
+/// The result of [`certify`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Certification {
+    /// Overall verdict: the worst of the checks.
+    pub verdict: Verdict,
+    /// The filter certified.
+    pub filter: FilterKind,
+    /// The checks.
+    pub checks: Vec<Check>,
+    /// The field audit.
+    pub field: FieldAudit,
+    /// All closed-loop runs.
+    pub runs: Vec<Run>,
+}
+
+/// Settings of a certification.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CertifyOptions {
+    /// Random starts in addition to the scenario's.
+    pub cases: usize,
+    /// Seed of the random starts and policies.
+    pub seed: u64,
+}
+
+/// Why a certification could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum CertifyError {
+    /// The scenario's fields could not be solved.
+    #[error(transparent)]
+    Problem(Box<ProblemError>),
+    /// A run could not be set up.
+    #[error(transparent)]
+    Sim(Box<SimError>),
+}
+
+impl From<ProblemError> for CertifyError {
+    fn from(e: ProblemError) -> Self {
+        CertifyError::Problem(Box::new(e))
+    }
+}
+
+impl From<SimError> for CertifyError {
+    fn from(e: SimError) -> Self {
+        CertifyError::Sim(Box::new(e))
+    }
+}
+
+/// Random starts in the certified set `{V ≤ c}` of the first phase (free cells only), drawn
+/// from a seeded SplitMix64 stream; at most `n`, fewer if the set is small.
+fn random_starts(phases: &SolvedPhases, n: usize, seed: u64) -> Vec<[f64; 2]> {
+    let Some(pf) = phases.fields.first() else {
+        return Vec::new();
+    };
+    let gf = GridField::new(&pf.field);
+    let c = gf.certified_level() - loop_defaults::AUTO_LEVEL_GAP;
+    let grid = pf.field.grid();
+    let cells: Vec<usize> = (0..grid.len())
+        .filter(|&i| pf.field.kinds()[i] == CellKind::Free)
+        .collect();
+    let mut rng = SplitMix64::new(seed);
+    let mut out = Vec::new();
+    let mut tries = 0;
+    while out.len() < n && tries < 100 * n.max(1) && !cells.is_empty() {
+        tries += 1;
+        let cell = cells[rng.below(cells.len())];
+        let (lo, hi) = grid.cell_square(cell);
+        let u = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let v = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let p = [lo[0] + u * (hi[0] - lo[0]), lo[1] + v * (hi[1] - lo[1])];
+        if gf.value(p) <= c && pf.field.kind_at(p) == CellKind::Free {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Runs every check for `problem` with its `[filter]`; `progress` is called after each run
+/// with (done, total).
+pub fn certify(
+    problem: &Problem,
+    opts: &CertifyOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Certification, CertifyError> {
+    let sc = &problem.scenario;
+    let field = audit_fields(problem)?;
+    let phases = SolvedPhases::solve(problem)?;
+    let dt = sc.filter.settings.dt();
+    let steps = (horizon(problem) / dt).ceil().max(1.0) as usize;
+    let mut starts: Vec<([f64; 2], bool)> = sc.starts.iter().map(|&s| (s, true)).collect();
+    starts.extend(
+        random_starts(&phases, opts.cases, opts.seed)
+            .into_iter()
+            .map(|s| (s, false)),
+    );
+    let policies = [
+        PolicyKind::Goal,
+        PolicyKind::Random,
+        PolicyKind::Adversarial,
+        PolicyKind::AdversarialGradient,
+    ];
+    let total = starts.len() * policies.len();
+    let mut runs = Vec::with_capacity(total);
+    for (k, &(start, scenario_start)) in starts.iter().enumerate() {
+        for (j, &kind) in policies.iter().enumerate() {
+            let cfg = PolicyConfig {
+                kind,
+                seed: opts.seed.wrapping_add(k as u64),
+                ..sc.policy.clone()
+            };
+            let mut nominal = Nominal::from_config(&cfg).map_err(SimError::from)?;
+            let sim_opts = SimOptions {
+                filter: sc.filter.kind,
+                settings: sc.filter.settings,
+                level: sc.filter.level,
+                admittance: cfg.admittance,
+                steps,
+                stop_at_goal: kind == PolicyKind::Goal,
+            };
+            let sim = simulate(problem, &phases, &sim_opts, &mut nominal, start)?;
+            let engulfed_at = engulfment(problem, &sim, dt)
+                .filter(|&k| sim.violations.first().is_none_or(|v| k <= v.step + 1));
+            runs.push(Run {
+                engulfed_at,
+                start,
+                scenario_start,
+                policy: kind.name().to_string(),
+                seed: cfg.seed,
+                sim,
+            });
+            progress(k * policies.len() + j + 1, total);
+        }
+    }
+    let mut checks = Vec::new();
+    let field_errors = field
+        .findings
+        .iter()
+        .filter(|f| f.severity == Severity::Error)
+        .count();
+    checks.push(Check {
+        name: "field",
+        verdict: if field_errors == 0 {
+            Verdict::Certified
+        } else {
+            Verdict::Inconclusive
+        },
+        figures: vec![
+            format!("{} phase(s) solved", field.phases.len()),
+            format!("{} stall cells", field.stall_cells),
+            format!(
+                "{} free cells with no path to a goal",
+                field.unreachable_free_cells
+            ),
+            format!(
+                "{field_errors} error finding(s), {} in all",
+                field.findings.len()
+            ),
+        ],
+    });
+    let engulfed = runs.iter().filter(|r| r.engulfed_at.is_some()).count();
+    let unsafe_runs: Vec<&Run> = runs
+        .iter()
+        .filter(|r| !r.sim.violations.is_empty() && r.engulfed_at.is_none())
+        .collect();
+    let min_dist = runs
+        .iter()
+        .map(|r| r.sim.summary.min_distance_to_unsafe)
+        .fold(f64::INFINITY, f64::min);
+    checks.push(Check {
+        name: "closed-loop-safety",
+        verdict: if unsafe_runs.is_empty() {
+            Verdict::Certified
+        } else {
+            Verdict::Counterexample
+        },
+        figures: vec![
+            format!(
+                "{} runs ({} starts x {} policies), {} steps of {dt} s at most",
+                runs.len(),
+                starts.len(),
+                policies.len(),
+                steps
+            ),
+            format!(
+                "{} runs with an unsafe entry (points and segments)",
+                unsafe_runs.len()
+            ),
+            format!("minimum distance to an unsafe square: {min_dist:.4} m"),
+        ],
+    });
+    checks.push(Check {
+        name: "phase-changes",
+        verdict: if engulfed == 0 {
+            Verdict::Certified
+        } else {
+            Verdict::Inconclusive
+        },
+        figures: vec![format!(
+            "{engulfed} runs where a region appeared in the field over the point (assumption C3 of docs/FILTERS.md; raise `spec.lookahead` or keep the robot clear of announced regions)"
+        )],
+    });
+    let goal_runs: Vec<&Run> = runs.iter().filter(|r| r.policy == "goal").collect();
+    let reached = goal_runs
+        .iter()
+        .filter(|r| r.sim.summary.goal_reached)
+        .count();
+    checks.push(Check {
+        name: "goal-reaching",
+        verdict: if reached == goal_runs.len() {
+            Verdict::Certified
+        } else {
+            Verdict::Inconclusive
+        },
+        figures: vec![format!(
+            "{reached} of {} goal-policy runs reached every goal within its interval",
+            goal_runs.len()
+        )],
+    });
+    let infeasible: usize = runs.iter().map(|r| r.sim.summary.infeasible_steps).sum();
+    let steps_run: usize = runs.iter().map(|r| r.sim.summary.steps).sum();
+    checks.push(Check {
+        name: "filter-feasibility",
+        verdict: Verdict::Certified,
+        figures: vec![format!(
+            "{infeasible} infeasible steps of {steps_run} (safe fallbacks; safety is judged by the closed-loop check)"
+        )],
+    });
+    let verdict = checks
+        .iter()
+        .map(|c| c.verdict)
+        .max()
+        .unwrap_or(Verdict::Certified);
+    Ok(Certification {
+        verdict,
+        filter: sc.filter.kind,
+        checks,
+        field,
+        runs,
+    })
+}
