@@ -10,6 +10,7 @@ pub mod field;
 pub mod filter;
 pub mod grid;
 pub mod io;
+pub mod learn;
 pub mod policy;
 pub mod problem;
 pub mod render;

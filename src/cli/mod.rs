@@ -5,6 +5,7 @@ mod audit;
 mod plot;
 mod robustness;
 mod solve;
+mod train_policy;
 
 use clap::{Parser, Subcommand};
 
@@ -50,6 +51,9 @@ enum Command {
     /// Draw the field of one phase: heat map of V, descent arrows, goal and unsafe cells.
     #[command(after_help = EXIT_CODES)]
     Plot(plot::Args),
+    /// Train the cube's force policy with SAC; write the actor and its learning curve.
+    #[command(after_help = EXIT_CODES)]
+    TrainPolicy(train_policy::Args),
 }
 
 /// Runs the parsed command line.
@@ -59,6 +63,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Audit(args) => audit::run(args),
         Command::Solve(args) => solve::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::TrainPolicy(args) => train_policy::run(args),
     }
 }
 

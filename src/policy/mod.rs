@@ -14,9 +14,11 @@
 
 mod adversarial;
 mod basic;
+mod learned;
 
 pub use adversarial::{AlongGradient, TowardNearestUnsafe, unsafe_centres};
 pub use basic::{FnPolicy, GoalPolicy, RandomPolicy};
+pub use learned::{ACT_LAYOUT, ACTOR_FORMAT, ActorSpec, LearnedPolicy, OBS_LAYOUT};
 
 use thiserror::Error;
 

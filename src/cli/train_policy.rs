@@ -1,0 +1,112 @@
+//! `hclbf train-policy`: SAC on the virtual cube; writes the actor (safetensors) and the
+//! learning curve (CSV and PNG) beside it.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use hclbf::io::png_bytes;
+use hclbf::learn::curve::{curve_csv, curve_picture};
+use hclbf::learn::{TrainConfig, train};
+use hclbf::policy::{ActorSpec, LearnedPolicy};
+
+use super::{Outcome, write_file};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Environment steps (each followed by one gradient step after the warm-up).
+    #[arg(long, default_value_t = TrainConfig::default().steps)]
+    steps: usize,
+    /// Seed of every random stream (same seed, same weights).
+    #[arg(long, default_value_t = TrainConfig::default().seed)]
+    seed: u64,
+    /// Actor file to write (`.safetensors`); the curve goes to `<stem>_curve.csv` and
+    /// `<stem>_curve.png` beside it.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn beside(out: &Path, suffix: &str) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "policy".into());
+    out.with_file_name(format!("{stem}{suffix}"))
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    if args.out.extension().and_then(|e| e.to_str()) != Some("safetensors") {
+        anyhow::bail!(
+            "--out {}: the actor file must end in .safetensors",
+            args.out.display()
+        );
+    }
+    let warmup = TrainConfig::default().warmup.min(args.steps / 4);
+    let cfg = TrainConfig {
+        steps: args.steps,
+        seed: args.seed,
+        warmup,
+        eval_every: TrainConfig::default().eval_every.min(args.steps.max(1)),
+        ..TrainConfig::default()
+    };
+    let bar = if std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(cfg.steps as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {pos}/{len} steps, eta {eta} {msg}",
+            )?
+            .progress_chars("=> "),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let start = Instant::now();
+    let out = train(&cfg, &mut |step, point| {
+        if let Some(b) = &bar {
+            if let Some(p) = point {
+                b.set_message(format!(
+                    "eval success {:.0}%, return {:.1}",
+                    100.0 * p.eval_success,
+                    p.eval_return
+                ));
+            }
+            if step % 100 == 0 || step == cfg.steps {
+                b.set_position(step as u64);
+            }
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish();
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let spec = ActorSpec {
+        f_max: cfg.cube.f_max,
+        pos_scale: hclbf::learn::POS_SCALE,
+        vel_scale: hclbf::learn::VEL_SCALE,
+        alpha: cfg.cube.alpha,
+    };
+    let mut meta = LearnedPolicy::metadata(&spec);
+    meta.insert("seed".into(), cfg.seed.to_string());
+    meta.insert("steps".into(), cfg.steps.to_string());
+    write_file(&args.out, &out.actor.to_safetensors(meta)?)?;
+    let csv = beside(&args.out, "_curve.csv");
+    let png = beside(&args.out, "_curve.png");
+    write_file(&csv, curve_csv(&out.curve).as_bytes())?;
+    write_file(&png, &png_bytes(&curve_picture(&out.curve, 640, 400)))?;
+    let last = out.curve.last();
+    println!(
+        "trained {} steps (seed {}) in {secs:.1} s; final evaluation: success {:.0}% on {} tasks",
+        cfg.steps,
+        cfg.seed,
+        100.0 * last.map_or(f64::NAN, |p| p.eval_success),
+        cfg.eval_episodes
+    );
+    println!(
+        "wrote {}, {}, {}",
+        args.out.display(),
+        csv.display(),
+        png.display()
+    );
+    Ok(Outcome::Ok)
+}
