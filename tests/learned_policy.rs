@@ -382,3 +382,52 @@ fn onnx_actor_matches_numpy_and_wrong_sizes_are_errors() {
     };
     assert!(OnnxPolicy::from_onnx(&onnx_fixture("actor.onnx"), bad, "a").is_err());
 }
+
+#[test]
+fn train_policy_cli_writes_actor_and_curve() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("a.safetensors");
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_hclbf"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let o = run(&[
+        "train-policy",
+        "--steps",
+        "200",
+        "--seed",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let actor = hclbf::learn::file::load_actor(&out).unwrap();
+    assert_eq!(actor.spec().alpha, CubeConfig::default().alpha);
+    let csv = std::fs::read_to_string(dir.path().join("a_curve.csv")).unwrap();
+    assert!(csv.starts_with(hclbf::learn::curve::CURVE_HEADER), "{csv}");
+    assert_eq!(
+        csv.lines().count(),
+        2,
+        "one evaluation at the end of 200 steps: {csv}"
+    );
+    let png = std::fs::read(dir.path().join("a_curve.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // Same seed, same bytes (sorted header, deterministic training).
+    let again = dir.path().join("b.safetensors");
+    let o = run(&[
+        "train-policy",
+        "--steps",
+        "200",
+        "--seed",
+        "5",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&again).unwrap());
+    let bad = run(&["train-policy", "--steps", "10", "--out", "x.bin"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains(".safetensors"));
+}
