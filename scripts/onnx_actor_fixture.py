@@ -32,7 +32,7 @@ def ensure_venv():
     os.execv(py, [py] + sys.argv)
 
 
-def actor(n_in, n_out, hidden, seed):
+def actor(n_in, n_out, hidden, seed, batched=True):
     import numpy as np
     from onnx import TensorProto, helper, numpy_helper
 
@@ -48,8 +48,14 @@ def actor(n_in, n_out, hidden, seed):
         weights.append((w, b))
         inits += [numpy_helper.from_array(w, f"w{k}"), numpy_helper.from_array(b, f"b{k}")]
         y = f"h{k}"
-        # transB = 1: W is stored [out, in] as torch.nn.Linear does.
-        nodes.append(helper.make_node("Gemm", [x, f"w{k}", f"b{k}"], [y], transB=1))
+        if batched:
+            # transB = 1: W is stored [out, in] as torch.nn.Linear does.
+            nodes.append(helper.make_node("Gemm", [x, f"w{k}", f"b{k}"], [y], transB=1))
+        else:
+            # A model without a batch axis: x [in] · Wᵀ [in, out] + b.
+            inits.append(numpy_helper.from_array(np.ascontiguousarray(w.T), f"wt{k}"))
+            nodes.append(helper.make_node("MatMul", [x, f"wt{k}"], [f"m{k}"]))
+            nodes.append(helper.make_node("Add", [f"m{k}", f"b{k}"], [y]))
         x = y
         if k < 2:
             nodes.append(helper.make_node("Relu", [x], [f"r{k}"]))
@@ -57,8 +63,10 @@ def actor(n_in, n_out, hidden, seed):
     nodes.append(helper.make_node("Tanh", [x], ["action"]))
     graph = helper.make_graph(
         nodes, "actor",
-        [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", n_in])],
-        [helper.make_tensor_value_info("action", TensorProto.FLOAT, ["batch", n_out])],
+        [helper.make_tensor_value_info("obs", TensorProto.FLOAT,
+                                       ["batch", n_in] if batched else [n_in])],
+        [helper.make_tensor_value_info("action", TensorProto.FLOAT,
+                                       ["batch", n_out] if batched else [n_out])],
         inits)
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
     model.ir_version = 8
@@ -88,6 +96,9 @@ def main():
     with open(os.path.join(OUT, "actor_expected.json"), "w") as f:
         json.dump({"obs": probes, "action": expected}, f, indent=1)
         f.write("\n")
+    # Same weights, no batch axis: must give the same actions.
+    onnx.save(actor(4, 2, 8, seed=7, batched=False)[0],
+              os.path.join(OUT, "actor_unbatched.onnx"))
     onnx.save(actor(3, 2, 8, seed=8)[0], os.path.join(OUT, "actor_in3.onnx"))
     onnx.save(actor(4, 3, 8, seed=9)[0], os.path.join(OUT, "actor_out3.onnx"))
 

@@ -326,6 +326,8 @@ const ONNX_SPEC: hclbf::policy::ActorSpec = hclbf::policy::ActorSpec {
 fn onnx_actor_matches_numpy_and_wrong_sizes_are_errors() {
     use hclbf::learn::{LearnError, OnnxPolicy};
     let pol = OnnxPolicy::from_onnx(&onnx_fixture("actor.onnx"), ONNX_SPEC, "actor.onnx").unwrap();
+    let flat =
+        OnnxPolicy::from_onnx(&onnx_fixture("actor_unbatched.onnx"), ONNX_SPEC, "u").unwrap();
     let expected: serde_json::Value =
         serde_json::from_slice(&onnx_fixture("actor_expected.json")).unwrap();
     let obs = expected["obs"].as_array().unwrap();
@@ -339,6 +341,13 @@ fn onnx_actor_matches_numpy_and_wrong_sizes_are_errors() {
             .map(|x| x.as_f64().unwrap() as f32)
             .collect();
         let got = pol.action(&[o[0], o[1], o[2], o[3]]);
+        let got_flat = flat.action(&[o[0], o[1], o[2], o[3]]);
+        for k in 0..2 {
+            assert!(
+                (got[k] - got_flat[k]).abs() < 1e-6,
+                "{got:?} vs {got_flat:?}"
+            );
+        }
         for k in 0..2 {
             let want = a[k].as_f64().unwrap();
             // NumPy computed in f64, tract in f32 over three 8-wide layers: 1e-5 absolute.

@@ -22,6 +22,8 @@ pub const ONNX_ACT_LAYOUT: &str = "[a_x, a_y] in [-1, 1] after tanh; force = f_m
 #[derive(Debug, Clone)]
 pub struct OnnxPolicy {
     plan: Arc<TypedRunnableModel>,
+    /// `[1, 4]`, or `[4]` for a model declared without a batch axis.
+    input_shape: Vec<usize>,
     spec: ActorSpec,
     name: String,
 }
@@ -68,8 +70,14 @@ impl OnnxPolicy {
         {
             return Err(layout("input", OBS_DIM, n.max(0) as usize, OBS_LAYOUT));
         }
+        let unbatched = fact.shape.rank().concretize() == Some(1);
+        let input_shape = if unbatched {
+            vec![OBS_DIM]
+        } else {
+            vec![1, OBS_DIM]
+        };
         let typed = model
-            .with_input_fact(0, f32::fact([1, OBS_DIM]).into())
+            .with_input_fact(0, f32::fact(&input_shape).into())
             .and_then(|m| m.into_optimized())
             .map_err(onnx_err(place))?;
         let out = typed.output_fact(0).map_err(onnx_err(place))?;
@@ -86,6 +94,7 @@ impl OnnxPolicy {
         let plan = typed.into_runnable().map_err(onnx_err(place))?;
         Ok(OnnxPolicy {
             plan,
+            input_shape,
             spec,
             name: "learned-onnx".into(),
         })
@@ -98,7 +107,7 @@ impl OnnxPolicy {
     /// reject to their fallback).
     pub fn action(&self, obs: &[f32; OBS_DIM]) -> [f32; ACT_DIM] {
         let run = || -> TractResult<[f32; ACT_DIM]> {
-            let x = Tensor::from_shape(&[1, OBS_DIM], obs)?;
+            let x = Tensor::from_shape(&self.input_shape, obs)?;
             let y = self.plan.run(tvec!(x.into()))?;
             let view = y[0].try_as_plain_ram()?;
             let v = view.as_slice::<f32>()?;
