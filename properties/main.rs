@@ -8,5 +8,6 @@
 mod barrier;
 mod common;
 mod compile;
+mod learn;
 mod projection;
 mod stl;
