@@ -10,5 +10,6 @@ mod closed_loop;
 mod common;
 mod compile;
 mod dmp;
+mod learn;
 mod projection;
 mod stl;

@@ -8,6 +8,7 @@ mod replay;
 mod robustness;
 mod simulate;
 mod solve;
+mod train_policy;
 
 use clap::{Parser, Subcommand};
 
@@ -65,6 +66,9 @@ enum Command {
     /// Draw the field of one phase: heat map of V, descent arrows, goal and unsafe cells.
     #[command(after_help = EXIT_CODES)]
     Plot(plot::Args),
+    /// Train the cube's force policy with SAC; write the actor and its learning curve.
+    #[command(after_help = EXIT_CODES)]
+    TrainPolicy(train_policy::Args),
 }
 
 /// Runs the parsed command line.
@@ -77,6 +81,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Plot(args) => plot::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::TrainPolicy(args) => train_policy::run(args),
     }
 }
 
