@@ -12,6 +12,7 @@ pub mod grid;
 pub mod io;
 pub mod policy;
 pub mod problem;
+pub mod prove;
 pub mod render;
 pub mod scenario;
 pub mod solve;
@@ -21,6 +22,7 @@ pub use compile::{CompileError, CompiledSpec, PhaseKey, Schedule, compile_formul
 pub use field::{Field, FieldError, stall_cells};
 pub use grid::{CellKind, Grid, GridError, Mask, MaskError, unreachable_free_cells};
 pub use problem::{FieldCache, PhaseField, Problem, ProblemError};
+pub use prove::{FilterKind, ProveError, ProveSettings, Verdict, prove_problem};
 pub use scenario::{Scenario, ScenarioError};
 pub use solve::{
     Direct, LaplaceSolver, Multigrid, Solution, SolveError, SolveSettings, SolveStats, Sor,

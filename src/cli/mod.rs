@@ -3,6 +3,7 @@
 
 mod audit;
 mod plot;
+mod prove;
 mod robustness;
 mod solve;
 
@@ -50,6 +51,11 @@ enum Command {
     /// Draw the field of one phase: heat map of V, descent arrows, goal and unsafe cells.
     #[command(after_help = EXIT_CODES)]
     Plot(plot::Args),
+    /// Prove for every certified state and every nominal command that the filtered step stays
+    /// certified and clear of unsafe cells (or find a counterexample); `--max-dt` bisects for
+    /// the largest proved control period.
+    #[command(after_help = prove::PROVE_HELP)]
+    Prove(prove::Args),
 }
 
 /// Runs the parsed command line.
@@ -59,6 +65,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Audit(args) => audit::run(args),
         Command::Solve(args) => solve::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Prove(args) => prove::run(args),
     }
 }
 

@@ -1,0 +1,121 @@
+//! The largest control period the prover proves: bisection over Δt.
+//!
+//! Proofs need not be monotone in Δt (a longer step can jump over trouble a shorter one
+//! meets), so the answer is "the largest Δt of the bisection sequence that was proved",
+//! with every run reported; each proved Δt is a complete proof on its own.
+
+use super::{ProveError, ProveSettings, SolvedPhase, SwitchCheck, Verdict, prove_phases};
+use crate::filter::FilterSettings;
+
+/// One prover run of the bisection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DtRun {
+    /// The control period tried.
+    pub dt: f64,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// Seconds the run took.
+    pub seconds: f64,
+}
+
+/// Result of [`max_dt`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaxDt {
+    /// Largest Δt proved (`None` when none of the tried ones was).
+    pub largest_proved: Option<f64>,
+    /// Smallest Δt tried above it that was not proved (`None` when the search reached the
+    /// cap `dt_cap` with everything proved).
+    pub smallest_unproved: Option<f64>,
+    /// The cap on Δt.
+    pub dt_cap: f64,
+    /// Every run, in order.
+    pub runs: Vec<DtRun>,
+}
+
+fn with_dt(s: &ProveSettings, dt: f64) -> Result<ProveSettings, ProveError> {
+    let st = &s.settings;
+    let settings = FilterSettings::builder()
+        .k_alpha(st.k_alpha())
+        .alpha(st.alpha())
+        .dt(dt)
+        .u_max(st.u_max())
+        .level(st.level())
+        .rho(st.rho())
+        .max_halvings(st.max_halvings())
+        .margin(st.margin())
+        .build()
+        .map_err(|error| ProveError::Filter {
+            filter: s.filter.name(),
+            error,
+        })?;
+    Ok(ProveSettings { settings, ..*s })
+}
+
+/// Bisection over Δt starting from `s.settings.dt()`: doubles while proved (up to `dt_cap`)
+/// or halves until proved (at most 30 times), then `steps` bisection steps between the
+/// last proved and the first unproved period.
+pub fn max_dt(
+    phases: &[SolvedPhase],
+    switches: &[SwitchCheck],
+    s: &ProveSettings,
+    dt_cap: f64,
+    steps: u32,
+) -> Result<MaxDt, ProveError> {
+    let mut runs = Vec::new();
+    let mut run = |dt: f64| -> Result<bool, ProveError> {
+        let r = prove_phases(phases, switches, &with_dt(s, dt)?)?;
+        runs.push(DtRun {
+            dt,
+            verdict: r.verdict,
+            seconds: r.seconds,
+        });
+        Ok(r.verdict == Verdict::Proved)
+    };
+    let dt0 = s.settings.dt().min(dt_cap);
+    let (mut lo, mut hi): (Option<f64>, Option<f64>) = (None, None);
+    if run(dt0)? {
+        lo = Some(dt0);
+        let mut dt = dt0;
+        while dt < dt_cap {
+            dt = (2.0 * dt).min(dt_cap);
+            if run(dt)? {
+                lo = Some(dt);
+            } else {
+                hi = Some(dt);
+                break;
+            }
+        }
+    } else {
+        hi = Some(dt0);
+        let mut dt = dt0;
+        for _ in 0..30 {
+            dt *= 0.5;
+            if dt < 1e-9 {
+                break;
+            }
+            if run(dt)? {
+                lo = Some(dt);
+                break;
+            }
+            hi = Some(dt);
+        }
+    }
+    if let (Some(mut a), Some(mut b)) = (lo, hi) {
+        for _ in 0..steps {
+            let mid = 0.5 * (a + b);
+            if run(mid)? {
+                a = mid;
+            } else {
+                b = mid;
+            }
+        }
+        lo = Some(a);
+        hi = Some(b);
+    }
+    Ok(MaxDt {
+        largest_proved: lo,
+        smallest_unproved: hi,
+        dt_cap,
+        runs,
+    })
+}

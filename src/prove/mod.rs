@@ -1,0 +1,378 @@
+//! `prove`: exhaustive safety proofs of the filtered loop, for every certified state and
+//! every nominal command — not only samples.
+//!
+//! Claim, per phase of the schedule: for every `p` with `V(p) ≤ c` (`V` the field's own
+//! float `Field::value`, `c` the filter level) and every nominal `u ∈ [−u_max, u_max]²`,
+//! the filter's successor `p'` has `V(p') ≤ c`, and the segment `p → p'` is farther than
+//! `E` from every unsafe cell's closed square. Phase changes: the certified set of a phase
+//! must lie inside the certified set of the phase that follows (then every state the loop
+//! can be in at the switch is certified in the new phase).
+//!
+//! Method: branch and bound over boxes of `(p, u)` (4-D, started from the four quarters of
+//! every cell, each inside one interpolation patch), with sound interval bounds of what
+//! the field and the filter compute over a box ([`enclose`], [`interval`]); undecided boxes
+//! are split along their widest dimension (in successor displacement: position widths as
+//! they are, command widths times Δt) and their centre (at the depth limit also their 16
+//! corners) is run through the real filter on the real field: a violation there is a
+//! counterexample. `docs/PROVE.md` has the argument for each filter. Invariant: no I/O.
+
+pub mod enclose;
+pub mod geometry;
+pub mod interval;
+mod max_dt;
+mod phase;
+mod picture;
+mod point;
+mod report;
+mod search;
+
+pub use max_dt::{DtRun, MaxDt, max_dt};
+pub use phase::{SwitchCheck, SwitchVerdict, check_switch};
+pub use picture::proof_overlay;
+pub use point::{Violation, check_point, make_filter, replay};
+pub use report::{counterexample_json, report_json};
+pub use search::{BoxStats, FieldProof, Found, UnknownBox, prove_field};
+
+use std::time::Instant;
+
+use crate::compile::PhaseKey;
+use crate::field::Field;
+use crate::filter::{BarrierField, FilterError, FilterSettings, GridField};
+use crate::problem::{FieldCache, Problem, ProblemError};
+
+/// Which filter the proof is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FilterKind {
+    /// The paper's filter (no velocity bound, no sampled-data check).
+    Paper,
+    /// The barrier filter with the sampled-data step.
+    Barrier,
+    /// The CLF-CBF QP filter with the sampled-data step.
+    ClfCbf,
+}
+
+impl FilterKind {
+    /// The filter's name as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            FilterKind::Paper => "paper",
+            FilterKind::Barrier => "barrier",
+            FilterKind::ClfCbf => "clf-cbf",
+        }
+    }
+}
+
+/// What to prove and how hard to try.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProveSettings {
+    /// The filter.
+    pub filter: FilterKind,
+    /// Its settings (`level` is the certified level `c`, `u_max` bounds the nominal).
+    pub settings: FilterSettings,
+    /// Clearance `E ≥ 0` the segment must keep from unsafe squares (world units).
+    pub clearance: f64,
+    /// Splits allowed below an initial box (4-D: 4 splits halve every side once).
+    pub max_depth: u32,
+    /// Boxes bounded per cell before the rest of the cell is left undecided (keeps the
+    /// run time bounded where the bounds are too loose to decide).
+    pub max_boxes_per_cell: u64,
+    /// How many undecided boxes to keep in the report (all are counted and measured).
+    pub keep_unknown: usize,
+    /// `barrier`/`clf-cbf` with `E = 0`: below half the depth limit, take the clearance
+    /// from the sampled-data check's segment test instead of leaving the box undecided.
+    pub use_check_lemma: bool,
+}
+
+/// Depth limit of the phase-change check (2-D boxes are cheap: 40 splits halve each side
+/// of a cell 20 times).
+pub const SWITCH_MAX_DEPTH: u32 = 40;
+
+/// Default budget of boxes per cell.
+pub const MAX_BOXES_PER_CELL: u64 = 2000;
+
+/// Default depth limit: 16 splits, i.e. every side of a (p, u) box halved about 4 times.
+pub const MAX_DEPTH: u32 = 16;
+
+impl ProveSettings {
+    /// Settings with the default depth (16) and clearance 0.
+    pub fn new(filter: FilterKind, settings: FilterSettings) -> ProveSettings {
+        ProveSettings {
+            filter,
+            settings,
+            clearance: 0.0,
+            max_depth: MAX_DEPTH,
+            max_boxes_per_cell: MAX_BOXES_PER_CELL,
+            keep_unknown: 2000,
+            use_check_lemma: true,
+        }
+    }
+
+    /// Checks the ranges in which the prover's rounding arguments hold.
+    pub fn validate(&self) -> Result<(), ProveError> {
+        let s = &self.settings;
+        let checks: [(&'static str, f64, f64, f64); 4] = [
+            ("k_alpha", s.k_alpha(), 1e-6, 1e6),
+            ("alpha", s.alpha(), 1e-6, 1e6),
+            ("dt", s.dt(), 1e-9, 1e6),
+            ("u_max", s.u_max(), 1e-9, 1e6),
+        ];
+        for (name, value, lo, hi) in checks {
+            if !(lo..=hi).contains(&value) {
+                return Err(ProveError::OutOfRange {
+                    name,
+                    value,
+                    lo,
+                    hi,
+                });
+            }
+        }
+        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+            return Err(ProveError::OutOfRange {
+                name: "margin (clearance E)",
+                value: self.clearance,
+                lo: 0.0,
+                hi: f64::MAX,
+            });
+        }
+        if self.max_depth > 64 {
+            return Err(ProveError::OutOfRange {
+                name: "max_depth",
+                value: f64::from(self.max_depth),
+                lo: 0.0,
+                hi: 64.0,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Why a proof could not be attempted.
+#[derive(Debug, thiserror::Error)]
+pub enum ProveError {
+    /// A setting is outside the range where the prover's rounding argument holds.
+    #[error(
+        "{name} = {value} is outside [{lo}, {hi}], where the prover's bounds are sound; choose a value inside"
+    )]
+    OutOfRange {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// Smallest allowed.
+        lo: f64,
+        /// Largest allowed.
+        hi: f64,
+    },
+    /// The level `c` is not below the field's certified level `c*` by the margin.
+    #[error(
+        "phase {phase}: level c = {level} is not ≤ c* − margin = {c_star} − {margin}; lower --level"
+    )]
+    LevelNotCertified {
+        /// Which phase (goal and time range).
+        phase: String,
+        /// The level.
+        level: f64,
+        /// The field's certified level.
+        c_star: f64,
+        /// The filter's rounding margin.
+        margin: f64,
+    },
+    /// The filter could not be built.
+    #[error("building the {filter} filter: {error}")]
+    Filter {
+        /// Its name.
+        filter: &'static str,
+        /// Why.
+        error: FilterError,
+    },
+    /// The scenario could not be taken through the pipeline.
+    #[error(transparent)]
+    Problem(#[from] Box<ProblemError>),
+}
+
+/// One solved phase of a schedule.
+#[derive(Clone, Debug)]
+pub struct SolvedPhase {
+    /// Current goal.
+    pub goal: usize,
+    /// Position in that goal's phase list.
+    pub index: usize,
+    /// Start time (s).
+    pub t0: f64,
+    /// End time (s, may be ∞).
+    pub t1: f64,
+    /// The phase key.
+    pub key: PhaseKey,
+    /// Its field.
+    pub field: Field,
+}
+
+impl SolvedPhase {
+    /// `goal g, phase i, t in [t0, t1]`.
+    pub fn label(&self) -> String {
+        format!(
+            "goal {} phase {} (t in [{}, {}])",
+            self.goal, self.index, self.t0, self.t1
+        )
+    }
+}
+
+/// Solves every phase of every goal of `problem` (each distinct key once).
+pub fn solve_phases(problem: &Problem) -> Result<Vec<SolvedPhase>, ProveError> {
+    let mut cache = FieldCache::new();
+    let mut out = Vec::new();
+    for goal in 0..problem.schedule.spec.goals.len() {
+        for (index, ph) in problem.schedule.phases(goal).into_iter().enumerate() {
+            let field = cache
+                .get(problem, &ph.key, ph.t0)
+                .map_err(|e| ProveError::Problem(Box::new(e)))?
+                .field
+                .clone();
+            out.push(SolvedPhase {
+                goal,
+                index,
+                t0: ph.t0,
+                t1: ph.t1,
+                key: ph.key,
+                field,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The overall verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// The claim holds for every phase and phase change.
+    Proved,
+    /// A concrete violation was found.
+    Counterexample,
+    /// Neither: boxes were left undecided at the depth limit.
+    Unknown,
+}
+
+impl Verdict {
+    /// `proved`, `counterexample`, `unknown`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Proved => "proved",
+            Verdict::Counterexample => "counterexample",
+            Verdict::Unknown => "unknown",
+        }
+    }
+}
+
+/// The proof of one phase.
+#[derive(Clone, Debug)]
+pub struct PhaseProof {
+    /// Which phase (index into the solved phases).
+    pub phase: usize,
+    /// The field's certified level `c*`.
+    pub c_star: f64,
+    /// The search result.
+    pub proof: FieldProof,
+}
+
+/// Everything `prove` found.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// The verdict.
+    pub verdict: Verdict,
+    /// The settings used.
+    pub settings: ProveSettings,
+    /// Per phase.
+    pub phases: Vec<PhaseProof>,
+    /// Per phase change (consecutive phases of one goal).
+    pub switches: Vec<SwitchCheck>,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+/// Checks that `level ≤ c* − margin` for `field`; returns `c*`.
+pub fn certified_level(field: &Field, s: &FilterSettings, label: &str) -> Result<f64, ProveError> {
+    let c_star = GridField::new(field).certified_level();
+    if s.level() <= c_star - s.margin() {
+        Ok(c_star)
+    } else {
+        Err(ProveError::LevelNotCertified {
+            phase: label.to_owned(),
+            level: s.level(),
+            c_star,
+            margin: s.margin(),
+        })
+    }
+}
+
+/// Phase-change checks of consecutive phases (independent of Δt and of the filter).
+pub fn check_switches(phases: &[SolvedPhase], s: &ProveSettings) -> Vec<SwitchCheck> {
+    let mut out = Vec::new();
+    for w in 0..phases.len().saturating_sub(1) {
+        let (a, b) = (&phases[w], &phases[w + 1]);
+        if a.goal != b.goal {
+            continue;
+        }
+        out.push(check_switch(
+            a,
+            w,
+            b,
+            w + 1,
+            s.settings.level(),
+            SWITCH_MAX_DEPTH,
+        ));
+    }
+    out
+}
+
+/// Proves the claim for already solved phases, with precomputed phase-change checks.
+pub fn prove_phases(
+    phases: &[SolvedPhase],
+    switches: &[SwitchCheck],
+    s: &ProveSettings,
+) -> Result<Report, ProveError> {
+    s.validate()?;
+    let start = Instant::now();
+    let mut out = Vec::new();
+    let mut verdict = Verdict::Proved;
+    for (i, ph) in phases.iter().enumerate() {
+        let c_star = certified_level(&ph.field, &s.settings, &ph.label())?;
+        let proof = prove_field(&ph.field, s)?;
+        if proof.counterexample.is_some() {
+            verdict = Verdict::Counterexample;
+        } else if proof.unknown_count > 0 && verdict == Verdict::Proved {
+            verdict = Verdict::Unknown;
+        }
+        out.push(PhaseProof {
+            phase: i,
+            c_star,
+            proof,
+        });
+        if verdict == Verdict::Counterexample {
+            break;
+        }
+    }
+    for sw in switches {
+        match sw.verdict {
+            SwitchVerdict::Counterexample { .. } => verdict = Verdict::Counterexample,
+            SwitchVerdict::Unknown { .. } if verdict == Verdict::Proved => {
+                verdict = Verdict::Unknown
+            }
+            _ => {}
+        }
+    }
+    Ok(Report {
+        verdict,
+        settings: *s,
+        phases: out,
+        switches: switches.to_vec(),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Solves and proves every phase of `problem`.
+pub fn prove_problem(problem: &Problem, s: &ProveSettings) -> Result<Report, ProveError> {
+    s.validate()?;
+    let phases = solve_phases(problem)?;
+    let switches = check_switches(&phases, s);
+    prove_phases(&phases, &switches, s)
+}

@@ -1,0 +1,103 @@
+//! JSON forms of a report and of a replayable counterexample.
+
+use serde_json::{Value, json};
+
+use super::search::{FieldProof, Found};
+use super::{ProveSettings, Report, SolvedPhase, SwitchVerdict};
+use crate::io::json_f64;
+
+fn settings_json(s: &ProveSettings) -> Value {
+    let st = &s.settings;
+    json!({
+        "filter": s.filter.name(),
+        "k_alpha": st.k_alpha(), "alpha": st.alpha(), "dt": st.dt(), "u_max": st.u_max(),
+        "level": st.level(), "rho": st.rho(), "max_halvings": st.max_halvings(),
+        "filter_margin": st.margin(), "clearance": s.clearance, "max_depth": s.max_depth,
+        "use_check_lemma": s.use_check_lemma,
+    })
+}
+
+fn phase_json(ph: &SolvedPhase) -> Value {
+    json!({
+        "goal": ph.goal, "index": ph.index, "t0": json_f64(ph.t0), "t1": json_f64(ph.t1),
+        "active": ph.key.active,
+    })
+}
+
+/// A counterexample as a self-contained JSON document: scenario, filter settings, phase,
+/// `p`, `u`, `dt`, the filter's command and successor, and the violation. Replay it with
+/// [`super::replay`] on the phase's field (or by running the filter at `p` with nominal
+/// `u` for one step).
+pub fn counterexample_json(
+    scenario: &str,
+    s: &ProveSettings,
+    ph: &SolvedPhase,
+    cx: &Found,
+) -> Value {
+    json!({
+        "kind": "prove-counterexample",
+        "scenario": scenario,
+        "settings": settings_json(s),
+        "phase": phase_json(ph),
+        "p": cx.p, "u": cx.u, "dt": s.settings.dt(),
+        "command": cx.out.command, "next": cx.out.next.map(json_f64),
+        "violation": cx.violation.describe(s.settings.level(), s.clearance),
+    })
+}
+
+fn proof_json(p: &FieldProof) -> Value {
+    let st = &p.stats;
+    json!({
+        "boxes_examined": st.examined, "max_depth_reached": st.max_depth,
+        "seconds": p.seconds,
+        "measure": {
+            "vacuous": st.vacuous, "proved_by_enclosure": st.proved_by_enclosure,
+            "proved_by_check": st.proved_by_check, "proved_by_lemma": st.proved_by_lemma,
+            "unknown": st.unknown,
+        },
+        "unknown_boxes": p.unknown_count,
+        "unknown_sample": p.unknown.iter().take(50).map(|b| json!({
+            "p_lo": b.p.lo, "p_hi": b.p.hi, "u_lo": b.u.lo, "u_hi": b.u.hi, "depth": b.depth,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// The whole report as JSON.
+pub fn report_json(scenario: &str, phases: &[SolvedPhase], r: &Report) -> Value {
+    let per_phase: Vec<Value> = r
+        .phases
+        .iter()
+        .map(|pp| {
+            let ph = &phases[pp.phase];
+            json!({
+                "phase": phase_json(ph),
+                "c_star": pp.c_star,
+                "proof": proof_json(&pp.proof),
+                "counterexample": pp.proof.counterexample.as_ref()
+                    .map(|cx| counterexample_json(scenario, &r.settings, ph, cx)),
+            })
+        })
+        .collect();
+    let switches: Vec<Value> = r
+        .switches
+        .iter()
+        .map(|sw| {
+            let v = match sw.verdict {
+                SwitchVerdict::Proved { examined } => json!({"verdict": "proved", "boxes_examined": examined}),
+                SwitchVerdict::Counterexample { p, v_from, v_to } => json!({
+                    "verdict": "counterexample", "p": p, "v_before": v_from, "v_after": v_to,
+                }),
+                SwitchVerdict::Unknown { boxes, area } => json!({"verdict": "unknown", "boxes": boxes, "area": area}),
+            };
+            json!({"from": phase_json(&phases[sw.from]), "to": phase_json(&phases[sw.to]), "t": json_f64(sw.t), "check": v})
+        })
+        .collect();
+    json!({
+        "scenario": scenario,
+        "verdict": r.verdict.name(),
+        "settings": settings_json(&r.settings),
+        "seconds": r.seconds,
+        "phases": per_phase,
+        "phase_changes": switches,
+    })
+}

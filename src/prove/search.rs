@@ -1,0 +1,470 @@
+//! Branch and bound over boxes of `(p, u)` for one field, parallel over cells.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::enclose::{FieldBounds, Rect, field_bounds, field_pieces, project_enclosure};
+use super::geometry::provably_clear;
+use super::interval::Interval;
+use super::point::{Violation, check_point, make_filter};
+use super::{FilterKind, ProveError, ProveSettings};
+use crate::field::Field;
+use crate::filter::{FilterOutput, GridField, SafetyFilter};
+
+/// A box of positions and nominal commands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UnknownBox {
+    /// Positions.
+    pub p: Rect,
+    /// Nominal commands.
+    pub u: Rect,
+    /// Splits below the initial box.
+    pub depth: u32,
+}
+
+/// Counters and measures of one search. Measures are in world area times the fraction of
+/// the command box `[−u_max, u_max]²` (so they add up to the grid's area).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BoxStats {
+    /// Boxes bounded.
+    pub examined: u64,
+    /// Deepest box bounded.
+    pub max_depth: u32,
+    /// Measure of boxes with no certified point (`V > c` throughout).
+    pub vacuous: f64,
+    /// Measure proved with every obligation bounded by interval arithmetic.
+    pub proved_by_enclosure: f64,
+    /// Measure proved with the successor's membership taken from the sampled-data check
+    /// (`barrier`, `clf-cbf`; see `docs/PROVE.md`) and the clearance bounded.
+    pub proved_by_check: f64,
+    /// Measure (`barrier`, `clf-cbf`, clearance `E = 0` only) where the interval bound of
+    /// the clearance failed down to half the depth limit, and both membership and
+    /// clearance are taken from the sampled-data check (its segment test never misses a
+    /// square the segment meets: the `BarrierField` contract); see `docs/PROVE.md`.
+    pub proved_by_lemma: f64,
+    /// Measure left undecided at the depth limit.
+    pub unknown: f64,
+}
+
+impl BoxStats {
+    fn add(&mut self, o: &BoxStats) {
+        self.examined += o.examined;
+        self.max_depth = self.max_depth.max(o.max_depth);
+        self.vacuous += o.vacuous;
+        self.proved_by_enclosure += o.proved_by_enclosure;
+        self.proved_by_check += o.proved_by_check;
+        self.proved_by_lemma += o.proved_by_lemma;
+        self.unknown += o.unknown;
+    }
+}
+
+/// A concrete violation found by the search.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Found {
+    /// Position (certified: `V(p) ≤ c`).
+    pub p: [f64; 2],
+    /// Nominal command.
+    pub u: [f64; 2],
+    /// The filter's output there.
+    pub out: FilterOutput,
+    /// How the claim fails.
+    pub violation: Violation,
+}
+
+/// Result of [`prove_field`].
+#[derive(Clone, Debug, Default)]
+pub struct FieldProof {
+    /// Counters and measures.
+    pub stats: BoxStats,
+    /// The first counterexample found (the search stops there).
+    pub counterexample: Option<Found>,
+    /// Undecided boxes (at most `keep_unknown` of them).
+    pub unknown: Vec<UnknownBox>,
+    /// How many boxes were undecided at the depth limit.
+    pub unknown_count: u64,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+enum Bound {
+    Vacuous,
+    Proved { by_check: bool },
+    Undecided,
+}
+
+struct Ctx<'a> {
+    field: &'a Field,
+    s: &'a ProveSettings,
+    c: f64,
+    stop: &'a AtomicBool,
+}
+
+fn add_rect(p: &Rect, d: [Interval; 2]) -> Rect {
+    let pi = p.intervals();
+    Rect::from_intervals([pi[0] + d[0], pi[1] + d[1]])
+}
+
+fn with_zero(x: Interval) -> Interval {
+    Interval::new(x.lo.min(0.0), x.hi.max(0.0))
+}
+
+impl Ctx<'_> {
+    fn bound(&self, b: &UnknownBox) -> Bound {
+        let Some(pieces) = field_pieces(self.field, &b.p, true) else {
+            return Bound::Undecided;
+        };
+        if pieces.iter().all(|fb| fb.value.lo > self.c) {
+            return Bound::Vacuous;
+        }
+        // The command is bounded per interpolation piece, then hulled.
+        let mut cmd: Option<[Interval; 2]> = None;
+        for fb in pieces.iter().filter(|fb| fb.value.lo <= self.c) {
+            let Some(x) = self.command(b, fb) else {
+                return Bound::Undecided;
+            };
+            cmd = Some(cmd.map_or(x, |y| [y[0].hull(x[0]), y[1].hull(x[1])]));
+        }
+        let Some(cmd) = cmd else {
+            return Bound::Undecided;
+        };
+        let st = &self.s.settings;
+        match self.s.filter {
+            FilterKind::Paper => {
+                // Mirrors `p + cmd * dt`.
+                let next = add_rect(&b.p, [cmd[0].scale(st.dt()), cmd[1].scale(st.dt())]);
+                let Some(nb) = field_bounds(self.field, &next, false) else {
+                    return Bound::Undecided;
+                };
+                if nb.value.hi <= self.c
+                    && provably_clear(self.field, &b.p.hull(&next), self.s.clearance)
+                {
+                    Bound::Proved { by_check: false }
+                } else {
+                    Bound::Undecided
+                }
+            }
+            FilterKind::Barrier | FilterKind::ClfCbf => self.halvings(&b.p, cmd),
+        }
+    }
+
+    /// Enclosure of the command before the sampled-data step, for positions of one piece.
+    fn command(&self, b: &UnknownBox, fb: &FieldBounds) -> Option<[Interval; 2]> {
+        let st = &self.s.settings;
+        let u = b.u.intervals();
+        let a = fb.gradient;
+        match self.s.filter {
+            // Mirrors `-k_alpha * v`.
+            FilterKind::Paper => project_enclosure(u, a, fb.value.scale(-st.k_alpha())),
+            // Mirrors `alpha * (level - v)`.
+            FilterKind::Barrier => project_enclosure(
+                u,
+                a,
+                (Interval::point(st.level()) - fb.value).scale(st.alpha()),
+            )
+            .or_else(|| Some(nonexpansive_box(&b.u))),
+            FilterKind::ClfCbf => {
+                let m = st.u_max();
+                // The QP is skipped and `u` returned when it meets both constraints; every
+                // other branch returns a point of the velocity box (clamped solution or
+                // box descent).
+                let dot = a[0] * u[0] + a[1] * u[1];
+                let b_bar = (Interval::point(st.level()) - fb.value).scale(st.alpha());
+                let b_lyap = fb.value.scale(-st.k_alpha());
+                Some(if dot.hi <= b_bar.lo.min(b_lyap.lo) {
+                    u
+                } else {
+                    [Interval::new(-m, m); 2]
+                })
+            }
+        }
+    }
+
+    /// The sampled-data step applies `cont · 2⁻ᵏ` for the first `k ≤ K` whose step passes
+    /// the check, else holds. Every returned successor passed `value(next) ≤ level` (for
+    /// certified `p`), so membership is the check's; the clearance is bounded here: from
+    /// some `k₀` on, all remaining steps (and holding) are provably clear, and each earlier
+    /// `k` is either provably clear or provably rejected (`V(next) > c` for the whole box).
+    fn halvings(&self, p: &Rect, cont: [Interval; 2]) -> Bound {
+        let st = &self.s.settings;
+        let e = self.s.clearance;
+        let mut scale = 1.0_f64;
+        for k in 0..=st.max_halvings() {
+            // Mirrors `(cont · 2⁻ᵏ) · dt`; `scale` is exact.
+            let dk = [
+                cont[0].scale(scale).scale(st.dt()),
+                cont[1].scale(scale).scale(st.dt()),
+            ];
+            // |float (c·2⁻ʲ)·dt| is non-increasing in j with a fixed sign, so all later
+            // displacements and holding lie between 0 and this one.
+            let rest = add_rect(p, [with_zero(dk[0]), with_zero(dk[1])]);
+            if provably_clear(self.field, &rest, e) {
+                let enclosed = k == 0
+                    && field_bounds(self.field, &rest, false)
+                        .is_some_and(|nb| nb.value.hi <= self.c);
+                return Bound::Proved {
+                    by_check: !enclosed,
+                };
+            }
+            let next = add_rect(p, dk);
+            let clear = provably_clear(self.field, &p.hull(&next), e);
+            let rejected = !clear
+                && field_bounds(self.field, &next, false).is_some_and(|nb| nb.value.lo > self.c);
+            if !(clear || rejected) {
+                return Bound::Undecided;
+            }
+            scale *= 0.5;
+        }
+        if provably_clear(self.field, p, e) {
+            Bound::Proved { by_check: true }
+        } else {
+            Bound::Undecided
+        }
+    }
+}
+
+/// For certified `p` (float `V(p) ≤ c`) the barrier's right-hand side `α (c − V)` is
+/// `≥ 0`, so the half-space holds 0 and the projection is no longer than `u`. The float
+/// evaluation adds at most a few dozen ulps of `‖u‖` (each of the ~10 operations is off by
+/// `2⁻⁵³` relative, and `k‖a‖ ≤ ‖u‖`); the factor `1 + 1e-12` covers that with room.
+/// Used where the gradient may vanish and the closed form cannot be bounded.
+fn nonexpansive_box(u: &Rect) -> [Interval; 2] {
+    let mx = u.lo[0].abs().max(u.hi[0].abs());
+    let my = u.lo[1].abs().max(u.hi[1].abs());
+    let r = (mx.hypot(my) * (1.0 + 1e-12)).next_up();
+    [Interval::new(-r, r); 2]
+}
+
+/// Whether the sampled-data check's segment test may stand in for the clearance bound.
+fn lemma_allowed(s: &ProveSettings, b: &UnknownBox) -> bool {
+    s.use_check_lemma
+        && s.clearance == 0.0
+        && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf)
+        && b.depth >= s.max_depth / 2
+}
+
+fn measure(b: &UnknownBox, u_max: f64) -> f64 {
+    let area = (b.p.hi[0] - b.p.lo[0]) * (b.p.hi[1] - b.p.lo[1]);
+    let side = 2.0 * u_max;
+    area * ((b.u.hi[0] - b.u.lo[0]) / side) * ((b.u.hi[1] - b.u.lo[1]) / side)
+}
+
+/// Splits along the widest side, measured as displacement of the successor: positions as
+/// they are, commands times Δt.
+fn split(b: &UnknownBox, dt: f64) -> [UnknownBox; 2] {
+    let w = [
+        b.p.hi[0] - b.p.lo[0],
+        b.p.hi[1] - b.p.lo[1],
+        (b.u.hi[0] - b.u.lo[0]) * dt,
+        (b.u.hi[1] - b.u.lo[1]) * dt,
+    ];
+    let mut k = 0;
+    for i in 1..4 {
+        if w[i] > w[k] {
+            k = i;
+        }
+    }
+    let (mut lo, mut hi) = (*b, *b);
+    lo.depth += 1;
+    hi.depth += 1;
+    let (r_lo, r_hi, axis) = if k < 2 {
+        (&mut lo.p, &mut hi.p, k)
+    } else {
+        (&mut lo.u, &mut hi.u, k - 2)
+    };
+    let mid = 0.5 * (r_lo.lo[axis] + r_lo.hi[axis]);
+    r_lo.hi[axis] = mid;
+    r_hi.lo[axis] = mid;
+    [lo, hi]
+}
+
+/// The four quarters of cell `idx` (each inside one interpolation patch), the outer edges
+/// of border cells pushed out by a relative 1e-12 so that points the float inside test
+/// accepts just beyond the grid's edge are covered too.
+pub(super) fn quarters(field: &Field, idx: usize) -> [Rect; 4] {
+    let g = field.grid();
+    let (lo, hi) = g.cell_square(idx);
+    let [i, j] = g.coords(idx);
+    let slack = 1e-12
+        * (g.cell()
+            + g.origin()[0].abs().max(g.origin()[1].abs())
+            + g.upper()[0].abs().max(g.upper()[1].abs()));
+    let mut lo = lo;
+    let mut hi = hi;
+    if i == 0 {
+        lo[0] -= slack;
+    }
+    if j == 0 {
+        lo[1] -= slack;
+    }
+    if i + 1 == g.nx() {
+        hi[0] += slack;
+    }
+    if j + 1 == g.ny() {
+        hi[1] += slack;
+    }
+    let c = g.center(idx);
+    [
+        Rect { lo, hi: c },
+        Rect {
+            lo: [c[0], lo[1]],
+            hi: [hi[0], c[1]],
+        },
+        Rect {
+            lo: [lo[0], c[1]],
+            hi: [c[0], hi[1]],
+        },
+        Rect { lo: c, hi },
+    ]
+}
+
+struct CellResult {
+    stats: BoxStats,
+    found: Option<Found>,
+    unknown: Vec<UnknownBox>,
+    unknown_count: u64,
+}
+
+fn corners(b: &UnknownBox) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
+    (0..16).map(move |m| {
+        let pick = |r: &Rect, bit0: usize, bit1: usize| {
+            [
+                if m & bit0 == 0 { r.lo[0] } else { r.hi[0] },
+                if m & bit1 == 0 { r.lo[1] } else { r.hi[1] },
+            ]
+        };
+        (pick(&b.p, 1, 2), pick(&b.u, 4, 8))
+    })
+}
+
+fn search_cell<'a>(
+    ctx: &Ctx<'a>,
+    filter: &mut (dyn SafetyFilter<GridField<'a>> + 'a),
+    gf: &GridField<'a>,
+    idx: usize,
+) -> CellResult {
+    let s = ctx.s;
+    let m = s.settings.u_max();
+    let mut r = CellResult {
+        stats: BoxStats::default(),
+        found: None,
+        unknown: Vec::new(),
+        unknown_count: 0,
+    };
+    let u0 = Rect {
+        lo: [-m, -m],
+        hi: [m, m],
+    };
+    let mut stack: Vec<UnknownBox> = quarters(ctx.field, idx)
+        .into_iter()
+        .map(|p| UnknownBox { p, u: u0, depth: 0 })
+        .collect();
+    let try_point = |filter: &mut (dyn SafetyFilter<GridField<'a>> + 'a), p, u| {
+        check_point(filter, gf, p, u, ctx.c, s.clearance).map(|(out, violation)| Found {
+            p,
+            u,
+            out,
+            violation,
+        })
+    };
+    while let Some(b) = stack.pop() {
+        if ctx.stop.load(Ordering::Relaxed) {
+            break;
+        }
+        if r.stats.examined >= s.max_boxes_per_cell {
+            // Budget spent: what is left is undecided (counted, measured, kept).
+            for b in std::iter::once(b).chain(stack.drain(..)) {
+                r.stats.unknown += measure(&b, m);
+                r.unknown_count += 1;
+                if r.unknown.len() < s.keep_unknown {
+                    r.unknown.push(b);
+                }
+            }
+            break;
+        }
+        r.stats.examined += 1;
+        r.stats.max_depth = r.stats.max_depth.max(b.depth);
+        match ctx.bound(&b) {
+            Bound::Vacuous => r.stats.vacuous += measure(&b, m),
+            Bound::Proved { by_check: false } => r.stats.proved_by_enclosure += measure(&b, m),
+            Bound::Proved { by_check: true } => r.stats.proved_by_check += measure(&b, m),
+            Bound::Undecided if lemma_allowed(s, &b) => {
+                // Clearance taken from the sampled-data check's segment test (see
+                // `docs/PROVE.md`); the box's centre is still run through the filter.
+                if let Some(f) = try_point(filter, b.p.centre(), b.u.centre()) {
+                    r.found = Some(f);
+                    ctx.stop.store(true, Ordering::Relaxed);
+                    break;
+                }
+                r.stats.proved_by_lemma += measure(&b, m);
+            }
+            Bound::Undecided => {
+                if let Some(f) = try_point(filter, b.p.centre(), b.u.centre()) {
+                    r.found = Some(f);
+                    ctx.stop.store(true, Ordering::Relaxed);
+                    break;
+                }
+                if b.depth < s.max_depth {
+                    stack.extend(split(&b, s.settings.dt()));
+                    continue;
+                }
+                if let Some(f) = corners(&b).find_map(|(p, u)| try_point(filter, p, u)) {
+                    r.found = Some(f);
+                    ctx.stop.store(true, Ordering::Relaxed);
+                    break;
+                }
+                r.stats.unknown += measure(&b, m);
+                r.unknown_count += 1;
+                if r.unknown.len() < s.keep_unknown {
+                    r.unknown.push(b);
+                }
+            }
+        }
+    }
+    r
+}
+
+/// Proves (or refutes) the claim on one field. Cells whose square has no certified point
+/// are skipped after one bound; the rest are searched in parallel (rayon), one filter per
+/// worker. Stops at the first counterexample.
+pub fn prove_field(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveError> {
+    s.validate()?;
+    let start = Instant::now();
+    let gf = GridField::new(field);
+    // Build once up front so that a filter that refuses the field is an error, not a panic
+    // in a worker.
+    make_filter(s.filter, s.settings, &gf)?;
+    let stop = AtomicBool::new(false);
+    let ctx = Ctx {
+        field,
+        s,
+        c: s.settings.level(),
+        stop: &stop,
+    };
+    let results: Vec<CellResult> = (0..field.grid().len())
+        .into_par_iter()
+        .map_init(
+            || {
+                make_filter(s.filter, s.settings, &gf)
+                    .expect("built once above with the same inputs")
+            },
+            |filter, idx| search_cell(&ctx, filter.as_mut(), &gf, idx),
+        )
+        .collect();
+    let mut proof = FieldProof::default();
+    for r in results {
+        proof.stats.add(&r.stats);
+        proof.unknown_count += r.unknown_count;
+        for b in r.unknown {
+            if proof.unknown.len() < s.keep_unknown {
+                proof.unknown.push(b);
+            }
+        }
+        if proof.counterexample.is_none() {
+            proof.counterexample = r.found;
+        }
+    }
+    proof.seconds = start.elapsed().as_secs_f64();
+    Ok(proof)
+}
