@@ -9,4 +9,5 @@ mod barrier;
 mod common;
 mod compile;
 mod projection;
+mod prove;
 mod stl;

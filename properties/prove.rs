@@ -1,0 +1,190 @@
+//! Prove suite: the prover's interval arithmetic against exact error terms, its field
+//! enclosures against the field's own evaluations, and its verdicts against sampled
+//! closed-loop trajectories on random small scenarios (never `proved` where a sampled step
+//! violates the claim).
+
+use hclbf::filter::{FilterSettings, GridField};
+use hclbf::prove::enclose::{Rect, field_bounds};
+use hclbf::prove::interval::Interval;
+use hclbf::prove::{FilterKind, ProveSettings, make_filter, prove_field};
+use hclbf::{CellKind, Direct, Field, Grid, LaplaceSolver, Mask};
+use proptest::prelude::*;
+
+use crate::common;
+
+fn cfg(cases: u32) -> ProptestConfig {
+    common::config("counterexamples/proptest/prove.txt", cases)
+}
+
+/// Whether the exact real `r + err` (with `err` the exact rounding error of `r`) is in `i`.
+fn holds_exact(i: Interval, r: f64, err: f64) -> bool {
+    let lo_ok = i.lo < r || (i.lo == r && err >= 0.0);
+    let hi_ok = i.hi > r || (i.hi == r && err <= 0.0);
+    lo_ok && hi_ok
+}
+
+/// Knuth's two-sum: the exact error of `a + b`.
+fn two_sum_err(a: f64, b: f64) -> f64 {
+    let s = a + b;
+    let bb = s - a;
+    (a - (s - bb)) + (b - bb)
+}
+
+fn interval_and_point() -> impl Strategy<Value = (Interval, f64)> {
+    (-1e3..1e3f64, 0.0..1e2f64, 0.0..=1.0f64).prop_map(|(lo, w, t)| {
+        let i = Interval::new(lo, lo + w);
+        (i, (i.lo + t * (i.hi - i.lo)).clamp(i.lo, i.hi))
+    })
+}
+
+proptest! {
+    #![proptest_config(cfg(512))]
+
+    /// Sums and products of points of the inputs, with their exact rounding errors
+    /// (two-sum, fma), lie in the outward-rounded results.
+    #[test]
+    fn interval_ops_hold_exact_results((a, x) in interval_and_point(), (b, y) in interval_and_point()) {
+        let s = x + y;
+        prop_assert!(holds_exact(a + b, s, two_sum_err(x, y)));
+        let d = x - y;
+        prop_assert!(holds_exact(a - b, d, two_sum_err(x, -y)));
+        let p = x * y;
+        prop_assert!(holds_exact(a * b, p, x.mul_add(y, -p)));
+        if !(b.lo <= 0.0 && b.hi >= 0.0) {
+            let q = x / y;
+            // q·y − x exactly (fma); the exact quotient is q − that / y, on the other side.
+            let resid = q.mul_add(y, -x);
+            let err_sign = if resid == 0.0 { 0.0 } else { -resid.signum() * y.signum() };
+            prop_assert!(holds_exact(a / b, q, err_sign));
+        }
+    }
+}
+
+/// A small random scenario: grid n × n of 0.1 cells, a goal block, a thin wall (one cell
+/// thick) with random position, length and orientation.
+#[derive(Clone, Debug)]
+struct Scene {
+    n: usize,
+    goal: (usize, usize),
+    wall: (usize, usize, usize, bool),
+}
+
+fn scene() -> impl Strategy<Value = Scene> {
+    (6usize..11).prop_flat_map(|n| {
+        (
+            Just(n),
+            (0..n - 1, 0..n - 1),
+            (0..n, 0..n, 1..n, any::<bool>()),
+        )
+            .prop_map(|(n, goal, wall)| Scene { n, goal, wall })
+    })
+}
+
+fn field_of(s: &Scene) -> Option<Field> {
+    let g = Grid::new([0.0, 0.0], 0.1, [s.n, s.n]).ok()?;
+    let mut m = Mask::filled(g, CellKind::Free);
+    let (i, j, len, vertical) = s.wall;
+    if vertical {
+        m.set_rect(i, j, i + 1, j + len, CellKind::Unsafe);
+    } else {
+        m.set_rect(i, j, i + len, j + 1, CellKind::Unsafe);
+    }
+    m.set_rect(
+        s.goal.0,
+        s.goal.1,
+        s.goal.0 + 2,
+        s.goal.1 + 2,
+        CellKind::Goal,
+    );
+    if m.count(CellKind::Goal) == 0 {
+        return None;
+    }
+    Direct::default().solve(&m, None).ok().map(|sol| sol.field)
+}
+
+proptest! {
+    #![proptest_config(cfg(64))]
+
+    /// Every `Field::value` / `Field::gradient` at points of a box lies in the box's
+    /// enclosure (the reference is the field's own evaluation at each point).
+    #[test]
+    fn field_bounds_hold_point_values(sc in scene(), lo in [0.0..1.1f64, 0.0..1.1f64],
+                                      w in [0.0..0.3f64, 0.0..0.3f64],
+                                      ts in prop::collection::vec([0.0..=1.0f64, 0.0..=1.0f64], 16)) {
+        let Some(f) = field_of(&sc) else { return Ok(()) };
+        let r = Rect { lo, hi: [lo[0] + w[0], lo[1] + w[1]] };
+        let b = field_bounds(&f, &r, true).unwrap();
+        for t in ts {
+            let p = [lo[0] + t[0] * w[0], lo[1] + t[1] * w[1]];
+            let p = [p[0].clamp(r.lo[0], r.hi[0]), p[1].clamp(r.lo[1], r.hi[1])];
+            prop_assert!(b.value.contains(f.value(p)), "{p:?}: {} not in {:?}", f.value(p), b.value);
+            let g = f.gradient(p);
+            prop_assert!(b.gradient[0].contains(g[0]) && b.gradient[1].contains(g[1]),
+                "{p:?}: {g:?} not in {:?}", b.gradient);
+        }
+    }
+}
+
+/// Dense-sampling reference of the clearance: whether some sample of the segment lies in
+/// an unsafe cell's closed square (point-in-box tests only).
+fn sampled_hits_unsafe(f: &Field, a: [f64; 2], b: [f64; 2]) -> bool {
+    let g = f.grid();
+    (0..=2000).any(|k| {
+        let t = k as f64 / 2000.0;
+        let q = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        (0..g.len()).any(|idx| {
+            f.kinds()[idx] == CellKind::Unsafe && {
+                let (lo, hi) = g.cell_square(idx);
+                (lo[0]..=hi[0]).contains(&q[0]) && (lo[1]..=hi[1]).contains(&q[1])
+            }
+        })
+    })
+}
+
+proptest! {
+    #![proptest_config(cfg(64))]
+
+    /// The prover never says `proved` where a sampled closed-loop step from a certified
+    /// state violates the claim (successor with V > c, or a sample of the step inside an
+    /// unsafe square).
+    #[test]
+    fn prover_agrees_with_sampled_trajectories(
+        sc in scene(),
+        paper in any::<bool>(),
+        dt in prop_oneof![0.02..0.1f64, 0.5..3.0f64],
+        starts in prop::collection::vec([0.0..1.0f64, 0.0..1.0f64], 6),
+        us in prop::collection::vec([-1.0..=1.0f64, -1.0..=1.0f64], 20),
+    ) {
+        let Some(f) = field_of(&sc) else { return Ok(()) };
+        let gf = GridField::new(&f);
+        let c_star = hclbf::filter::BarrierField::certified_level(&gf);
+        let level = (c_star - 1e-6).min(0.9);
+        let st = FilterSettings::builder().dt(dt).level(level).build().unwrap();
+        let kind = if paper { FilterKind::Paper } else { FilterKind::Barrier };
+        let mut ps = ProveSettings::new(kind, st);
+        ps.max_depth = 8;
+        ps.max_boxes_per_cell = 200;
+        let proof = prove_field(&f, &ps).unwrap();
+        let proved = proof.counterexample.is_none() && proof.unknown_count == 0;
+        let mut filter = make_filter(kind, st, &gf).unwrap();
+        let mut violated = false;
+        let side = 0.1 * sc.n as f64;
+        for s in &starts {
+            let mut p = [s[0] * side, s[1] * side];
+            for u in &us {
+                if f.value(p) > level {
+                    break;
+                }
+                let out = filter.filter(&gf, p, *u, 0.0);
+                let next = out.next;
+                let vn = f.value(next);
+                if vn.is_nan() || vn > level || sampled_hits_unsafe(&f, p, next) {
+                    violated = true;
+                    break;
+                }
+                p = next;
+            }
+        }
+        prop_assert!(!(violated && proved), "sampled violation but the prover says proved ({sc:?}, {kind:?}, dt {dt})");
+    }
+}

@@ -1,0 +1,189 @@
+//! Soundness of `hclbf::prove` on hand-made cases whose answer is known analytically.
+
+use hclbf::filter::FilterSettings;
+use hclbf::prove::{
+    FilterKind, ProveError, ProveSettings, SolvedPhase, SwitchVerdict, check_switch, prove_field,
+    replay,
+};
+use hclbf::{CellKind, Direct, Field, Grid, LaplaceSolver, Mask};
+
+fn solve(mask: &Mask) -> Field {
+    Direct::default().solve(mask, None).unwrap().field
+}
+
+/// A 12 × 12 grid of 0.1 cells, goal block in the middle, no unsafe cells.
+fn open_field() -> Field {
+    let g = Grid::new([0.0, 0.0], 0.1, [12, 12]).unwrap();
+    let mut m = Mask::filled(g, CellKind::Free);
+    m.set_rect(5, 5, 7, 7, CellKind::Goal);
+    solve(&m)
+}
+
+/// A 16 × 6 grid: goal on the right, a one-cell wall at column 8 with a gap in the top row.
+fn wall_field() -> Field {
+    let g = Grid::new([0.0, 0.0], 0.1, [16, 6]).unwrap();
+    let mut m = Mask::filled(g, CellKind::Free);
+    m.set_rect(14, 0, 16, 6, CellKind::Goal);
+    m.set_rect(8, 0, 9, 5, CellKind::Unsafe);
+    solve(&m)
+}
+
+fn settings(kind: FilterKind, dt: f64, level: f64) -> ProveSettings {
+    let st = FilterSettings::builder()
+        .dt(dt)
+        .level(level)
+        .build()
+        .unwrap();
+    let mut s = ProveSettings::new(kind, st);
+    s.max_depth = 12;
+    s
+}
+
+#[test]
+fn no_unsafe_cells_barrier_is_proved_for_any_period() {
+    // With no unsafe square the clearance holds trivially, and every step the barrier
+    // filter takes has passed `V(next) ≤ c` (or holds the position): proved at any Δt.
+    let f = open_field();
+    for dt in [0.01, 0.3, 5.0] {
+        let r = prove_field(&f, &settings(FilterKind::Barrier, dt, 0.9)).unwrap();
+        assert!(
+            r.counterexample.is_none(),
+            "dt {dt}: {:?}",
+            r.counterexample
+        );
+        assert_eq!(r.unknown_count, 0, "dt {dt}");
+        assert!(r.stats.proved_by_enclosure + r.stats.proved_by_check > 0.0);
+    }
+}
+
+#[test]
+fn paper_with_a_step_longer_than_the_grid_is_refuted_and_replays() {
+    // u_max · Δt = 10 ≫ the grid's diagonal (1.7): any nonzero command leaves the grid,
+    // where V = 1 > c.
+    let f = open_field();
+    let s = settings(FilterKind::Paper, 10.0, 0.9);
+    let r = prove_field(&f, &s).unwrap();
+    let cx = r.counterexample.expect("a counterexample must exist");
+    let (out, _) = replay(&f, FilterKind::Paper, s.settings, 0.0, cx.p, cx.u)
+        .unwrap()
+        .expect("the counterexample replays");
+    assert_eq!(out.next, cx.out.next);
+    assert!(f.value(out.next) > 0.9 || f.grid().cell_of(out.next).is_none());
+}
+
+#[test]
+fn paper_crosses_a_thin_wall_at_a_long_period() {
+    let f = wall_field();
+    let c_star = hclbf::filter::GridField::new(&f);
+    let level = hclbf::filter::BarrierField::certified_level(&c_star) - 1e-6;
+    // Δt = 3: a step of u_max · Δt = 3 crosses the 0.1 wide wall from either side.
+    let s = settings(FilterKind::Paper, 3.0, level);
+    let r = prove_field(&f, &s).unwrap();
+    assert!(r.counterexample.is_some());
+    // The barrier filter at the same period is never refuted (its sampled-data step).
+    let s = settings(FilterKind::Barrier, 3.0, level);
+    let r = prove_field(&f, &s).unwrap();
+    assert!(r.counterexample.is_none(), "{:?}", r.counterexample);
+}
+
+#[test]
+fn empty_certified_set_is_vacuously_proved() {
+    let f = open_field();
+    let r = prove_field(&f, &settings(FilterKind::Paper, 0.01, -0.5)).unwrap();
+    assert!(r.counterexample.is_none() && r.unknown_count == 0);
+    assert_eq!(r.stats.proved_by_enclosure + r.stats.proved_by_check, 0.0);
+    // The whole grid (area 1.44) is vacuous; the border slack adds a relative 1e-12.
+    assert!((r.stats.vacuous - 1.44).abs() < 1e-9, "{}", r.stats.vacuous);
+}
+
+#[test]
+fn level_above_the_certified_level_is_an_error() {
+    let f = wall_field();
+    let err = prove_field(&f, &settings(FilterKind::Barrier, 0.01, 0.999_999_999_9)).unwrap_err();
+    assert!(matches!(err, ProveError::Filter { .. }), "{err}");
+}
+
+fn phase(field: Field) -> SolvedPhase {
+    SolvedPhase {
+        goal: 0,
+        index: 0,
+        t0: 0.0,
+        t1: 1.0,
+        key: hclbf::PhaseKey {
+            active: vec![],
+            goal: 0,
+        },
+        field,
+    }
+}
+
+#[test]
+fn removing_an_obstacle_grows_the_certified_set_and_adding_one_shrinks_it() {
+    // Maximum principle: with fewer W = 0 cells, W is larger everywhere, so {V ≤ c} grows.
+    let g = Grid::new([0.0, 0.0], 0.1, [12, 12]).unwrap();
+    let mut with = Mask::filled(g.clone(), CellKind::Free);
+    with.set_rect(5, 5, 7, 7, CellKind::Goal);
+    with.set_rect(8, 4, 9, 8, CellKind::Unsafe);
+    let mut without = Mask::filled(g, CellKind::Free);
+    without.set_rect(5, 5, 7, 7, CellKind::Goal);
+    let (a, b) = (phase(solve(&with)), phase(solve(&without)));
+    let removing = check_switch(&a, 0, &b, 1, 0.9, 40);
+    assert!(
+        matches!(removing.verdict, SwitchVerdict::Proved { .. }),
+        "{removing:?}"
+    );
+    let adding = check_switch(&b, 1, &a, 0, 0.9, 40);
+    match adding.verdict {
+        SwitchVerdict::Counterexample { p, v_from, v_to } => {
+            assert!(v_from <= 0.9 && v_to > 0.9);
+            assert_eq!((b.field.value(p), a.field.value(p)), (v_from, v_to));
+        }
+        v => panic!("expected a counterexample, got {v:?}"),
+    }
+}
+
+#[test]
+fn sampling_finds_the_thin_wall_crossing_too() {
+    // The sampled side of the agreement: one step of the paper filter from a grid of starts
+    // with the eight extreme commands, checked by dense point sampling of the step against
+    // the wall's squares (an independent reference), finds a certified start whose step
+    // enters or leaves the certified set or meets the wall.
+    use hclbf::filter::{BarrierField, GridField, PaperFilter, SafetyFilter};
+    let f = wall_field();
+    let gf = GridField::new(&f);
+    let level = gf.certified_level() - 1e-6;
+    let st = FilterSettings::builder()
+        .dt(3.0)
+        .level(level)
+        .build()
+        .unwrap();
+    let mut paper = PaperFilter::new(st);
+    let mut found = false;
+    for i in 0..32 {
+        for j in 0..12 {
+            let p = [0.025 + 0.05 * i as f64, 0.025 + 0.05 * j as f64];
+            if f.value(p) > level {
+                continue;
+            }
+            for u in [
+                [1.0, 0.0],
+                [-1.0, 0.0],
+                [0.0, 1.0],
+                [0.0, -1.0],
+                [1.0, 1.0],
+                [-1.0, -1.0],
+                [1.0, -1.0],
+                [-1.0, 1.0],
+            ] {
+                let next = SafetyFilter::<GridField>::filter(&mut paper, &gf, p, u, 0.0).next;
+                let hits_wall = (0..=1000).any(|k| {
+                    let t = k as f64 / 1000.0;
+                    let q = [p[0] + t * (next[0] - p[0]), p[1] + t * (next[1] - p[1])];
+                    (0.8..=0.9).contains(&q[0]) && (0.0..=0.5).contains(&q[1])
+                });
+                found |= hits_wall || f.value(next) > level;
+            }
+        }
+    }
+    assert!(found);
+}
