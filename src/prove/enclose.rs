@@ -205,6 +205,17 @@ pub fn field_bounds(field: &Field, rect: &Rect, with_gradient: bool) -> Option<F
     }))
 }
 
+/// Whether every float point of `rect` passes the field's inside test (`0 ≤ (p − o)/h < n`
+/// on both axes), so no point of it evaluates as "outside" (`V = 1`).
+pub fn surely_inside(field: &Field, rect: &Rect) -> bool {
+    let g = field.grid();
+    let r = rect.intervals();
+    (0..2).all(|k| {
+        let t = (r[k] - Interval::point(g.origin()[k])) / Interval::point(g.cell());
+        t.lo >= 0.0 && t.hi < g.shape()[k] as f64
+    })
+}
+
 /// `a · a` for every `a` in `x`, enclosed (tighter than `x * x`, which ignores that both
 /// factors are the same number).
 fn sqr(x: Interval) -> Interval {

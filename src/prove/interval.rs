@@ -115,6 +115,10 @@ impl std::ops::Neg for Interval {
 impl std::ops::Mul for Interval {
     type Output = Interval;
     fn mul(self, o: Interval) -> Interval {
+        // 0 times any real is exactly 0 (no rounding to step over).
+        if self == Interval::point(0.0) || o == Interval::point(0.0) {
+            return Interval::point(0.0);
+        }
         let p = [
             self.lo * o.lo,
             self.lo * o.hi,
@@ -136,6 +140,9 @@ impl std::ops::Div for Interval {
     fn div(self, o: Interval) -> Interval {
         if o.lo <= 0.0 && o.hi >= 0.0 {
             return Interval::ENTIRE;
+        }
+        if self == Interval::point(0.0) {
+            return self;
         }
         let q = [
             self.lo / o.lo,
@@ -174,8 +181,14 @@ mod tests {
 
     #[test]
     fn nan_never_leaks() {
-        let z = Interval::point(0.0) * Interval::point(f64::INFINITY);
+        // ∞ · 0 at the ends is NaN in floats: the product must widen, not leak NaN.
+        let z = Interval::new(1.0, f64::INFINITY) * Interval::new(-1.0, 0.0);
         assert_eq!(z, Interval::ENTIRE);
+        // The exact point 0 times anything real is exactly 0.
+        assert_eq!(
+            Interval::point(0.0) * Interval::new(-3.0, 5.0),
+            Interval::point(0.0)
+        );
         assert_eq!(Interval::new(f64::NAN, 1.0), Interval::ENTIRE);
     }
 }

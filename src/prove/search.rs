@@ -5,7 +5,9 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::enclose::{FieldBounds, Rect, field_bounds, field_pieces, project_enclosure};
+use super::enclose::{
+    FieldBounds, Rect, TAU_EVAL, field_bounds, field_pieces, project_enclosure, surely_inside,
+};
 use super::geometry::provably_clear;
 use super::interval::Interval;
 use super::point::{Violation, check_point, make_filter};
@@ -137,9 +139,8 @@ impl Ctx<'_> {
                 let Some(nb) = field_bounds(self.field, &next, false) else {
                     return Bound::Undecided;
                 };
-                if nb.value.hi <= self.c
-                    && provably_clear(self.field, &b.p.hull(&next), self.s.clearance)
-                {
+                let member = nb.value.hi <= self.c || self.paper_decreases(b, &pieces, cmd, &next);
+                if member && provably_clear(self.field, &b.p.hull(&next), self.s.clearance) {
                     Bound::Proved { by_check: false }
                 } else {
                     Bound::Undecided
@@ -147,6 +148,74 @@ impl Ctx<'_> {
             }
             FilterKind::Barrier | FilterKind::ClfCbf => self.halvings(&b.p, cmd),
         }
+    }
+
+    /// `V(p') ≤ V(p)` for every certified point of the box, by the integral mean value
+    /// theorem on the (Lipschitz, piecewise bilinear) real interpolant:
+    /// `V(p + d) − V(p) = a(p)ᵀd + ∫ (∇V(p + t d) − a(p))ᵀd dt`. The `paper` command meets
+    /// `a(p)ᵀcmd ≤ −kα V(p)` (kept: by the test; projected: with equality, up to the
+    /// rounding `rho`), so the first term is at most `Δt (−kα V_lo + rho)` plus the
+    /// rounding of `p + cmd Δt`; the second is bounded by the gradient hull over the
+    /// segments' box minus the gradient hull over `P`, times the displacement. Float and
+    /// real `V` differ by at most `tau` at each end (evaluation plus the offsets' rounding).
+    fn paper_decreases(
+        &self,
+        b: &UnknownBox,
+        pieces: &[FieldBounds],
+        cmd: [Interval; 2],
+        next: &Rect,
+    ) -> bool {
+        let st = &self.s.settings;
+        let hull = b.p.hull(next);
+        if !surely_inside(self.field, &hull) {
+            return false;
+        }
+        let Some(gh) = field_bounds(self.field, &hull, true) else {
+            return false;
+        };
+        let certified: Vec<&FieldBounds> =
+            pieces.iter().filter(|fb| fb.value.lo <= self.c).collect();
+        let v_lo = certified
+            .iter()
+            .map(|fb| fb.value.lo)
+            .fold(f64::INFINITY, f64::min);
+        let mag = |x: Interval| x.lo.abs().max(x.hi.abs());
+        let eps = f64::EPSILON;
+        let d = [cmd[0].scale(st.dt()), cmd[1].scale(st.dt())];
+        let (mut a_max, mut u_max) = (0.0_f64, 0.0_f64);
+        for fb in &certified {
+            a_max = a_max.max(mag(fb.gradient[0])).max(mag(fb.gradient[1]));
+        }
+        for x in b.u.intervals().iter().chain(&cmd) {
+            u_max = u_max.max(mag(*x));
+        }
+        let p_max =
+            b.p.lo
+                .iter()
+                .chain(&b.p.hi)
+                .fold(0.0_f64, |m, x| m.max(x.abs()));
+        let d_max = mag(d[0]).max(mag(d[1]));
+        // Residual of aᵀcmd − b in floats: a dozen roundings of terms ≤ ‖a‖‖u‖ + |b|.
+        let rho = 64.0 * eps * (2.0 * a_max * u_max + st.k_alpha() * 2.0);
+        // The realised displacement fl(p + fl(cmd Δt)) − p is within 2 ulps of cmd Δt.
+        let slack = 4.0 * eps * (p_max + d_max);
+        let first = (Interval::point(-st.k_alpha()) * Interval::point(v_lo.max(0.0))
+            + Interval::point(rho))
+            * Interval::point(st.dt())
+            + Interval::point(2.0 * a_max * slack);
+        let dr = [
+            Interval::new(d[0].lo - slack, d[0].hi + slack),
+            Interval::new(d[1].lo - slack, d[1].hi + slack),
+        ];
+        let mut second = Interval::point(0.0);
+        for fb in &certified {
+            let t = (gh.gradient[0] - fb.gradient[0]) * dr[0]
+                + (gh.gradient[1] - fb.gradient[1]) * dr[1];
+            second = second.hull(t);
+        }
+        let n = self.field.grid().nx().max(self.field.grid().ny()) as f64;
+        let tau = TAU_EVAL + 8.0 * eps * (n + 2.0);
+        (first + second + Interval::point(2.0 * tau)).hi <= 0.0
     }
 
     /// Enclosure of the command before the sampled-data step, for positions of one piece.
