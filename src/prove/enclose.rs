@@ -23,6 +23,9 @@ use crate::field::Field;
 /// Bound of `|float bilinear − real bilinear|` at the same float offsets (see module doc).
 pub const TAU_EVAL: f64 = 1e-14;
 
+/// Boxes spanning more interpolation patches than this get the trivial bound.
+const MAX_PATCHES: i64 = 1024;
+
 /// A closed axis-aligned box of positions (world units).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rect {
@@ -137,6 +140,16 @@ pub fn field_pieces(field: &Field, rect: &Rect, with_gradient: bool) -> Option<V
         let b = (t.hi.floor() as i64).clamp(-1, n as i64 - 1);
         a..=b
     };
+    let (ri, rj) = (range(inside[0], shape[0]), range(inside[1], shape[1]));
+    let count = (ri.end() - ri.start() + 1).max(0) * (rj.end() - rj.start() + 1).max(0);
+    if count > MAX_PATCHES {
+        // Too large to bound patch by patch: every float V is in [0, 1] up to the
+        // evaluation error, and the gradient is left unbounded (sound, never tight).
+        return Some(vec![FieldBounds {
+            value: Interval::new(-TAU_EVAL, 1.0 + TAU_EVAL),
+            gradient: [Interval::ENTIRE; 2],
+        }]);
+    }
     let one = Interval::point(1.0);
     for j in range(inside[1], shape[1]) {
         let Some(ty) = inside[1].meet(Interval::new(j as f64, (j + 1) as f64)) else {

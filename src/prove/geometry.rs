@@ -8,7 +8,7 @@ use crate::grid::CellKind;
 
 /// Scanning more cells than this for one box is not attempted (the box is reported as not
 /// provably clear, which is never unsound).
-const MAX_SCAN: i64 = 1 << 16;
+const MAX_SCAN: i64 = 1 << 10;
 
 /// Index range of cells whose square may come within `pad` of `[lo, hi]` on axis `k`.
 fn cell_range(field: &Field, lo: f64, hi: f64, pad: f64, k: usize) -> (i64, i64) {
