@@ -12,4 +12,5 @@ mod compile;
 mod dmp;
 mod learn;
 mod projection;
+mod prove;
 mod stl;

@@ -4,6 +4,7 @@
 mod audit;
 mod certify;
 mod plot;
+mod prove;
 mod replay;
 mod robustness;
 mod simulate;
@@ -69,6 +70,11 @@ enum Command {
     /// Train the cube's force policy with SAC; write the actor and its learning curve.
     #[command(after_help = EXIT_CODES)]
     TrainPolicy(train_policy::Args),
+    /// Prove for every certified state and every nominal command that the filtered step stays
+    /// certified and clear of unsafe cells (or find a counterexample); `--max-dt` bisects for
+    /// the largest proved control period.
+    #[command(after_help = prove::PROVE_HELP)]
+    Prove(prove::Args),
 }
 
 /// Runs the parsed command line.
@@ -82,6 +88,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Simulate(args) => simulate::run(args),
         Command::Replay(args) => replay::run(args),
         Command::TrainPolicy(args) => train_policy::run(args),
+        Command::Prove(args) => prove::run(args),
     }
 }
 

@@ -1,6 +1,6 @@
 //! The trainer's random stream: SplitMix64 (as in `grid::gen`), uniform and Gaussian draws.
 
-use crate::grid::r#gen::SplitMix64;
+use crate::grid::generate::SplitMix64;
 
 /// A seeded stream; every random choice of training comes from one of these.
 #[derive(Debug, Clone)]
