@@ -75,15 +75,8 @@ pub fn policy_kind(name: &str) -> PolicyKind {
 
 /// The filter settings of the scenario with `dt` replaced.
 pub fn with_dt(s: &FilterSettings, dt: f64) -> anyhow::Result<FilterSettings> {
-    FilterSettings::builder()
-        .k_alpha(s.k_alpha())
-        .alpha(s.alpha())
+    s.to_builder()
         .dt(dt)
-        .u_max(s.u_max())
-        .level(s.level())
-        .rho(s.rho())
-        .max_halvings(s.max_halvings())
-        .margin(s.margin())
         .build()
         .map_err(|e| anyhow::anyhow!("--dt {dt}: {e}"))
 }

@@ -57,9 +57,12 @@ impl Default for FilterSettings {
 impl FilterSettings {
     /// A builder starting from the defaults in [`defaults`].
     pub fn builder() -> FilterSettingsBuilder {
-        FilterSettingsBuilder {
-            s: FilterSettings::default(),
-        }
+        FilterSettings::default().to_builder()
+    }
+
+    /// A builder starting from these settings (to change one value and validate again).
+    pub fn to_builder(self) -> FilterSettingsBuilder {
+        FilterSettingsBuilder { s: self }
     }
     /// `kα > 0`.
     pub fn k_alpha(&self) -> f64 {

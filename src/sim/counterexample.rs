@@ -6,7 +6,6 @@
 use serde::{Deserialize, Serialize};
 
 use super::{Nominal, SimError, SimOptions, Simulation, SolvedPhases, Violation, simulate};
-use crate::filter::FilterSettings;
 use crate::problem::Problem;
 use crate::scenario::{FilterKind, Level, PolicyKind, Scenario, ScenarioError};
 
@@ -76,14 +75,12 @@ impl Counterexample {
             .map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
         let phases =
             SolvedPhases::solve(&problem).map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
-        let base = problem.scenario.filter.settings;
-        let settings = FilterSettings::builder()
-            .k_alpha(base.k_alpha())
-            .alpha(base.alpha())
+        let settings = problem
+            .scenario
+            .filter
+            .settings
+            .to_builder()
             .dt(self.dt)
-            .u_max(base.u_max())
-            .rho(base.rho())
-            .level(base.level())
             .build()?;
         let mut pcfg = problem.scenario.policy.clone();
         pcfg.kind = self.policy;

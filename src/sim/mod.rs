@@ -263,16 +263,7 @@ fn build_filter<'f>(
             Level::Fixed(c) => c,
             Level::Auto => field.certified_level() - loop_defaults::AUTO_LEVEL_GAP,
         };
-        FilterSettings::builder()
-            .k_alpha(s.k_alpha())
-            .alpha(s.alpha())
-            .dt(s.dt())
-            .u_max(s.u_max())
-            .rho(s.rho())
-            .max_halvings(s.max_halvings())
-            .margin(s.margin())
-            .level(c)
-            .build()
+        s.to_builder().level(c).build()
     };
     Ok(match kind {
         FilterKind::None => None,
