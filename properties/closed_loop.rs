@@ -4,8 +4,8 @@
 //! samples meets a square that is unsafe under the specification at that time — across
 //! phase changes, obstacles appearing included.
 //!
-//! Assumptions checked here, not assumed away: the start is outside every unsafe square at
-//! t = 0; `lookahead ≥ dt` (so a region is in the field one step before it is forbidden);
+//! Assumptions checked here, not assumed away: the start is outside every square unsafe in
+//! the filter's field at t = 0 (lookahead included); `lookahead ≥ dt` (so a region is in the field one step before it is forbidden);
 //! no region appears in the field *over* the current point (an engulfment is not an entry;
 //! such cases are rejected and the regression `counterexamples/appearing_on_start.json` shows
 //! the engulfment itself).
@@ -115,9 +115,14 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
         // A goal box overruled or holding no cell: not a safety question.
         Err(e) => return Err(TestCaseError::reject(e.to_string())),
     };
-    let mut spec_checker = TrajectoryChecker::new(&problem.schedule, &problem.grid);
-    if spec_checker.point_unsafe(0.0, case.start) {
-        return Err(TestCaseError::reject("start in an unsafe square"));
+    // C1 is judged by what the filter sees: with the lookahead a region may already be in the
+    // field at t = 0 (found by this suite: a start in the ring of cells touching a box that
+    // the specification forbids only from t = 1; counterexamples/closed_loop-6b3712b169cc88dd.json).
+    let mut field_checker = TrajectoryChecker::with_lookahead(&problem.schedule, &problem.grid);
+    if field_checker.point_unsafe(0.0, case.start) {
+        return Err(TestCaseError::reject(
+            "start in an unsafe square of the field",
+        ));
     }
     let cx = counterexample(case, Expectation::Violation, "");
     let sim = match cx.replay() {
@@ -128,7 +133,6 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
     let dt = case.dt;
     let mut points: Vec<[f64; 2]> = sim.steps.iter().map(|s| s.p).collect();
     points.push(sim.final_point);
-    let mut field_checker = TrajectoryChecker::with_lookahead(&problem.schedule, &problem.grid);
     for (k, &q) in points.iter().enumerate().skip(1) {
         let (t0, t1) = ((k - 1) as f64 * dt, k as f64 * dt);
         if field_checker.point_unsafe(t1, q) && !field_checker.point_unsafe(t0, q) {

@@ -8,7 +8,8 @@
 
 use hclbf::compile::{CompileError, SQUARE_SLACK, Schedule, compile_formula};
 use hclbf::grid::{CellKind, Grid};
-use hclbf::stl::{CmpOp, Formula, FragmentClass, Interval, Trace, audit, satisfied};
+use hclbf::stl::strategy::arb_op;
+use hclbf::stl::{Formula, FragmentClass, Interval, Trace, audit, satisfied};
 use proptest::prelude::*;
 
 use crate::common::config;
@@ -23,18 +24,12 @@ fn arb_const() -> impl Strategy<Value = f64> {
 }
 
 fn arb_atom() -> impl Strategy<Value = Formula> {
-    let op = prop_oneof![
-        Just(CmpOp::Ge),
-        Just(CmpOp::Gt),
-        Just(CmpOp::Le),
-        Just(CmpOp::Lt),
-        Just(CmpOp::Eq),
-        Just(CmpOp::Ne),
-    ];
-    (prop_oneof![Just("x"), Just("y")], op, arb_const()).prop_map(|(v, op, c)| Formula::Pred {
-        var: v.to_string(),
-        op,
-        c,
+    (prop_oneof![Just("x"), Just("y")], arb_op(), arb_const()).prop_map(|(v, op, c)| {
+        Formula::Pred {
+            var: v.to_string(),
+            op,
+            c,
+        }
     })
 }
 
