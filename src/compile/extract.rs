@@ -97,22 +97,34 @@ pub fn compile_formula(f: &Formula) -> Result<CompiledSpec, CompileError> {
             Formula::True => {}
             Formula::Always(i, body) => {
                 let interval = bounded(c, i)?;
-                let (kind, region) = match literal_box(body) {
-                    Ok(region) => (ConstraintKind::KeepIn, region),
-                    Err(keep_in_err) => match &**body {
-                        Formula::Not(inner) => (
-                            ConstraintKind::KeepOut,
-                            literal_box(inner).map_err(|_| keep_in_err)?,
-                        ),
-                        _ => return Err(keep_in_err),
-                    },
-                };
-                constraints.push(Constraint {
-                    kind,
-                    region,
-                    interval,
-                    source: c.to_string(),
-                });
+                // `G[a,b](l₁ ∧ … ∧ ¬B₁ ∧ …)` is `G[a,b](l₁ ∧ …) ∧ G[a,b] ¬B₁ ∧ …`: the
+                // literals make one keep-in box, each negated box a keep-out box.
+                let mut parts = Vec::new();
+                flatten_and(body, &mut parts);
+                let mut literals = Region::everything();
+                let mut any_literal = false;
+                for part in parts {
+                    match add_literals(part, &mut literals) {
+                        Ok(()) => any_literal = true,
+                        Err(literal_err) => match part {
+                            Formula::Not(inner) => constraints.push(Constraint {
+                                kind: ConstraintKind::KeepOut,
+                                region: literal_box(inner).map_err(|_| literal_err)?,
+                                interval,
+                                source: c.to_string(),
+                            }),
+                            _ => return Err(literal_err),
+                        },
+                    }
+                }
+                if any_literal {
+                    constraints.push(Constraint {
+                        kind: ConstraintKind::KeepIn,
+                        region: literals,
+                        interval,
+                        source: c.to_string(),
+                    });
+                }
             }
             Formula::Eventually(i, body) => {
                 let interval = bounded(c, i)?;

@@ -5,7 +5,7 @@ use super::Fallback;
 use super::{
     BarrierField, FilterError, FilterOutput, FilterSettings, FilterStats, FilterStatus,
     HalfspaceProjection, Infeasibility, SafetyFilter, check_level, finite2, hold,
-    project_halfspace, sampled_step, sanitize,
+    project_halfspace, sanitize,
 };
 
 /// The `barrier` filter. Away from obstacles (`V` well below `c`) the constraint is slack
@@ -58,23 +58,7 @@ impl BarrierFilter {
                 )
             }
         };
-        let st = sampled_step(field, p, cont, s.dt(), s.level(), s.max_halvings());
-        let status = if st.accepted {
-            status
-        } else {
-            FilterStatus::Infeasible {
-                reason: Infeasibility::StepRejected,
-                fallback: Fallback::ZeroVelocity,
-            }
-        };
-        FilterOutput {
-            command: st.command,
-            next: st.next,
-            intervened: nonfinite || st.command != u,
-            status,
-            nominal_was_nonfinite: nonfinite,
-            halvings: if st.accepted { st.halvings } else { 0 },
-        }
+        super::checked_output(field, s, p, u, cont, status, nonfinite)
     }
 }
 

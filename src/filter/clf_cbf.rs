@@ -18,7 +18,7 @@ use clarabel::solver::{
 
 use super::{
     BarrierField, Fallback, FilterError, FilterOutput, FilterSettings, FilterStats, FilterStatus,
-    Infeasibility, SafetyFilter, check_level, finite2, hold, sampled_step, sanitize,
+    Infeasibility, SafetyFilter, check_level, finite2, hold, sanitize,
 };
 
 /// Relative tolerance to which the QP solution must satisfy the (row-normalised) hard
@@ -203,23 +203,7 @@ impl ClfCbfFilter {
             return hold(p, u, Infeasibility::NonFiniteField, nonfinite);
         }
         let (cont, status) = self.solve(a, v, un);
-        let st = sampled_step(field, p, cont, s.dt(), s.level(), s.max_halvings());
-        let status = if st.accepted {
-            status
-        } else {
-            FilterStatus::Infeasible {
-                reason: Infeasibility::StepRejected,
-                fallback: Fallback::ZeroVelocity,
-            }
-        };
-        FilterOutput {
-            command: st.command,
-            next: st.next,
-            intervened: nonfinite || st.command != u,
-            status,
-            nominal_was_nonfinite: nonfinite,
-            halvings: if st.accepted { st.halvings } else { 0 },
-        }
+        super::checked_output(field, &s, p, u, cont, status, nonfinite)
     }
 }
 

@@ -167,6 +167,37 @@ fn sanitize(u: [f64; 2]) -> ([f64; 2], bool) {
 }
 
 /// Check the configured level against the field's certified level.
+/// The shared tail of the sampled-data filters: run the sampled-data step on the continuous
+/// command `cont` (decided with `status`) and package the output; a rejected step holds the
+/// position and reports `StepRejected`.
+pub(crate) fn checked_output<F: BarrierField + ?Sized>(
+    field: &F,
+    s: &FilterSettings,
+    p: [f64; 2],
+    u: [f64; 2],
+    cont: [f64; 2],
+    status: FilterStatus,
+    nonfinite: bool,
+) -> FilterOutput {
+    let st = sampled_step(field, p, cont, s.dt(), s.level(), s.max_halvings());
+    let status = if st.accepted {
+        status
+    } else {
+        FilterStatus::Infeasible {
+            reason: Infeasibility::StepRejected,
+            fallback: Fallback::ZeroVelocity,
+        }
+    };
+    FilterOutput {
+        command: st.command,
+        next: st.next,
+        intervened: nonfinite || st.command != u,
+        status,
+        nominal_was_nonfinite: nonfinite,
+        halvings: if st.accepted { st.halvings } else { 0 },
+    }
+}
+
 fn check_level<F: BarrierField + ?Sized>(s: &FilterSettings, field: &F) -> Result<(), FilterError> {
     let c_star = field.certified_level();
     if !c_star.is_finite() {
