@@ -616,6 +616,14 @@ impl Parser<'_> {
 
 /// A [`ParseError`] at byte range `[start, end)` of `src`.
 fn error_at_span(src: &str, start: usize, end: usize, expected: &str, found: String) -> ParseError {
+    // An error at the end of input that trails whitespace (a formula ending in a newline) would
+    // otherwise point at an empty last line: point just past the last token instead.
+    let (start, end) = if start > 0 && src[start..].trim().is_empty() {
+        let s = src.trim_end().len().min(start);
+        (s, s)
+    } else {
+        (start, end)
+    };
     let line_start = src[..start].rfind('\n').map_or(0, |k| k + 1);
     let line_end = src[start..].find('\n').map_or(src.len(), |k| start + k);
     let line = src[..start].matches('\n').count() + 1;
@@ -793,6 +801,13 @@ mod tests {
         assert_eq!(e.snippet, "\tx >\n\t   ^");
         let e = parse("é > 1").unwrap_err();
         assert_eq!((e.column, e.found.as_str()), (1, "é"));
+    }
+
+    #[test]
+    fn error_at_end_of_multi_line_input_points_past_the_last_token() {
+        let e = parse("G[0,5] (x > 1 &\n  y <\n").unwrap_err();
+        assert_eq!((e.line, e.column), (2, 6));
+        assert_eq!(e.snippet, "  y <\n     ^");
     }
 
     #[test]
