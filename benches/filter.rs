@@ -86,6 +86,9 @@ fn bench_grid(c: &mut Criterion) {
     c.bench_function("grid/value_gradient", |b| {
         b.iter(|| (gf.value(black_box(p)), gf.gradient(black_box(p))))
     });
+    c.bench_function("grid/value_and_gradient", |b| {
+        b.iter(|| gf.value_and_gradient(black_box(p)))
+    });
 }
 
 criterion_group!(benches, bench_analytic, bench_grid);

@@ -10,6 +10,7 @@ mod closed_loop;
 mod common;
 mod compile;
 mod dmp;
+mod goal_reaching;
 mod learn;
 mod projection;
 mod prove;

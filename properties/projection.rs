@@ -429,3 +429,40 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(cfg(512))]
+
+    /// `Field::value_and_gradient` is bit for bit `(Field::value, Field::gradient)`, inside
+    /// the grid, on its border lines, outside it and for non-finite points (the reference is
+    /// the two separate accessors, each of which locates the patch on its own).
+    #[test]
+    fn value_and_gradient_is_value_plus_gradient(
+        f in small_grid_field(),
+        fp in prop_oneof![
+            4 => [-0.2..3.2f64, -0.2..3.2f64],
+            // Lines through cell centres and cell borders (kinks of the interpolant, and the
+            // half-open edge of the grid box).
+            2 => (0usize..13, 0usize..13, -0.2..3.2f64, any::<bool>()).prop_map(|(i, j, x, sw)| {
+                let (a, b) = (i as f64 * 0.25, j as f64 * 0.25);
+                if sw { [a, x] } else { [x, b] }
+            }),
+            1 => prop::sample::select(vec![
+                [f64::NAN, 1.0], [1.0, f64::INFINITY], [f64::NEG_INFINITY, f64::NAN],
+                [3.0, 3.0], [0.0, 0.0], [3.0 - 1e-15, 1.0], [-0.0, 2.9999999999999996],
+            ]),
+        ]) {
+        let (v, g) = f.value_and_gradient(fp);
+        let (v0, g0) = (f.value(fp), f.gradient(fp));
+        prop_assert_eq!(v.to_bits(), v0.to_bits());
+        prop_assert_eq!([g[0].to_bits(), g[1].to_bits()], [g0[0].to_bits(), g0[1].to_bits()]);
+        // Outside the half-open grid box (as `Grid::cell_of` defines it): V = 1, ∇V = 0.
+        if f.grid().cell_of(fp).is_none() {
+            prop_assert_eq!((v, g), (1.0, [0.0, 0.0]));
+        }
+        let gf = GridField::new(&f);
+        let (vb, gb) = BarrierField::value_and_gradient(&gf, fp);
+        prop_assert_eq!(vb.to_bits(), v0.to_bits());
+        prop_assert_eq!([gb[0].to_bits(), gb[1].to_bits()], [g0[0].to_bits(), g0[1].to_bits()]);
+    }
+}

@@ -75,3 +75,27 @@ fn the_barrier_filter_survives_the_paper_counterexamples() {
         }
     }
 }
+
+/// Goal-reaching misses (`properties/goal_reaching.rs`) carry a `goal_reaching` record: the
+/// replay must still miss the goal (the suite checks the recorded classification).
+#[test]
+fn goal_reaching_misses_still_miss() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/counterexamples");
+    let mut seen = 0;
+    for (path, cx) in load() {
+        let text = std::fs::read_to_string(std::path::Path::new(dir).join(&path)).unwrap();
+        let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let Some(rec) = raw.get("goal_reaching") else {
+            continue;
+        };
+        let sim = cx.replay().unwrap();
+        assert_eq!(
+            Some(sim.summary.goal_reached),
+            rec["reached"].as_bool(),
+            "{path}: {}",
+            cx.description
+        );
+        seen += 1;
+    }
+    assert!(seen >= 1, "the goal-reaching counterexamples are missing");
+}

@@ -141,6 +141,21 @@ impl Field {
         }
     }
 
+    /// `(V(p), ∇V(p))` from one patch location and four corner reads: bit for bit
+    /// `(self.value(p), self.gradient(p))` (same interpolation, same operations), at
+    /// about half the cost. The filters need both at every step.
+    #[inline]
+    pub fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        match self.local(p) {
+            Some(t) => {
+                let (w, gx, gy) = self.interp(t);
+                let h = self.grid.cell();
+                (1.0 - w, [-gx / h, -gy / h])
+            }
+            None => (1.0, [0.0, 0.0]),
+        }
+    }
+
     /// Unit vector along −∇V(p), computed from log W so that it survives where W
     /// underflows; `[0, 0]` outside the grid, for NaN input, or where the interpolant
     /// is flat or identically zero.
@@ -217,14 +232,24 @@ impl Field {
     }
 
     /// Grid-local coordinates (cell units, 0 at the first cell centre) of an inside point.
+    /// The inside test is `Grid::cell_of`'s, on the very same quotients (so the
+    /// half-open box and NaN handling agree bit for bit), without computing the index.
+    #[inline]
     fn local(&self, p: [f64; 2]) -> Option<[f64; 2]> {
-        self.grid.cell_of(p)?;
         let o = self.grid.origin();
         let h = self.grid.cell();
-        Some([(p[0] - o[0]) / h - 0.5, (p[1] - o[1]) / h - 0.5])
+        let [nx, ny] = self.grid.shape();
+        let tx = (p[0] - o[0]) / h;
+        let ty = (p[1] - o[1]) / h;
+        // `!(t >= 0)` also rejects NaN.
+        if !(tx >= 0.0 && tx < nx as f64 && ty >= 0.0 && ty < ny as f64) {
+            return None;
+        }
+        Some([tx - 0.5, ty - 0.5])
     }
 
     /// Lower-left centre of the interpolation patch holding `t`, and the offsets in it.
+    #[inline]
     fn patch(&self, t: [f64; 2]) -> ([isize; 2], [f64; 2]) {
         let [nx, ny] = self.grid.shape();
         // Clamp so that the patch always touches the grid (t is within [-0.5, n-0.5]).
@@ -235,6 +260,7 @@ impl Field {
         ([i0, j0], [fx, fy])
     }
 
+    #[inline]
     fn cell_value(&self, values: &[f64], i: isize, j: isize, ghost: f64) -> f64 {
         let [nx, ny] = self.grid.shape();
         if i < 0 || j < 0 || i >= nx as isize || j >= ny as isize {
@@ -245,8 +271,17 @@ impl Field {
     }
 
     /// W and its derivatives in cell units at local coordinates `t`.
+    #[inline]
     fn interp(&self, t: [f64; 2]) -> (f64, f64, f64) {
         let ([i0, j0], f) = self.patch(t);
+        let [nx, ny] = self.grid.shape();
+        // Interior patch (the common case): the four corners are two adjacent pairs of
+        // one slice, read without per-corner ghost tests. Same values as `cell_value`.
+        if i0 >= 0 && j0 >= 0 && (i0 as usize) + 1 < nx && (j0 as usize) + 1 < ny {
+            let k = j0 as usize * nx + i0 as usize;
+            let (lo, hi) = (&self.w[k..k + 2], &self.w[k + nx..k + nx + 2]);
+            return bilinear([lo[0], lo[1], hi[0], hi[1]], f);
+        }
         let c = [
             self.cell_value(&self.w, i0, j0, 0.0),
             self.cell_value(&self.w, i0 + 1, j0, 0.0),
@@ -282,6 +317,7 @@ impl Field {
 }
 
 /// Bilinear value and cell-unit derivatives from corners `[c00, c10, c01, c11]`.
+#[inline]
 fn bilinear(c: [f64; 4], f: [f64; 2]) -> (f64, f64, f64) {
     let [c00, c10, c01, c11] = c;
     let [fx, fy] = f;

@@ -197,8 +197,7 @@ impl ClfCbfFilter {
         if check_level(&s, field).is_err() {
             return hold(p, u, Infeasibility::LevelNotCertified, nonfinite);
         }
-        let v = field.value(p);
-        let a = field.gradient(p);
+        let (v, a) = field.value_and_gradient(p);
         if !(v.is_finite() && finite2(a)) {
             return hold(p, u, Infeasibility::NonFiniteField, nonfinite);
         }

@@ -20,6 +20,11 @@ pub trait BarrierField {
     fn value(&self, p: [f64; 2]) -> f64;
     /// `∇V(p)` in world units.
     fn gradient(&self, p: [f64; 2]) -> [f64; 2];
+    /// `(V(p), ∇V(p))`, bit for bit `(self.value(p), self.gradient(p))`; fields that can
+    /// share the work of the two (the grid: one patch lookup) override it.
+    fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        (self.value(p), self.gradient(p))
+    }
     /// `c*`: a lower bound of `V` over the unsafe set.
     fn certified_level(&self) -> f64;
     /// `max { V(a + t (b − a)) : t ∈ [0, 1] }`.
@@ -34,6 +39,9 @@ impl<F: BarrierField + ?Sized> BarrierField for &F {
     }
     fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
         (**self).gradient(p)
+    }
+    fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        (**self).value_and_gradient(p)
     }
     fn certified_level(&self) -> f64 {
         (**self).certified_level()

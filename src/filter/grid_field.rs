@@ -61,6 +61,10 @@ impl BarrierField for GridField<'_> {
     fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
         self.field.gradient(p)
     }
+    #[inline]
+    fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        self.field.value_and_gradient(p)
+    }
     fn certified_level(&self) -> f64 {
         self.c_star
     }

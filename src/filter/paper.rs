@@ -28,8 +28,7 @@ impl PaperFilter {
         if !finite2(p) {
             return hold(p, u, Infeasibility::NonFinitePosition, nonfinite);
         }
-        let v = field.value(p);
-        let a = field.gradient(p);
+        let (v, a) = field.value_and_gradient(p);
         if !(v.is_finite() && finite2(a)) {
             return hold(p, u, Infeasibility::NonFiniteField, nonfinite);
         }
