@@ -1,15 +1,20 @@
 //! Filter step benchmarks: one `filter` call including the field evaluation.
-//! Targets: closed form (paper / barrier projection) ≤ 100 ns, clarabel QP ≤ 30 µs.
+//! Targets: closed form (paper / barrier projection) ≤ 100 ns, clarabel QP ≤ 30 µs; and the
+//! closed loop's steps per second for each filter (scale: cbfpy ≥ 1 kHz, robosuite 20 Hz).
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use hclbf::Problem;
 use hclbf::filter::analytic::{QuadraticField, Rect};
 use hclbf::filter::{
     BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, GridField, PaperFilter,
     SafetyFilter, project_halfspace,
 };
 use hclbf::grid::{CellKind, Grid, Mask};
+use hclbf::io::read_scenario;
+use hclbf::scenario::FilterKind;
+use hclbf::sim::{Nominal, SimOptions, SolvedPhases, simulate};
 use hclbf::solve::{LaplaceSolver, default_solver};
 
 fn radial() -> QuadraticField {
@@ -91,5 +96,47 @@ fn bench_grid(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_analytic, bench_grid);
+/// The whole `sim::simulate` loop on the tabletop scenario (80×80 cells, three obstacles),
+/// goal policy, from the scenario's first start, a fixed 400 steps (no stop at the goal, so
+/// every filter runs the same number of steps): policy, admittance, filter, successor, goal
+/// and phase bookkeeping, and the independent trajectory check afterwards. The fields are
+/// solved once outside the measurement. Throughput is reported in steps per second.
+fn bench_closed_loop(c: &mut Criterion) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/tabletop.toml");
+    let scenario = read_scenario(std::path::Path::new(path)).unwrap();
+    let problem = Problem::new(scenario, "tabletop").unwrap();
+    let phases = SolvedPhases::solve(&problem).unwrap();
+    let sc = &problem.scenario;
+    let start = sc.starts[0];
+    const STEPS: usize = 400;
+    let mut group = c.benchmark_group("closed_loop/tabletop");
+    group.throughput(Throughput::Elements(STEPS as u64));
+    for (name, filter) in [
+        ("none", FilterKind::None),
+        ("paper", FilterKind::Paper),
+        ("barrier", FilterKind::Barrier),
+        ("clf_cbf", FilterKind::ClfCbf),
+    ] {
+        let opts = SimOptions {
+            filter,
+            settings: sc.filter.settings,
+            level: sc.filter.level,
+            admittance: sc.policy.admittance,
+            steps: STEPS,
+            stop_at_goal: false,
+        };
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let mut nominal = Nominal::from_config(&sc.policy).unwrap();
+                let sim =
+                    simulate(&problem, &phases, &opts, &mut nominal, black_box(start)).unwrap();
+                assert_eq!(sim.steps.len(), STEPS);
+                sim
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_analytic, bench_grid, bench_closed_loop);
 criterion_main!(benches);

@@ -27,7 +27,9 @@ const KNOWN_NOT_REACHING: [(&str, FilterKind, [f64; 2], &str); 2] = [
          |grad V| ~ 1e-35; outside the certified set the barrier condition grad V . u <= \
          alpha (c - V) then asks for ~1e29 m/s, and 60 halvings of the sampled-data step \
          cannot bring that to a usable step, so the loop holds at the start (clf-cbf, whose \
-         command is bounded first, reaches the goal). A scale-free recovery condition is the fix",
+         command is bounded first, reaches the goal). Scale-free recovery conditions (log W, \
+         a speed cap) reach this goal but slow the tabletop and narrow-passage runs; measured \
+         and not adopted (docs/FILTERS.md, \"The recovery barrier's scale\")",
     ),
 ];
 
