@@ -466,8 +466,9 @@ fn check(case: &Case) -> Result<Option<Miss>, TestCaseError> {
         .map_err(|e| TestCaseError::reject(e.to_string()))?;
     if sim.summary.goal_reached && sim.violations.is_empty() {
         let t = sim.summary.goals_reached[0].expect("reached");
+        // The run is ⌈T/Δt⌉ steps, so an entry is registered by T + Δt at the latest.
         prop_assert!(
-            t <= prep.bound + 1e-9,
+            t <= prep.bound + case.dt,
             "reached at {t} > bound {}",
             prep.bound
         );
