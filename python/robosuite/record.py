@@ -1,0 +1,220 @@
+"""Record Panda episodes in robosuite with the Rust filter in the loop (through the `hclbf`
+bindings), as `hclbf-trajectory/1` files with the recorder's extra fields.
+
+    python record.py [--out tests/robosuite/episodes] [--only tabletop] [--filters paper barrier none]
+
+Per control step k (20 Hz, dt = 0.05 s):
+  p_k   = measured end effector (robot0_eef_pos) mapped to scenario coordinates,
+  v_k   = (p_k - p_{k-1}) / dt, the measured velocity (0 at k = 0: the arm is at rest),
+  out   = ctl.step(p_k, t_k, v_k): the goal force policy through the admittance map, filtered
+          by the Rust filter (or passed through for filter "none"),
+  target_k = p_k + u_k dt, sent as the absolute OSC world target at z = z_hold.
+The episode ends when every goal is reached (`done`) or at the scenario's horizon; the last
+step holds only the final measured position.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from importlib.metadata import version
+
+import numpy as np
+
+import hclbf
+from scene import CONTROL_FREQ, PandaTable
+from scenes import SCENES, REPO
+
+# Random starts per scenario (on top of the scenario's own [[start]] points) and their seed.
+N_RANDOM = 2
+SEED = 6
+POLICY = "goal"
+FILTERS = ("paper", "barrier", "none")
+# Height of the repositioning move between episodes, above z_hold: the arm is brought to a
+# start over the drawn regions, not through them (it is setup, before t = 0, not evidence).
+LIFT = 0.12
+
+
+def _f(x) -> float:
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"non-finite value {x} in an episode record")
+    return x
+
+
+def _xy(a) -> list[float]:
+    return [_f(a[0]), _f(a[1])]
+
+
+def reposition(env: PandaTable, start_world: np.ndarray) -> float:
+    """Up to z_hold + LIFT, across, down to the start; returns the residual error (m)."""
+    here = env.eef()
+    up = max(here[2], start_world[2] + LIFT)
+    env.move_home_to([here[0], here[1], up], settle_steps=0, tol=1.0)
+    env.move_home_to([start_world[0], start_world[1], up], settle_steps=0, tol=1.0)
+    return env.move_home_to(start_world, speed=0.05, settle_steps=20, tol=5e-4, max_settle=200)
+
+
+def run_episode(env: PandaTable, sc, ctl, start, seed, scene) -> dict:
+    tmap = env.tmap
+    dt = ctl.dt
+    if abs(dt - 1.0 / CONTROL_FREQ) > 1e-12:
+        raise ValueError(f"{sc.path}: control period {dt} s is not robosuite's 1/{CONTROL_FREQ} s")
+    env.reset()
+    settle_err = reposition(env, tmap.to_world(start))
+    ctl.reset()
+    n_max = int(math.floor(sc.horizon / dt + 1e-9))
+    steps = []
+    w = env.eef()
+    p = tmap.to_scenario(w)
+    p_prev = p.copy()
+    track, zerr, ori = [], [], []
+    t_wall = time.perf_counter()
+    t_ctl = 0.0
+    for k in range(n_max):
+        t = k * dt
+        env.show_regions(t)
+        # Goal bookkeeping at the measured point first: once every goal is reached the
+        # episode ends here, p_k being the final sample (no command is sent from it).
+        if ctl.observe(p, t):
+            break
+        v = (p - p_prev) / dt if k > 0 else np.zeros(2)
+        c0 = time.perf_counter()
+        out = ctl.step(p, t, v)
+        t_ctl += time.perf_counter() - c0
+        u = np.asarray(out["command"], dtype=float)
+        # The successor the Rust filter checked, p + u dt, is the target sent.
+        target = np.asarray(out["next"], dtype=float)
+        if np.max(np.abs(target - (p + u * dt))) > 1e-12:
+            raise RuntimeError(f"step {k}: filter successor {target} is not p + u dt = {p + u * dt}")
+        steps.append(
+            {
+                "t": _f(t),
+                "p": _xy(p),
+                "z": _f(w[2]),
+                "target": _xy(target),
+                "u_nominal": _xy(out["nominal"]),
+                "u": _xy(u),
+                "v": _f(out["v"]),
+                "intervened": bool(out["intervened"]),
+                "status": str(out["status"]),
+                "halvings": int(out["halvings"]),
+                "phase": int(out["phase"]),
+                "goal": int(out["goal"]),
+            }
+        )
+        w = env.step_to(tmap.to_world(target))
+        p_prev, p = p, tmap.to_scenario(w)
+        track.append(float(np.linalg.norm(p - target)))
+        zerr.append(abs(float(w[2] - tmap.z_hold)))
+        ori.append(env.orientation_error())
+    goal_reached = bool(ctl.observe(p, len(steps) * dt))
+    wall = time.perf_counter() - t_wall
+    t_end = len(steps) * dt
+    steps.append({"t": _f(t_end), "p": _xy(p), "z": _f(w[2])})
+    filt = ctl.filter_settings()
+    return {
+        "format": "hclbf-trajectory/1",
+        "scenario": sc.name,
+        "scenario_hash": sc.hash,
+        "scenario_path": os.path.relpath(os.path.abspath(sc.path), REPO),
+        "filter": filt,
+        "policy": ctl.policy_settings(),
+        "dt": _f(dt),
+        "recorder": {
+            "tool": "robosuite",
+            "robosuite": version("robosuite"),
+            "mujoco": version("mujoco"),
+            "hclbf": getattr(hclbf, "__version__", None),
+            "env": "Lift",
+            "robot": "Panda",
+            "controller": "OSC_POSITION absolute world",
+            "osc": {"kp": env.kp, "damping_ratio": 1.0, "orientation": "held at the reset pose"},
+            "control_freq": CONTROL_FREQ,
+            "map": tmap.as_json(),
+            "velocity": "backward difference of measured positions, 0 at t = 0",
+            "seed": seed,
+            "start": _xy(start),
+            "start_settle_error": _f(settle_err),
+        },
+        "steps": steps,
+        "summary": {
+            "goal_reached": goal_reached,
+            "steps": len(steps) - 1,
+            "interventions": sum(1 for s in steps[:-1] if s["intervened"]),
+            # |p(k+1) - target(k)| in scenario units; on the table it is scale times that.
+            "max_tracking_error": _f(max(track, default=0.0)),
+            "max_tracking_error_world_m": _f(max(track, default=0.0) * tmap.scale),
+            "mean_tracking_error": _f(np.mean(track) if track else 0.0),
+            "max_z_error": _f(max(zerr, default=0.0)),
+            "max_orientation_error_rad": _f(max(ori, default=0.0)),
+            "ms_per_step": _f(wall * 1000.0 / max(1, len(steps) - 1)),
+            "ms_filter_per_step": _f(t_ctl * 1000.0 / max(1, len(steps) - 1)),
+        },
+    }
+
+
+def write_episode(path: str, ep: dict) -> None:
+    """One step per line (diffable), floats with Python's round-trip repr; written to a
+    temporary file and renamed so a crash never leaves half a file."""
+    head = {k: v for k, v in ep.items() if k not in ("steps", "summary")}
+    lines = ["{"]
+    for k, v in head.items():
+        lines.append(f" {json.dumps(k)}: {json.dumps(v, separators=(',', ':'), allow_nan=False)},")
+    lines.append(' "steps": [')
+    for i, s in enumerate(ep["steps"]):
+        sep = "," if i + 1 < len(ep["steps"]) else ""
+        lines.append("  " + json.dumps(s, separators=(",", ":"), allow_nan=False) + sep)
+    lines.append(" ],")
+    lines.append(f' "summary": {json.dumps(ep["summary"], separators=(",", ":"), allow_nan=False)}')
+    lines.append("}")
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(tmp, path)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=os.path.join(REPO, "tests", "robosuite", "episodes"))
+    ap.add_argument("--only", nargs="*", help="scenario names to record (default: all)")
+    ap.add_argument("--filters", nargs="*", default=list(FILTERS))
+    ap.add_argument("--policy", default=POLICY)
+    ap.add_argument("--random", type=int, default=N_RANDOM)
+    ap.add_argument("--seed", type=int, default=SEED)
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    index = []
+    for scene in SCENES:
+        if args.only and scene.name not in args.only:
+            continue
+        sc = hclbf.Scenario.load(os.path.join(REPO, scene.path))
+        starts = [np.asarray(s, dtype=float) for s in sc.starts]
+        starts += [np.asarray(s, dtype=float) for s in sc.random_starts(args.random, args.seed)]
+        env = PandaTable(scene.tmap, regions=sc.regions(), cube_xy=scene.cube_xy)
+        print(f"{sc.name}: env built in {env.build_seconds:.2f} s, {len(starts)} starts", flush=True)
+        for filt in args.filters:
+            ctl = sc.controller(filter=filt, policy=args.policy)
+            for i, start in enumerate(starts):
+                seed = args.seed if i >= len(sc.starts) else None
+                ep = run_episode(env, sc, ctl, start, seed, scene)
+                name = f"{sc.name}-{filt}-{args.policy}-{i}.json"
+                write_episode(os.path.join(args.out, name), ep)
+                s = ep["summary"]
+                print(
+                    f"  {name}: {s['steps']} steps, goal {s['goal_reached']}, "
+                    f"{s['interventions']} interventions, tracking max {s['max_tracking_error'] * 1000:.1f} mm, "
+                    f"{s['ms_per_step']:.1f} ms/step",
+                    flush=True,
+                )
+                index.append({"file": name, **s})
+        env.env.close()
+    return index
+
+
+if __name__ == "__main__":
+    sys.exit(0 if main() is not None else 1)

@@ -1,0 +1,39 @@
+"""Which scenarios are recorded and how each is laid on the table (docs/ROBOSUITE.md, "The map").
+
+The three example scenarios below share the workspace [-0.4, 0.4]^2. A Panda at Lift's table
+(base at world (-0.56, 0, 0.912)) holds a target at z = 0.9 to within 1.3 mm only for world
+x in [-0.3, 0.2] and |y| <= 0.4 (probe.py reach); an 0.8 m square does not fit in that band
+for any offset, so the map halves it: world = (-0.05, 0) + 0.5 * scenario, i.e. the workspace
+covers world x in [-0.25, 0.15], y in [-0.2, 0.2], inside the reachable band with 5 cm to spare.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from scene import TableMap
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+# 10 cm above the table top (0.8): clear of the table and the parked cube, and the height where
+# the probe found the widest reachable band (z = 1.0 reaches less far from the base).
+Z_HOLD = 0.9
+TABLE_MAP = TableMap(offset=(-0.05, 0.0), z_hold=Z_HOLD, scale=0.5)
+# Lift's cube, parked on the table outside the mapped workspace (world x, y).
+CUBE_XY = (0.3, 0.3)
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    path: str  # relative to the repository
+    tmap: TableMap
+    cube_xy: tuple[float, float]
+
+
+SCENES = [
+    Scene("tabletop", "examples/tabletop.toml", TABLE_MAP, CUBE_XY),
+    Scene("moving_obstacle", "examples/moving_obstacle.toml", TABLE_MAP, CUBE_XY),
+    Scene("several_goals", "examples/several_goals.toml", TABLE_MAP, CUBE_XY),
+]
