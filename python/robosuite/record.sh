@@ -2,10 +2,11 @@
 # Regenerate the robosuite evidence in one command (docs/ROBOSUITE.md):
 #   1. the pinned venv .venv-robosuite (python/robosuite/requirements.txt),
 #   2. the hclbf bindings: $HCLBF_WHEEL if set, else built from python/ with maturin (release),
-#   3. the scene tests (test_scene.py),
+#   3. the tests (test_scene.py, test_record.py) and the probes (docs/robosuite/*.jsonl),
 #   4. every episode into tests/robosuite/episodes/ (written to a scratch folder first, moved
 #      into place only when all of them were recorded: never a half-regenerated set),
-#   5. the picture docs/robosuite/scene.png (MuJoCo offscreen, EGL on the CPU).
+#   5. the picture docs/robosuite/scene.png (MuJoCo offscreen, EGL on the CPU) and the table
+#      of episodes docs/robosuite/episodes.md.
 # Usage: python/robosuite/record.sh            (from anywhere)
 #        HCLBF_WHEEL=/path/hclbf-*.whl python/robosuite/record.sh
 set -euo pipefail
@@ -35,7 +36,23 @@ fi
 "$PY" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps "$wheel"
 
 cd "$HERE"
-"$PY" -m pytest -q -p no:cacheprovider test_scene.py
+"$PY" -m pytest -q -p no:cacheprovider test_scene.py test_record.py
+
+# The measurements docs/ROBOSUITE.md quotes (reach at two heights, OSC tracking at our
+# speeds, the recorder's loop at kp 2000 and robosuite's default 150); SKIP_PROBES=1 skips.
+if [ "${SKIP_PROBES:-0}" != 1 ]; then
+  probes="$REPO/docs/robosuite"
+  mkdir -p "$probes"
+  for z in 0.9 1.0; do
+    "$PY" -u probe.py reach --z "$z" 2>/dev/null | grep '^{' > "$probes/reach-z$z.jsonl.tmp"
+    mv "$probes/reach-z$z.jsonl.tmp" "$probes/reach-z$z.jsonl"
+  done
+  { for kp in 2000 150; do
+      "$PY" -u probe.py track --kp "$kp" 2>/dev/null | grep '^{'
+      "$PY" -u probe.py relative --kp "$kp" 2>/dev/null | grep '^{'
+    done; } > "$probes/tracking.jsonl.tmp"
+  mv "$probes/tracking.jsonl.tmp" "$probes/tracking.jsonl"
+fi
 
 scratch="$(mktemp -d "$REPO/tests/robosuite/.episodes.XXXXXX")"
 trap 'rm -rf "$scratch"' EXIT
@@ -49,4 +66,5 @@ trap - EXIT
 # OSMesa (libosmesa6, then MUJOCO_GL=osmesa) library; no GPU or display.
 MUJOCO_GL="${MUJOCO_GL:-egl}" "$PY" render.py \
   "$OUT/tabletop-barrier-goal-0.json" "$OUT/tabletop-none-goal-0.json" --out "$PIC"
+"$PY" summarize.py "$OUT" --out "$REPO/docs/robosuite/episodes.md"
 echo "record.sh: $(ls "$OUT" | wc -l) episodes in $OUT, picture $PIC"

@@ -8,23 +8,18 @@ coordinates onto the table (`TableMap`) and moves the end effector to absolute t
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-# robosuite prints a page of warnings about optional extras (mink, robosuite_models, macros)
-# that the recorder does not use; keep them out of the recorder's output.
-os.environ.setdefault("ROBOSUITE_LOG_LEVEL", "ERROR")
-
-import robosuite as suite  # noqa: E402
-from robosuite.controllers import (  # noqa: E402
+import robosuite as suite
+from robosuite.controllers import (
     load_composite_controller_config,
     load_part_controller_config,
 )
-from robosuite.environments.manipulation.lift import Lift  # noqa: E402
-from robosuite.utils.placement_samplers import UniformRandomSampler  # noqa: E402
+from robosuite.environments.manipulation.lift import Lift
+from robosuite.utils.placement_samplers import UniformRandomSampler
 
 CONTROL_FREQ = 20
 # OSC stiffness. robosuite's default kp = 150 (critically damped) moves the arm only about a

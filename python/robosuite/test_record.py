@@ -1,0 +1,67 @@
+"""Tests of the recorder's file writing and of a short recorded episode against the bindings.
+
+    cd python/robosuite && ../../.venv-robosuite/bin/python -m pytest -q test_record.py
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+import hclbf
+from record import run_episode, write_episode
+from scene import PandaTable
+from scenes import REPO, SCENES
+
+
+def test_write_episode_round_trips_floats_and_leaves_no_temporary(tmp_path):
+    rng = np.random.default_rng(3)
+    steps = [{"t": float(k) * 0.05, "p": [float(x) for x in rng.normal(size=2)]} for k in range(50)]
+    ep = {"format": "hclbf-trajectory/1", "scenario": "s", "steps": steps, "summary": {"x": 1e-300}}
+    path = str(tmp_path / "e.json")
+    write_episode(path, ep)
+    assert json.load(open(path)) == ep  # exact: json writes repr, the shortest round-trip form
+    assert os.listdir(tmp_path) == ["e.json"]
+
+
+def test_write_episode_refuses_nan(tmp_path):
+    ep = {"format": "hclbf-trajectory/1", "scenario": "s", "steps": [{"t": 0.0, "p": [math.nan, 0.0]}],
+          "summary": {}}
+    with pytest.raises(ValueError):
+        write_episode(str(tmp_path / "e.json"), ep)
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.fixture(scope="module")
+def tabletop():
+    scene = next(s for s in SCENES if s.name == "tabletop")
+    sc = hclbf.Scenario.load(os.path.join(REPO, scene.path))
+    env = PandaTable(scene.tmap, regions=sc.regions(), cube_xy=scene.cube_xy)
+    yield scene, sc, env
+    env.env.close()
+
+
+def test_recorded_commands_are_the_rust_filters(tabletop):
+    """An episode of the barrier filter: each recorded command is what the filter alone
+    (`ctl.filter`, the same Rust code without the loop) returns on the recorded point and
+    nominal, and each target is p + u dt; the unfiltered episode's command is its nominal."""
+    scene, sc, env = tabletop
+    ctl = sc.controller(filter="barrier", policy="goal")
+    ep = run_episode(env, sc, ctl, sc.starts[0], None, scene)
+    check = sc.controller(filter="barrier", policy="goal")
+    steps = ep["steps"][:-1]
+    assert len(steps) > 20
+    for s in steps:
+        u, status = check.filter(np.array(s["p"]), np.array(s["u_nominal"]), s["t"])
+        assert np.array_equal(u, np.array(s["u"])), s
+        assert status == s["status"]
+        assert np.allclose(s["target"], np.array(s["p"]) + np.array(s["u"]) * ep["dt"], rtol=0, atol=1e-15)
+    assert ep["scenario_hash"] == sc.hash
+    assert ep["recorder"]["map"] == scene.tmap.as_json()
+    free = sc.controller(filter="none", policy="goal")
+    ep0 = run_episode(env, sc, free, sc.starts[0], None, scene)
+    assert all(s["u"] == s["u_nominal"] for s in ep0["steps"][:-1])
