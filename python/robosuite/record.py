@@ -6,6 +6,7 @@ bindings), as `hclbf-trajectory/1` files with the recorder's extra fields.
 Per control step k (20 Hz, dt = 0.05 s):
   p_k   = measured end effector (robot0_eef_pos) mapped to scenario coordinates,
   v_k   = (p_k - p_{k-1}) / dt, the measured velocity (0 at k = 0: the arm is at rest),
+          recorded as "v_policy" so a replay can recompute the nominal bit for bit,
   out   = ctl.step(p_k, t_k, v_k): the goal force policy through the admittance map, filtered
           by the Rust filter (or passed through for filter "none"),
   target_k = p_k + u_k dt, sent as the absolute OSC world target at z = z_hold.
@@ -33,7 +34,7 @@ from scenes import SCENES, REPO
 N_RANDOM = 2
 SEED = 6
 POLICY = "goal"
-FILTERS = ("paper", "barrier", "none")
+FILTERS = ("paper", "barrier", "clf-cbf", "none")
 # Height of the repositioning move between episodes, above z_hold: the arm is brought to a
 # start over the drawn regions, not through them (it is setup, before t = 0, not evidence).
 LIFT = 0.12
@@ -97,6 +98,7 @@ def run_episode(env: PandaTable, sc, ctl, start, seed, scene) -> dict:
                 "p": _xy(p),
                 "z": _f(w[2]),
                 "target": _xy(target),
+                "v_policy": _xy(v),
                 "u_nominal": _xy(out["nominal"]),
                 "u": _xy(u),
                 "v": _f(out["v"]),

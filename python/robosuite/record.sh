@@ -27,6 +27,10 @@ fi
 if [ -n "${HCLBF_WHEEL:-}" ]; then
   wheel="$HCLBF_WHEEL"
 else
+  if [ ! -f "$REPO/python/Cargo.toml" ]; then
+    echo "record.sh: no bindings crate at python/Cargo.toml; set HCLBF_WHEEL to a built hclbf wheel" >&2
+    exit 2
+  fi
   "$PY" -m pip install --quiet --disable-pip-version-check "maturin>=1.9,<2"
   wheels="$REPO/target/robosuite-wheels"
   rm -rf "$wheels"
@@ -54,6 +58,7 @@ if [ "${SKIP_PROBES:-0}" != 1 ]; then
   mv "$probes/tracking.jsonl.tmp" "$probes/tracking.jsonl"
 fi
 
+mkdir -p "$REPO/tests/robosuite"
 scratch="$(mktemp -d "$REPO/tests/robosuite/.episodes.XXXXXX")"
 trap 'rm -rf "$scratch"' EXIT
 "$PY" record.py --out "$scratch"
@@ -65,6 +70,7 @@ trap - EXIT
 # Offscreen rendering needs an EGL (Debian: libegl1, libegl-mesa0, libgl1-mesa-dri) or
 # OSMesa (libosmesa6, then MUJOCO_GL=osmesa) library; no GPU or display.
 MUJOCO_GL="${MUJOCO_GL:-egl}" "$PY" render.py \
-  "$OUT/tabletop-barrier-goal-0.json" "$OUT/tabletop-none-goal-0.json" --out "$PIC"
+  "$OUT/tabletop-barrier-goal-0.json" "$OUT/tabletop-clf-cbf-goal-0.json" "$OUT/tabletop-none-goal-0.json" \
+  --out "$PIC"
 "$PY" summarize.py "$OUT" --out "$REPO/docs/robosuite/episodes.md"
 echo "record.sh: $(ls "$OUT" | wc -l) episodes in $OUT, picture $PIC"

@@ -109,7 +109,8 @@ def main():
                                                for e in eps), fill=(255, 255, 255))
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     tmp = args.out + ".tmp.png"
-    img.save(tmp, optimize=True)
+    # A 256-colour palette keeps the PNG small (the scene has few distinct colours).
+    img.quantize(colors=256, method=Image.Quantize.MAXCOVERAGE).save(tmp, format="PNG", optimize=True)
     os.replace(tmp, args.out)
     env.env.close()
     print(f"wrote {args.out} ({os.path.getsize(args.out)} bytes)")

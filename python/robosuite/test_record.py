@@ -53,12 +53,23 @@ def test_recorded_commands_are_the_rust_filters(tabletop):
     ctl = sc.controller(filter="barrier", policy="goal")
     ep = run_episode(env, sc, ctl, sc.starts[0], None, scene)
     check = sc.controller(filter="barrier", policy="goal")
+    again = sc.controller(filter="barrier", policy="goal")
     steps = ep["steps"][:-1]
     assert len(steps) > 20
-    for s in steps:
+    for k, s in enumerate(steps):
+        assert s["t"] == k * ep["dt"]
         u, status = check.filter(np.array(s["p"]), np.array(s["u_nominal"]), s["t"])
         assert np.array_equal(u, np.array(s["u"])), s
         assert status == s["status"]
+        # The whole step again from the file alone: measured point, time and v_policy.
+        out = again.step(np.array(s["p"]), s["t"], np.array(s["v_policy"]))
+        assert np.array_equal(out["nominal"], np.array(s["u_nominal"])), s
+        assert np.array_equal(out["command"], np.array(s["u"])), s
+        assert (out["phase"], out["goal"]) == (s["phase"], s["goal"])
+        if k > 0:
+            prev = steps[k - 1]
+            v = (np.array(s["p"]) - np.array(prev["p"])) / ep["dt"]
+            assert np.array_equal(v, np.array(s["v_policy"]))
         assert np.allclose(s["target"], np.array(s["p"]) + np.array(s["u"]) * ep["dt"], rtol=0, atol=1e-15)
     assert ep["scenario_hash"] == sc.hash
     assert ep["recorder"]["map"] == scene.tmap.as_json()
