@@ -100,6 +100,8 @@ fn counterexample(case: &Case, expect: Expectation, description: &str) -> Counte
         start: case.start,
         steps: case.steps,
         violation: None,
+        stop_at_goal: true,
+        actor: None,
     }
 }
 

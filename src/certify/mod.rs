@@ -8,6 +8,10 @@
 //! but something the claims need is missing: a stall cell, a goal not reached, an infeasible
 //! step). No I/O here: the binary writes the report.
 
+mod counterexamples;
+
+pub use counterexamples::{counterexample_file_name, counterexamples};
+
 use serde::Serialize;
 
 use crate::check::{FieldAudit, Severity, audit_fields};
@@ -52,6 +56,12 @@ pub struct Run {
     pub scenario_start: bool,
     /// Policy name.
     pub policy: String,
+    /// The policy.
+    #[serde(skip)]
+    pub kind: PolicyKind,
+    /// Whether the run stopped once every goal was reached (goal-seeking policies do;
+    /// random and adversarial ones run to the horizon).
+    pub stop_at_goal: bool,
     /// Seed of the random policy.
     pub seed: u64,
     /// The run's summary and trajectory.
@@ -167,12 +177,16 @@ pub fn certify(
             .into_iter()
             .map(|s| (s, false)),
     );
-    let policies = [
+    let mut policies = vec![
         PolicyKind::Goal,
         PolicyKind::Random,
         PolicyKind::Adversarial,
         PolicyKind::AdversarialGradient,
     ];
+    // A scenario whose policy is learned certifies the filter around that actor too.
+    if sc.policy.kind == PolicyKind::Learned {
+        policies.push(PolicyKind::Learned);
+    }
     let total = starts.len() * policies.len();
     let mut runs = Vec::with_capacity(total);
     for (k, &(start, scenario_start)) in starts.iter().enumerate() {
@@ -183,13 +197,14 @@ pub fn certify(
                 ..sc.policy.clone()
             };
             let mut nominal = Nominal::from_config(&cfg).map_err(SimError::from)?;
+            let stop_at_goal = matches!(kind, PolicyKind::Goal | PolicyKind::Learned);
             let sim_opts = SimOptions {
                 filter: sc.filter.kind,
                 settings: sc.filter.settings,
                 level: sc.filter.level,
-                admittance: cfg.admittance,
+                admittance: cfg.alpha(kind),
                 steps,
-                stop_at_goal: kind == PolicyKind::Goal,
+                stop_at_goal,
             };
             let sim = simulate(problem, &phases, &sim_opts, &mut nominal, start)?;
             let engulfed_at = engulfment(problem, &sim, dt)
@@ -199,6 +214,8 @@ pub fn certify(
                 start,
                 scenario_start,
                 policy: kind.name().to_string(),
+                kind,
+                stop_at_goal,
                 seed: cfg.seed,
                 sim,
             });
@@ -234,7 +251,7 @@ pub fn certify(
     let engulfed = runs.iter().filter(|r| r.engulfed_at.is_some()).count();
     let unsafe_runs: Vec<&Run> = runs
         .iter()
-        .filter(|r| !r.sim.violations.is_empty() && r.engulfed_at.is_none())
+        .filter(|r| counterexamples::is_counterexample(r))
         .collect();
     let min_dist = runs
         .iter()
@@ -285,10 +302,26 @@ pub fn certify(
         } else {
             Verdict::Inconclusive
         },
-        figures: vec![format!(
-            "{reached} of {} goal-policy runs reached every goal within its interval",
-            goal_runs.len()
-        )],
+        figures: {
+            let mut f = vec![format!(
+                "{reached} of {} goal-policy runs reached every goal within its interval",
+                goal_runs.len()
+            )];
+            // The learned actor is blind to obstacles: where the filter holds it at one, it
+            // does not arrive, and that says nothing about the field. Reported, not judged.
+            let learned: Vec<&Run> = runs
+                .iter()
+                .filter(|r| r.kind == PolicyKind::Learned)
+                .collect();
+            if !learned.is_empty() {
+                f.push(format!(
+                    "learned policy (reported, not judged: it is blind to obstacles): {} of {} runs reached every goal",
+                    learned.iter().filter(|r| r.sim.summary.goal_reached).count(),
+                    learned.len()
+                ));
+            }
+            f
+        },
     });
     let infeasible: usize = runs.iter().map(|r| r.sim.summary.infeasible_steps).sum();
     let steps_run: usize = runs.iter().map(|r| r.sim.summary.steps).sum();

@@ -4,10 +4,10 @@ use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
-use hclbf::certify::{CertifyOptions, Verdict, certify};
+use hclbf::certify::{CertifyOptions, Verdict, certify, counterexample_file_name, counterexamples};
 use hclbf::io::{png_bytes, text_hash};
 use hclbf::render::{Overlay, PictureOptions, Shade, draw_field};
-use hclbf::sim::{COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, SolvedPhases};
+use hclbf::sim::SolvedPhases;
 use serde_json::json;
 
 use super::{Outcome, load_problem, write_file};
@@ -28,10 +28,35 @@ pub struct Args {
     /// Exit 0 on an `inconclusive` verdict (default: 1).
     #[arg(long)]
     allow_inconclusive: bool,
+    /// Folder for the replayable counterexample files (default `counterexamples/` of the
+    /// current directory); each is also copied into the report folder.
+    #[arg(long, value_name = "DIR")]
+    counterexamples: Option<PathBuf>,
+    /// Add a policy to the goal, random and adversarial ones: `learned` runs the learned
+    /// actor (default: the scenario's `[policy]` if it is `learned`).
+    #[arg(long, value_parser = ["learned"])]
+    policy: Option<String>,
+    /// The learned actor (`.safetensors` or `.onnx`, relative to the current directory;
+    /// default: the scenario's `[policy] path`, else the shipped
+    /// `policies/cube_sac.safetensors`). Implies `--policy learned`.
+    #[arg(long, value_name = "FILE")]
+    policy_path: Option<PathBuf>,
+}
+
+/// The command that replays a counterexample file.
+fn replay_command(path: &std::path::Path) -> String {
+    format!("cargo run --release -- replay {}", path.display())
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    let problem = load_problem(&args.scenario)?;
+    let mut problem = load_problem(&args.scenario)?;
+    if args.policy.is_some() || args.policy_path.is_some() {
+        super::simulate::use_learned(
+            &mut problem.scenario.policy,
+            args.policy_path.as_deref(),
+            &args.scenario,
+        )?;
+    }
     let text = std::fs::read_to_string(&args.scenario)?;
     let sc = &problem.scenario;
     let dir = args
@@ -61,50 +86,22 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         b.finish_and_clear();
     }
 
-    // Counterexamples: a replayable file for the first unsafe run of each policy, in the
-    // report folder (copy one into `counterexamples/` to make it a replayed regression case).
-    let mut cx_paths = Vec::new();
-    let mut seen_policies: Vec<&str> = Vec::new();
-    for run in cert
-        .runs
-        .iter()
-        .filter(|r| !r.sim.violations.is_empty() && r.engulfed_at.is_none())
-    {
-        if seen_policies.contains(&run.policy.as_str()) {
-            continue;
-        }
-        seen_policies.push(&run.policy);
-        let cx = Counterexample {
-            format: COUNTEREXAMPLE_FORMAT.into(),
-            description: format!(
-                "found by `hclbf certify {}`: {} policy from ({}, {})",
-                args.scenario.display(),
-                run.policy,
-                run.start[0],
-                run.start[1]
-            ),
-            expect: Expectation::Violation,
-            scenario: text.clone(),
-            filter: cert.filter,
-            dt: sc.filter.settings.dt(),
-            policy: match run.policy.as_str() {
-                "random" => hclbf::scenario::PolicyKind::Random,
-                "adversarial" => hclbf::scenario::PolicyKind::Adversarial,
-                "adversarial-gradient" => hclbf::scenario::PolicyKind::AdversarialGradient,
-                _ => hclbf::scenario::PolicyKind::Goal,
-            },
-            seed: run.seed,
-            start: run.start,
-            steps: run.sim.summary.steps,
-            violation: run.sim.violations.first().cloned(),
-        };
-        let path = dir.join("counterexamples").join(format!(
-            "{}-{}.json",
-            sc.name,
-            text_hash(&serde_json::to_string(&cx)?)
-        ));
-        write_file(&path, serde_json::to_string_pretty(&cx)?.as_bytes())?;
-        cx_paths.push(path);
+    // Counterexamples: a replayable file for the first unsafe run of each policy, under
+    // `--counterexamples` (default `counterexamples/`, where `cargo test --test
+    // counterexamples` and `hclbf replay` find them), with a copy in the report folder.
+    let origin = format!("`hclbf certify {}`", args.scenario.display());
+    let cx_dir = args
+        .counterexamples
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("counterexamples"));
+    let mut cx_files = Vec::new();
+    for cx in counterexamples(&cert, sc, &text, &origin) {
+        let name = counterexample_file_name(&sc.name, &cx);
+        let bytes = serde_json::to_string_pretty(&cx)?;
+        let path = cx_dir.join(&name);
+        write_file(&path, bytes.as_bytes())?;
+        write_file(&dir.join("counterexamples").join(&name), bytes.as_bytes())?;
+        cx_files.push((path, name, cx));
     }
 
     // Pictures: the field of the first phase, and every trajectory with the violations marked.
@@ -167,7 +164,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "start": r.start, "scenario_start": r.scenario_start, "policy": r.policy,
             "seed": r.seed, "summary": r.sim.summary,
         })).collect::<Vec<_>>(),
-        "counterexamples": cx_paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "counterexamples": cx_files.iter().map(|(p, name, cx)| json!({
+            "path": p.display().to_string(),
+            "report_copy": format!("counterexamples/{name}"),
+            "policy": cx.policy.name(),
+            "start": cx.start,
+            "seed": cx.seed,
+            "violation": cx.violation,
+            "replay": replay_command(p),
+        })).collect::<Vec<_>>(),
     });
 
     let mut md = String::new();
@@ -182,6 +187,18 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         args.cases,
         args.seed
     );
+    if sc.policy.kind == hclbf::scenario::PolicyKind::Learned
+        && let Some(a) = &sc.policy.learned.actor
+    {
+        let _ = writeln!(
+            md,
+            "Policies: goal, random, adversarial, adversarial-gradient and **learned**: the actor `{}` ({:?}, hash `{}`), admittance {} m/(N s).\n",
+            a.source(),
+            a.format(),
+            a.hash(),
+            sc.policy.alpha(hclbf::scenario::PolicyKind::Learned)
+        );
+    }
     let _ = writeln!(md, "## Specification\n\n```\n{}\n```\n", problem.formula);
     let _ = writeln!(
         md,
@@ -250,14 +267,26 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     let _ = writeln!(md, "\n![trajectories](trajectories.png)\n");
     let _ = writeln!(md, "## Counterexamples\n");
-    if cx_paths.is_empty() {
+    if cx_files.is_empty() {
         let _ = writeln!(md, "None.");
-    }
-    for p in &cx_paths {
+    } else {
         let _ = writeln!(
             md,
-            "- `{}`: copy it into `counterexamples/` and `cargo test --release --test counterexamples` replays it; or `hclbf simulate` with its start, filter and policy",
-            p.display()
+            "Each file is self-contained (the scenario inline, the filter, the policy, its seed, the start and the steps; a learned actor inline) and replays to the same violation.\n"
+        );
+    }
+    for (p, name, cx) in &cx_files {
+        let v = cx.violation.as_ref();
+        let _ = writeln!(
+            md,
+            "- `{}` (copy: [`counterexamples/{name}`](counterexamples/{name})): {} policy from ({}, {}), first unsafe entry at step {} ({}). Replay: `{}`; `cargo test --release --test counterexamples` replays every file in the repository's `counterexamples/`.",
+            p.display(),
+            cx.policy.name(),
+            cx.start[0],
+            cx.start[1],
+            v.map_or_else(|| "?".into(), |v| v.step.to_string()),
+            v.map_or_else(String::new, |v| format!("{:?}", v.kind)),
+            replay_command(p)
         );
     }
     let _ = writeln!(
@@ -282,6 +311,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             c.name,
             format!("{:?}", c.verdict),
             c.figures.join("; ")
+        );
+    }
+    for (p, _, _) in &cx_files {
+        println!(
+            "counterexample: {} (replay: {})",
+            p.display(),
+            replay_command(p)
         );
     }
     println!("report:    {}", dir.join("report.md").display());

@@ -1,4 +1,5 @@
-//! `hclbf replay`: check a recorded trajectory (ours or a robot's) against a scenario.
+//! `hclbf replay`: check a recorded trajectory (ours or a robot's) against a scenario, or
+//! replay a counterexample file (`hclbf-counterexample/1`, self-contained).
 
 use std::path::PathBuf;
 
@@ -7,7 +8,9 @@ use hclbf::CellKind;
 use hclbf::filter::{BarrierField, GridField};
 use hclbf::io::{json_f64, read_trajectory, text_hash};
 use hclbf::scenario::loop_defaults;
-use hclbf::sim::{SolvedPhases, TrajectoryChecker};
+use hclbf::sim::{
+    COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, SolvedPhases, TrajectoryChecker,
+};
 use hclbf::stl::{Trace, robustness, satisfied};
 use serde_json::json;
 
@@ -15,11 +18,12 @@ use super::{Outcome, load_problem};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The trajectory file (`hclbf-trajectory/1` JSON).
+    /// The trajectory file (`hclbf-trajectory/1` JSON), or a counterexample file
+    /// (`hclbf-counterexample/1`, as `hclbf certify` writes them), which is re-run.
     trajectory: PathBuf,
-    /// The scenario it is checked against.
+    /// The scenario a trajectory is checked against (a counterexample carries its own).
     #[arg(long)]
-    scenario: PathBuf,
+    scenario: Option<PathBuf>,
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
@@ -29,10 +33,96 @@ pub struct Args {
 /// (robot clocks jitter by far less than this; a dropped sample does not).
 const UNIFORM: f64 = 1e-6;
 
+/// Re-runs a counterexample file and compares with what it recorded. Exit 1 when the run
+/// enters an unsafe square (the problem is there), 0 when it is safe.
+fn replay_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
+    let path = args.trajectory.display();
+    let cx: Counterexample = serde_json::from_str(text)
+        .with_context(|| format!("{path}: not a valid {COUNTEREXAMPLE_FORMAT} file"))?;
+    let sim = cx
+        .replay()
+        .with_context(|| format!("{path}: cannot replay"))?;
+    let first = sim.violations.first();
+    let recorded = cx.violation.as_ref().map(|v| (v.step, v.kind));
+    let same = first.map(|v| (v.step, v.kind)) == recorded;
+    let expected = match cx.expect {
+        Expectation::Violation => !sim.violations.is_empty(),
+        Expectation::Safe => sim.violations.is_empty(),
+    };
+    if args.json {
+        let out = json!({
+            "counterexample": path.to_string(),
+            "description": cx.description,
+            "expect": cx.expect,
+            "steps": sim.summary.steps,
+            "unsafe_entries": sim.violations,
+            "recorded_violation": cx.violation,
+            "as_recorded": same,
+            "as_expected": expected,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!("counterexample: {path}\n  {}", cx.description);
+        println!(
+            "run:        {} filter, {} policy (seed {}) from ({}, {}), {} steps of {} s",
+            cx.filter.name(),
+            cx.policy.name(),
+            cx.seed,
+            cx.start[0],
+            cx.start[1],
+            sim.summary.steps,
+            cx.dt
+        );
+        println!(
+            "unsafe:     {} entries (points and segments)",
+            sim.violations.len()
+        );
+        for v in sim.violations.iter().take(5) {
+            println!(
+                "  step {} t = {:.3}: {:?} ({:.4}, {:.4}) -> ({:.4}, {:.4}), cell {:?}",
+                v.step, v.t, v.kind, v.p[0], v.p[1], v.q[0], v.q[1], v.cell
+            );
+        }
+        println!(
+            "recorded:   {} ({})",
+            if same {
+                "the same first violation as recorded"
+            } else {
+                "DIFFERS from the recorded first violation"
+            },
+            match (cx.expect, expected) {
+                (Expectation::Violation, true) => "expected failure reproduced",
+                (Expectation::Violation, false) => "expected a violation, the run is now safe",
+                (Expectation::Safe, true) => "regression case stays safe",
+                (Expectation::Safe, false) => "regression case violates again",
+            }
+        );
+    }
+    Ok(if sim.violations.is_empty() {
+        Outcome::Ok
+    } else {
+        Outcome::Problem
+    })
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let raw = std::fs::read_to_string(&args.trajectory)
+        .with_context(|| format!("cannot read {}", args.trajectory.display()))?;
+    let format = serde_json::from_str::<serde_json::Value>(&raw)
+        .ok()
+        .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_owned));
+    if format.as_deref() == Some(COUNTEREXAMPLE_FORMAT) {
+        return replay_counterexample(&args, &raw);
+    }
+    let Some(scenario) = &args.scenario else {
+        anyhow::bail!(
+            "{}: a trajectory is checked against a scenario; pass --scenario FILE",
+            args.trajectory.display()
+        );
+    };
     let traj = read_trajectory(&args.trajectory)?;
-    let problem = load_problem(&args.scenario)?;
-    let text = std::fs::read_to_string(&args.scenario)?;
+    let problem = load_problem(scenario)?;
+    let text = std::fs::read_to_string(scenario)?;
     let hash_note = match &traj.scenario_hash {
         Some(h) if *h != text_hash(&text) => Some(format!(
             "the trajectory was recorded with a different version of the scenario (hash {h}, now {})",

@@ -19,8 +19,13 @@ pub struct Args {
     #[arg(long, value_parser = ["none", "paper", "barrier", "clf-cbf"])]
     filter: Option<String>,
     /// The nominal policy (default: the scenario's `[policy] kind`, else `goal`).
-    #[arg(long, value_parser = ["goal", "adversarial", "adversarial-gradient", "random"])]
+    #[arg(long, value_parser = ["goal", "adversarial", "adversarial-gradient", "random", "learned"])]
     policy: Option<String>,
+    /// The learned actor (`.safetensors` or `.onnx`, relative to the current directory;
+    /// default: the scenario's `[policy] path`, else the shipped
+    /// `policies/cube_sac.safetensors`). Implies `--policy learned`.
+    #[arg(long, value_name = "FILE")]
+    policy_path: Option<PathBuf>,
     /// Start point `X,Y` (default: the scenario's first `[[start]]`).
     #[arg(long, value_parser = parse_point)]
     start: Option<[f64; 2]>,
@@ -69,8 +74,39 @@ pub fn policy_kind(name: &str) -> PolicyKind {
         "adversarial" => PolicyKind::Adversarial,
         "adversarial-gradient" => PolicyKind::AdversarialGradient,
         "random" => PolicyKind::Random,
+        "learned" => PolicyKind::Learned,
         _ => PolicyKind::Goal,
     }
+}
+
+/// Switches `cfg` to the learned policy and loads its actor: `cli_path` (relative to the
+/// current directory) if given, else the scenario's `[policy] path` (relative to the
+/// scenario file), else the shipped actor.
+pub fn use_learned(
+    cfg: &mut hclbf::scenario::PolicyConfig,
+    cli_path: Option<&std::path::Path>,
+    scenario: &std::path::Path,
+) -> anyhow::Result<()> {
+    cfg.kind = PolicyKind::Learned;
+    let base = match cli_path {
+        Some(p) => {
+            if hclbf::learn::ActorFormat::from_name(&p.display().to_string()).is_none() {
+                anyhow::bail!(
+                    "--policy-path {}: give an hclbf actor (`.safetensors`) or an ONNX actor (`.onnx`)",
+                    p.display()
+                );
+            }
+            cfg.learned.path = Some(p.to_path_buf());
+            cfg.learned.actor = None;
+            std::path::PathBuf::new()
+        }
+        None => scenario
+            .parent()
+            .map(std::path::Path::to_path_buf)
+            .unwrap_or_default(),
+    };
+    hclbf::learn::file::attach_actor(cfg, &base)?;
+    Ok(())
 }
 
 /// The filter settings of the scenario with `dt` replaced.
@@ -146,6 +182,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if let Some(p) = &args.policy {
         pcfg.kind = policy_kind(p);
     }
+    if pcfg.kind == PolicyKind::Learned || args.policy_path.is_some() {
+        use_learned(&mut pcfg, args.policy_path.as_deref(), &args.scenario)?;
+    }
     if let Some(seed) = args.seed {
         pcfg.seed = seed;
     }
@@ -165,7 +204,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         filter: kind,
         settings,
         level: sc.filter.level,
-        admittance: pcfg.admittance,
+        admittance: pcfg.alpha(pcfg.kind),
         steps,
         stop_at_goal: !args.no_stop,
     };

@@ -30,5 +30,17 @@ pub fn read_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
         place: place.clone(),
         message: format!("cannot read the file: {e}"),
     })?;
-    Scenario::from_toml(&text, &place)
+    let mut scenario = Scenario::from_toml(&text, &place)?;
+    // A learned policy's actor file is resolved relative to the scenario file.
+    if scenario.policy.kind == crate::scenario::PolicyKind::Learned {
+        let base = path.parent().unwrap_or(Path::new(""));
+        crate::learn::file::attach_actor(&mut scenario.policy, base).map_err(|e| {
+            ScenarioError::Invalid {
+                place,
+                key: "policy.path".into(),
+                message: format!("cannot be loaded: {e}"),
+            }
+        })?;
+    }
+    Ok(scenario)
 }

@@ -4,6 +4,7 @@
 //!
 //! Invariant: no file I/O except in [`file`]; training reports progress through a callback.
 
+pub mod actor;
 pub mod curve;
 pub mod env;
 mod error;
@@ -14,6 +15,7 @@ pub mod onnx;
 pub mod rng;
 pub mod sac;
 
+pub use actor::{Actor, ActorFormat, InlineActor, SHIPPED_ACTOR, SHIPPED_ACTOR_PATH};
 pub use env::{ACT_DIM, CubeConfig, CubeEnv, OBS_DIM, POS_SCALE, StepEnd, VEL_SCALE, observe};
 pub use error::LearnError;
 pub use mlp::{Dense, Mlp};

@@ -17,7 +17,7 @@ pub const OBS_LAYOUT: &str =
 pub const ACT_LAYOUT: &str = "[a_x, a_y] before tanh; force = f_max * tanh(a)";
 
 /// What the actor file says about the environment it was trained in.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ActorSpec {
     /// Per-component force bound (N).
     pub f_max: f64,

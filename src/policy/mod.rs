@@ -56,6 +56,12 @@ pub enum PolicyError {
     /// An adversary toward unsafe cells was given no unsafe cell.
     #[error("TowardNearestUnsafe needs at least one target: the field has no unsafe cell")]
     NoTargets,
+    /// A learned policy was asked for but its actor file was never loaded (a scenario parsed
+    /// from text with `[policy] path`; `io::read_scenario` loads it).
+    #[error(
+        "the learned policy's actor `{0}` is not loaded; read the scenario with `hclbf::io::read_scenario` or call `hclbf::learn::file::attach_actor`"
+    )]
+    ActorNotLoaded(String),
 }
 
 pub(crate) fn check(

@@ -1,10 +1,14 @@
 //! The closed-loop sections of a scenario: `[filter]` and `[policy]`, typed and validated,
 //! with every default in one place ([`loop_defaults`]).
 
+use std::path::PathBuf;
+
 use serde::{Deserialize, Serialize};
 
 use super::ScenarioError;
 use crate::filter::{FilterSettings, defaults as filter_defaults};
+use crate::learn::{Actor, ActorFormat, CubeConfig, POS_SCALE, VEL_SCALE};
+use crate::policy::ActorSpec;
 
 /// Defaults of the closed-loop keys that the filter module does not own.
 pub mod loop_defaults {
@@ -86,6 +90,9 @@ pub enum PolicyKind {
     AdversarialGradient,
     /// Bounded uniform random forces, seeded.
     Random,
+    /// A learned actor (`[policy] path`, default the shipped `policies/cube_sac.safetensors`),
+    /// blind to obstacles.
+    Learned,
 }
 
 impl PolicyKind {
@@ -96,6 +103,7 @@ impl PolicyKind {
             PolicyKind::Adversarial => "adversarial",
             PolicyKind::AdversarialGradient => "adversarial-gradient",
             PolicyKind::Random => "random",
+            PolicyKind::Learned => "learned",
         }
     }
 }
@@ -115,6 +123,58 @@ pub struct PolicyConfig {
     pub admittance: f64,
     /// Seed of the random policy.
     pub seed: u64,
+    /// The learned actor (used when `kind` is `learned`, or `--policy learned`).
+    pub learned: LearnedConfig,
+}
+
+/// The learned-policy keys of `[policy]`: `path`, `pos_scale`, `vel_scale`, and whether
+/// `admittance` was given.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LearnedConfig {
+    /// The actor file as written (`.safetensors` or `.onnx`), relative to the scenario file;
+    /// `None`: the shipped actor, embedded at build time.
+    pub path: Option<PathBuf>,
+    /// Metres per unit of the relative-goal observation of an ONNX actor (a safetensors
+    /// actor carries its own).
+    pub pos_scale: f64,
+    /// Metres per second per unit of the velocity observation of an ONNX actor.
+    pub vel_scale: f64,
+    /// `[policy] admittance` if given: the learned policy's `α`. Absent, the learned policy
+    /// runs at the admittance it was trained with (the actor's `alpha`), because its
+    /// velocity observation only means what it meant in training at that `α`.
+    pub admittance: Option<f64>,
+    /// The loaded actor: the shipped one is attached when the TOML is parsed, a file by
+    /// [`crate::learn::file::attach_actor`] (which `io::read_scenario` calls).
+    pub actor: Option<Actor>,
+}
+
+impl PolicyConfig {
+    /// The admittance `α` of `u = α F` that policy `kind` runs with: `[policy] admittance`
+    /// (default [`loop_defaults::ADMITTANCE`]) for the hand-written policies; for `learned`
+    /// the given admittance, else the actor's training `α`.
+    pub fn alpha(&self, kind: PolicyKind) -> f64 {
+        match kind {
+            PolicyKind::Learned => self
+                .learned
+                .admittance
+                .or_else(|| self.learned.actor.as_ref().map(|a| a.spec().alpha))
+                .unwrap_or(self.admittance),
+            _ => self.admittance,
+        }
+    }
+    /// The scales an ONNX actor runs with: `f_max`, `pos_scale`, `vel_scale` of `[policy]`,
+    /// and the admittance (given, else the cube's training `α`).
+    pub fn onnx_spec(&self) -> ActorSpec {
+        ActorSpec {
+            f_max: self.f_max,
+            pos_scale: self.learned.pos_scale,
+            vel_scale: self.learned.vel_scale,
+            alpha: self
+                .learned
+                .admittance
+                .unwrap_or(CubeConfig::default().alpha),
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -138,6 +198,9 @@ struct RawPolicy {
     f_max: Option<f64>,
     admittance: Option<f64>,
     seed: Option<u64>,
+    path: Option<String>,
+    pos_scale: Option<f64>,
+    vel_scale: Option<f64>,
 }
 
 fn typed<T: for<'de> Deserialize<'de>>(
@@ -206,19 +269,43 @@ pub fn policy_config(
         f_max: None,
         admittance: None,
         seed: None,
+        path: None,
+        pos_scale: None,
+        vel_scale: None,
     });
+    if let Some(p) = &raw.path
+        && ActorFormat::from_name(p).is_none()
+    {
+        return Err(ScenarioError::Invalid {
+            place: place.to_owned(),
+            key: "policy.path".into(),
+            message: format!(
+                "= {p:?}: give an hclbf actor (`.safetensors`, from `hclbf train-policy`) or an ONNX actor (`.onnx`)"
+            ),
+        });
+    }
+    let kind = raw.kind.unwrap_or(PolicyKind::Goal);
     let cfg = PolicyConfig {
-        kind: raw.kind.unwrap_or(PolicyKind::Goal),
+        kind,
         k: raw.k.unwrap_or(loop_defaults::K),
         d: raw.d.unwrap_or(loop_defaults::D),
         f_max: raw.f_max.unwrap_or(loop_defaults::F_MAX),
         admittance: raw.admittance.unwrap_or(loop_defaults::ADMITTANCE),
         seed: raw.seed.unwrap_or(loop_defaults::SEED),
+        learned: LearnedConfig {
+            actor: (kind == PolicyKind::Learned && raw.path.is_none()).then(Actor::shipped),
+            path: raw.path.map(PathBuf::from),
+            pos_scale: raw.pos_scale.unwrap_or(POS_SCALE),
+            vel_scale: raw.vel_scale.unwrap_or(VEL_SCALE),
+            admittance: raw.admittance,
+        },
     };
     let positive = [
         ("policy.k", cfg.k),
         ("policy.f_max", cfg.f_max),
         ("policy.admittance", cfg.admittance),
+        ("policy.pos_scale", cfg.learned.pos_scale),
+        ("policy.vel_scale", cfg.learned.vel_scale),
     ];
     for (key, v) in positive {
         if !(v.is_finite() && v > 0.0) {

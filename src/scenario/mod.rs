@@ -8,8 +8,8 @@
 mod loop_config;
 
 pub use loop_config::{
-    FilterConfig, FilterKind, Level, PolicyConfig, PolicyKind, filter_config, loop_defaults,
-    policy_config,
+    FilterConfig, FilterKind, LearnedConfig, Level, PolicyConfig, PolicyKind, filter_config,
+    loop_defaults, policy_config,
 };
 
 use serde::{Deserialize, Serialize};
@@ -374,5 +374,39 @@ y = -0.3
         assert!(e.contains("stiffness"), "{e}");
         let e = err(&format!("{TABLETOP}\n[policy]\nadmittance = 0.0\n"));
         assert!(e.contains("policy.admittance"), "{e}");
+    }
+
+    #[test]
+    fn learned_policy_section() {
+        let s = Scenario::from_toml(&format!("{TABLETOP}\n[policy]\nkind = \"learned\"\n"), "s")
+            .unwrap();
+        assert_eq!(s.policy.kind, PolicyKind::Learned);
+        let actor = s.policy.learned.actor.as_ref().expect("the shipped actor");
+        assert_eq!(actor.source(), crate::learn::SHIPPED_ACTOR_PATH);
+        // Without `admittance` the learned policy runs at its training α, the others at
+        // the default.
+        assert_eq!(s.policy.alpha(PolicyKind::Learned), actor.spec().alpha);
+        assert_eq!(s.policy.alpha(PolicyKind::Goal), loop_defaults::ADMITTANCE);
+        let s = Scenario::from_toml(
+            &format!("{TABLETOP}\n[policy]\nkind = \"learned\"\nadmittance = 0.2\n"),
+            "s",
+        )
+        .unwrap();
+        assert_eq!(s.policy.alpha(PolicyKind::Learned), 0.2);
+        assert_eq!(s.policy.alpha(PolicyKind::Random), 0.2);
+        // A path is loaded by io::read_scenario, relative to the scenario file.
+        let s = Scenario::from_toml(
+            &format!("{TABLETOP}\n[policy]\nkind = \"learned\"\npath = \"a/b.onnx\"\n"),
+            "s",
+        )
+        .unwrap();
+        assert!(s.policy.learned.actor.is_none());
+        assert_eq!(s.policy.onnx_spec().pos_scale, crate::learn::POS_SCALE);
+        let e = err(&format!(
+            "{TABLETOP}\n[policy]\nkind = \"learned\"\npath = \"a.pt\"\n"
+        ));
+        assert!(e.contains("policy.path") && e.contains(".onnx"), "{e}");
+        let e = err(&format!("{TABLETOP}\n[policy]\nvel_scale = -1.0\n"));
+        assert!(e.contains("policy.vel_scale"), "{e}");
     }
 }

@@ -48,6 +48,22 @@ pub struct Counterexample {
     pub steps: usize,
     /// The first violation when the case was recorded.
     pub violation: Option<Violation>,
+    /// Whether the run stopped once every goal was reached (absent: yes). `hclbf certify`
+    /// runs its random and adversarial policies to the horizon.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub stop_at_goal: bool,
+    /// The learned actor of a `learned` run, inline, so the file replays with the network
+    /// that produced it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actor: Option<crate::learn::InlineActor>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 /// Why a counterexample could not be replayed.
@@ -65,6 +81,9 @@ pub enum CounterexampleError {
     /// The settings are invalid.
     #[error("filter settings: {0}")]
     Filter(#[from] crate::filter::FilterError),
+    /// The inline actor cannot be decoded or built.
+    #[error("inline actor: {0}")]
+    Actor(#[from] crate::learn::LearnError),
 }
 
 impl Counterexample {
@@ -85,6 +104,9 @@ impl Counterexample {
         let mut pcfg = problem.scenario.policy.clone();
         pcfg.kind = self.policy;
         pcfg.seed = self.seed;
+        if let Some(inline) = &self.actor {
+            pcfg.learned.actor = Some(inline.actor()?);
+        }
         let mut nominal = Nominal::from_config(&pcfg).map_err(SimError::from)?;
         let opts = SimOptions {
             filter: self.filter,
@@ -93,9 +115,9 @@ impl Counterexample {
                 Level::Fixed(c) => Level::Fixed(c),
                 Level::Auto => Level::Auto,
             },
-            admittance: pcfg.admittance,
+            admittance: pcfg.alpha(self.policy),
             steps: self.steps,
-            stop_at_goal: true,
+            stop_at_goal: self.stop_at_goal,
         };
         Ok(simulate(
             &problem,

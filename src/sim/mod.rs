@@ -111,6 +111,17 @@ impl Nominal {
             }
             PolicyKind::Adversarial => Nominal::Adversarial { f_max: cfg.f_max },
             PolicyKind::AdversarialGradient => Nominal::AdversarialGradient { f_max: cfg.f_max },
+            PolicyKind::Learned => match &cfg.learned.actor {
+                Some(actor) => Nominal::Policy(actor.policy()),
+                None => {
+                    return Err(PolicyError::ActorNotLoaded(
+                        cfg.learned
+                            .path
+                            .as_ref()
+                            .map_or_else(String::new, |p| p.display().to_string()),
+                    ));
+                }
+            },
         })
     }
 
