@@ -312,3 +312,173 @@ fn simulate_and_replay_agree_and_catch_unfiltered_entries() {
     assert_eq!(code(&r), 2, "{}", text(&r));
     assert!(text(&r).contains("bad.json"), "{}", text(&r));
 }
+
+const FAILING: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/examples/failing/paper_thin_wall.toml"
+);
+
+fn listing(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+#[test]
+fn certify_writes_replayable_counterexamples_once() {
+    let repo_cx = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("counterexamples");
+    let before = listing(&repo_cx);
+    let dir = tempfile::tempdir().unwrap();
+    let (out, cx) = (dir.path().join("report"), dir.path().join("cx"));
+    let args = [
+        "certify",
+        FAILING,
+        "--cases",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--counterexamples",
+        cx.to_str().unwrap(),
+    ];
+    let o = hclbf(&args);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let files = listing(&cx);
+    assert!(!files.is_empty(), "{}", text(&o));
+    // A re-run finds the same cases under the same names: nothing piles up.
+    let o = hclbf(&args);
+    assert_eq!(code(&o), 1);
+    assert_eq!(listing(&cx), files);
+    assert_eq!(
+        listing(&out.join("counterexamples")),
+        files,
+        "copies in the report"
+    );
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for name in &files {
+        let path = cx.join(name);
+        let replay = format!("cargo run --release -- replay {}", path.display());
+        assert!(md.contains(&replay), "report.md shows `{replay}`");
+        assert!(text(&o).contains(&replay));
+        let r = hclbf(&["replay", path.to_str().unwrap()]);
+        assert_eq!(code(&r), 1, "{}", text(&r));
+        assert!(
+            text(&r).contains("the same first violation as recorded"),
+            "{}",
+            text(&r)
+        );
+    }
+    assert_eq!(
+        json["counterexamples"].as_array().unwrap().len(),
+        files.len()
+    );
+    // The tests never write into the repository's counterexamples/.
+    assert_eq!(listing(&repo_cx), before);
+    // A trajectory still needs its scenario.
+    let r = hclbf(&["replay", FAILING]);
+    assert_eq!(code(&r), 2, "{}", text(&r));
+}
+
+#[test]
+fn simulate_with_the_learned_policy() {
+    let run = |filter: &str| {
+        hclbf(&[
+            "simulate",
+            TABLETOP,
+            "--policy",
+            "learned",
+            "--filter",
+            filter,
+            "--start=-0.3,-0.3",
+        ])
+    };
+    let bad = run("none");
+    assert_eq!(code(&bad), 1, "{}", text(&bad));
+    assert!(text(&bad).contains("policy learned"), "{}", text(&bad));
+    let ok = run("barrier");
+    assert_eq!(code(&ok), 0, "{}", text(&ok));
+    // A wrong observation size is an input error naming the file and the layout.
+    let in3 = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/onnx/actor_in3.onnx"
+    );
+    let o = hclbf(&["simulate", TABLETOP, "--policy-path", in3]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("actor_in3.onnx")
+            && t.contains("input size is 3")
+            && t.contains("(goal_x - x)/pos_scale"),
+        "{t}"
+    );
+    let o = hclbf(&["simulate", TABLETOP, "--policy-path", "policy.pt"]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+}
+
+#[test]
+fn scenario_learned_policy_path_is_relative_to_the_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("nets")).unwrap();
+    let fixtures = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/onnx/");
+    for f in ["actor.onnx", "actor_out3.onnx"] {
+        std::fs::copy(format!("{fixtures}{f}"), dir.path().join("nets").join(f)).unwrap();
+    }
+    let base = std::fs::read_to_string(TABLETOP).unwrap();
+    let write = |path: &str| {
+        let body = base.replace(
+            "[policy]",
+            &format!("[policy]\nkind = \"learned\"\npath = \"{path}\"\nadmittance = 0.5"),
+        );
+        let file = dir.path().join("s.toml");
+        std::fs::write(&file, body).unwrap();
+        file
+    };
+    let s = write("nets/actor.onnx");
+    let o = hclbf(&["simulate", s.to_str().unwrap(), "--filter", "barrier"]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert!(text(&o).contains("policy learned-onnx"), "{}", text(&o));
+    let s = write("nets/actor_out3.onnx");
+    let o = hclbf(&["simulate", s.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("policy.path")
+            && t.contains("actor_out3.onnx")
+            && t.contains("output size is 3"),
+        "{t}"
+    );
+    let s = write("nets/missing.safetensors");
+    let o = hclbf(&["audit", s.to_str().unwrap()]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(text(&o).contains("missing.safetensors"), "{}", text(&o));
+}
+
+#[test]
+fn certify_with_the_learned_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = hclbf(&[
+        "certify",
+        TABLETOP,
+        "--cases",
+        "2",
+        "--policy",
+        "learned",
+        "--out",
+        dir.path().join("r").to_str().unwrap(),
+        "--counterexamples",
+        dir.path().join("cx").to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert!(text(&o).contains("x 5 policies"), "{}", text(&o));
+    let md = std::fs::read_to_string(dir.path().join("r/report.md")).unwrap();
+    assert!(
+        md.contains("**learned**") && md.contains("| learned |"),
+        "{md}"
+    );
+}

@@ -5,13 +5,16 @@
 
 use std::path::PathBuf;
 
+use hclbf::certify::{CertifyOptions, Verdict, certify};
 use hclbf::filter::{
     BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, GridField, SafetyFilter,
     run_closed_loop,
 };
+use hclbf::learn::Actor;
 use hclbf::learn::rng::Rng;
 use hclbf::learn::{CubeConfig, CubeEnv, StepEnd, TrainConfig, train};
 use hclbf::policy::{Admittance, LearnedPolicy, Policy};
+use hclbf::scenario::{FilterKind, PolicyKind};
 use hclbf::{CellKind, Field, Problem};
 
 fn root() -> PathBuf {
@@ -230,7 +233,7 @@ fn unfiltered_it_collides_and_filtered_it_never_enters_an_unsafe_cell() {
         let gf = GridField::new(f);
         let c = 0.98 * gf.certified_level();
         let s = FilterSettings::builder().level(c).dt(0.01).build().unwrap();
-        let mut case_collided = 0;
+        let (mut case_collided, mut case_collided_anywhere) = (0, 0);
         for (n, &p0) in case.starts.iter().enumerate() {
             // Unfiltered: the same kinematic loop without a filter.
             episodes += 1;
@@ -241,7 +244,7 @@ fn unfiltered_it_collides_and_filtered_it_never_enters_an_unsafe_cell() {
                 let q = [p[0] + u[0] * 0.01, p[1] + u[1] * 0.01];
                 if step_is_unsafe(f, p, q) {
                     case_collided += 1;
-                    collided_anywhere += usize::from(n < case.anywhere);
+                    case_collided_anywhere += usize::from(n < case.anywhere);
                     break;
                 }
                 (p, v) = (q, u);
@@ -273,11 +276,14 @@ fn unfiltered_it_collides_and_filtered_it_never_enters_an_unsafe_cell() {
             }
         }
         println!(
-            "{}: unfiltered collisions {case_collided}/{}",
+            "{}: unfiltered, {case_collided_anywhere}/{} episodes from the scenario's and random free starts collide ({:.0}%); {case_collided}/{} counting the 10 starts in {{V <= c}} too",
             case.name,
+            case.anywhere,
+            100.0 * case_collided_anywhere as f64 / case.anywhere as f64,
             case.starts.len()
         );
         collided += case_collided;
+        collided_anywhere += case_collided_anywhere;
     }
     let share = collided_anywhere as f64 / episodes_anywhere as f64;
     println!(
@@ -439,4 +445,106 @@ fn train_policy_cli_writes_actor_and_curve() {
     let bad = run(&["train-policy", "--steps", "10", "--out", "x.bin"]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains(".safetensors"));
+}
+
+/// `hclbf certify` with the learned policy among the policies, on every shipped scenario
+/// (all filter with `barrier` or `clf-cbf`), in the scenario's own loop (its `dt`, every
+/// phase, the learned policy at its training admittance): no learned run enters an unsafe
+/// square, and the verdict is `certified` — except `moving_obstacle`, whose verdict is
+/// `inconclusive` without the learned policy too (tests/gate.rs: a region appears over
+/// random and adversarial runs) and must stay exactly that.
+#[test]
+fn certify_with_the_learned_policy_is_certified() {
+    let dir = root().join("examples");
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    paths.sort();
+    assert!(paths.len() >= 5);
+    for path in paths {
+        let mut sc = hclbf::io::read_scenario(&path).unwrap();
+        let name = sc.name.clone();
+        assert!(
+            matches!(sc.filter.kind, FilterKind::Barrier | FilterKind::ClfCbf),
+            "{name}"
+        );
+        sc.policy.kind = PolicyKind::Learned;
+        sc.policy.learned.actor = Some(Actor::shipped());
+        let problem = Problem::new(sc, &name).unwrap();
+        let cert = certify(
+            &problem,
+            &CertifyOptions { cases: 8, seed: 0 },
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let learned: Vec<_> = cert
+            .runs
+            .iter()
+            .filter(|r| r.kind == PolicyKind::Learned)
+            .collect();
+        let starts = cert
+            .runs
+            .iter()
+            .filter(|r| r.kind == PolicyKind::Goal)
+            .count();
+        assert_eq!(learned.len(), starts, "{name}: one learned run per start");
+        for r in &learned {
+            assert!(
+                r.sim.violations.is_empty(),
+                "{name}: learned from {:?} enters an unsafe square: {:?}",
+                r.start,
+                r.sim.violations.first()
+            );
+        }
+        let reached = learned
+            .iter()
+            .filter(|r| r.sim.summary.goal_reached)
+            .count();
+        println!(
+            "{name} ({}): certify with the learned policy: {:?}; {} learned runs safe, {reached} reached every goal",
+            cert.filter.name(),
+            cert.verdict,
+            learned.len()
+        );
+        let safety = cert
+            .checks
+            .iter()
+            .find(|c| c.name == "closed-loop-safety")
+            .unwrap();
+        assert_eq!(
+            safety.verdict,
+            Verdict::Certified,
+            "{name}: {:?}",
+            safety.figures
+        );
+        if name == "moving_obstacle" {
+            let not_certified: Vec<&str> = cert
+                .checks
+                .iter()
+                .filter(|c| c.verdict != Verdict::Certified)
+                .map(|c| c.name)
+                .collect();
+            assert_eq!(cert.verdict, Verdict::Inconclusive, "{name}");
+            assert!(
+                not_certified.contains(&"phase-changes"),
+                "{not_certified:?}"
+            );
+            assert!(
+                !cert
+                    .runs
+                    .iter()
+                    .any(|r| r.kind == PolicyKind::Learned && r.engulfed_at.is_some()),
+                "{name}: a region appeared over a learned run"
+            );
+        } else {
+            assert_eq!(
+                cert.verdict,
+                Verdict::Certified,
+                "{name}: {:?}",
+                cert.checks
+            );
+        }
+    }
 }
