@@ -482,3 +482,26 @@ fn certify_with_the_learned_policy() {
         "{md}"
     );
 }
+
+#[test]
+fn audit_self_check_runs_the_soundness_property() {
+    let o = hclbf(&["audit", "--self-check", "--cases", "16", "--seed", "3"]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    let t = text(&o);
+    assert_eq!(t.matches("  ok  ").count(), 3, "{t}");
+    assert!(t.contains("16 cases per property, seed 3"), "{t}");
+    let j = hclbf(&["audit", "--self-check", "--cases", "4", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&j.stdout).expect("JSON");
+    assert_eq!(v["properties"].as_array().unwrap().len(), 3);
+    assert!(
+        v["properties"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|p| p["failure"].is_null())
+    );
+    let bad = hclbf(&["audit", TABLETOP, "--cases", "4"]);
+    assert_eq!(code(&bad), 2, "{}", text(&bad));
+    let bad = hclbf(&["audit", "--self-check", "--cases", "0"]);
+    assert_eq!(code(&bad), 2, "{}", text(&bad));
+}

@@ -1,6 +1,9 @@
 //! Checks of a compiled scenario: the field audit of every phase (and, with the closed loop,
-//! the certification checks).
+//! the certification checks); and the compiler's own soundness property ([`soundness`]),
+//! shared by the property suite and `hclbf audit --self-check`.
 
 mod field_audit;
+pub mod soundness;
 
 pub use field_audit::{FieldAudit, Finding, PhaseReport, Severity, audit_fields};
+pub use soundness::{SelfCheckReport, SelfCheckSettings, self_check};

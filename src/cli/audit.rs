@@ -12,7 +12,7 @@ use serde_json::json;
 use super::Outcome;
 
 #[derive(Debug, clap::Args)]
-#[command(group(clap::ArgGroup::new("input").required(true).args(["scenario", "formula"])))]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["scenario", "formula", "self_check"])))]
 pub struct Args {
     /// A scenario file: audits its formula, compiles it, and checks the field of every phase.
     scenario: Option<PathBuf>,
@@ -22,16 +22,77 @@ pub struct Args {
     /// Machine-readable output.
     #[arg(long)]
     json: bool,
+    /// Run the compiler's soundness property (docs/COMPILE.md) over random formulas of every
+    /// construct the audit accepts: they compile, points violating an active `G` lie in
+    /// unsafe cells, goal cells satisfy their `F` box. Exit 1 with the shrunk
+    /// counterexample on a failure.
+    #[arg(long, conflicts_with_all = ["scenario", "formula"])]
+    self_check: bool,
+    /// Cases per property for --self-check [default: 256, the property suite's count].
+    #[arg(long)]
+    cases: Option<u32>,
+    /// Seed of --self-check's case generator; the same seed draws the same cases
+    /// [default: 0].
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+fn self_check(args: &Args) -> anyhow::Result<Outcome> {
+    let defaults = hclbf::check::SelfCheckSettings::default();
+    let settings = hclbf::check::SelfCheckSettings {
+        cases: args.cases.unwrap_or(defaults.cases),
+        seed: args.seed.unwrap_or(defaults.seed),
+    };
+    if settings.cases == 0 {
+        anyhow::bail!("--cases 0: give at least one case per property");
+    }
+    let report = hclbf::check::self_check(&settings);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "self-check: compilation soundness, {} cases per property, seed {}",
+            report.cases, report.seed
+        );
+        for p in &report.properties {
+            match &p.failure {
+                None => println!("  ok      {:<32} {} ({} cases)", p.name, p.claim, p.passed),
+                Some(f) => println!(
+                    "  FAILED  {:<32} {}\n          shrunk counterexample: {f}",
+                    p.name, p.claim
+                ),
+            }
+        }
+        println!(
+            "verdict:   {}",
+            if report.passed() {
+                "sound on every case"
+            } else {
+                "UNSOUND: see the counterexample above (commit it as a regression case)"
+            }
+        );
+    }
+    Ok(if report.passed() {
+        Outcome::Ok
+    } else {
+        Outcome::Problem
+    })
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    if !args.self_check && (args.cases.is_some() || args.seed.is_some()) {
+        anyhow::bail!("--cases and --seed belong to --self-check");
+    }
+    if args.self_check {
+        return self_check(&args);
+    }
     let (src, place) = match (&args.formula, &args.scenario) {
         (Some(f), _) => (f.clone(), "--formula".to_string()),
         (None, Some(path)) => (
             read_scenario(path)?.spec.formula,
             format!("{}: spec.formula", path.display()),
         ),
-        (None, None) => unreachable!("clap requires one of them"),
+        (None, None) => anyhow::bail!("give a scenario, --formula or --self-check"),
     };
     let (formula, spans) = parse_with_spans(&src).map_err(|e| anyhow::anyhow!("{place}: {e}"))?;
     let report = audit(&formula, Some(&spans));
