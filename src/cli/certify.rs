@@ -43,6 +43,17 @@ pub struct Args {
     policy_path: Option<PathBuf>,
 }
 
+/// The `[policy]` record of report.json; the learned keys only when the learned policy ran.
+fn policy_json(cfg: &hclbf::scenario::PolicyConfig) -> serde_json::Value {
+    let mut v = json!(cfg);
+    if cfg.kind != hclbf::scenario::PolicyKind::Learned
+        && let Some(m) = v.as_object_mut()
+    {
+        m.remove("learned");
+    }
+    v
+}
+
 /// The command that replays a counterexample file.
 fn replay_command(path: &std::path::Path) -> String {
     format!("cargo run --release -- replay {}", path.display())
@@ -150,7 +161,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         "formula": problem.formula.to_string(),
         "fragment": problem.audit.class,
         "filter": super::simulate::filter_json(cert.filter, &sc.filter.settings, sc.filter.level),
-        "policy": sc.policy,
+        "policy": policy_json(&sc.policy),
         "cases": args.cases,
         "seed": args.seed,
         "checks": cert.checks,
