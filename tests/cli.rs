@@ -419,6 +419,16 @@ fn simulate_with_the_learned_policy() {
     );
     let o = hclbf(&["simulate", TABLETOP, "--policy-path", "policy.pt"]);
     assert_eq!(code(&o), 2, "{}", text(&o));
+    let o = hclbf(&[
+        "simulate",
+        TABLETOP,
+        "--policy",
+        "goal",
+        "--policy-path",
+        in3,
+    ]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(text(&o).contains("drop one"), "{}", text(&o));
 }
 
 #[test]

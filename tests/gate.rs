@@ -2,6 +2,8 @@
 //! (and in the folder named by `HCLBF_GATE_DIR`, for a user's own scenarios) and fails,
 //! naming the scenario and the command that writes its report, on any verdict but
 //! `certified`. Scenarios meant to fail live in `examples/failing/` and must fail.
+//! The gate calls the library, never the binary: it writes no report and no counterexample
+//! file (the repository's `reports/` and `counterexamples/` stay as committed).
 
 use std::path::{Path, PathBuf};
 

@@ -179,6 +179,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let dt = args.dt.unwrap_or(sc.filter.settings.dt());
     let settings = with_dt(&sc.filter.settings, dt)?;
     let mut pcfg = sc.policy.clone();
+    if let (Some(p), Some(path)) = (&args.policy, &args.policy_path)
+        && p != "learned"
+    {
+        anyhow::bail!(
+            "--policy-path {} is the learned policy's actor, but --policy is `{p}`; drop one",
+            path.display()
+        );
+    }
     if let Some(p) = &args.policy {
         pcfg.kind = policy_kind(p);
     }
