@@ -409,6 +409,8 @@ fn prepare(case: &Case) -> Result<Prepared, TestCaseError> {
         start,
         steps: (bound / case.dt).ceil() as usize,
         violation: None,
+        stop_at_goal: true,
+        actor: None,
     };
     Ok(Prepared {
         cx,
