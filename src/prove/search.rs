@@ -15,6 +15,10 @@ use super::{FilterKind, ProveError, ProveSettings};
 use crate::field::Field;
 use crate::filter::{FilterOutput, GridField, SafetyFilter};
 
+/// Pieces of the step tried in the `paper` decrease bound (see `Ctx::paper_decreases`);
+/// powers of two, so `1/m` is exact.
+const T_PIECES: [usize; 3] = [1, 4, 32];
+
 /// A box of positions and nominal commands.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UnknownBox {
@@ -170,9 +174,6 @@ impl Ctx<'_> {
         if !surely_inside(self.field, &hull) {
             return false;
         }
-        let Some(gh) = field_bounds(self.field, &hull, true) else {
-            return false;
-        };
         let certified: Vec<&FieldBounds> =
             pieces.iter().filter(|fb| fb.value.lo <= self.c).collect();
         let v_lo = certified
@@ -207,15 +208,35 @@ impl Ctx<'_> {
             Interval::new(d[0].lo - slack, d[0].hi + slack),
             Interval::new(d[1].lo - slack, d[1].hi + slack),
         ];
-        let mut second = Interval::point(0.0);
-        for fb in &certified {
-            let t = (gh.gradient[0] - fb.gradient[0]) * dr[0]
-                + (gh.gradient[1] - fb.gradient[1]) * dr[1];
-            second = second.hull(t);
-        }
+        // The integral is split into `m` equal pieces of t, piece k bounded by
+        // (1/m) · sup over the box `P + [k/m, (k+1)/m]·D` of (∇V − a(p))ᵀd: the gradient
+        // near the start of the step is compared with a(p) over a small box, so the bound
+        // keeps the t-weighting of the true integral (one hull over the whole step is
+        // about four times looser and fails near curved level sets). `m` runs through
+        // `T_PIECES`, cheapest first.
+        let pi = b.p.intervals();
+        let second = |m: usize| -> Option<Interval> {
+            let mut second = Interval::point(0.0);
+            for k in 0..m {
+                let t = Interval::new(k as f64 / m as f64, (k + 1) as f64 / m as f64);
+                let piece = Rect::from_intervals([pi[0] + t * dr[0], pi[1] + t * dr[1]]);
+                let gk = field_bounds(self.field, &piece, true)?;
+                let mut sup = Interval::point(0.0);
+                for fb in &certified {
+                    let x = (gk.gradient[0] - fb.gradient[0]) * dr[0]
+                        + (gk.gradient[1] - fb.gradient[1]) * dr[1];
+                    sup = sup.hull(x);
+                }
+                // 1/m is a power of two: exact.
+                second = second + sup.scale(1.0 / m as f64);
+            }
+            Some(second)
+        };
         let n = self.field.grid().nx().max(self.field.grid().ny()) as f64;
         let tau = TAU_EVAL + 8.0 * eps * (n + 2.0);
-        (first + second + Interval::point(2.0 * tau)).hi <= 0.0
+        T_PIECES.iter().any(|&m| {
+            second(m).is_some_and(|sec| (first + sec + Interval::point(2.0 * tau)).hi <= 0.0)
+        })
     }
 
     /// Enclosure of the command before the sampled-data step, for positions of one piece.
