@@ -20,7 +20,7 @@ fn tabletop(cell: &str) -> (Vec<SolvedPhase>, Vec<SwitchCheck>, ProveSettings) {
     let pr = Problem::new(sc, "tabletop").unwrap();
     let phases = solve_phases(&pr).unwrap();
     let s = ProveSettings::new(FilterKind::Barrier, FilterSettings::default());
-    let sw = check_switches(&phases, &s);
+    let sw = check_switches(&phases, &s).unwrap();
     (phases, sw, s)
 }
 
@@ -48,7 +48,7 @@ fn bench(c: &mut Criterion) {
             });
         }
         g.bench_function(format!("{name}/phase_changes"), |b| {
-            b.iter(|| check_switches(black_box(&phases), &base).len())
+            b.iter(|| check_switches(black_box(&phases), &base).unwrap().len())
         });
     }
     g.finish();

@@ -42,10 +42,21 @@ fn settings(kind: FilterKind, dt: f64, level: f64) -> ProveSettings {
 #[test]
 fn no_unsafe_cells_barrier_is_proved_for_any_period() {
     // With no unsafe square the clearance holds trivially, and every step the barrier
-    // filter takes has passed `V(next) ≤ c` (or holds the position): proved at any Δt.
+    // filter takes has passed `V(next) ≤ c` (or holds the position): proved at any Δt, by
+    // the sampled-data lemma and by the box search alike.
     let f = open_field();
     for dt in [0.01, 0.3, 5.0] {
         let r = prove_field(&f, &settings(FilterKind::Barrier, dt, 0.9)).unwrap();
+        assert!(r.lemma && r.counterexample.is_none() && r.unknown_count == 0);
+        assert!(
+            (r.stats.proved_by_lemma - 1.44).abs() < 1e-9,
+            "{:?}",
+            r.stats
+        );
+        let mut s = settings(FilterKind::Barrier, dt, 0.9);
+        s.use_check_lemma = false;
+        let r = prove_field(&f, &s).unwrap();
+        assert!(!r.lemma);
         assert!(
             r.counterexample.is_none(),
             "dt {dt}: {:?}",
@@ -54,6 +65,71 @@ fn no_unsafe_cells_barrier_is_proved_for_any_period() {
         assert_eq!(r.unknown_count, 0, "dt {dt}");
         assert!(r.stats.proved_by_enclosure + r.stats.proved_by_check > 0.0);
     }
+}
+
+#[test]
+fn lemma_clearance_follows_the_distance_of_the_certified_set_to_the_wall() {
+    // wall_field: goal cells x ≥ 1.4 (V = 0, always certified), wall x ∈ [0.8, 0.9]. The
+    // goal lies 0.5 from the wall, so a clearance E = 0.6 fails at a goal point for every
+    // Δt and both sampled-data filters; with a level of 1e-3 the certified set hugs the
+    // goal (V grows by far more than 1e-3 within one cell of it: checked below), so it is
+    // farther than 0.5 − 0.1 = 0.4 from the wall and E = 0.3 is proved.
+    let f = wall_field();
+    for kind in [FilterKind::Barrier, FilterKind::ClfCbf] {
+        let mut s = settings(kind, 0.05, 1e-3);
+        s.clearance = 0.6;
+        let r = prove_field(&f, &s).unwrap();
+        let cx = r
+            .counterexample
+            .expect("a goal point is within 0.6 of the wall");
+        assert!(
+            f.value(cx.p) <= 1e-3 && cx.p[0] - 0.9 <= 0.6 + 1e-12,
+            "{cx:?}"
+        );
+        let again = replay(&f, kind, s.settings, 0.6, cx.p, cx.u).unwrap();
+        assert!(again.is_some(), "the counterexample replays");
+        s.clearance = 0.3;
+        let r = prove_field(&f, &s).unwrap();
+        assert!(
+            r.counterexample.is_none() && r.unknown_count == 0,
+            "{kind:?}: {:?} {}",
+            r.counterexample,
+            r.unknown_count
+        );
+    }
+    // The premise "V > 1e-3 one cell left of the goal" (x = 1.3) on every row.
+    for j in 0..6 {
+        assert!(f.value([1.3, 0.05 + 0.1 * j as f64]) > 1e-3);
+    }
+}
+
+#[test]
+fn the_lemma_does_not_depend_on_the_period() {
+    use hclbf::prove::{DT_MAX, max_dt};
+    let f = wall_field();
+    let level =
+        hclbf::filter::BarrierField::certified_level(&hclbf::filter::GridField::new(&f)) - 1e-6;
+    let s = settings(FilterKind::Barrier, 0.05, level);
+    let m = max_dt(&[phase(f.clone())], &[], &s, 10.0, 4).unwrap();
+    assert!(m.dt_independent);
+    assert_eq!(m.largest_proved, Some(DT_MAX));
+    assert!(m.runs.iter().all(|r| r.verdict == hclbf::Verdict::Proved));
+    // The paper filter is bracketed and bisected instead: at Δt = 3 it crosses the wall.
+    let s = settings(FilterKind::Paper, 3.0, level);
+    let m = max_dt(&[phase(f)], &[], &s, 3.0, 2).unwrap();
+    assert!(!m.dt_independent);
+    assert_eq!(m.runs[0].verdict, hclbf::Verdict::Counterexample);
+    if let (Some(lo), Some(hi)) = (m.largest_proved, m.smallest_unproved) {
+        assert!(lo < hi && hi <= 3.0);
+    }
+}
+
+#[test]
+fn filter_none_is_an_input_error() {
+    let f = open_field();
+    let err = prove_field(&f, &settings(FilterKind::None, 0.05, 0.9)).unwrap_err();
+    assert!(matches!(err, ProveError::NoFilter), "{err}");
+    assert!(err.to_string().contains("none"));
 }
 
 #[test]
@@ -127,12 +203,12 @@ fn removing_an_obstacle_grows_the_certified_set_and_adding_one_shrinks_it() {
     let mut without = Mask::filled(g, CellKind::Free);
     without.set_rect(5, 5, 7, 7, CellKind::Goal);
     let (a, b) = (phase(solve(&with)), phase(solve(&without)));
-    let removing = check_switch(&a, 0, &b, 1, 0.9, 40);
+    let removing = check_switch(&a, 0, &b, 1, 0.9, 0.9, 40);
     assert!(
         matches!(removing.verdict, SwitchVerdict::Proved { .. }),
         "{removing:?}"
     );
-    let adding = check_switch(&b, 1, &a, 0, 0.9, 40);
+    let adding = check_switch(&b, 1, &a, 0, 0.9, 0.9, 40);
     match adding.verdict {
         SwitchVerdict::Counterexample { p, v_from, v_to } => {
             assert!(v_from <= 0.9 && v_to > 0.9);
@@ -186,4 +262,61 @@ fn sampling_finds_the_thin_wall_crossing_too() {
         }
     }
     assert!(found);
+}
+
+/// Runs `hclbf prove` on a scenario text; returns (exit code, stdout, stderr).
+fn cli_prove(scenario: &str, args: &[&str]) -> (i32, String, String) {
+    let dir = std::env::temp_dir().join(format!("hclbf-prove-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("s{}.toml", hclbf::io::text_hash(scenario)));
+    std::fs::write(&path, scenario).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hclbf"))
+        .arg("prove")
+        .arg(&path)
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const SMALL: &str = r#"
+name = "small"
+[workspace]
+x = [0.0, 1.0]
+y = [0.0, 1.0]
+cell = 0.1
+[spec]
+formula = "F[0,10](x >= 0.7 & x <= 0.9 & y >= 0.7 & y <= 0.9) & G[0,10] !(x >= 0.3 & x <= 0.5 & y >= 0.3 & y <= 0.5)"
+"#;
+
+#[test]
+fn cli_reads_the_filter_table_and_flags_override_it() {
+    let sc = format!("{SMALL}[filter]\nkind = \"clf-cbf\"\ndt = 0.02\n");
+    let (code, out, err) = cli_prove(&sc, &[]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("clf-cbf filter, dt = 0.02, c = auto"), "{out}");
+    let (code, out, err) = cli_prove(
+        &sc,
+        &["--filter", "barrier", "--dt", "0.1", "--level", "0.5"],
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("barrier filter, dt = 0.1, c = 0.5,"), "{out}");
+    let (code, _, err) = cli_prove(&sc, &["--level", "high"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--level high"), "{err}");
+}
+
+#[test]
+fn cli_filter_none_exits_2_with_the_fix() {
+    let sc = format!("{SMALL}[filter]\nkind = \"none\"\n");
+    let (code, out, err) = cli_prove(&sc, &[]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(err.contains("filter kind `none` cannot be proved"), "{err}");
+    // The flag overrides the table.
+    let (code, out, err) = cli_prove(&sc, &["--filter", "barrier"]);
+    assert_eq!(code, 0, "{out}{err}");
 }

@@ -3,19 +3,21 @@
 
 use std::path::PathBuf;
 
-use hclbf::filter::{FilterSettings, defaults};
 use hclbf::io::{png_bytes, svg_document};
 use hclbf::prove::{
-    FilterKind, ProveSettings, Report, SolvedPhase, Verdict, check_switches, counterexample_json,
-    max_dt, proof_overlay, prove_phases, report_json, solve_phases,
+    FilterKind, Level, MaxDt, ProveSettings, Report, SolvedPhase, Verdict, check_switches,
+    counterexample_json, max_dt, proof_overlay, prove_phases, report_json, solve_phases,
 };
 use hclbf::render::{PictureOptions, draw_field};
+use hclbf::scenario::FilterConfig;
 use serde_json::json;
 
 use super::{Outcome, load_problem, write_file};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum FilterArg {
+    /// No filter: rejected (there is no claim to prove), accepted here only to say so.
+    None,
     /// The paper's filter (no velocity bound, no sampled-data check).
     Paper,
     /// Barrier on {V ≤ c} with the sampled-data step.
@@ -24,51 +26,67 @@ pub enum FilterArg {
     ClfCbf,
 }
 
+impl From<FilterArg> for FilterKind {
+    fn from(a: FilterArg) -> FilterKind {
+        match a {
+            FilterArg::None => FilterKind::None,
+            FilterArg::Paper => FilterKind::Paper,
+            FilterArg::Barrier => FilterKind::Barrier,
+            FilterArg::ClfCbf => FilterKind::ClfCbf,
+        }
+    }
+}
+
 pub const PROVE_HELP: &str = "\
-The scenario's [filter] table is not read yet: the filter settings come from these flags,
-defaulting to the filter module's validated defaults.
+Settings: the scenario's [filter] table (kind, dt, level incl. \"auto\", u_max, k_alpha,
+alpha, rho; absent keys take the scenario defaults), each overridden by its flag.
+barrier and clf-cbf are proved by the sampled-data lemma (every dt at once, see
+docs/PROVE.md); --no-check-lemma runs the box search at the given dt instead.
 
 Exit codes:
   0  proved: every phase and phase change
   1  counterexample, or unknown (boxes undecided at the depth limit)
-  2  usage or input error (malformed file, invalid setting, level not below c*)";
+  2  usage or input error (malformed file, invalid setting, filter none, level not below c*)";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The scenario file (TOML).
     scenario: PathBuf,
-    /// The filter to prove.
-    #[arg(long, value_enum, default_value_t = FilterArg::Barrier)]
-    filter: FilterArg,
-    /// Control period Δt (s).
-    #[arg(long, default_value_t = defaults::DT)]
-    dt: f64,
+    /// The filter to prove [default: the scenario's [filter] kind].
+    #[arg(long, value_enum)]
+    filter: Option<FilterArg>,
+    /// Control period Δt (s) [default: the scenario's].
+    #[arg(long)]
+    dt: Option<f64>,
     /// Clearance E (world units) the step must keep from unsafe squares.
     #[arg(long, default_value_t = 0.0)]
     margin: f64,
-    /// The certified level c (must be ≤ c* − 1e-9 in every phase).
-    #[arg(long, default_value_t = defaults::LEVEL)]
-    level: f64,
-    /// Bound of the nominal command per component (and the clf-cbf velocity bound).
-    #[arg(long, default_value_t = defaults::U_MAX)]
-    u_max: f64,
-    /// Gain kα of the paper's decrease condition.
-    #[arg(long, default_value_t = defaults::K_ALPHA)]
-    k_alpha: f64,
-    /// Gain α of the barrier condition.
-    #[arg(long, default_value_t = defaults::ALPHA)]
-    alpha: f64,
+    /// The certified level c, a number (≤ c* − 1e-9 in every phase) or `auto`
+    /// (c* − 1e-6 per phase) [default: the scenario's].
+    #[arg(long)]
+    level: Option<String>,
+    /// Bound of the nominal command per component (and the clf-cbf velocity bound)
+    /// [default: the scenario's].
+    #[arg(long)]
+    u_max: Option<f64>,
+    /// Gain kα of the paper's decrease condition [default: the scenario's].
+    #[arg(long)]
+    k_alpha: Option<f64>,
+    /// Gain α of the barrier condition [default: the scenario's].
+    #[arg(long)]
+    alpha: Option<f64>,
     /// Splits allowed below each initial (p, u) box.
     #[arg(long, default_value_t = hclbf::prove::MAX_DEPTH)]
     max_depth: u32,
-    /// Never take the clearance from the sampled-data check's segment test (interval bounds
-    /// only; more boxes may stay undecided).
+    /// barrier/clf-cbf: do not use the sampled-data lemma; run the box search at this Δt
+    /// (interval bounds of the clearance; much slower at long periods).
     #[arg(long)]
     no_check_lemma: bool,
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
-    /// Bisect over Δt for the largest proved control period (starting at --dt).
+    /// The largest proved control period: Δt-independent for the lemma, else bracketing
+    /// (doubling or halving from --dt) then bisection.
     #[arg(long)]
     max_dt: bool,
     /// Bisection steps of --max-dt after bracketing.
@@ -82,25 +100,78 @@ pub struct Args {
     picture: Option<PathBuf>,
 }
 
-fn settings(a: &Args) -> anyhow::Result<ProveSettings> {
-    let st = FilterSettings::builder()
-        .dt(a.dt)
-        .level(a.level)
-        .u_max(a.u_max)
-        .k_alpha(a.k_alpha)
-        .alpha(a.alpha)
-        .build()?;
-    let kind = match a.filter {
-        FilterArg::Paper => FilterKind::Paper,
-        FilterArg::Barrier => FilterKind::Barrier,
-        FilterArg::ClfCbf => FilterKind::ClfCbf,
+fn parse_level(text: &str) -> anyhow::Result<Level> {
+    if text.trim() == "auto" {
+        return Ok(Level::Auto);
+    }
+    text.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|c| c.is_finite())
+        .map(Level::Fixed)
+        .ok_or_else(|| anyhow::anyhow!("--level {text}: expected a finite number or `auto`"))
+}
+
+/// The scenario's `[filter]`, each key overridden by its flag when given.
+fn settings(a: &Args, cfg: &FilterConfig) -> anyhow::Result<ProveSettings> {
+    let kind = a.filter.map_or(cfg.kind, FilterKind::from);
+    let level = match &a.level {
+        Some(t) => parse_level(t)?,
+        None => cfg.level,
     };
-    let mut s = ProveSettings::new(kind, st);
+    let mut b = cfg.settings.to_builder();
+    if let Some(x) = a.dt {
+        b = b.dt(x);
+    }
+    if let Some(x) = a.u_max {
+        b = b.u_max(x);
+    }
+    if let Some(x) = a.k_alpha {
+        b = b.k_alpha(x);
+    }
+    if let Some(x) = a.alpha {
+        b = b.alpha(x);
+    }
+    if let Level::Fixed(c) = level {
+        b = b.level(c);
+    }
+    let mut s = ProveSettings::new(kind, b.build()?);
+    s.level = level;
     s.clearance = a.margin;
     s.max_depth = a.max_depth;
     s.use_check_lemma = !a.no_check_lemma;
     s.validate()?;
     Ok(s)
+}
+
+fn level_text(s: &ProveSettings) -> String {
+    match s.level {
+        Level::Auto => "auto (c* - 1e-6 per phase)".to_owned(),
+        Level::Fixed(c) => c.to_string(),
+    }
+}
+
+/// Lines of the `--max-dt` result, saying exactly what was proved.
+pub fn max_dt_lines(b: &MaxDt) -> Vec<String> {
+    let mut out: Vec<String> = b
+        .runs
+        .iter()
+        .map(|r| format!("  dt = {}: {} ({:.2} s)", r.dt, r.verdict.name(), r.seconds))
+        .collect();
+    out.push(match (b.largest_proved, b.dt_independent) {
+        (Some(dt), true) => format!(
+            "largest proved dt: every dt in [{}, {dt}] s (the prover's range): the sampled-data lemma does not depend on dt",
+            hclbf::prove::DT_MIN
+        ),
+        (None, true) => "largest proved dt: none — the lemma's verdict does not depend on dt".to_owned(),
+        (Some(dt), false) => format!(
+            "largest proved dt: {dt} s (of the tried periods; first unproved above it: {})",
+            b.smallest_unproved
+                .map_or(format!("none up to the cap {} s", b.dt_cap), |x| format!("{x} s"))
+        ),
+        (None, false) => "largest proved dt: none of the tried periods was proved".to_owned(),
+    });
+    out
 }
 
 fn print_text(phases: &[SolvedPhase], r: &Report) {
@@ -109,7 +180,7 @@ fn print_text(phases: &[SolvedPhase], r: &Report) {
         r.verdict.name(),
         r.settings.filter.name(),
         r.settings.settings.dt(),
-        r.settings.settings.level(),
+        level_text(&r.settings),
         r.settings.clearance,
         r.seconds
     );
@@ -117,9 +188,15 @@ fn print_text(phases: &[SolvedPhase], r: &Report) {
         let ph = &phases[pp.phase];
         let st = &pp.proof.stats;
         println!(
-            "  {}: c* = {:.6}; {} boxes, depth {}, {:.2} s; measure vacuous {:.3e}, enclosure {:.3e}, check {:.3e}, lemma {:.3e}, unknown {:.3e} ({} boxes)",
+            "  {}: c* = {:.6}, c = {:.9}; {}: {} boxes, depth {}, {:.2} s; measure vacuous {:.3e}, enclosure {:.3e}, check {:.3e}, lemma {:.3e}, unknown {:.3e} ({} boxes)",
             ph.label(),
             pp.c_star,
+            pp.level,
+            if pp.proof.lemma {
+                "sampled-data lemma (every dt)"
+            } else {
+                "box search"
+            },
             st.examined,
             st.max_depth,
             pp.proof.seconds,
@@ -137,8 +214,7 @@ fn print_text(phases: &[SolvedPhase], r: &Report) {
                 cx.u,
                 cx.out.command,
                 cx.out.next,
-                cx.violation
-                    .describe(r.settings.settings.level(), r.settings.clearance)
+                cx.violation.describe(pp.level, r.settings.clearance)
             );
         }
         if let Some(b) = pp.proof.unknown.first() {
@@ -160,7 +236,6 @@ fn print_text(phases: &[SolvedPhase], r: &Report) {
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    let s = settings(&args)?;
     if let Some(p) = &args.picture {
         let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
         if !matches!(ext, "png" | "svg") {
@@ -171,12 +246,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
     }
     let problem = load_problem(&args.scenario)?;
+    let s = settings(&args, &problem.scenario.filter)?;
     let place = args.scenario.display().to_string();
     let phases = solve_phases(&problem)?;
     for ph in &phases {
-        hclbf::prove::certified_level(&ph.field, &s.settings, &ph.label())?;
+        let sp = s.for_field(&ph.field)?;
+        hclbf::prove::certified_level(&ph.field, &sp.settings, &ph.label())?;
     }
-    let switches = check_switches(&phases, &s);
+    let switches = check_switches(&phases, &s)?;
     let report = prove_phases(&phases, &switches, &s)?;
     let best = if args.max_dt {
         let g = problem.grid.upper();
@@ -190,10 +267,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     };
     if let Some(path) = &args.counterexample {
         let cx = report.phases.iter().find_map(|pp| {
-            pp.proof
-                .counterexample
-                .as_ref()
-                .map(|cx| counterexample_json(&place, &s, &phases[pp.phase], cx))
+            pp.proof.counterexample.as_ref().map(|cx| {
+                let sp = s.for_field(&phases[pp.phase].field).unwrap_or(s);
+                counterexample_json(&place, &sp, &phases[pp.phase], cx)
+            })
         });
         match cx {
             Some(v) => write_file(path, serde_json::to_string_pretty(&v)?.as_bytes())?,
@@ -234,6 +311,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 "largest_proved": b.largest_proved,
                 "smallest_unproved": b.smallest_unproved,
                 "cap": b.dt_cap,
+                "dt_independent": b.dt_independent,
                 "runs": b.runs.iter().map(|r| json!({"dt": r.dt, "verdict": r.verdict.name(), "seconds": r.seconds})).collect::<Vec<_>>(),
             });
         }
@@ -241,12 +319,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         print_text(&phases, &report);
         if let Some(b) = &best {
-            for r in &b.runs {
-                println!("  dt = {}: {} ({:.2} s)", r.dt, r.verdict.name(), r.seconds);
-            }
-            match b.largest_proved {
-                Some(dt) => println!("largest proved dt: {dt}"),
-                None => println!("largest proved dt: none of the tried periods was proved"),
+            for line in max_dt_lines(b) {
+                println!("{line}");
             }
         }
     }

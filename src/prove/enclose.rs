@@ -204,6 +204,12 @@ pub fn field_pieces(field: &Field, rect: &Rect, with_gradient: bool) -> Option<V
     (!pieces.is_empty()).then_some(pieces)
 }
 
+/// Whether `fb` is the piece [`field_pieces`] adds for points outside the grid (`V = 1`
+/// exactly, `∇V = 0`; pieces inside are widened by [`TAU_EVAL`], so never a point).
+pub fn is_outside_piece(fb: &FieldBounds) -> bool {
+    fb.value == Interval::point(1.0)
+}
+
 /// The hull of [`field_pieces`]: every `Field::value` (and gradient component) over `rect`.
 pub fn field_bounds(field: &Field, rect: &Rect, with_gradient: bool) -> Option<FieldBounds> {
     let pieces = field_pieces(field, rect, with_gradient)?;

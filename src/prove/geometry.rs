@@ -23,6 +23,10 @@ fn cell_range(field: &Field, lo: f64, hi: f64, pad: f64, k: usize) -> (i64, i64)
 
 /// Outer bounds of the real square of cell `(i, j)`: `[o + i h, o + (i+1) h]` per axis,
 /// with the products and sums rounded outward.
+pub(super) fn unsafe_square(field: &Field, i: i64, j: i64) -> Rect {
+    square(field, i, j)
+}
+
 fn square(field: &Field, i: i64, j: i64) -> Rect {
     let g = field.grid();
     let o = g.origin();

@@ -1,11 +1,19 @@
-//! The largest control period the prover proves: bisection over Δt.
+//! The largest control period the prover proves.
 //!
-//! Proofs need not be monotone in Δt (a longer step can jump over trouble a shorter one
-//! meets), so the answer is "the largest Δt of the bisection sequence that was proved",
-//! with every run reported; each proved Δt is a complete proof on its own.
+//! `barrier` / `clf-cbf` proved by the sampled-data lemma: the proof does not involve Δt,
+//! so one run decides every Δt of the validated range `[DT_MIN, DT_MAX]` at once (a second
+//! run at `DT_MAX` is made as a check); the answer is that range's end, flagged
+//! `dt_independent`.
+//!
+//! Otherwise (`paper`, or the box search): bracketing then bisection. Proofs need not be
+//! monotone in Δt (a longer step can jump over trouble a shorter one meets), so the answer
+//! is "the largest Δt of the sequence that was proved", with every run reported; each
+//! proved Δt is a complete proof on its own.
 
-use super::{ProveError, ProveSettings, SolvedPhase, SwitchCheck, Verdict, prove_phases};
-use crate::filter::FilterSettings;
+use super::{
+    DT_MAX, DT_MIN, FilterKind, ProveError, ProveSettings, SolvedPhase, SwitchCheck, Verdict,
+    prove_phases,
+};
 
 /// One prover run of the bisection.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -26,23 +34,20 @@ pub struct MaxDt {
     /// Smallest Δt tried above it that was not proved (`None` when the search reached the
     /// cap `dt_cap` with everything proved).
     pub smallest_unproved: Option<f64>,
-    /// The cap on Δt.
+    /// The cap on Δt (`DT_MAX` when `dt_independent`).
     pub dt_cap: f64,
+    /// The proof does not depend on Δt (the sampled-data lemma): the verdict of one run
+    /// holds for every Δt in `[DT_MIN, DT_MAX]`.
+    pub dt_independent: bool,
     /// Every run, in order.
     pub runs: Vec<DtRun>,
 }
 
 fn with_dt(s: &ProveSettings, dt: f64) -> Result<ProveSettings, ProveError> {
-    let st = &s.settings;
-    let settings = FilterSettings::builder()
-        .k_alpha(st.k_alpha())
-        .alpha(st.alpha())
+    let settings = s
+        .settings
+        .to_builder()
         .dt(dt)
-        .u_max(st.u_max())
-        .level(st.level())
-        .rho(st.rho())
-        .max_halvings(st.max_halvings())
-        .margin(st.margin())
         .build()
         .map_err(|error| ProveError::Filter {
             filter: s.filter.name(),
@@ -51,9 +56,11 @@ fn with_dt(s: &ProveSettings, dt: f64) -> Result<ProveSettings, ProveError> {
     Ok(ProveSettings { settings, ..*s })
 }
 
-/// Bisection over Δt starting from `s.settings.dt()`: doubles while proved (up to `dt_cap`)
-/// or halves until proved (at most 30 times), then `steps` bisection steps between the
-/// last proved and the first unproved period.
+/// The largest proved Δt. Sampled-data lemma: two runs (`s.settings.dt()` and `DT_MAX`),
+/// answer `DT_MAX` or none. Otherwise, starting from `s.settings.dt()` (capped at
+/// `dt_cap`): doubles while proved (up to `dt_cap`) or halves until proved (at most 30
+/// times, not below `DT_MIN`), then `steps` bisection steps between the last proved and the
+/// first unproved period.
 pub fn max_dt(
     phases: &[SolvedPhase],
     switches: &[SwitchCheck],
@@ -62,6 +69,25 @@ pub fn max_dt(
     steps: u32,
 ) -> Result<MaxDt, ProveError> {
     let mut runs = Vec::new();
+    if s.use_check_lemma && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf) {
+        let mut proved = true;
+        for dt in [s.settings.dt(), DT_MAX] {
+            let r = prove_phases(phases, switches, &with_dt(s, dt)?)?;
+            runs.push(DtRun {
+                dt,
+                verdict: r.verdict,
+                seconds: r.seconds,
+            });
+            proved &= r.verdict == Verdict::Proved;
+        }
+        return Ok(MaxDt {
+            largest_proved: proved.then_some(DT_MAX),
+            smallest_unproved: (!proved).then_some(DT_MIN),
+            dt_cap: DT_MAX,
+            dt_independent: true,
+            runs,
+        });
+    }
     let mut run = |dt: f64| -> Result<bool, ProveError> {
         let r = prove_phases(phases, switches, &with_dt(s, dt)?)?;
         runs.push(DtRun {
@@ -90,7 +116,7 @@ pub fn max_dt(
         let mut dt = dt0;
         for _ in 0..30 {
             dt *= 0.5;
-            if dt < 1e-9 {
+            if dt < DT_MIN {
                 break;
             }
             if run(dt)? {
@@ -116,6 +142,7 @@ pub fn max_dt(
         largest_proved: lo,
         smallest_unproved: hi,
         dt_cap,
+        dt_independent: false,
         runs,
     })
 }

@@ -19,6 +19,7 @@
 pub mod enclose;
 pub mod geometry;
 pub mod interval;
+pub mod lemma;
 mod max_dt;
 mod phase;
 mod picture;
@@ -26,12 +27,13 @@ mod point;
 mod report;
 mod search;
 
+pub use lemma::prove_by_lemma;
 pub use max_dt::{DtRun, MaxDt, max_dt};
 pub use phase::{SwitchCheck, SwitchVerdict, check_switch};
 pub use picture::proof_overlay;
 pub use point::{Violation, check_point, make_filter, replay};
 pub use report::{counterexample_json, report_json};
-pub use search::{BoxStats, FieldProof, Found, UnknownBox, prove_field};
+pub use search::{BoxStats, FieldProof, Found, UnknownBox, box_search, prove_field};
 
 use std::time::Instant;
 
@@ -39,36 +41,28 @@ use crate::compile::PhaseKey;
 use crate::field::Field;
 use crate::filter::{BarrierField, FilterError, FilterSettings, GridField};
 use crate::problem::{FieldCache, Problem, ProblemError};
+use crate::scenario::loop_defaults::AUTO_LEVEL_GAP;
 
-/// Which filter the proof is about.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum FilterKind {
-    /// The paper's filter (no velocity bound, no sampled-data check).
-    Paper,
-    /// The barrier filter with the sampled-data step.
-    Barrier,
-    /// The CLF-CBF QP filter with the sampled-data step.
-    ClfCbf,
-}
-
-impl FilterKind {
-    /// The filter's name as on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            FilterKind::Paper => "paper",
-            FilterKind::Barrier => "barrier",
-            FilterKind::ClfCbf => "clf-cbf",
-        }
-    }
-}
+/// Which filter the proof is about: the scenario's own enum (one type for the scenario's
+/// `[filter] kind`, the loop and the prover). `None` cannot be proved (there is no filter
+/// whose claim could hold): [`ProveSettings::validate`] rejects it with
+/// [`ProveError::NoFilter`].
+pub use crate::scenario::FilterKind;
+/// The certified level: fixed, or `auto` (`c = c* − AUTO_LEVEL_GAP` per phase), as in the
+/// scenario's `[filter] level`.
+pub use crate::scenario::Level;
 
 /// What to prove and how hard to try.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ProveSettings {
     /// The filter.
     pub filter: FilterKind,
-    /// Its settings (`level` is the certified level `c`, `u_max` bounds the nominal).
+    /// Its settings (`level` is the certified level `c` when `level` is fixed, `u_max`
+    /// bounds the nominal).
     pub settings: FilterSettings,
+    /// The certified level: `Fixed(c)` uses `settings.level()` (which must equal `c`),
+    /// `Auto` replaces it per phase by `c* − AUTO_LEVEL_GAP` ([`ProveSettings::for_field`]).
+    pub level: Level,
     /// Clearance `E ≥ 0` the segment must keep from unsafe squares (world units).
     pub clearance: f64,
     /// Splits allowed below an initial box (4-D: 4 splits halve every side once).
@@ -78,14 +72,22 @@ pub struct ProveSettings {
     pub max_boxes_per_cell: u64,
     /// How many undecided boxes to keep in the report (all are counted and measured).
     pub keep_unknown: usize,
-    /// `barrier`/`clf-cbf` with `E = 0`: below half the depth limit, take the clearance
-    /// from the sampled-data check's segment test instead of leaving the box undecided.
+    /// `barrier`/`clf-cbf`: prove by the sampled-data lemma (every Δt at once, see
+    /// [`lemma`]); `false` runs the 4-D box search instead (interval bounds of the
+    /// clearance at the given Δt, membership still from the check's value test).
     pub use_check_lemma: bool,
 }
 
 /// Depth limit of the phase-change check (2-D boxes are cheap: 40 splits halve each side
 /// of a cell 20 times).
 pub const SWITCH_MAX_DEPTH: u32 = 40;
+
+/// Smallest control period the prover accepts (s): the rounding arguments are checked in
+/// `[DT_MIN, DT_MAX]`.
+pub const DT_MIN: f64 = 1e-9;
+
+/// Largest control period the prover accepts (s).
+pub const DT_MAX: f64 = 1e6;
 
 /// Default budget of boxes per cell.
 pub const MAX_BOXES_PER_CELL: u64 = 2000;
@@ -99,6 +101,7 @@ impl ProveSettings {
         ProveSettings {
             filter,
             settings,
+            level: Level::Fixed(settings.level()),
             clearance: 0.0,
             max_depth: MAX_DEPTH,
             max_boxes_per_cell: MAX_BOXES_PER_CELL,
@@ -107,13 +110,47 @@ impl ProveSettings {
         }
     }
 
+    /// The settings for one phase's field: with `Level::Auto` the level becomes
+    /// `c* − AUTO_LEVEL_GAP` of that field (as the loop does), else unchanged.
+    pub fn for_field(&self, field: &Field) -> Result<ProveSettings, ProveError> {
+        match self.level {
+            Level::Fixed(_) => Ok(*self),
+            Level::Auto => {
+                let c = GridField::new(field).certified_level() - AUTO_LEVEL_GAP;
+                let settings = self
+                    .settings
+                    .to_builder()
+                    .level(c)
+                    .build()
+                    .map_err(|error| ProveError::Filter {
+                        filter: self.filter.name(),
+                        error,
+                    })?;
+                Ok(ProveSettings { settings, ..*self })
+            }
+        }
+    }
+
     /// Checks the ranges in which the prover's rounding arguments hold.
     pub fn validate(&self) -> Result<(), ProveError> {
+        if self.filter == FilterKind::None {
+            return Err(ProveError::NoFilter);
+        }
+        if let Level::Fixed(c) = self.level
+            && c != self.settings.level()
+        {
+            return Err(ProveError::OutOfRange {
+                name: "level (fixed level differs from settings.level())",
+                value: c,
+                lo: self.settings.level(),
+                hi: self.settings.level(),
+            });
+        }
         let s = &self.settings;
         let checks: [(&'static str, f64, f64, f64); 4] = [
             ("k_alpha", s.k_alpha(), 1e-6, 1e6),
             ("alpha", s.alpha(), 1e-6, 1e6),
-            ("dt", s.dt(), 1e-9, 1e6),
+            ("dt", s.dt(), DT_MIN, DT_MAX),
             ("u_max", s.u_max(), 1e-9, 1e6),
         ];
         for (name, value, lo, hi) in checks {
@@ -149,6 +186,11 @@ impl ProveSettings {
 /// Why a proof could not be attempted.
 #[derive(Debug, thiserror::Error)]
 pub enum ProveError {
+    /// The filter kind is `none`: without a filter there is no claim to prove.
+    #[error(
+        "filter kind `none` cannot be proved (no filter, no claim); set [filter] kind or --filter to paper, barrier or clf-cbf"
+    )]
+    NoFilter,
     /// A setting is outside the range where the prover's rounding argument holds.
     #[error(
         "{name} = {value} is outside [{lo}, {hi}], where the prover's bounds are sound; choose a value inside"
@@ -270,6 +312,8 @@ pub struct PhaseProof {
     pub phase: usize,
     /// The field's certified level `c*`.
     pub c_star: f64,
+    /// The level `c` proved for this phase (differs per phase with `Level::Auto`).
+    pub level: f64,
     /// The search result.
     pub proof: FieldProof,
 }
@@ -304,24 +348,23 @@ pub fn certified_level(field: &Field, s: &FilterSettings, label: &str) -> Result
     }
 }
 
-/// Phase-change checks of consecutive phases (independent of Δt and of the filter).
-pub fn check_switches(phases: &[SolvedPhase], s: &ProveSettings) -> Vec<SwitchCheck> {
+/// Phase-change checks of consecutive phases (independent of Δt and of the filter), each
+/// with the two phases' own levels (they differ with `Level::Auto`).
+pub fn check_switches(
+    phases: &[SolvedPhase],
+    s: &ProveSettings,
+) -> Result<Vec<SwitchCheck>, ProveError> {
     let mut out = Vec::new();
     for w in 0..phases.len().saturating_sub(1) {
         let (a, b) = (&phases[w], &phases[w + 1]);
         if a.goal != b.goal {
             continue;
         }
-        out.push(check_switch(
-            a,
-            w,
-            b,
-            w + 1,
-            s.settings.level(),
-            SWITCH_MAX_DEPTH,
-        ));
+        let ca = s.for_field(&a.field)?.settings.level();
+        let cb = s.for_field(&b.field)?.settings.level();
+        out.push(check_switch(a, w, b, w + 1, ca, cb, SWITCH_MAX_DEPTH));
     }
-    out
+    Ok(out)
 }
 
 /// Proves the claim for already solved phases, with precomputed phase-change checks.
@@ -335,8 +378,9 @@ pub fn prove_phases(
     let mut out = Vec::new();
     let mut verdict = Verdict::Proved;
     for (i, ph) in phases.iter().enumerate() {
-        let c_star = certified_level(&ph.field, &s.settings, &ph.label())?;
-        let proof = prove_field(&ph.field, s)?;
+        let sp = s.for_field(&ph.field)?;
+        let c_star = certified_level(&ph.field, &sp.settings, &ph.label())?;
+        let proof = prove_field(&ph.field, &sp)?;
         if proof.counterexample.is_some() {
             verdict = Verdict::Counterexample;
         } else if proof.unknown_count > 0 && verdict == Verdict::Proved {
@@ -345,6 +389,7 @@ pub fn prove_phases(
         out.push(PhaseProof {
             phase: i,
             c_star,
+            level: sp.settings.level(),
             proof,
         });
         if verdict == Verdict::Counterexample {
@@ -373,6 +418,6 @@ pub fn prove_phases(
 pub fn prove_problem(problem: &Problem, s: &ProveSettings) -> Result<Report, ProveError> {
     s.validate()?;
     let phases = solve_phases(problem)?;
-    let switches = check_switches(&phases, s);
+    let switches = check_switches(&phases, s)?;
     prove_phases(&phases, &switches, s)
 }

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use rayon::prelude::*;
 
 use super::SolvedPhase;
-use super::enclose::{Rect, field_bounds};
+use super::enclose::{Rect, field_bounds, field_pieces, is_outside_piece};
 use super::search::quarters;
 use crate::field::Field;
 
@@ -26,9 +26,9 @@ pub enum SwitchVerdict {
     Counterexample {
         /// The point.
         p: [f64; 2],
-        /// `V_from(p) ≤ c`.
+        /// `V_from(p) ≤ c_from`.
         v_from: f64,
-        /// `V_to(p) > c`.
+        /// `V_to(p) > c_to`.
         v_to: f64,
     },
     /// Undecided boxes at the depth limit.
@@ -53,26 +53,58 @@ pub struct SwitchCheck {
     pub verdict: SwitchVerdict,
 }
 
+/// Boxes bounded per cell before the rest of the cell is left undecided.
+const SWITCH_BUDGET: u64 = 100_000;
+
 enum Cell {
     Done(u64),
     Cx([f64; 2], f64, f64, u64),
     Unknown(u64, f64, u64),
 }
 
-fn search(from: &Field, to: &Field, idx: usize, c: f64, depth: u32, stop: &AtomicBool) -> Cell {
+fn search(
+    from: &Field,
+    to: &Field,
+    idx: usize,
+    (c_from, c_to): (f64, f64),
+    depth: u32,
+    stop: &AtomicBool,
+) -> Cell {
     let mut stack: Vec<(Rect, u32)> = quarters(from, idx).into_iter().map(|r| (r, 0)).collect();
     let (mut examined, mut unknown, mut area) = (0u64, 0u64, 0.0);
     while let Some((r, d)) = stack.pop() {
         if stop.load(Ordering::Relaxed) {
             break;
         }
+        if examined >= SWITCH_BUDGET {
+            unknown += 1 + stack.len() as u64;
+            area += (r.hi[0] - r.lo[0]) * (r.hi[1] - r.lo[1]);
+            area += stack
+                .iter()
+                .map(|(b, _)| (b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]))
+                .sum::<f64>();
+            break;
+        }
         examined += 1;
-        let (Some(a), Some(b)) = (field_bounds(from, &r, false), field_bounds(to, &r, false))
-        else {
+        // Points the float inside test puts outside the grid have V = 1 in both phases;
+        // with c_from < 1 they are not certified before the switch, so the `to` bound
+        // leaves out the outside piece (else every border box would stay undecided).
+        let to_bound = field_pieces(to, &r, false).map(|ps| {
+            let mut it = ps
+                .into_iter()
+                .filter(|fb| !(c_from < 1.0 && is_outside_piece(fb)));
+            let first = it.next();
+            first.map(|f| it.fold(f.value, |v, fb| v.hull(fb.value)))
+        });
+        let (Some(a), Some(b)) = (field_bounds(from, &r, false), to_bound) else {
             unknown += 1;
             continue;
         };
-        if a.value.lo > c || b.value.hi <= c {
+        let Some(b) = b else {
+            // Only outside points: not certified before the switch.
+            continue;
+        };
+        if a.value.lo > c_from || b.hi <= c_to {
             continue;
         }
         let mut probes = vec![r.centre()];
@@ -81,7 +113,7 @@ fn search(from: &Field, to: &Field, idx: usize, c: f64, depth: u32, stop: &Atomi
         }
         for p in probes {
             let (vf, vt) = (from.value(p), to.value(p));
-            if vf <= c && vt > c {
+            if vf <= c_from && vt > c_to {
                 stop.store(true, Ordering::Relaxed);
                 return Cell::Cx(p, vf, vt, examined);
             }
@@ -106,20 +138,21 @@ fn search(from: &Field, to: &Field, idx: usize, c: f64, depth: u32, stop: &Atomi
     }
 }
 
-/// Checks `{V_a ≤ c} ⊆ {V_b ≤ c}` by branch and bound over position boxes (depth limit
-/// `depth` splits per cell). Both phases are on the same grid (one scenario).
+/// Checks `{V_a ≤ c_a} ⊆ {V_b ≤ c_b}` by branch and bound over position boxes (depth
+/// limit `depth` splits per cell). Both phases are on the same grid (one scenario).
 pub fn check_switch(
     a: &SolvedPhase,
     ia: usize,
     b: &SolvedPhase,
     ib: usize,
-    c: f64,
+    c_a: f64,
+    c_b: f64,
     depth: u32,
 ) -> SwitchCheck {
     let stop = AtomicBool::new(false);
     let cells: Vec<Cell> = (0..a.field.grid().len())
         .into_par_iter()
-        .map(|i| search(&a.field, &b.field, i, c, depth, &stop))
+        .map(|i| search(&a.field, &b.field, i, (c_a, c_b), depth, &stop))
         .collect();
     let (mut examined, mut boxes, mut area) = (0u64, 0u64, 0.0);
     let mut cx = None;

@@ -57,6 +57,7 @@ pub fn make_filter<'a>(
         FilterKind::Paper => Box::new(PaperFilter::new(settings)),
         FilterKind::Barrier => Box::new(BarrierFilter::new(settings, gf).map_err(err)?),
         FilterKind::ClfCbf => Box::new(ClfCbfFilter::new(settings, gf).map_err(err)?),
+        FilterKind::None => return Err(ProveError::NoFilter),
     })
 }
 

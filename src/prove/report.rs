@@ -3,7 +3,7 @@
 use serde_json::{Value, json};
 
 use super::search::{FieldProof, Found};
-use super::{ProveSettings, Report, SolvedPhase, SwitchVerdict};
+use super::{Level, ProveSettings, Report, SolvedPhase, SwitchVerdict};
 use crate::io::json_f64;
 
 fn settings_json(s: &ProveSettings) -> Value {
@@ -11,7 +11,11 @@ fn settings_json(s: &ProveSettings) -> Value {
     json!({
         "filter": s.filter.name(),
         "k_alpha": st.k_alpha(), "alpha": st.alpha(), "dt": st.dt(), "u_max": st.u_max(),
-        "level": st.level(), "rho": st.rho(), "max_halvings": st.max_halvings(),
+        "level": match s.level {
+            Level::Auto => json!("auto"),
+            Level::Fixed(c) => json!(c),
+        },
+        "rho": st.rho(), "max_halvings": st.max_halvings(),
         "filter_margin": st.margin(), "clearance": s.clearance, "max_depth": s.max_depth,
         "use_check_lemma": s.use_check_lemma,
     })
@@ -38,6 +42,7 @@ pub fn counterexample_json(
         "kind": "prove-counterexample",
         "scenario": scenario,
         "settings": settings_json(s),
+        "level_used": s.settings.level(),
         "phase": phase_json(ph),
         "p": cx.p, "u": cx.u, "dt": s.settings.dt(),
         "command": cx.out.command, "next": cx.out.next.map(json_f64),
@@ -48,6 +53,7 @@ pub fn counterexample_json(
 fn proof_json(p: &FieldProof) -> Value {
     let st = &p.stats;
     json!({
+        "method": if p.lemma { "sampled-data-lemma" } else { "box-search" },
         "boxes_examined": st.examined, "max_depth_reached": st.max_depth,
         "seconds": p.seconds,
         "measure": {
@@ -72,9 +78,15 @@ pub fn report_json(scenario: &str, phases: &[SolvedPhase], r: &Report) -> Value 
             json!({
                 "phase": phase_json(ph),
                 "c_star": pp.c_star,
+                "level": pp.level,
                 "proof": proof_json(&pp.proof),
                 "counterexample": pp.proof.counterexample.as_ref()
-                    .map(|cx| counterexample_json(scenario, &r.settings, ph, cx)),
+                    .map(|cx| counterexample_json(
+                        scenario,
+                        &r.settings.for_field(&ph.field).unwrap_or(r.settings),
+                        ph,
+                        cx,
+                    )),
             })
         })
         .collect();

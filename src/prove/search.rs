@@ -45,10 +45,9 @@ pub struct BoxStats {
     /// Measure proved with the successor's membership taken from the sampled-data check
     /// (`barrier`, `clf-cbf`; see `docs/PROVE.md`) and the clearance bounded.
     pub proved_by_check: f64,
-    /// Measure (`barrier`, `clf-cbf`, clearance `E = 0` only) where the interval bound of
-    /// the clearance failed down to half the depth limit, and both membership and
-    /// clearance are taken from the sampled-data check (its segment test never misses a
-    /// square the segment meets: the `BarrierField` contract); see `docs/PROVE.md`.
+    /// Measure proved by the sampled-data lemma (`barrier`, `clf-cbf`; every Δt at once,
+    /// see [`super::lemma`] and `docs/PROVE.md`): the whole grid less what the collar
+    /// search leaves undecided.
     pub proved_by_lemma: f64,
     /// Measure left undecided at the depth limit.
     pub unknown: f64,
@@ -90,6 +89,9 @@ pub struct FieldProof {
     pub unknown: Vec<UnknownBox>,
     /// How many boxes were undecided at the depth limit.
     pub unknown_count: u64,
+    /// Whether the proof is the sampled-data lemma (boxes are then 2-D collar boxes, with
+    /// the whole command box) rather than the 4-D box search.
+    pub lemma: bool,
     /// Wall-clock seconds.
     pub seconds: f64,
 }
@@ -151,6 +153,8 @@ impl Ctx<'_> {
                 }
             }
             FilterKind::Barrier | FilterKind::ClfCbf => self.halvings(&b.p, cmd),
+            // Rejected by `validate`; never proved.
+            FilterKind::None => Bound::Undecided,
         }
     }
 
@@ -268,6 +272,7 @@ impl Ctx<'_> {
                     [Interval::new(-m, m); 2]
                 })
             }
+            FilterKind::None => None,
         }
     }
 
@@ -324,14 +329,6 @@ fn nonexpansive_box(u: &Rect) -> [Interval; 2] {
     let my = u.lo[1].abs().max(u.hi[1].abs());
     let r = (mx.hypot(my) * (1.0 + 1e-12)).next_up();
     [Interval::new(-r, r); 2]
-}
-
-/// Whether the sampled-data check's segment test may stand in for the clearance bound.
-fn lemma_allowed(s: &ProveSettings, b: &UnknownBox) -> bool {
-    s.use_check_lemma
-        && s.clearance == 0.0
-        && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf)
-        && b.depth >= s.max_depth / 2
 }
 
 fn measure(b: &UnknownBox, u_max: f64) -> f64 {
@@ -479,16 +476,6 @@ fn search_cell<'a>(
             Bound::Vacuous => r.stats.vacuous += measure(&b, m),
             Bound::Proved { by_check: false } => r.stats.proved_by_enclosure += measure(&b, m),
             Bound::Proved { by_check: true } => r.stats.proved_by_check += measure(&b, m),
-            Bound::Undecided if lemma_allowed(s, &b) => {
-                // Clearance taken from the sampled-data check's segment test (see
-                // `docs/PROVE.md`); the box's centre is still run through the filter.
-                if let Some(f) = try_point(filter, b.p.centre(), b.u.centre()) {
-                    r.found = Some(f);
-                    ctx.stop.store(true, Ordering::Relaxed);
-                    break;
-                }
-                r.stats.proved_by_lemma += measure(&b, m);
-            }
             Bound::Undecided => {
                 if let Some(f) = try_point(filter, b.p.centre(), b.u.centre()) {
                     r.found = Some(f);
@@ -515,10 +502,21 @@ fn search_cell<'a>(
     r
 }
 
-/// Proves (or refutes) the claim on one field. Cells whose square has no certified point
+/// Proves (or refutes) the claim on one field: for `barrier` / `clf-cbf` with
+/// `use_check_lemma` by the sampled-data lemma ([`super::lemma::prove_by_lemma`], every Δt
+/// at once), otherwise by the 4-D box search ([`box_search`]).
+pub fn prove_field(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveError> {
+    if s.use_check_lemma && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf) {
+        super::lemma::prove_by_lemma(field, s)
+    } else {
+        box_search(field, s)
+    }
+}
+
+/// The 4-D branch and bound over `(p, u)` boxes. Cells whose square has no certified point
 /// are skipped after one bound; the rest are searched in parallel (rayon), one filter per
 /// worker. Stops at the first counterexample.
-pub fn prove_field(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveError> {
+pub fn box_search(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveError> {
     s.validate()?;
     let start = Instant::now();
     let gf = GridField::new(field);
