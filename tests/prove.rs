@@ -110,13 +110,13 @@ fn the_lemma_does_not_depend_on_the_period() {
     let level =
         hclbf::filter::BarrierField::certified_level(&hclbf::filter::GridField::new(&f)) - 1e-6;
     let s = settings(FilterKind::Barrier, 0.05, level);
-    let m = max_dt(&[phase(f.clone())], &[], &s, 10.0, 4).unwrap();
+    let m = max_dt(&[phase(f.clone())], &[], &s, 10.0, 4, 50).unwrap();
     assert!(m.dt_independent);
     assert_eq!(m.largest_proved, Some(DT_MAX));
     assert!(m.runs.iter().all(|r| r.verdict == hclbf::Verdict::Proved));
     // The paper filter is bracketed and bisected instead: at Δt = 3 it crosses the wall.
     let s = settings(FilterKind::Paper, 3.0, level);
-    let m = max_dt(&[phase(f)], &[], &s, 3.0, 2).unwrap();
+    let m = max_dt(&[phase(f)], &[], &s, 3.0, 2, 50).unwrap();
     assert!(!m.dt_independent);
     assert_eq!(m.runs[0].verdict, hclbf::Verdict::Counterexample);
     if let (Some(lo), Some(hi)) = (m.largest_proved, m.smallest_unproved) {

@@ -1,7 +1,8 @@
 //! Certification of a scenario: every check the suites know, run for that scenario and its
 //! filter — the spec audit, the field checks of every phase, and the closed loop from the
 //! scenario's starts plus seeded random starts in the certified set under goal-seeking,
-//! random and adversarial policies — with a verdict.
+//! random and adversarial policies, and the exhaustive prover for every state and nominal
+//! command ([`prover`]) — with a verdict.
 //!
 //! Verdicts: `certified` (every check passed), `counterexample` (a safety claim failed: an
 //! unsafe entry, a formula outside the fragment), `inconclusive` (nothing unsafe was found
@@ -9,6 +10,9 @@
 //! step). No I/O here: the binary writes the report.
 
 use serde::Serialize;
+
+pub mod prover;
+pub use prover::{ProverSummary, prover_check};
 
 use crate::check::{FieldAudit, Severity, audit_fields};
 use crate::filter::{BarrierField, GridField};
@@ -86,6 +90,8 @@ pub struct Certification {
     pub field: FieldAudit,
     /// All closed-loop runs.
     pub runs: Vec<Run>,
+    /// The prover's verdict for the scenario's filter (the `prover` check).
+    pub prover: ProverSummary,
 }
 
 /// Settings of a certification.
@@ -299,6 +305,8 @@ pub fn certify(
             "{infeasible} infeasible steps of {steps_run} (safe fallbacks; safety is judged by the closed-loop check)"
         )],
     });
+    let (prover_check, prover) = prover::prover_check(problem)?;
+    checks.push(prover_check);
     let verdict = checks
         .iter()
         .map(|c| c.verdict)
@@ -310,5 +318,6 @@ pub fn certify(
         checks,
         field,
         runs,
+        prover,
     })
 }

@@ -30,6 +30,83 @@ pub struct Args {
     allow_inconclusive: bool,
 }
 
+/// The `## Prover` section of `report.md`: verdict, method, boxes and time, the largest
+/// proved Δt and how to reproduce.
+fn prover_section(md: &mut String, p: &hclbf::certify::ProverSummary, scenario: &str) {
+    let _ = writeln!(md, "## Prover\n");
+    if let Some(why) = &p.reason {
+        let _ = writeln!(md, "Not run: {why}.\n");
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "For every state of the certified set and every nominal command in [-u_max, u_max]²: \
+         **{}** for `{}` at dt = {} s, level {} ({}), {} boxes, {:.2} s.\n",
+        p.verdict, p.filter, p.dt, p.level, p.method, p.boxes, p.seconds
+    );
+    if p.method == "sampled-data-lemma" {
+        let _ = writeln!(
+            md,
+            "The sampled-data step only moves to successors its exact check accepted (or holds), \
+             so the claim is proved for every dt at once once no certified point lies within \
+             the clearance of an unsafe square (docs/PROVE.md, the sampled-data lemma).\n"
+        );
+    }
+    if p.unknown_boxes > 0 {
+        let _ = writeln!(
+            md,
+            "- {} boxes undecided (measure {:.3e})",
+            p.unknown_boxes, p.unknown_measure
+        );
+    }
+    let _ = writeln!(
+        md,
+        "- {} phase change(s): {} with a point certified before and not after, {} undecided",
+        p.phase_changes, p.phase_change_counterexamples, p.phase_change_unknown
+    );
+    if let Some(m) = &p.max_dt {
+        let text = match (m.largest_proved, m.dt_independent) {
+            (Some(x), true) => format!(
+                "every dt in [{}, {x}] s (the lemma does not depend on dt)",
+                hclbf::prove::DT_MIN
+            ),
+            (None, true) => "none (the lemma's verdict does not depend on dt)".to_owned(),
+            (Some(x), false) => format!("{x} s"),
+            (None, false) => "none of the tried periods".to_owned(),
+        };
+        let runs: Vec<String> = m
+            .runs
+            .iter()
+            .map(|(dt, v)| format!("{dt} s: {v}"))
+            .collect();
+        let _ = writeln!(
+            md,
+            "- largest proved dt: {text}{} (runs: {})",
+            if m.truncated {
+                ", run budget reached"
+            } else {
+                ""
+            },
+            runs.join(", ")
+        );
+    }
+    if let Some(v) = &p.counterexample {
+        let _ = writeln!(
+            md,
+            "- counterexample in {}: p = {}, u = {}, next = {}: {}",
+            v["phase"],
+            v["p"],
+            v["u"],
+            v["next"],
+            v["violation"].as_str().unwrap_or("")
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nReproduce: `cargo run --release -- prove {scenario} --max-dt` (add `--json` for every figure).\n"
+    );
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let problem = load_problem(&args.scenario)?;
     let text = std::fs::read_to_string(&args.scenario)?;
@@ -107,6 +184,19 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         cx_paths.push(path);
     }
 
+    // The prover's counterexample (a certified state and a nominal command whose filtered
+    // step violates the claim), replayable with `hclbf::prove::replay`.
+    if let Some(v) = &cert.prover.counterexample {
+        let body = serde_json::to_string_pretty(v)?;
+        let path = dir.join("counterexamples").join(format!(
+            "{}-prove-{}.json",
+            sc.name,
+            text_hash(&body)
+        ));
+        write_file(&path, body.as_bytes())?;
+        cx_paths.push(path);
+    }
+
     // Pictures: the field of the first phase, and every trajectory with the violations marked.
     let phases = SolvedPhases::solve(&problem)?;
     let first = &phases.fields[0].field;
@@ -168,6 +258,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "seed": r.seed, "summary": r.sim.summary,
         })).collect::<Vec<_>>(),
         "counterexamples": cx_paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "prover": cert.prover,
     });
 
     let mut md = String::new();
@@ -249,6 +340,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         );
     }
     let _ = writeln!(md, "\n![trajectories](trajectories.png)\n");
+    prover_section(&mut md, &cert.prover, &args.scenario.display().to_string());
     let _ = writeln!(md, "## Counterexamples\n");
     if cx_paths.is_empty() {
         let _ = writeln!(md, "None.");

@@ -92,6 +92,9 @@ pub struct Args {
     /// Bisection steps of --max-dt after bracketing.
     #[arg(long, default_value_t = 6)]
     bisect_steps: u32,
+    /// Prover runs --max-dt may make in all (bracketing and bisection).
+    #[arg(long, default_value_t = 40)]
+    max_runs: usize,
     /// Write the counterexample (if any) as JSON here.
     #[arg(long)]
     counterexample: Option<PathBuf>,
@@ -171,6 +174,9 @@ pub fn max_dt_lines(b: &MaxDt) -> Vec<String> {
         ),
         (None, false) => "largest proved dt: none of the tried periods was proved".to_owned(),
     });
+    if b.truncated {
+        out.push("  (the search stopped at its run budget, --max-runs)".to_owned());
+    }
     out
 }
 
@@ -261,7 +267,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         let diag = (g[0] - o[0]).hypot(g[1] - o[1]);
         // Beyond four grid diagonals at full speed longer periods mean nothing new.
         let cap = 4.0 * diag / s.settings.u_max();
-        Some(max_dt(&phases, &switches, &s, cap, args.bisect_steps)?)
+        Some(max_dt(
+            &phases,
+            &switches,
+            &s,
+            cap,
+            args.bisect_steps,
+            args.max_runs,
+        )?)
     } else {
         None
     };
@@ -312,6 +325,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 "smallest_unproved": b.smallest_unproved,
                 "cap": b.dt_cap,
                 "dt_independent": b.dt_independent,
+                "truncated": b.truncated,
                 "runs": b.runs.iter().map(|r| json!({"dt": r.dt, "verdict": r.verdict.name(), "seconds": r.seconds})).collect::<Vec<_>>(),
             });
         }

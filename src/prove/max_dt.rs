@@ -41,6 +41,9 @@ pub struct MaxDt {
     pub dt_independent: bool,
     /// Every run, in order.
     pub runs: Vec<DtRun>,
+    /// The search stopped at its run budget before bracketing/bisection finished (the
+    /// largest proved Δt is then still a proved Δt, only possibly not the largest).
+    pub truncated: bool,
 }
 
 fn with_dt(s: &ProveSettings, dt: f64) -> Result<ProveSettings, ProveError> {
@@ -60,13 +63,14 @@ fn with_dt(s: &ProveSettings, dt: f64) -> Result<ProveSettings, ProveError> {
 /// answer `DT_MAX` or none. Otherwise, starting from `s.settings.dt()` (capped at
 /// `dt_cap`): doubles while proved (up to `dt_cap`) or halves until proved (at most 30
 /// times, not below `DT_MIN`), then `steps` bisection steps between the last proved and the
-/// first unproved period.
+/// first unproved period; at most `max_runs` prover runs in all (then `truncated`).
 pub fn max_dt(
     phases: &[SolvedPhase],
     switches: &[SwitchCheck],
     s: &ProveSettings,
     dt_cap: f64,
     steps: u32,
+    max_runs: usize,
 ) -> Result<MaxDt, ProveError> {
     let mut runs = Vec::new();
     if s.use_check_lemma && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf) {
@@ -86,53 +90,68 @@ pub fn max_dt(
             dt_cap: DT_MAX,
             dt_independent: true,
             runs,
+            truncated: false,
         });
     }
-    let mut run = |dt: f64| -> Result<bool, ProveError> {
+    let mut truncated = false;
+    let mut run = |dt: f64| -> Result<Option<bool>, ProveError> {
+        if runs.len() >= max_runs.max(1) {
+            truncated = true;
+            return Ok(None);
+        }
         let r = prove_phases(phases, switches, &with_dt(s, dt)?)?;
         runs.push(DtRun {
             dt,
             verdict: r.verdict,
             seconds: r.seconds,
         });
-        Ok(r.verdict == Verdict::Proved)
+        Ok(Some(r.verdict == Verdict::Proved))
     };
     let dt0 = s.settings.dt().min(dt_cap);
     let (mut lo, mut hi): (Option<f64>, Option<f64>) = (None, None);
-    if run(dt0)? {
-        lo = Some(dt0);
-        let mut dt = dt0;
-        while dt < dt_cap {
-            dt = (2.0 * dt).min(dt_cap);
-            if run(dt)? {
-                lo = Some(dt);
-            } else {
-                hi = Some(dt);
-                break;
+    match run(dt0)? {
+        Some(true) => {
+            lo = Some(dt0);
+            let mut dt = dt0;
+            while dt < dt_cap {
+                dt = (2.0 * dt).min(dt_cap);
+                match run(dt)? {
+                    Some(true) => lo = Some(dt),
+                    Some(false) => {
+                        hi = Some(dt);
+                        break;
+                    }
+                    None => break,
+                }
             }
         }
-    } else {
-        hi = Some(dt0);
-        let mut dt = dt0;
-        for _ in 0..30 {
-            dt *= 0.5;
-            if dt < DT_MIN {
-                break;
+        Some(false) => {
+            hi = Some(dt0);
+            let mut dt = dt0;
+            for _ in 0..30 {
+                dt *= 0.5;
+                if dt < DT_MIN {
+                    break;
+                }
+                match run(dt)? {
+                    Some(true) => {
+                        lo = Some(dt);
+                        break;
+                    }
+                    Some(false) => hi = Some(dt),
+                    None => break,
+                }
             }
-            if run(dt)? {
-                lo = Some(dt);
-                break;
-            }
-            hi = Some(dt);
         }
+        None => {}
     }
     if let (Some(mut a), Some(mut b)) = (lo, hi) {
         for _ in 0..steps {
             let mid = 0.5 * (a + b);
-            if run(mid)? {
-                a = mid;
-            } else {
-                b = mid;
+            match run(mid)? {
+                Some(true) => a = mid,
+                Some(false) => b = mid,
+                None => break,
             }
         }
         lo = Some(a);
@@ -143,6 +162,7 @@ pub fn max_dt(
         smallest_unproved: hi,
         dt_cap,
         dt_independent: false,
+        truncated,
         runs,
     })
 }

@@ -1,0 +1,341 @@
+//! The prover's check in a certification: `hclbf prove` for the scenario's own `[filter]`
+//! (kind, Δt, level, gains) — its verdict for every state and every nominal command, the
+//! boxes and time, and the largest proved Δt.
+//!
+//! How it enters the certification verdict (documented in `docs/PROVE.md`, "In
+//! `hclbf certify`"):
+//! - a counterexample in a phase (a concrete certified `p` and nominal `u` whose filtered
+//!   step leaves the certified set or meets an unsafe square) → `counterexample`;
+//! - a phase-change counterexample only (a point certified before a switch and not after:
+//!   the switch breaks invariance, not safety — the filter then recovers; the same
+//!   situation as the `phase-changes` check, assumption C3) → `inconclusive`;
+//! - `unknown` (boxes undecided at the depth limit) → `inconclusive`: the for-all claim is
+//!   not established, and nothing unsafe was found;
+//! - a scenario the prover cannot take (filter `none`, a fixed level above `c*`, a setting
+//!   outside the prover's validated ranges) → `inconclusive`, with the reason;
+//! - `proved` → `certified`.
+
+use serde::Serialize;
+use serde_json::Value;
+
+use super::{CertifyError, Check, Verdict};
+use crate::problem::Problem;
+use crate::prove::{
+    self, FilterKind, Level, MaxDt, ProveError, ProveSettings, SolvedPhase, SwitchVerdict,
+    check_switches, counterexample_json, max_dt, prove_phases, solve_phases,
+};
+
+/// Prover runs the `--max-dt` search may make inside a certification (keeps `certify`
+/// fast; the lemma needs two).
+pub const MAX_DT_RUNS: usize = 8;
+
+/// Bisection steps of that search after bracketing.
+pub const MAX_DT_BISECT_STEPS: u32 = 3;
+
+/// The largest proved Δt, as reported.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MaxDtSummary {
+    /// The largest Δt proved (s), if any.
+    pub largest_proved: Option<f64>,
+    /// The smallest Δt tried above it that was not proved.
+    pub smallest_unproved: Option<f64>,
+    /// The proof does not depend on Δt (sampled-data lemma): `largest_proved` is the end
+    /// of the prover's range and every Δt below it down to `prove::DT_MIN` is proved too.
+    pub dt_independent: bool,
+    /// Cap of the search (s).
+    pub cap: f64,
+    /// Runs made, with their verdicts: `(dt, verdict)`.
+    pub runs: Vec<(f64, &'static str)>,
+    /// The search stopped at its run budget.
+    pub truncated: bool,
+}
+
+impl From<&MaxDt> for MaxDtSummary {
+    fn from(m: &MaxDt) -> Self {
+        MaxDtSummary {
+            largest_proved: m.largest_proved,
+            smallest_unproved: m.smallest_unproved,
+            dt_independent: m.dt_independent,
+            cap: m.dt_cap,
+            runs: m.runs.iter().map(|r| (r.dt, r.verdict.name())).collect(),
+            truncated: m.truncated,
+        }
+    }
+}
+
+/// What the prover found, for the report.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ProverSummary {
+    /// `proved`, `counterexample`, `unknown`, or `not-run` (the prover cannot take the
+    /// scenario; `reason` says why).
+    pub verdict: &'static str,
+    /// Why it did not run, when it did not.
+    pub reason: Option<String>,
+    /// The filter proved.
+    pub filter: &'static str,
+    /// Its period (s).
+    pub dt: f64,
+    /// The level: `auto` or the number.
+    pub level: String,
+    /// `sampled-data-lemma` (every Δt at once) or `box-search`.
+    pub method: &'static str,
+    /// Boxes bounded over all phases and phase changes.
+    pub boxes: u64,
+    /// Seconds of the proof at the scenario's Δt.
+    pub seconds: f64,
+    /// Boxes left undecided, and their measure (world area × fraction of the command box).
+    pub unknown_boxes: u64,
+    /// Measure of the undecided boxes.
+    pub unknown_measure: f64,
+    /// Phase changes checked, and how many failed / stayed undecided.
+    pub phase_changes: usize,
+    /// Phase changes with a point certified before and not after.
+    pub phase_change_counterexamples: usize,
+    /// Phase changes left undecided.
+    pub phase_change_unknown: usize,
+    /// The first counterexample, replayable (`prove::replay`; `kind:
+    /// prove-counterexample`).
+    pub counterexample: Option<Value>,
+    /// The largest proved Δt.
+    pub max_dt: Option<MaxDtSummary>,
+}
+
+fn not_run(filter: FilterKind, dt: f64, level: Level, reason: String) -> (Check, ProverSummary) {
+    let summary = ProverSummary {
+        verdict: "not-run",
+        reason: Some(reason.clone()),
+        filter: filter.name(),
+        dt,
+        level: level_text(level),
+        method: "none",
+        boxes: 0,
+        seconds: 0.0,
+        unknown_boxes: 0,
+        unknown_measure: 0.0,
+        phase_changes: 0,
+        phase_change_counterexamples: 0,
+        phase_change_unknown: 0,
+        counterexample: None,
+        max_dt: None,
+    };
+    let check = Check {
+        name: "prover",
+        verdict: Verdict::Inconclusive,
+        figures: vec![format!("the prover did not run: {reason}")],
+    };
+    (check, summary)
+}
+
+fn level_text(level: Level) -> String {
+    match level {
+        Level::Auto => "auto".to_owned(),
+        Level::Fixed(c) => c.to_string(),
+    }
+}
+
+/// Runs the prover for `problem`'s `[filter]` at its Δt (clearance 0, default depth), then
+/// the largest-Δt search (at most [`MAX_DT_RUNS`] runs); returns the `prover` check and the
+/// summary. Only a scenario that cannot be solved is an error; anything the prover cannot
+/// take is an `inconclusive` check saying why.
+pub fn prover_check(problem: &Problem) -> Result<(Check, ProverSummary), CertifyError> {
+    let cfg = &problem.scenario.filter;
+    let (kind, dt, level) = (cfg.kind, cfg.settings.dt(), cfg.level);
+    let mut s = ProveSettings::new(kind, cfg.settings);
+    s.level = level;
+    if let Err(e) = s.validate() {
+        return Ok(not_run(kind, dt, level, e.to_string()));
+    }
+    let phases = match solve_phases(problem) {
+        Ok(p) => p,
+        Err(ProveError::Problem(e)) => return Err(CertifyError::Problem(e)),
+        Err(e) => return Ok(not_run(kind, dt, level, e.to_string())),
+    };
+    let run = || -> Result<(prove::Report, Vec<prove::SwitchCheck>), ProveError> {
+        let switches = check_switches(&phases, &s)?;
+        let report = prove_phases(&phases, &switches, &s)?;
+        Ok((report, switches))
+    };
+    let start = std::time::Instant::now();
+    let (report, switches) = match run() {
+        Ok(r) => r,
+        Err(ProveError::Problem(e)) => return Err(CertifyError::Problem(e)),
+        Err(e) => return Ok(not_run(kind, dt, level, e.to_string())),
+    };
+    let g = problem.grid.upper();
+    let o = problem.grid.origin();
+    // As `hclbf prove --max-dt`: beyond four grid diagonals at full speed nothing changes.
+    let cap = 4.0 * (g[0] - o[0]).hypot(g[1] - o[1]) / s.settings.u_max();
+    // The proof's time includes the phase-change checks (the report's own time does not).
+    let report = prove::Report {
+        seconds: start.elapsed().as_secs_f64(),
+        ..report
+    };
+    let best = max_dt(
+        &phases,
+        &switches,
+        &s,
+        cap,
+        MAX_DT_BISECT_STEPS,
+        MAX_DT_RUNS,
+    )
+    .ok();
+    Ok(summarise(
+        &problem.scenario.name,
+        &phases,
+        &report,
+        best.as_ref(),
+    ))
+}
+
+fn summarise(
+    scenario: &str,
+    phases: &[SolvedPhase],
+    r: &prove::Report,
+    best: Option<&MaxDt>,
+) -> (Check, ProverSummary) {
+    let s = &r.settings;
+    let lemma = r.phases.iter().all(|pp| pp.proof.lemma);
+    let boxes: u64 = r
+        .phases
+        .iter()
+        .map(|pp| pp.proof.stats.examined)
+        .sum::<u64>()
+        + r.switches
+            .iter()
+            .map(|sw| match sw.verdict {
+                SwitchVerdict::Proved { examined } => examined,
+                SwitchVerdict::Unknown { boxes, .. } => boxes,
+                SwitchVerdict::Counterexample { .. } => 0,
+            })
+            .sum::<u64>();
+    let unknown_boxes: u64 = r.phases.iter().map(|pp| pp.proof.unknown_count).sum();
+    let unknown_measure: f64 = r.phases.iter().map(|pp| pp.proof.stats.unknown).sum();
+    let sw_cx = r
+        .switches
+        .iter()
+        .filter(|sw| matches!(sw.verdict, SwitchVerdict::Counterexample { .. }))
+        .count();
+    let sw_unknown = r
+        .switches
+        .iter()
+        .filter(|sw| matches!(sw.verdict, SwitchVerdict::Unknown { .. }))
+        .count();
+    let cx_label = r.phases.iter().find_map(|pp| {
+        pp.proof
+            .counterexample
+            .as_ref()
+            .map(|_| phases[pp.phase].label())
+    });
+    let cx = r.phases.iter().find_map(|pp| {
+        pp.proof.counterexample.as_ref().map(|cx| {
+            let ph = &phases[pp.phase];
+            let sp = s.for_field(&ph.field).unwrap_or(*s);
+            counterexample_json(scenario, &sp, ph, cx)
+        })
+    });
+    let method = if lemma {
+        "sampled-data-lemma"
+    } else {
+        "box-search"
+    };
+    let verdict = if cx.is_some() {
+        Verdict::Counterexample
+    } else if sw_cx > 0 || sw_unknown > 0 || unknown_boxes > 0 {
+        Verdict::Inconclusive
+    } else {
+        Verdict::Certified
+    };
+    let word = if cx.is_none() && sw_cx > 0 {
+        "counterexample at a phase change only"
+    } else {
+        r.verdict.name()
+    };
+    let mut figures = vec![format!(
+        "{} for {} at dt = {} s, level {} ({}{}), {} boxes, {:.2} s",
+        word,
+        s.filter.name(),
+        s.settings.dt(),
+        level_text(s.level),
+        method,
+        if lemma { ": every dt at once" } else { "" },
+        boxes,
+        r.seconds
+    )];
+    if let Some(v) = &cx {
+        figures.push(format!(
+            "counterexample in {}: p = {}, u = {}: {}",
+            cx_label.as_deref().unwrap_or("a phase"),
+            v["p"],
+            v["u"],
+            v["violation"].as_str().unwrap_or("")
+        ));
+    }
+    if unknown_boxes > 0 {
+        figures.push(format!(
+            "{unknown_boxes} boxes undecided (measure {unknown_measure:.3e})"
+        ));
+    }
+    figures.push(format!(
+        "{} phase change(s): {} with a point certified before and not after, {} undecided",
+        r.switches.len(),
+        sw_cx,
+        sw_unknown
+    ));
+    let max_dt = best.map(MaxDtSummary::from);
+    figures.push(match &max_dt {
+        Some(m) => match (m.largest_proved, m.dt_independent) {
+            (Some(x), true) => format!(
+                "largest proved dt: every dt in [{}, {x}] s (the lemma does not depend on dt)",
+                prove::DT_MIN
+            ),
+            (None, true) => {
+                "largest proved dt: none (the lemma's verdict does not depend on dt)".to_owned()
+            }
+            (Some(x), false) => format!(
+                "largest proved dt: {x} s of {} tried{}",
+                m.runs.len(),
+                if m.truncated {
+                    " (run budget reached)"
+                } else {
+                    ""
+                }
+            ),
+            (None, false) => format!(
+                "largest proved dt: none of {} tried (down to {} s){}",
+                m.runs.len(),
+                m.runs.iter().map(|r| r.0).fold(f64::INFINITY, f64::min),
+                if m.truncated {
+                    " (run budget reached)"
+                } else {
+                    ""
+                }
+            ),
+        },
+        None => "largest proved dt: the search could not run".to_owned(),
+    });
+    let summary = ProverSummary {
+        verdict: r.verdict.name(),
+        reason: None,
+        filter: s.filter.name(),
+        dt: s.settings.dt(),
+        level: level_text(s.level),
+        method,
+        boxes,
+        seconds: r.seconds,
+        unknown_boxes,
+        unknown_measure,
+        phase_changes: r.switches.len(),
+        phase_change_counterexamples: sw_cx,
+        phase_change_unknown: sw_unknown,
+        counterexample: cx,
+        max_dt,
+    };
+    (
+        Check {
+            name: "prover",
+            verdict,
+            figures,
+        },
+        summary,
+    )
+}
