@@ -125,32 +125,54 @@ proptest! {
     }
 }
 
-/// Dense-sampling reference of the clearance: whether some sample of the segment lies in
-/// an unsafe cell's closed square (point-in-box tests only).
-fn sampled_hits_unsafe(f: &Field, a: [f64; 2], b: [f64; 2]) -> bool {
+/// Dense-sampling reference of the clearance: the smallest distance from 2001 samples of
+/// the segment to an unsafe cell's closed square (point-to-box distances only; shares no
+/// code with the prover's or the filters' segment geometry).
+fn sampled_distance_to_unsafe(f: &Field, a: [f64; 2], b: [f64; 2]) -> f64 {
     let g = f.grid();
-    (0..=2000).any(|k| {
+    let squares: Vec<([f64; 2], [f64; 2])> = (0..g.len())
+        .filter(|&idx| f.kinds()[idx] == CellKind::Unsafe)
+        .map(|idx| g.cell_square(idx))
+        .collect();
+    let mut m = f64::INFINITY;
+    for k in 0..=2000 {
         let t = k as f64 / 2000.0;
         let q = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
-        (0..g.len()).any(|idx| {
-            f.kinds()[idx] == CellKind::Unsafe && {
-                let (lo, hi) = g.cell_square(idx);
-                (lo[0]..=hi[0]).contains(&q[0]) && (lo[1]..=hi[1]).contains(&q[1])
-            }
-        })
-    })
+        for (lo, hi) in &squares {
+            let dx = (lo[0] - q[0]).max(0.0).max(q[0] - hi[0]);
+            let dy = (lo[1] - q[1]).max(0.0).max(q[1] - hi[1]);
+            m = m.min(dx.hypot(dy));
+        }
+    }
+    m
+}
+
+/// Whether some sample of the segment lies in an unsafe cell's closed square.
+fn sampled_hits_unsafe(f: &Field, a: [f64; 2], b: [f64; 2]) -> bool {
+    sampled_distance_to_unsafe(f, a, b) == 0.0
+}
+
+fn kind_of(k: u8) -> FilterKind {
+    match k % 3 {
+        0 => FilterKind::Paper,
+        1 => FilterKind::Barrier,
+        _ => FilterKind::ClfCbf,
+    }
 }
 
 proptest! {
     #![proptest_config(cfg(64))]
 
     /// The prover never says `proved` where a sampled closed-loop step from a certified
-    /// state violates the claim (successor with V > c, or a sample of the step inside an
-    /// unsafe square).
+    /// state violates the claim (successor with V > c, or a sample of the step within the
+    /// clearance E of an unsafe square), for all three filters, the sampled-data lemma
+    /// and the box search, with and without a clearance.
     #[test]
     fn prover_agrees_with_sampled_trajectories(
         sc in scene(),
-        paper in any::<bool>(),
+        kind in 0u8..3,
+        lemma in any::<bool>(),
+        clearance in prop_oneof![Just(0.0), 0.01..0.15f64],
         dt in prop_oneof![0.02..0.1f64, 0.5..3.0f64],
         starts in prop::collection::vec([0.0..1.0f64, 0.0..1.0f64], 6),
         us in prop::collection::vec([-1.0..=1.0f64, -1.0..=1.0f64], 20),
@@ -160,16 +182,18 @@ proptest! {
         let c_star = hclbf::filter::BarrierField::certified_level(&gf);
         let level = (c_star - 1e-6).min(0.9);
         let st = FilterSettings::builder().dt(dt).level(level).build().unwrap();
-        let kind = if paper { FilterKind::Paper } else { FilterKind::Barrier };
+        let kind = kind_of(kind);
         let mut ps = ProveSettings::new(kind, st);
         ps.max_depth = 8;
         ps.max_boxes_per_cell = 200;
+        ps.clearance = clearance;
+        ps.use_check_lemma = lemma;
         let proof = prove_field(&f, &ps).unwrap();
         let proved = proof.counterexample.is_none() && proof.unknown_count == 0;
         let mut filter = make_filter(kind, st, &gf).unwrap();
-        let mut violated = false;
+        let mut violated = None;
         let side = 0.1 * sc.n as f64;
-        for s in &starts {
+        'runs: for s in &starts {
             let mut p = [s[0] * side, s[1] * side];
             for u in &us {
                 if f.value(p) > level {
@@ -178,13 +202,87 @@ proptest! {
                 let out = filter.filter(&gf, p, *u, 0.0);
                 let next = out.next;
                 let vn = f.value(next);
-                if vn.is_nan() || vn > level || sampled_hits_unsafe(&f, p, next) {
-                    violated = true;
-                    break;
+                let near = if clearance == 0.0 {
+                    sampled_hits_unsafe(&f, p, next)
+                } else {
+                    sampled_distance_to_unsafe(&f, p, next) <= clearance
+                };
+                if vn.is_nan() || vn > level || near {
+                    violated = Some((p, *u));
+                    break 'runs;
                 }
                 p = next;
             }
         }
-        prop_assert!(!(violated && proved), "sampled violation but the prover says proved ({sc:?}, {kind:?}, dt {dt})");
+        prop_assert!(!(violated.is_some() && proved),
+            "sampled violation at {violated:?} but the prover says proved ({sc:?}, {kind:?}, lemma {lemma}, E {clearance}, dt {dt})");
+        // Every counterexample the prover reports is one by the independent reference too.
+        if let Some(cx) = proof.counterexample {
+            let vn = f.value(cx.out.next);
+            let d = sampled_distance_to_unsafe(&f, cx.p, cx.out.next);
+            // Dense sampling can miss a corner graze by up to the sample spacing.
+            let spacing = ((cx.out.next[0] - cx.p[0]).hypot(cx.out.next[1] - cx.p[1])) / 2000.0;
+            prop_assert!(f.value(cx.p) <= level);
+            prop_assert!(!(vn <= level) || d <= clearance + spacing + 1e-12,
+                "prover counterexample {cx:?} is not one: V(next) = {vn}, distance {d}");
+        }
+    }
+
+    /// The sampled suites' counterexample family — the paper filter at a long period
+    /// crossing a thin wall or overshooting the certified set — is found by the prover
+    /// too: wherever a grid of certified starts with the eight extreme commands shows a
+    /// step that leaves the set by a clear margin (V > c + 1e-3) or passes through the
+    /// wall's middle (a sample within the wall square shrunk by 20%), the prover reports a
+    /// counterexample (not merely "not proved").
+    #[test]
+    fn prover_finds_the_sampled_counterexample_families(sc in scene(), dt in 0.5..3.0f64) {
+        let Some(f) = field_of(&sc) else { return Ok(()) };
+        let gf = GridField::new(&f);
+        let level = (hclbf::filter::BarrierField::certified_level(&gf) - 1e-6).min(0.9);
+        let st = FilterSettings::builder().dt(dt).level(level).build().unwrap();
+        let mut filter = make_filter(FilterKind::Paper, st, &gf).unwrap();
+        let g = f.grid();
+        let deep: Vec<([f64; 2], [f64; 2])> = (0..g.len())
+            .filter(|&i| f.kinds()[i] == CellKind::Unsafe)
+            .map(|i| {
+                let (lo, hi) = g.cell_square(i);
+                let m = 0.2 * (hi[0] - lo[0]);
+                ([lo[0] + m, lo[1] + m], [hi[0] - m, hi[1] - m])
+            })
+            .collect();
+        let n = 4 * sc.n;
+        let mut sampled = false;
+        'search: for i in 0..n {
+            for j in 0..n {
+                let p = [(i as f64 + 0.5) * 0.1 * sc.n as f64 / n as f64,
+                         (j as f64 + 0.5) * 0.1 * sc.n as f64 / n as f64];
+                if f.value(p) > level {
+                    continue;
+                }
+                for u in [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0],
+                          [1.0, 1.0], [-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0]] {
+                    let next = filter.filter(&gf, p, u, 0.0).next;
+                    let through = (0..=2000).any(|k| {
+                        let t = k as f64 / 2000.0;
+                        let q = [p[0] + t * (next[0] - p[0]), p[1] + t * (next[1] - p[1])];
+                        deep.iter().any(|(lo, hi)| (lo[0]..=hi[0]).contains(&q[0])
+                            && (lo[1]..=hi[1]).contains(&q[1]))
+                    });
+                    if f.value(next) > level + 1e-3 || through {
+                        sampled = true;
+                        break 'search;
+                    }
+                }
+            }
+        }
+        if sampled {
+            let mut ps = ProveSettings::new(FilterKind::Paper, st);
+            ps.max_depth = 12;
+            ps.max_boxes_per_cell = 500;
+            let proof = prove_field(&f, &ps).unwrap();
+            prop_assert!(proof.counterexample.is_some(),
+                "sampling refutes paper at dt {dt} on {sc:?}, the prover found no counterexample ({} unknown)",
+                proof.unknown_count);
+        }
     }
 }

@@ -425,6 +425,27 @@ fn corners(b: &UnknownBox) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
     })
 }
 
+/// Tries the box's 16 corners, each also pulled into the grid's half-open box: border
+/// boxes reach a hair outside (where V = 1), while the largest commands of the paper filter
+/// sit exactly at the grid's edge, where ∇V is smallest.
+fn probe_corners(
+    field: &Field,
+    b: &UnknownBox,
+    mut try_point: impl FnMut([f64; 2], [f64; 2]) -> Option<Found>,
+) -> Option<Found> {
+    let g = field.grid();
+    let (o, up) = (g.origin(), g.upper());
+    let inside = |x: [f64; 2]| {
+        [
+            x[0].clamp(o[0], up[0].next_down()),
+            x[1].clamp(o[1], up[1].next_down()),
+        ]
+    };
+    corners(b)
+        .flat_map(|(p, u)| [(p, u), (inside(p), u)])
+        .find_map(|(p, u)| try_point(p, u))
+}
+
 fn search_cell<'a>(
     ctx: &Ctx<'a>,
     filter: &mut (dyn SafetyFilter<GridField<'a>> + 'a),
@@ -460,8 +481,18 @@ fn search_cell<'a>(
             break;
         }
         if r.stats.examined >= s.max_boxes_per_cell {
-            // Budget spent: what is left is undecided (counted, measured, kept).
-            for b in std::iter::once(b).chain(stack.drain(..)) {
+            // Budget spent: what is left is undecided (counted, measured, kept), after its
+            // corners are tried (a violation there is still a counterexample).
+            let left: Vec<UnknownBox> = std::iter::once(b).chain(stack.drain(..)).collect();
+            if let Some(f) = left
+                .iter()
+                .find_map(|b| probe_corners(ctx.field, b, |p, u| try_point(filter, p, u)))
+            {
+                r.found = Some(f);
+                ctx.stop.store(true, Ordering::Relaxed);
+                break;
+            }
+            for b in left {
                 r.stats.unknown += measure(&b, m);
                 r.unknown_count += 1;
                 if r.unknown.len() < s.keep_unknown {
@@ -486,7 +517,7 @@ fn search_cell<'a>(
                     stack.extend(split(&b, s.settings.dt()));
                     continue;
                 }
-                if let Some(f) = corners(&b).find_map(|(p, u)| try_point(filter, p, u)) {
+                if let Some(f) = probe_corners(ctx.field, &b, |p, u| try_point(filter, p, u)) {
                     r.found = Some(f);
                     ctx.stop.store(true, Ordering::Relaxed);
                     break;
