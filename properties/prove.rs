@@ -223,7 +223,7 @@ proptest! {
             // Dense sampling can miss a corner graze by up to the sample spacing.
             let spacing = ((cx.out.next[0] - cx.p[0]).hypot(cx.out.next[1] - cx.p[1])) / 2000.0;
             prop_assert!(f.value(cx.p) <= level);
-            prop_assert!(!(vn <= level) || d <= clearance + spacing + 1e-12,
+            prop_assert!(vn.is_nan() || vn > level || d <= clearance + spacing + 1e-12,
                 "prover counterexample {cx:?} is not one: V(next) = {vn}, distance {d}");
         }
     }
