@@ -32,6 +32,15 @@ pub const MAX_DT_RUNS: usize = 8;
 /// Bisection steps of that search after bracketing.
 pub const MAX_DT_BISECT_STEPS: u32 = 3;
 
+/// One run of the Δt search.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct DtVerdict {
+    /// The period tried (s).
+    pub dt: f64,
+    /// `proved`, `counterexample` or `unknown`.
+    pub verdict: &'static str,
+}
+
 /// The largest proved Δt, as reported.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MaxDtSummary {
@@ -44,8 +53,8 @@ pub struct MaxDtSummary {
     pub dt_independent: bool,
     /// Cap of the search (s).
     pub cap: f64,
-    /// Runs made, with their verdicts: `(dt, verdict)`.
-    pub runs: Vec<(f64, &'static str)>,
+    /// Runs made, in order, with their verdicts.
+    pub runs: Vec<DtVerdict>,
     /// The search stopped at its run budget.
     pub truncated: bool,
 }
@@ -57,7 +66,14 @@ impl From<&MaxDt> for MaxDtSummary {
             smallest_unproved: m.smallest_unproved,
             dt_independent: m.dt_independent,
             cap: m.dt_cap,
-            runs: m.runs.iter().map(|r| (r.dt, r.verdict.name())).collect(),
+            runs: m
+                .runs
+                .iter()
+                .map(|r| DtVerdict {
+                    dt: r.dt,
+                    verdict: r.verdict.name(),
+                })
+                .collect(),
             truncated: m.truncated,
         }
     }
@@ -303,7 +319,7 @@ fn summarise(
             (None, false) => format!(
                 "largest proved dt: none of {} tried (down to {} s){}",
                 m.runs.len(),
-                m.runs.iter().map(|r| r.0).fold(f64::INFINITY, f64::min),
+                m.runs.iter().map(|r| r.dt).fold(f64::INFINITY, f64::min),
                 if m.truncated {
                     " (run budget reached)"
                 } else {

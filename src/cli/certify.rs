@@ -77,7 +77,7 @@ fn prover_section(md: &mut String, p: &hclbf::certify::ProverSummary, scenario: 
         let runs: Vec<String> = m
             .runs
             .iter()
-            .map(|(dt, v)| format!("{dt} s: {v}"))
+            .map(|r| format!("{} s: {}", r.dt, r.verdict))
             .collect();
         let _ = writeln!(
             md,
