@@ -39,7 +39,8 @@ impl From<FilterArg> for FilterKind {
 
 pub const PROVE_HELP: &str = "\
 Settings: the scenario's [filter] table (kind, dt, level incl. \"auto\", u_max, k_alpha,
-alpha, rho; absent keys take the scenario defaults), each overridden by its flag.
+alpha, rho; absent keys take the scenario defaults), each overridden by its flag
+(rho has none).
 barrier and clf-cbf are proved by the sampled-data lemma (every dt at once, see
 docs/PROVE.md); --no-check-lemma runs the box search at the given dt instead.
 
