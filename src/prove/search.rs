@@ -15,6 +15,10 @@ use super::{FilterKind, ProveError, ProveSettings};
 use crate::field::Field;
 use crate::filter::{FilterOutput, GridField, SafetyFilter};
 
+/// Pieces of the step tried in the `paper` decrease bound (see `Ctx::paper_decreases`);
+/// powers of two, so `1/m` is exact.
+const T_PIECES: [usize; 3] = [1, 4, 32];
+
 /// A box of positions and nominal commands.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UnknownBox {
@@ -41,10 +45,9 @@ pub struct BoxStats {
     /// Measure proved with the successor's membership taken from the sampled-data check
     /// (`barrier`, `clf-cbf`; see `docs/PROVE.md`) and the clearance bounded.
     pub proved_by_check: f64,
-    /// Measure (`barrier`, `clf-cbf`, clearance `E = 0` only) where the interval bound of
-    /// the clearance failed down to half the depth limit, and both membership and
-    /// clearance are taken from the sampled-data check (its segment test never misses a
-    /// square the segment meets: the `BarrierField` contract); see `docs/PROVE.md`.
+    /// Measure proved by the sampled-data lemma (`barrier`, `clf-cbf`; every Δt at once,
+    /// see [`super::lemma`] and `docs/PROVE.md`): the whole grid less what the collar
+    /// search leaves undecided.
     pub proved_by_lemma: f64,
     /// Measure left undecided at the depth limit.
     pub unknown: f64,
@@ -86,6 +89,9 @@ pub struct FieldProof {
     pub unknown: Vec<UnknownBox>,
     /// How many boxes were undecided at the depth limit.
     pub unknown_count: u64,
+    /// Whether the proof is the sampled-data lemma (boxes are then 2-D collar boxes, with
+    /// the whole command box) rather than the 4-D box search.
+    pub lemma: bool,
     /// Wall-clock seconds.
     pub seconds: f64,
 }
@@ -147,6 +153,8 @@ impl Ctx<'_> {
                 }
             }
             FilterKind::Barrier | FilterKind::ClfCbf => self.halvings(&b.p, cmd),
+            // Rejected by `validate`; never proved.
+            FilterKind::None => Bound::Undecided,
         }
     }
 
@@ -170,9 +178,6 @@ impl Ctx<'_> {
         if !surely_inside(self.field, &hull) {
             return false;
         }
-        let Some(gh) = field_bounds(self.field, &hull, true) else {
-            return false;
-        };
         let certified: Vec<&FieldBounds> =
             pieces.iter().filter(|fb| fb.value.lo <= self.c).collect();
         let v_lo = certified
@@ -207,15 +212,35 @@ impl Ctx<'_> {
             Interval::new(d[0].lo - slack, d[0].hi + slack),
             Interval::new(d[1].lo - slack, d[1].hi + slack),
         ];
-        let mut second = Interval::point(0.0);
-        for fb in &certified {
-            let t = (gh.gradient[0] - fb.gradient[0]) * dr[0]
-                + (gh.gradient[1] - fb.gradient[1]) * dr[1];
-            second = second.hull(t);
-        }
+        // The integral is split into `m` equal pieces of t, piece k bounded by
+        // (1/m) · sup over the box `P + [k/m, (k+1)/m]·D` of (∇V − a(p))ᵀd: the gradient
+        // near the start of the step is compared with a(p) over a small box, so the bound
+        // keeps the t-weighting of the true integral (one hull over the whole step is
+        // about four times looser and fails near curved level sets). `m` runs through
+        // `T_PIECES`, cheapest first.
+        let pi = b.p.intervals();
+        let second = |m: usize| -> Option<Interval> {
+            let mut second = Interval::point(0.0);
+            for k in 0..m {
+                let t = Interval::new(k as f64 / m as f64, (k + 1) as f64 / m as f64);
+                let piece = Rect::from_intervals([pi[0] + t * dr[0], pi[1] + t * dr[1]]);
+                let gk = field_bounds(self.field, &piece, true)?;
+                let mut sup = Interval::point(0.0);
+                for fb in &certified {
+                    let x = (gk.gradient[0] - fb.gradient[0]) * dr[0]
+                        + (gk.gradient[1] - fb.gradient[1]) * dr[1];
+                    sup = sup.hull(x);
+                }
+                // 1/m is a power of two: exact.
+                second = second + sup.scale(1.0 / m as f64);
+            }
+            Some(second)
+        };
         let n = self.field.grid().nx().max(self.field.grid().ny()) as f64;
         let tau = TAU_EVAL + 8.0 * eps * (n + 2.0);
-        (first + second + Interval::point(2.0 * tau)).hi <= 0.0
+        T_PIECES.iter().any(|&m| {
+            second(m).is_some_and(|sec| (first + sec + Interval::point(2.0 * tau)).hi <= 0.0)
+        })
     }
 
     /// Enclosure of the command before the sampled-data step, for positions of one piece.
@@ -247,6 +272,7 @@ impl Ctx<'_> {
                     [Interval::new(-m, m); 2]
                 })
             }
+            FilterKind::None => None,
         }
     }
 
@@ -303,14 +329,6 @@ fn nonexpansive_box(u: &Rect) -> [Interval; 2] {
     let my = u.lo[1].abs().max(u.hi[1].abs());
     let r = (mx.hypot(my) * (1.0 + 1e-12)).next_up();
     [Interval::new(-r, r); 2]
-}
-
-/// Whether the sampled-data check's segment test may stand in for the clearance bound.
-fn lemma_allowed(s: &ProveSettings, b: &UnknownBox) -> bool {
-    s.use_check_lemma
-        && s.clearance == 0.0
-        && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf)
-        && b.depth >= s.max_depth / 2
 }
 
 fn measure(b: &UnknownBox, u_max: f64) -> f64 {
@@ -407,6 +425,27 @@ fn corners(b: &UnknownBox) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
     })
 }
 
+/// Tries the box's 16 corners, each also pulled into the grid's half-open box: border
+/// boxes reach a hair outside (where V = 1), while the largest commands of the paper filter
+/// sit exactly at the grid's edge, where ∇V is smallest.
+fn probe_corners(
+    field: &Field,
+    b: &UnknownBox,
+    mut try_point: impl FnMut([f64; 2], [f64; 2]) -> Option<Found>,
+) -> Option<Found> {
+    let g = field.grid();
+    let (o, up) = (g.origin(), g.upper());
+    let inside = |x: [f64; 2]| {
+        [
+            x[0].clamp(o[0], up[0].next_down()),
+            x[1].clamp(o[1], up[1].next_down()),
+        ]
+    };
+    corners(b)
+        .flat_map(|(p, u)| [(p, u), (inside(p), u)])
+        .find_map(|(p, u)| try_point(p, u))
+}
+
 fn search_cell<'a>(
     ctx: &Ctx<'a>,
     filter: &mut (dyn SafetyFilter<GridField<'a>> + 'a),
@@ -442,8 +481,18 @@ fn search_cell<'a>(
             break;
         }
         if r.stats.examined >= s.max_boxes_per_cell {
-            // Budget spent: what is left is undecided (counted, measured, kept).
-            for b in std::iter::once(b).chain(stack.drain(..)) {
+            // Budget spent: what is left is undecided (counted, measured, kept), after its
+            // corners are tried (a violation there is still a counterexample).
+            let left: Vec<UnknownBox> = std::iter::once(b).chain(stack.drain(..)).collect();
+            if let Some(f) = left
+                .iter()
+                .find_map(|b| probe_corners(ctx.field, b, |p, u| try_point(filter, p, u)))
+            {
+                r.found = Some(f);
+                ctx.stop.store(true, Ordering::Relaxed);
+                break;
+            }
+            for b in left {
                 r.stats.unknown += measure(&b, m);
                 r.unknown_count += 1;
                 if r.unknown.len() < s.keep_unknown {
@@ -458,16 +507,6 @@ fn search_cell<'a>(
             Bound::Vacuous => r.stats.vacuous += measure(&b, m),
             Bound::Proved { by_check: false } => r.stats.proved_by_enclosure += measure(&b, m),
             Bound::Proved { by_check: true } => r.stats.proved_by_check += measure(&b, m),
-            Bound::Undecided if lemma_allowed(s, &b) => {
-                // Clearance taken from the sampled-data check's segment test (see
-                // `docs/PROVE.md`); the box's centre is still run through the filter.
-                if let Some(f) = try_point(filter, b.p.centre(), b.u.centre()) {
-                    r.found = Some(f);
-                    ctx.stop.store(true, Ordering::Relaxed);
-                    break;
-                }
-                r.stats.proved_by_lemma += measure(&b, m);
-            }
             Bound::Undecided => {
                 if let Some(f) = try_point(filter, b.p.centre(), b.u.centre()) {
                     r.found = Some(f);
@@ -478,7 +517,7 @@ fn search_cell<'a>(
                     stack.extend(split(&b, s.settings.dt()));
                     continue;
                 }
-                if let Some(f) = corners(&b).find_map(|(p, u)| try_point(filter, p, u)) {
+                if let Some(f) = probe_corners(ctx.field, &b, |p, u| try_point(filter, p, u)) {
                     r.found = Some(f);
                     ctx.stop.store(true, Ordering::Relaxed);
                     break;
@@ -494,10 +533,21 @@ fn search_cell<'a>(
     r
 }
 
-/// Proves (or refutes) the claim on one field. Cells whose square has no certified point
+/// Proves (or refutes) the claim on one field: for `barrier` / `clf-cbf` with
+/// `use_check_lemma` by the sampled-data lemma ([`super::lemma::prove_by_lemma`], every Δt
+/// at once), otherwise by the 4-D box search ([`box_search`]).
+pub fn prove_field(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveError> {
+    if s.use_check_lemma && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf) {
+        super::lemma::prove_by_lemma(field, s)
+    } else {
+        box_search(field, s)
+    }
+}
+
+/// The 4-D branch and bound over `(p, u)` boxes. Cells whose square has no certified point
 /// are skipped after one bound; the rest are searched in parallel (rayon), one filter per
 /// worker. Stops at the first counterexample.
-pub fn prove_field(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveError> {
+pub fn box_search(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveError> {
     s.validate()?;
     let start = Instant::now();
     let gf = GridField::new(field);
