@@ -8,6 +8,10 @@
 //! but something the claims need is missing: a stall cell, a goal not reached, an infeasible
 //! step). No I/O here: the binary writes the report.
 
+pub mod evidence;
+
+pub use evidence::{Evidence, FilterEvidence, gather};
+
 use serde::Serialize;
 
 use crate::check::{FieldAudit, Severity, audit_fields};
@@ -122,7 +126,7 @@ impl From<SimError> for CertifyError {
 
 /// Random starts in the certified set `{V ≤ c}` of the first phase (free cells only), drawn
 /// from a seeded SplitMix64 stream; at most `n`, fewer if the set is small.
-fn random_starts(phases: &SolvedPhases, n: usize, seed: u64) -> Vec<[f64; 2]> {
+pub fn random_starts(phases: &SolvedPhases, n: usize, seed: u64) -> Vec<[f64; 2]> {
     let Some(pf) = phases.fields.first() else {
         return Vec::new();
     };

@@ -4,8 +4,8 @@ use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
-use hclbf::certify::{CertifyOptions, Verdict, certify};
-use hclbf::io::{png_bytes, text_hash};
+use hclbf::certify::{CertifyOptions, Evidence, Verdict, certify, gather};
+use hclbf::io::{json_f64, png_bytes, text_hash};
 use hclbf::render::{Overlay, PictureOptions, Shade, draw_field};
 use hclbf::sim::{COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, SolvedPhases};
 use serde_json::json;
@@ -28,6 +28,84 @@ pub struct Args {
     /// Exit 0 on an `inconclusive` verdict (default: 1).
     #[arg(long)]
     allow_inconclusive: bool,
+    /// Folder of recorded robot episodes to cite (default `tests/robosuite/episodes/` when it
+    /// exists); only episodes of this scenario's name and file hash count.
+    #[arg(long)]
+    evidence: Option<PathBuf>,
+}
+
+/// Where the robosuite recorder commits its episodes (docs/ROBOSUITE.md).
+const DEFAULT_EVIDENCE: &str = "tests/robosuite/episodes";
+
+fn evidence_json(ev: &Evidence) -> serde_json::Value {
+    json!({
+        "dir": ev.dir,
+        "episodes": ev.episodes(),
+        "other_versions": ev.other_versions,
+        "rejected": ev.rejected,
+        "filters": ev.filters.iter().map(|f| json!({
+            "filter": f.filter,
+            "episodes": f.episodes,
+            "unsafe_episodes": f.unsafe_episodes,
+            "unsafe_entries": f.unsafe_entries,
+            "command_mismatches": f.command_mismatches,
+            "satisfied": f.satisfied,
+            "min_robustness": json_f64(f.min_robustness),
+            "max_tracking_error": f.max_tracking_error,
+            "min_target_clearance": json_f64(f.min_target_clearance),
+            "min_clearance": json_f64(f.min_clearance),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn evidence_md(md: &mut String, ev: &Evidence) {
+    let _ = writeln!(md, "\n## Robot evidence\n");
+    let _ = writeln!(
+        md,
+        "{} recorded episodes of this scenario (same file hash) in `{}`, replayed by the Rust checker and filter (`hclbf replay`, docs/ROBOSUITE.md).{}\n",
+        ev.episodes(),
+        ev.dir,
+        if ev.other_versions > 0 {
+            format!(
+                " {} episodes of another version of the file were ignored.",
+                ev.other_versions
+            )
+        } else {
+            String::new()
+        }
+    );
+    if !ev.filters.is_empty() {
+        let _ = writeln!(
+            md,
+            "| filter | episodes | unsafe episodes (entries) | commands not reproduced | satisfied | min robustness | max tracking error (m) | min target clearance (m) | min clearance (m) |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        );
+        for f in &ev.filters {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} ({}) | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
+                f.filter,
+                f.episodes,
+                f.unsafe_episodes,
+                f.unsafe_entries,
+                f.command_mismatches,
+                f.satisfied,
+                f.min_robustness,
+                f.max_tracking_error,
+                f.min_target_clearance,
+                f.min_clearance
+            );
+        }
+    }
+    if ev.filtered_failures() > 0 {
+        let _ = writeln!(
+            md,
+            "\n**Warning:** {} filtered episodes met an unsafe cell or were not reproduced by the filter.",
+            ev.filtered_failures()
+        );
+    }
+    for r in &ev.rejected {
+        let _ = writeln!(md, "- rejected: {r}");
+    }
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -142,6 +220,25 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     };
     let traj_png = png_bytes(&draw_field(first, &traj, &opts));
 
+    // Robot evidence: the recorded episodes of this scenario, replayed.
+    let evidence_dir = args.evidence.clone().or_else(|| {
+        let d = PathBuf::from(DEFAULT_EVIDENCE);
+        d.is_dir().then_some(d)
+    });
+    let evidence = match &evidence_dir {
+        Some(d) => {
+            let files = hclbf::io::read_trajectory_dir(d)?;
+            Some(gather(
+                &problem,
+                &text,
+                &phases,
+                &d.display().to_string(),
+                &files,
+            ))
+        }
+        None => None,
+    };
+
     let verdict_word = match cert.verdict {
         Verdict::Certified => "certified",
         Verdict::Inconclusive => "inconclusive",
@@ -168,6 +265,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "seed": r.seed, "summary": r.sim.summary,
         })).collect::<Vec<_>>(),
         "counterexamples": cx_paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "evidence": evidence.as_ref().map(evidence_json),
     });
 
     let mut md = String::new();
@@ -260,6 +358,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             p.display()
         );
     }
+    if let Some(ev) = &evidence {
+        evidence_md(&mut md, ev);
+    }
     let _ = writeln!(
         md,
         "\nRegenerate: `cargo run --release -- certify {} --cases {} --seed {}`",
@@ -282,6 +383,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             c.name,
             format!("{:?}", c.verdict),
             c.figures.join("; ")
+        );
+    }
+    if let Some(ev) = &evidence {
+        println!(
+            "evidence:  {} robot episodes in {} ({} filtered with an unsafe entry or a command not reproduced)",
+            ev.episodes(),
+            ev.dir,
+            ev.filtered_failures()
         );
     }
     println!("report:    {}", dir.join("report.md").display());

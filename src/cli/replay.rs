@@ -2,13 +2,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use hclbf::CellKind;
 use hclbf::filter::{BarrierField, GridField};
-use hclbf::io::{json_f64, read_trajectory, text_hash};
+use hclbf::io::{json_f64, read_trajectory};
 use hclbf::scenario::loop_defaults;
-use hclbf::sim::{SolvedPhases, TrajectoryChecker};
-use hclbf::stl::{Trace, robustness, satisfied};
+use hclbf::sim::{COMMAND_TOLERANCE, SolvedPhases, Strictness, replay};
 use serde_json::json;
 
 use super::{Outcome, load_problem};
@@ -25,56 +23,29 @@ pub struct Args {
     json: bool,
 }
 
-/// Relative tolerance for the samples of a recorded trajectory to count as uniformly spaced
-/// (robot clocks jitter by far less than this; a dropped sample does not).
-const UNIFORM: f64 = 1e-6;
-
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let traj = read_trajectory(&args.trajectory)?;
     let problem = load_problem(&args.scenario)?;
     let text = std::fs::read_to_string(&args.scenario)?;
-    let hash_note = match &traj.scenario_hash {
-        Some(h) if *h != text_hash(&text) => Some(format!(
-            "the trajectory was recorded with a different version of the scenario (hash {h}, now {})",
-            text_hash(&text)
-        )),
-        _ => None,
-    };
+    let phases = SolvedPhases::solve(&problem)?;
+    // Unsafe entries, STL robustness, and (where the file records them) the filter and the
+    // loop recomputed and the tracking error: a wrong scenario hash or malformed settings
+    // are input errors.
+    let report = replay(
+        &problem,
+        &text,
+        &phases,
+        &traj,
+        &args.trajectory.display().to_string(),
+        Strictness::Trajectory,
+    )?;
     let times: Vec<f64> = traj.steps.iter().map(|s| s.t).collect();
     let points: Vec<[f64; 2]> = traj.steps.iter().map(|s| s.p).collect();
-    let mut checker = TrajectoryChecker::new(&problem.schedule, &problem.grid);
-    let violations = checker.check(&times, &points);
-
-    // STL robustness of the formula on the trajectory, which must be uniformly sampled.
     let dt = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
-    let uniform = times
-        .windows(2)
-        .all(|w| ((w[1] - w[0]) - dt).abs() <= UNIFORM * dt);
-    let stl = if uniform {
-        let trace = Trace::new(
-            dt,
-            vec![
-                ("x".into(), points.iter().map(|p| p[0]).collect()),
-                ("y".into(), points.iter().map(|p| p[1]).collect()),
-            ],
-        )
-        .context("building the trace")?;
-        let rho = robustness(&problem.formula, &trace);
-        let sat = satisfied(&problem.formula, &trace);
-        match (rho, sat) {
-            (Ok(r), Ok(s)) => Some((r[0], s[0])),
-            (Err(e), _) | (_, Err(e)) => {
-                eprintln!("note: STL robustness not computed: {e}");
-                None
-            }
-        }
-    } else {
-        None
-    };
+    let violations = &report.violations;
 
     // Barrier condition per step: with c = c* − gap of the phase's field, a step that starts
     // in {V <= c} must end in it.
-    let phases = SolvedPhases::solve(&problem)?;
     let grid_fields: Vec<GridField> = phases
         .fields
         .iter()
@@ -109,18 +80,27 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             goal += 1;
         }
     }
-    let ok = violations.is_empty() && barrier_breaks.is_empty();
+    let ok = report.ok() && barrier_breaks.is_empty();
     if args.json {
         let out = json!({
             "trajectory": args.trajectory.display().to_string(),
             "scenario": problem.scenario.name,
             "samples": points.len(),
             "unsafe_entries": violations,
-            "robustness": stl.map(|(r, _)| json_f64(r)),
-            "satisfied": stl.map(|(_, s)| s),
+            "min_clearance": json_f64(report.min_clearance),
+            "robustness": report.robustness.map(json_f64),
+            "satisfied": report.satisfied,
             "barrier_steps_checked": inside_steps,
             "barrier_breaks": barrier_breaks,
-            "notes": hash_note,
+            "commands": report.commands,
+            "closed_loop": report.closed_loop,
+            "tracking": report.tracking.as_ref().map(|t| json!({
+                "steps": t.steps,
+                "max_error": t.max_error,
+                "mean_error": t.mean_error,
+                "min_target_clearance": json_f64(t.min_target_clearance),
+                "min_margin": json_f64(t.min_margin),
+            })),
             "ok": ok,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -132,9 +112,6 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             dt,
             problem.scenario.name
         );
-        if let Some(n) = &hash_note {
-            println!("note:       {n}");
-        }
         println!(
             "unsafe:     {} entries (points and segments)",
             violations.len()
@@ -145,12 +122,45 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 v.step, v.t, v.kind, v.p[0], v.p[1], v.q[0], v.q[1], v.cell
             );
         }
-        match stl {
-            Some((r, s)) => println!(
+        match (report.robustness, report.satisfied) {
+            (Some(r), Some(s)) => println!(
                 "stl:        robustness {r:.6} at t = 0 ({})",
                 if s { "satisfied" } else { "violated" }
             ),
-            None => println!("stl:        not computed (the samples are not uniformly spaced)"),
+            _ => println!("stl:        not computed (the samples are not uniformly spaced)"),
+        }
+        println!(
+            "clearance:  {:.4} m from the nearest unsafe cell (smallest over the samples)",
+            report.min_clearance
+        );
+        if let Some(c) = &report.commands {
+            println!(
+                "filter:     recomputed on {} steps, max difference {:.3e} m/s, {} above {COMMAND_TOLERANCE:e}{}",
+                c.steps,
+                c.max_error,
+                c.mismatches,
+                c.first_mismatch
+                    .map_or(String::new(), |k| format!(" (first at step {k})"))
+            );
+        }
+        if let Some(l) = &report.closed_loop {
+            println!(
+                "loop:       nominal recomputed, max difference {:.3e} m/s; {} phase and {} goal mismatches; goals {}",
+                l.max_nominal_error,
+                l.phase_mismatches,
+                l.goal_mismatches,
+                if l.goal_reached {
+                    "reached"
+                } else {
+                    "not reached"
+                }
+            );
+        }
+        if let Some(t) = &report.tracking {
+            println!(
+                "tracking:   |p(k+1) - target(k)| max {:.4} m, mean {:.4} m; targets at least {:.4} m from unsafe cells; margin {:.4} m",
+                t.max_error, t.mean_error, t.min_target_clearance, t.min_margin
+            );
         }
         println!(
             "barrier:    {} of {} steps starting in {{V <= c}} left it",

@@ -89,6 +89,7 @@ pub fn filter_json(kind: FilterKind, s: &FilterSettings, level: Level) -> serde_
         "alpha": s.alpha(),
         "dt": s.dt(),
         "u_max": s.u_max(),
+        "rho": s.rho(),
         "level": match level { Level::Auto => json!("auto"), Level::Fixed(c) => json!(c) },
     })
 }
@@ -113,21 +114,22 @@ pub fn trajectory_file(
             v: Some(s.v),
             intervened: Some(s.intervened),
             status: Some(s.status.clone()),
+            phase: Some(s.phase),
+            goal: Some(s.goal),
+            ..TrajectoryStep::at(s.t, s.p)
         })
         .collect();
-    steps.push(TrajectoryStep {
-        t: sim.steps.len() as f64 * dt,
-        p: sim.final_point,
-        u_nominal: None,
-        u: None,
-        v: None,
-        intervened: None,
-        status: None,
-    });
+    steps.push(TrajectoryStep::at(
+        sim.steps.len() as f64 * dt,
+        sim.final_point,
+    ));
     TrajectoryFile {
         format: TRAJECTORY_FORMAT.into(),
         scenario: problem.scenario.name.clone(),
         scenario_hash: Some(text_hash(scenario_text)),
+        scenario_path: None,
+        dt: Some(dt),
+        recorder: serde_json::Value::Null,
         filter,
         policy,
         steps,

@@ -16,7 +16,7 @@ pub use field_out::{field_json, json_f64, npy_f64, npy_kinds};
 pub use picture::{png_bytes, svg_document};
 pub use trajectory::{
     TRAJECTORY_FORMAT, TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory,
-    read_trajectory, text_hash,
+    read_trajectory, read_trajectory_dir, text_hash,
 };
 
 use std::path::Path;

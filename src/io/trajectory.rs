@@ -1,6 +1,8 @@
 //! Trajectory files (`hclbf-trajectory/1`): what `hclbf simulate` writes and `hclbf replay`
 //! reads. A robot's recording needs only `dt` (or uniformly spaced `t`) and per step `t`
-//! and `p`; everything else is optional.
+//! and `p`; everything else is optional. A robot episode (the robosuite recorder, see
+//! `docs/ROBOSUITE.md`) adds per step the target sent, the held height, the phase and the
+//! goal, and per file the scenario path, the period and the recorder's setup.
 
 use serde::{Deserialize, Serialize};
 
@@ -29,6 +31,46 @@ pub struct TrajectoryStep {
     /// Filter status, if recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub status: Option<String>,
+    /// Robot episodes: the absolute position target sent (`p + u dt`, workspace x, y).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<[f64; 2]>,
+    /// Robot episodes: the measured height of the end effector (m, world).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<f64>,
+    /// Robot episodes: the index of the phase's field the step was filtered in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<usize>,
+    /// Robot episodes: the current goal index.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal: Option<usize>,
+    /// Robot episodes: the velocity the policy was given (the measured motion
+    /// `(p_k − p_{k−1}) / dt`); absent, the loop's previous command.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v_policy: Option<[f64; 2]>,
+    /// Robot episodes: halvings of the sampled-data step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub halvings: Option<u32>,
+}
+
+impl TrajectoryStep {
+    /// A sample with only time and position.
+    pub fn at(t: f64, p: [f64; 2]) -> TrajectoryStep {
+        TrajectoryStep {
+            t,
+            p,
+            u_nominal: None,
+            u: None,
+            v: None,
+            intervened: None,
+            status: None,
+            target: None,
+            z: None,
+            phase: None,
+            goal: None,
+            v_policy: None,
+            halvings: None,
+        }
+    }
 }
 
 /// A trajectory file.
@@ -41,7 +83,16 @@ pub struct TrajectoryFile {
     /// FNV-1a 64-bit hash of the scenario file's text, hex.
     #[serde(default)]
     pub scenario_hash: Option<String>,
-    /// Filter settings (free-form, for the record).
+    /// Path of the scenario file, as the recorder named it (for the record).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario_path: Option<String>,
+    /// Control period (s), if recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// The recorder's setup (tool, versions, robot, map, seed, start), free-form.
+    #[serde(default, skip_serializing_if = "serde_json::Value::is_null")]
+    pub recorder: serde_json::Value,
+    /// Filter settings (free-form; `hclbf replay` recomputes the filter from them).
     #[serde(default)]
     pub filter: serde_json::Value,
     /// Policy settings (free-form, for the record).
@@ -116,6 +167,34 @@ pub fn read_trajectory(path: &std::path::Path) -> Result<TrajectoryFile, Traject
     parse_trajectory(&text, &name)
 }
 
+/// Every `*.json` file of `dir`, sorted by name, each parsed or with the reason it is
+/// unusable (a corrupted episode is reported, not skipped silently). An unreadable folder is
+/// an error.
+#[allow(clippy::type_complexity)]
+pub fn read_trajectory_dir(
+    dir: &std::path::Path,
+) -> Result<Vec<(String, Result<TrajectoryFile, String>)>, TrajectoryError> {
+    let io = |source| TrajectoryError::Io {
+        path: dir.display().to_string(),
+        source,
+    };
+    let mut paths = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(io)? {
+        let p = e.map_err(io)?.path();
+        if p.extension().is_some_and(|x| x == "json") {
+            paths.push(p);
+        }
+    }
+    paths.sort();
+    Ok(paths
+        .into_iter()
+        .map(|p| {
+            let r = read_trajectory(&p).map_err(|e| e.to_string());
+            (p.display().to_string(), r)
+        })
+        .collect())
+}
+
 /// Parses and validates trajectory JSON; `name` is used in messages.
 pub fn parse_trajectory(text: &str, name: &str) -> Result<TrajectoryFile, TrajectoryError> {
     let file: TrajectoryFile = serde_json::from_str(text).map_err(|e| TrajectoryError::Parse {
@@ -136,9 +215,34 @@ pub fn parse_trajectory(text: &str, name: &str) -> Result<TrajectoryFile, Trajec
     if file.steps.len() < 2 {
         return Err(bad(0, "a trajectory needs at least two samples".into()));
     }
+    if let Some(dt) = file.dt
+        && !(dt.is_finite() && dt > 0.0)
+    {
+        return Err(bad(0, format!("dt = {dt} is not a positive period")));
+    }
     for (k, s) in file.steps.iter().enumerate() {
         if !(s.t.is_finite() && s.p[0].is_finite() && s.p[1].is_finite()) {
             return Err(bad(k, format!("t = {}, p = {:?} is not finite", s.t, s.p)));
+        }
+        let optional = [
+            ("u_nominal", s.u_nominal),
+            ("u", s.u),
+            ("target", s.target),
+            ("v_policy", s.v_policy),
+        ];
+        for (key, value) in optional {
+            if let Some(v) = value
+                && !(v[0].is_finite() && v[1].is_finite())
+            {
+                return Err(bad(k, format!("{key} = {v:?} is not finite")));
+            }
+        }
+        for (key, value) in [("v", s.v), ("z", s.z)] {
+            if let Some(v) = value
+                && !v.is_finite()
+            {
+                return Err(bad(k, format!("{key} = {v} is not finite")));
+            }
         }
         if k > 0 && s.t <= file.steps[k - 1].t {
             return Err(bad(

@@ -4,9 +4,16 @@
 
 mod check;
 mod counterexample;
+mod replay;
 
 pub use check::{TrajectoryChecker, Violation, ViolationKind, distance_to_unsafe};
 pub use counterexample::{COUNTEREXAMPLE_FORMAT, Counterexample, CounterexampleError, Expectation};
+pub use replay::{
+    COMMAND_TOLERANCE, CommandCheck, EpisodeReport, LoopCheck, ReplayError, Strictness, Tracking,
+    UNIFORM_SPACING, replay,
+};
+
+use std::borrow::BorrowMut;
 
 use serde::Serialize;
 
@@ -252,12 +259,16 @@ fn nearest_point(points: &[[f64; 2]], p: [f64; 2]) -> [f64; 2] {
         .unwrap_or(p)
 }
 
-fn build_filter<'f>(
+/// A filter for any [`GridField`], whatever the lifetime of the field it reads (the three
+/// filters keep no reference to the field, so the closed loop can cache them per phase).
+type LoopFilter = Box<dyn for<'x> SafetyFilter<GridField<'x>>>;
+
+fn build_filter(
     kind: FilterKind,
     settings: FilterSettings,
     level: Level,
-    field: &GridField<'f>,
-) -> Result<Option<Box<dyn SafetyFilter<GridField<'f>> + 'f>>, FilterError> {
+    field: &GridField<'_>,
+) -> Result<Option<LoopFilter>, FilterError> {
     let with_level = |s: FilterSettings| -> Result<FilterSettings, FilterError> {
         let c = match level {
             Level::Fixed(c) => c,
@@ -273,47 +284,256 @@ fn build_filter<'f>(
     })
 }
 
-/// Runs the closed loop from `start`.
-pub fn simulate(
-    problem: &Problem,
-    phases: &SolvedPhases,
-    opts: &SimOptions,
-    nominal: &mut Nominal,
-    start: [f64; 2],
-) -> Result<Simulation, SimError> {
-    if !(start[0].is_finite() && start[1].is_finite()) {
-        return Err(SimError::BadStart(start[0], start[1]));
+/// The filter's answer for one `(p, u)`, as the loop records it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Filtered {
+    /// The velocity to apply.
+    pub command: [f64; 2],
+    /// The successor the filter checked (`p + u Δt` when unfiltered).
+    pub next: [f64; 2],
+    /// Whether the filter changed the command.
+    pub intervened: bool,
+    /// Status text (`accepted`, `projected`, `infeasible: ...`, `unfiltered`).
+    pub status: String,
+    /// Halvings of the sampled-data step.
+    pub halvings: u32,
+}
+
+/// What one step of the [`ClosedLoop`] decided.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopStep {
+    /// The record of the step (time, position, nominal and applied velocity, V, status,
+    /// goal, phase).
+    pub step: SimStep,
+    /// The successor the filter checked (`p + u Δt` when unfiltered): where to go next.
+    pub next: [f64; 2],
+    /// The point the policy steered to (the nearest goal point of the current goal).
+    pub target: [f64; 2],
+}
+
+/// The closed loop one control step at a time: phase switching by time and by goals
+/// reached, policy → admittance → filter. [`simulate`] is this loop integrated on the
+/// filter's checked successor; a robot (or the Python bindings) feeds it measured positions
+/// instead.
+///
+/// Goal bookkeeping happens when a position is *observed*: [`ClosedLoop::step`] first
+/// observes its `p` at `t` (unless [`ClosedLoop::observe`] already did at that time), using
+/// the field of the phase of the previous step, exactly as `simulate` checks the successor
+/// of each step.
+pub struct ClosedLoop<'a, N: BorrowMut<Nominal>> {
+    problem: &'a Problem,
+    phases: &'a SolvedPhases,
+    opts: SimOptions,
+    nominal: N,
+    admittance: Admittance,
+    grid_fields: Vec<GridField<'a>>,
+    filters: Vec<Option<Option<LoopFilter>>>,
+    nearest: Vec<Option<Option<TowardNearestUnsafe>>>,
+    goals_reached: Vec<Option<f64>>,
+    goal: usize,
+    key: PhaseKey,
+    /// The phase of the last step whose successor has not been observed yet.
+    pending: Option<usize>,
+    /// Time of the last observation.
+    observed_at: Option<f64>,
+    last_command: [f64; 2],
+}
+
+impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
+    /// A loop at its first goal and the phase of `t = 0`.
+    pub fn new(
+        problem: &'a Problem,
+        phases: &'a SolvedPhases,
+        opts: &SimOptions,
+        nominal: N,
+    ) -> Result<Self, SimError> {
+        let admittance = Admittance::new(opts.admittance)?;
+        let grid_fields: Vec<GridField> = phases
+            .fields
+            .iter()
+            .map(|f| GridField::new(&f.field))
+            .collect();
+        let n = grid_fields.len();
+        Ok(ClosedLoop {
+            problem,
+            phases,
+            opts: *opts,
+            nominal,
+            admittance,
+            grid_fields,
+            filters: (0..n).map(|_| None).collect(),
+            nearest: (0..n).map(|_| None).collect(),
+            goals_reached: vec![None; problem.schedule.spec.goals.len()],
+            goal: 0,
+            key: problem.schedule.key_at(0.0, 0),
+            pending: None,
+            observed_at: None,
+            last_command: [0.0, 0.0],
+        })
     }
-    let admittance = Admittance::new(opts.admittance)?;
-    let grid_fields: Vec<GridField> = phases
-        .fields
-        .iter()
-        .map(|f| GridField::new(&f.field))
-        .collect();
-    let mut filters: Vec<Option<Option<Box<dyn SafetyFilter<GridField> + '_>>>> =
-        (0..grid_fields.len()).map(|_| None).collect();
-    let mut nearest: Vec<Option<Option<TowardNearestUnsafe>>> =
-        (0..grid_fields.len()).map(|_| None).collect();
-    let spec = &problem.schedule.spec;
-    let dt = opts.settings.dt();
-    let mut goals_reached: Vec<Option<f64>> = vec![None; spec.goals.len()];
-    let mut goal = 0usize;
-    let (mut p, mut v) = (start, [0.0, 0.0]);
-    let mut steps = Vec::with_capacity(opts.steps);
-    let mut key = problem.schedule.key_at(0.0, goal);
-    for k in 0..opts.steps {
-        let t = k as f64 * dt;
-        let idx = phases
+
+    /// Back to the first goal and the phase of `t = 0` (cached filters are kept: they are
+    /// stateless apart from their counters).
+    pub fn reset(&mut self) {
+        self.goals_reached.iter_mut().for_each(|g| *g = None);
+        self.goal = 0;
+        self.key = self.problem.schedule.key_at(0.0, 0);
+        self.pending = None;
+        self.observed_at = None;
+        self.last_command = [0.0, 0.0];
+    }
+
+    /// The loop settings.
+    pub fn options(&self) -> &SimOptions {
+        &self.opts
+    }
+
+    /// The nominal source.
+    pub fn nominal(&self) -> &Nominal {
+        self.nominal.borrow()
+    }
+
+    /// Time each goal was reached so far.
+    pub fn goals_reached(&self) -> &[Option<f64>] {
+        &self.goals_reached
+    }
+
+    /// Whether every goal has been reached.
+    pub fn done(&self) -> bool {
+        self.goals_reached.iter().all(Option::is_some)
+    }
+
+    /// The current goal index.
+    pub fn goal(&self) -> usize {
+        self.goal
+    }
+
+    /// The velocity applied at the last step (zero before the first).
+    pub fn last_command(&self) -> [f64; 2] {
+        self.last_command
+    }
+
+    /// Records the position `p` at time `t`: a goal counts when `p` is in one of its cells
+    /// (of the field of the phase of the previous step) within its interval; a goal whose
+    /// deadline passed is missed and the next one takes over. Then the phase of `t` becomes
+    /// current.
+    pub fn observe(&mut self, p: [f64; 2], t: f64) {
+        let spec = &self.problem.schedule.spec;
+        if let Some(idx) = self.pending.take() {
+            let pf = &self.phases.fields[idx];
+            let goal = self.goal;
+            let [a, b] = spec.goals[goal].interval;
+            if self.goals_reached[goal].is_none()
+                && pf.field.kind_at(p) == CellKind::Goal
+                && a <= t
+                && t <= b
+            {
+                self.goals_reached[goal] = Some(t);
+                if goal + 1 < spec.goals.len() {
+                    self.goal += 1;
+                }
+            } else if self.goals_reached[goal].is_none() && t > b && goal + 1 < spec.goals.len() {
+                // The deadline passed: the goal is missed (reported), the next one takes over.
+                self.goal += 1;
+            }
+        }
+        self.key = self.problem.schedule.key_at(t, self.goal);
+        self.observed_at = Some(t);
+    }
+
+    /// Index of the field of the phase active at `t` for the current goal.
+    pub fn phase_at(&self, t: f64) -> usize {
+        let key = self.problem.schedule.key_at(t, self.goal);
+        self.phases
+            .index(&key)
+            .expect("SolvedPhases holds every key the schedule produces")
+    }
+
+    /// The field of phase `idx` as the filters read it.
+    pub fn grid_field(&self, idx: usize) -> &GridField<'a> {
+        &self.grid_fields[idx]
+    }
+
+    fn filter_of(&mut self, idx: usize) -> Result<(), SimError> {
+        if self.filters[idx].is_none() {
+            let f = build_filter(
+                self.opts.filter,
+                self.opts.settings,
+                self.opts.level,
+                &self.grid_fields[idx],
+            )
+            .map_err(|error| SimError::Filter {
+                phase: idx,
+                goal: self.phases.fields[idx].key.goal,
+                error,
+            })?;
+            self.filters[idx] = Some(f);
+        }
+        Ok(())
+    }
+
+    /// Builds the filter of every phase now, so a level that some phase cannot certify is
+    /// reported before the first step (the loop itself builds them lazily, phase by phase).
+    pub fn build_filters(&mut self) -> Result<(), SimError> {
+        (0..self.grid_fields.len()).try_for_each(|idx| self.filter_of(idx))
+    }
+
+    /// The filter alone on `(p, u)` in the field of phase `idx` (the command unchanged when
+    /// unfiltered).
+    pub fn filter_in(
+        &mut self,
+        idx: usize,
+        p: [f64; 2],
+        u: [f64; 2],
+        t: f64,
+    ) -> Result<Filtered, SimError> {
+        self.filter_of(idx)?;
+        let gf = &self.grid_fields[idx];
+        Ok(match self.filters[idx].as_mut().expect("built above") {
+            Some(f) => {
+                let out = f.filter(gf, p, u, t);
+                Filtered {
+                    command: out.command,
+                    next: out.next,
+                    intervened: out.intervened,
+                    status: status_text(&out),
+                    halvings: out.halvings,
+                }
+            }
+            None => {
+                let dt = self.opts.settings.dt();
+                Filtered {
+                    command: u,
+                    next: [p[0] + u[0] * dt, p[1] + u[1] * dt],
+                    intervened: false,
+                    status: "unfiltered".to_string(),
+                    halvings: 0,
+                }
+            }
+        })
+    }
+
+    /// One control step at `(p, v, t)`: observe `p` at `t` (unless already observed at
+    /// `t`), the policy's force at the nearest goal point, the admittance, the filter.
+    pub fn step(&mut self, p: [f64; 2], v: [f64; 2], t: f64) -> Result<LoopStep, SimError> {
+        if self.observed_at != Some(t) || self.pending.is_some() {
+            self.observe(p, t);
+        }
+        let key = self.key.clone();
+        let idx = self
+            .phases
             .index(&key)
             .expect("SolvedPhases holds every key the schedule produces");
-        let gf = &grid_fields[idx];
-        let pf = &phases.fields[idx];
+        let spec = &self.problem.schedule.spec;
+        let pf = &self.phases.fields[idx];
+        let gf = &self.grid_fields[idx];
         let targets = goal_points(pf, &spec.goals[key.goal].regions);
         let target = nearest_point(&targets, p);
-        let u_nominal = match nominal {
+        let admittance = self.admittance;
+        let u_nominal = match self.nominal.borrow_mut() {
             Nominal::Policy(pol) => admittance.nominal(pol.as_mut(), p, v, t, target),
             Nominal::Adversarial { f_max } => {
-                let adv = nearest[idx].get_or_insert_with(|| {
+                let adv = self.nearest[idx].get_or_insert_with(|| {
                     TowardNearestUnsafe::new(unsafe_centres(&pf.field), *f_max).ok()
                 });
                 match adv {
@@ -326,69 +546,57 @@ pub fn simulate(
                 admittance.nominal(&mut a, p, v, t, target)
             }
         };
-        if filters[idx].is_none() {
-            let f = build_filter(opts.filter, opts.settings, opts.level, gf).map_err(|error| {
-                SimError::Filter {
-                    phase: idx,
-                    goal: key.goal,
-                    error,
-                }
-            })?;
-            filters[idx] = Some(f);
-        }
-        let (u, next, intervened, status, halvings) =
-            match filters[idx].as_mut().expect("built above") {
-                Some(f) => {
-                    let out = f.filter(gf, p, u_nominal, t);
-                    (
-                        out.command,
-                        out.next,
-                        out.intervened,
-                        status_text(&out),
-                        out.halvings,
-                    )
-                }
-                None => {
-                    let u = u_nominal;
-                    let next = [p[0] + u[0] * dt, p[1] + u[1] * dt];
-                    (u, next, false, "unfiltered".to_string(), 0)
-                }
-            };
-        steps.push(SimStep {
-            t,
-            p,
-            u_nominal,
-            u,
-            v: gf.value(p),
-            intervened,
-            status,
-            goal,
-            phase: idx,
-            halvings,
-        });
-        p = next;
-        v = u;
-        let t1 = (k + 1) as f64 * dt;
-        // A goal counts when the point is in one of its cells within its interval.
-        let [a, b] = spec.goals[goal].interval;
-        if goals_reached[goal].is_none()
-            && pf.field.kind_at(p) == CellKind::Goal
-            && a <= t1
-            && t1 <= b
-        {
-            goals_reached[goal] = Some(t1);
-            if goal + 1 < spec.goals.len() {
-                goal += 1;
-            }
-        } else if goals_reached[goal].is_none() && t1 > b && goal + 1 < spec.goals.len() {
-            // The deadline passed: the goal is missed (reported), the next one takes over.
-            goal += 1;
-        }
-        key = problem.schedule.key_at(t1, goal);
-        if opts.stop_at_goal && goals_reached.iter().all(Option::is_some) {
+        let value = gf.value(p);
+        let f = self.filter_in(idx, p, u_nominal, t)?;
+        self.pending = Some(idx);
+        self.last_command = f.command;
+        Ok(LoopStep {
+            step: SimStep {
+                t,
+                p,
+                u_nominal,
+                u: f.command,
+                v: value,
+                intervened: f.intervened,
+                status: f.status,
+                goal: self.goal,
+                phase: idx,
+                halvings: f.halvings,
+            },
+            next: f.next,
+            target,
+        })
+    }
+}
+
+/// Runs the closed loop from `start`: [`ClosedLoop::step`] at `t_k = k Δt`, moving to the
+/// filter's checked successor, observed at `t_{k+1}`.
+pub fn simulate(
+    problem: &Problem,
+    phases: &SolvedPhases,
+    opts: &SimOptions,
+    nominal: &mut Nominal,
+    start: [f64; 2],
+) -> Result<Simulation, SimError> {
+    if !(start[0].is_finite() && start[1].is_finite()) {
+        return Err(SimError::BadStart(start[0], start[1]));
+    }
+    let mut lp = ClosedLoop::new(problem, phases, opts, nominal)?;
+    let dt = opts.settings.dt();
+    let (mut p, mut v) = (start, [0.0, 0.0]);
+    let mut steps = Vec::with_capacity(opts.steps);
+    for k in 0..opts.steps {
+        let t = k as f64 * dt;
+        let s = lp.step(p, v, t)?;
+        p = s.next;
+        v = s.step.u;
+        steps.push(s.step);
+        lp.observe(p, (k + 1) as f64 * dt);
+        if opts.stop_at_goal && lp.done() {
             break;
         }
     }
+    let goals_reached = lp.goals_reached().to_vec();
     let times: Vec<f64> = (0..=steps.len()).map(|k| k as f64 * dt).collect();
     let mut points: Vec<[f64; 2]> = steps.iter().map(|s| s.p).collect();
     points.push(p);

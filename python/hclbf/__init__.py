@@ -1,0 +1,9 @@
+"""hclbf: an STL specification compiled into a harmonic control Lyapunov-barrier function on
+a grid, the safety filter around a policy, and the closed loop one control step at a time.
+
+All errors are ``ValueError`` carrying the Rust message. See ``python/README.md``.
+"""
+
+from ._hclbf import Controller, Scenario, robustness
+
+__all__ = ["Scenario", "Controller", "robustness"]

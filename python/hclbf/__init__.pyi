@@ -1,0 +1,97 @@
+"""Type stubs of the hclbf extension (the Rust crate in python/src/lib.rs)."""
+
+from typing import Any, Literal, Mapping, Optional, Sequence, TypedDict, Union
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike2 = Union[npt.NDArray[np.float64], Sequence[float]]
+FilterName = Literal["none", "paper", "barrier", "clf-cbf"]
+PolicyName = Literal["goal", "adversarial", "adversarial-gradient", "random"]
+
+class Region(TypedDict, total=False):
+    kind: Literal["keep-out", "keep-in", "goal"]
+    box: list[float]  # [x0, x1, y0, y1], clipped to the workspace
+    interval: list[float]  # [a, b] seconds
+    goal: int  # goals only: index of the F conjunct
+    source: str  # the conjunct as printed STL
+
+class StepResult(TypedDict):
+    nominal: npt.NDArray[np.float64]  # (2,) policy velocity after admittance
+    command: npt.NDArray[np.float64]  # (2,) the filter's command
+    next: npt.NDArray[np.float64]  # (2,) p + command * dt, as the filter checked it
+    goal_point: npt.NDArray[np.float64]  # (2,) the goal point the policy steered to
+    status: str
+    intervened: bool
+    halvings: int
+    v: float  # V(p) in the active phase
+    phase: int
+    goal: int
+    done: bool
+
+class FilterSettings(TypedDict):
+    kind: str
+    k_alpha: float
+    alpha: float
+    dt: float
+    u_max: float
+    rho: float
+    level: Union[str, float]  # "auto" or the fixed level
+    levels: list[float]  # the level each phase's filter uses (empty for paper/none)
+
+class PolicySettings(TypedDict):
+    kind: str
+    k: float
+    d: float
+    f_max: float
+    admittance: float
+    seed: int
+
+class Scenario:
+    @staticmethod
+    def load(path: str) -> Scenario: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def hash(self) -> str: ...
+    @property
+    def path(self) -> str: ...
+    @property
+    def workspace(self) -> tuple[tuple[float, float], tuple[float, float]]: ...
+    @property
+    def cell(self) -> float: ...
+    @property
+    def formula(self) -> str: ...
+    @property
+    def starts(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def horizon(self) -> float: ...
+    def regions(self) -> list[Region]: ...
+    def random_starts(self, n: int, seed: int) -> npt.NDArray[np.float64]: ...
+    def controller(
+        self,
+        filter: Optional[FilterName] = None,
+        policy: Optional[PolicyName] = None,
+        **overrides: Union[float, int, str],
+    ) -> Controller: ...
+
+class Controller:
+    @property
+    def dt(self) -> float: ...
+    @property
+    def goal(self) -> int: ...
+    @property
+    def done(self) -> bool: ...
+    def filter_settings(self) -> FilterSettings: ...
+    def policy_settings(self) -> PolicySettings: ...
+    def step(self, p: ArrayLike2, t: float, v: Optional[ArrayLike2] = None) -> StepResult: ...
+    def observe(self, p: ArrayLike2, t: float) -> bool: ...
+    def filter(self, p: ArrayLike2, u: ArrayLike2, t: float) -> tuple[npt.NDArray[np.float64], str]: ...
+    def value(self, p: ArrayLike2, t: float) -> float: ...
+    def reset(self) -> None: ...
+
+def robustness(
+    formula: str, signals: Mapping[str, Union[npt.NDArray[np.float64], Sequence[float]]], period: float
+) -> npt.NDArray[np.float64]: ...
+
+__all__: list[str]

@@ -1,0 +1,582 @@
+//! Python bindings of hclbf (`import hclbf`): load a scenario, solve the field of every
+//! phase, run the closed loop one control step at a time on measured positions (the step of
+//! `hclbf simulate`, [`hclbf::sim::ClosedLoop`]), the filter alone, V, and STL robustness.
+//!
+//! Every error reaches Python as `ValueError` carrying the Rust message (with its causes);
+//! NaN or infinite inputs are refused before they reach the library, so no NaN comes back.
+
+use std::cell::OnceCell;
+use std::rc::Rc;
+
+use hclbf::compile::ConstraintKind;
+use hclbf::filter::{BarrierField, FilterSettings};
+use hclbf::io::text_hash;
+use hclbf::scenario::{FilterKind, Level, PolicyConfig, PolicyKind, loop_defaults};
+use hclbf::sim::{ClosedLoop, Nominal, SimOptions, SolvedPhases, horizon};
+use hclbf::{Problem, Scenario as RustScenario};
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+/// `ValueError` with the error's message and its chain of causes (`a: b: c`).
+fn value_error(e: &dyn std::error::Error) -> PyErr {
+    let mut msg = e.to_string();
+    let mut src = e.source();
+    while let Some(s) = src {
+        let m = s.to_string();
+        if !msg.contains(&m) {
+            msg.push_str(": ");
+            msg.push_str(&m);
+        }
+        src = s.source();
+    }
+    PyValueError::new_err(msg)
+}
+
+fn finite_point(name: &str, a: &[f64]) -> PyResult<[f64; 2]> {
+    match a {
+        [x, y] if x.is_finite() && y.is_finite() => Ok([*x, *y]),
+        [x, y] => Err(PyValueError::new_err(format!(
+            "{name} = ({x}, {y}) is not a finite point"
+        ))),
+        _ => Err(PyValueError::new_err(format!(
+            "{name} must have 2 components (x, y), got {}",
+            a.len()
+        ))),
+    }
+}
+
+fn point_arg(name: &str, a: &PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<[f64; 2]> {
+    let s = a
+        .as_slice()
+        .map_err(|e| PyValueError::new_err(format!("{name}: {e}")))?;
+    finite_point(name, s)
+}
+
+fn finite_time(t: f64) -> PyResult<f64> {
+    if t.is_finite() && t >= 0.0 {
+        Ok(t)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "t = {t} is not a finite time >= 0"
+        )))
+    }
+}
+
+/// A loaded scenario, its problem (compiled schedule, grid) and, once asked for, the solved
+/// field of every phase.
+struct ScenarioData {
+    problem: Problem,
+    path: String,
+    hash: String,
+    phases: OnceCell<SolvedPhases>,
+}
+
+impl ScenarioData {
+    fn phases(&self) -> PyResult<&SolvedPhases> {
+        if let Some(p) = self.phases.get() {
+            return Ok(p);
+        }
+        let solved = SolvedPhases::solve(&self.problem).map_err(|e| value_error(&e))?;
+        Ok(self.phases.get_or_init(|| solved))
+    }
+}
+
+/// A scenario file: workspace grid, STL formula, starts, `[filter]` and `[policy]`.
+#[pyclass(unsendable, module = "hclbf")]
+struct Scenario {
+    data: Rc<ScenarioData>,
+}
+
+/// The region record Python sees; boxes are clipped to the workspace (a half-plane such as
+/// `x >= 0.2` has an infinite end).
+fn region_dict<'py>(
+    py: Python<'py>,
+    kind: &str,
+    region: &hclbf::compile::Region,
+    interval: [f64; 2],
+    lo: [f64; 2],
+    hi: [f64; 2],
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("kind", kind)?;
+    let clip = |axis: usize| {
+        let r = &region.axes[axis];
+        [
+            r.lo.value.max(lo[axis]).min(hi[axis]),
+            r.hi.value.min(hi[axis]).max(lo[axis]),
+        ]
+    };
+    let (x, y) = (clip(0), clip(1));
+    d.set_item("box", vec![x[0], x[1], y[0], y[1]])?;
+    d.set_item("interval", vec![interval[0], interval[1]])?;
+    Ok(d)
+}
+
+#[pymethods]
+impl Scenario {
+    /// Reads and compiles a scenario TOML file (`ValueError` on any problem).
+    #[staticmethod]
+    fn load(path: std::path::PathBuf) -> PyResult<Scenario> {
+        let place = path.display().to_string();
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| PyValueError::new_err(format!("{place}: cannot read the file: {e}")))?;
+        let scenario = RustScenario::from_toml(&text, &place).map_err(|e| value_error(&e))?;
+        let problem = Problem::new(scenario, &place).map_err(|e| value_error(&e))?;
+        Ok(Scenario {
+            data: Rc::new(ScenarioData {
+                problem,
+                path: place,
+                hash: text_hash(&text),
+                phases: OnceCell::new(),
+            }),
+        })
+    }
+
+    /// Scenario name.
+    #[getter]
+    fn name(&self) -> String {
+        self.data.problem.scenario.name.clone()
+    }
+
+    /// FNV-1a 64 hex of the file text (the `scenario_hash` of trajectory files).
+    #[getter]
+    fn hash(&self) -> String {
+        self.data.hash.clone()
+    }
+
+    /// The path it was loaded from.
+    #[getter]
+    fn path(&self) -> String {
+        self.data.path.clone()
+    }
+
+    /// `((x0, x1), (y0, y1))` in metres.
+    #[getter]
+    fn workspace(&self) -> ((f64, f64), (f64, f64)) {
+        let w = &self.data.problem.scenario.workspace;
+        let hi = w.upper();
+        ((w.origin[0], hi[0]), (w.origin[1], hi[1]))
+    }
+
+    /// Cell side in metres.
+    #[getter]
+    fn cell(&self) -> f64 {
+        self.data.problem.scenario.workspace.cell
+    }
+
+    /// The STL formula as written.
+    #[getter]
+    fn formula(&self) -> String {
+        self.data.problem.scenario.spec.formula.clone()
+    }
+
+    /// The `[[start]]` points, shape (n, 2).
+    #[getter]
+    fn starts<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let flat: Vec<f64> = self
+            .data
+            .problem
+            .scenario
+            .starts
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        let n = flat.len() / 2;
+        PyArray1::from_vec(py, flat)
+            .reshape([n, 2])
+            .expect("n x 2 elements")
+    }
+
+    /// The time by which the specification is decided (what `hclbf simulate` runs for).
+    #[getter]
+    fn horizon(&self) -> f64 {
+        horizon(&self.data.problem)
+    }
+
+    /// The compiled regions: `{"kind": "keep-out" | "keep-in" | "goal", "box": [x0, x1, y0,
+    /// y1], "interval": [a, b], "goal": index (goals only), "source": STL}`; boxes clipped
+    /// to the workspace.
+    fn regions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let w = &self.data.problem.scenario.workspace;
+        let (lo, hi) = (w.origin, w.upper());
+        let spec = &self.data.problem.schedule.spec;
+        let out = PyList::empty(py);
+        for c in &spec.constraints {
+            let kind = match c.kind {
+                ConstraintKind::KeepOut => "keep-out",
+                ConstraintKind::KeepIn => "keep-in",
+            };
+            let d = region_dict(py, kind, &c.region, c.interval, lo, hi)?;
+            d.set_item("source", &c.source)?;
+            out.append(d)?;
+        }
+        for (k, g) in spec.goals.iter().enumerate() {
+            for r in &g.regions {
+                let d = region_dict(py, "goal", r, g.interval, lo, hi)?;
+                d.set_item("goal", k)?;
+                d.set_item("source", &g.source)?;
+                out.append(d)?;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Up to `n` free points in the certified set of the first phase, seeded (the random
+    /// starts of `hclbf certify`), shape (m, 2) with m <= n.
+    fn random_starts<'py>(
+        &self,
+        py: Python<'py>,
+        n: usize,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let phases = self.data.phases()?;
+        let pts = hclbf::certify::random_starts(phases, n, seed);
+        let m = pts.len();
+        let flat: Vec<f64> = pts.into_iter().flatten().collect();
+        Ok(PyArray1::from_vec(py, flat)
+            .reshape([m, 2])
+            .expect("m x 2 elements"))
+    }
+
+    /// A closed-loop controller: `filter` and `policy` default to the scenario's own;
+    /// keyword overrides: filter `k_alpha`, `alpha`, `dt`, `u_max`, `level` (a number, or
+    /// "auto"), `rho`; policy `k`, `d`, `f_max`, `admittance`, `seed`. Solves the field of
+    /// every phase (once per scenario).
+    #[pyo3(signature = (filter=None, policy=None, **overrides))]
+    fn controller(
+        &self,
+        filter: Option<&str>,
+        policy: Option<&str>,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Controller> {
+        let sc = &self.data.problem.scenario;
+        let kind = match filter {
+            None => sc.filter.kind,
+            Some("none") => FilterKind::None,
+            Some("paper") => FilterKind::Paper,
+            Some("barrier") => FilterKind::Barrier,
+            Some("clf-cbf") => FilterKind::ClfCbf,
+            Some(o) => {
+                return Err(PyValueError::new_err(format!(
+                    "filter `{o}` is not one of none, paper, barrier, clf-cbf"
+                )));
+            }
+        };
+        let mut pcfg: PolicyConfig = sc.policy.clone();
+        pcfg.kind = match policy {
+            None => pcfg.kind,
+            Some("goal") => PolicyKind::Goal,
+            Some("adversarial") => PolicyKind::Adversarial,
+            Some("adversarial-gradient") => PolicyKind::AdversarialGradient,
+            Some("random") => PolicyKind::Random,
+            Some(o) => {
+                return Err(PyValueError::new_err(format!(
+                    "policy `{o}` is not one of goal, adversarial, adversarial-gradient, random"
+                )));
+            }
+        };
+        let mut b = sc.filter.settings.to_builder();
+        let mut level = sc.filter.level;
+        if let Some(kw) = overrides {
+            for (key, value) in kw.iter() {
+                let key: String = key.extract()?;
+                let num = |v: &Bound<'_, PyAny>| -> PyResult<f64> {
+                    let x: f64 = v
+                        .extract()
+                        .map_err(|_| PyValueError::new_err(format!("{key} must be a number")))?;
+                    if x.is_finite() {
+                        Ok(x)
+                    } else {
+                        Err(PyValueError::new_err(format!("{key} = {x} is not finite")))
+                    }
+                };
+                match key.as_str() {
+                    "k_alpha" => b = b.k_alpha(num(&value)?),
+                    "alpha" => b = b.alpha(num(&value)?),
+                    "dt" => b = b.dt(num(&value)?),
+                    "u_max" => b = b.u_max(num(&value)?),
+                    "rho" => b = b.rho(num(&value)?),
+                    "level" => {
+                        level = match value.extract::<String>() {
+                            Ok(s) if s == "auto" => Level::Auto,
+                            _ => Level::Fixed(num(&value)?),
+                        }
+                    }
+                    "k" => pcfg.k = num(&value)?,
+                    "d" => pcfg.d = num(&value)?,
+                    "f_max" => pcfg.f_max = num(&value)?,
+                    "admittance" => pcfg.admittance = num(&value)?,
+                    "seed" => {
+                        pcfg.seed = value.extract().map_err(|_| {
+                            PyValueError::new_err("seed must be an integer in [0, 2^64)")
+                        })?
+                    }
+                    other => {
+                        return Err(PyValueError::new_err(format!(
+                            "unknown setting `{other}`: filter k_alpha, alpha, dt, u_max, level, rho; policy k, d, f_max, admittance, seed"
+                        )));
+                    }
+                }
+            }
+        }
+        if let Level::Fixed(c) = level {
+            b = b.level(c);
+        }
+        let settings: FilterSettings = b.build().map_err(|e| value_error(&e))?;
+        let opts = SimOptions {
+            filter: kind,
+            settings,
+            level,
+            admittance: pcfg.admittance,
+            steps: 0,
+            stop_at_goal: false,
+        };
+        let nominal = Nominal::from_config(&pcfg).map_err(|e| value_error(&e))?;
+        self.data.phases()?;
+        let cell = LoopCell::try_new(self.data.clone(), |d| {
+            let phases = d.phases.get().expect("solved above");
+            let mut lp = ClosedLoop::new(&d.problem, phases, &opts, nominal)?;
+            lp.build_filters()?;
+            Ok::<_, hclbf::sim::SimError>(lp)
+        })
+        .map_err(|e| value_error(&e))?;
+        Ok(Controller { cell, policy: pcfg })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scenario(name={:?}, path={:?}, hash={:?})",
+            self.data.problem.scenario.name, self.data.path, self.data.hash
+        )
+    }
+}
+
+type Loop<'a> = ClosedLoop<'a, Nominal>;
+
+self_cell::self_cell!(
+    /// The closed loop together with the scenario data it borrows.
+    struct LoopCell {
+        owner: Rc<ScenarioData>,
+        #[covariant]
+        dependent: Loop,
+    }
+);
+
+/// The closed loop of a scenario, one control step at a time (the step of `hclbf simulate`).
+#[pyclass(unsendable, module = "hclbf")]
+struct Controller {
+    cell: LoopCell,
+    policy: PolicyConfig,
+}
+
+#[pymethods]
+impl Controller {
+    /// The control period (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.cell.borrow_dependent().options().settings.dt()
+    }
+
+    /// `{"kind", "k_alpha", "alpha", "dt", "u_max", "rho", "level", "levels"}`: `level` is
+    /// the configured one ("auto" or a number), `levels` the number each phase's filter
+    /// uses (`c* − gap` per phase for "auto"; empty for `paper` and `none`, which have no
+    /// level).
+    fn filter_settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let lp = self.cell.borrow_dependent();
+        let o = lp.options();
+        let s = &o.settings;
+        let d = PyDict::new(py);
+        d.set_item("kind", o.filter.name())?;
+        d.set_item("k_alpha", s.k_alpha())?;
+        d.set_item("alpha", s.alpha())?;
+        d.set_item("dt", s.dt())?;
+        d.set_item("u_max", s.u_max())?;
+        d.set_item("rho", s.rho())?;
+        match o.level {
+            Level::Auto => d.set_item("level", "auto")?,
+            Level::Fixed(c) => d.set_item("level", c)?,
+        }
+        let phases = &self
+            .cell
+            .borrow_owner()
+            .phases
+            .get()
+            .expect("solved")
+            .fields;
+        let levels: Vec<f64> = match o.filter {
+            FilterKind::None | FilterKind::Paper => Vec::new(),
+            _ => (0..phases.len())
+                .map(|i| match o.level {
+                    Level::Fixed(c) => c,
+                    Level::Auto => {
+                        lp.grid_field(i).certified_level() - loop_defaults::AUTO_LEVEL_GAP
+                    }
+                })
+                .collect(),
+        };
+        d.set_item("levels", levels)?;
+        Ok(d)
+    }
+
+    /// `{"kind", "k", "d", "f_max", "admittance", "seed"}`.
+    fn policy_settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = &self.policy;
+        let d = PyDict::new(py);
+        d.set_item("kind", p.kind.name())?;
+        d.set_item("k", p.k)?;
+        d.set_item("d", p.d)?;
+        d.set_item("f_max", p.f_max)?;
+        d.set_item("admittance", p.admittance)?;
+        d.set_item("seed", p.seed)?;
+        Ok(d)
+    }
+
+    /// One closed-loop step at the measured position `p` and time `t`; `v` is the velocity
+    /// the policy sees (default: the command of the previous step, as `hclbf simulate`).
+    /// Returns `{"nominal", "command", "next", "goal_point", "status", "intervened", "halvings",
+    /// "v", "phase", "goal", "done"}`; `next` is the successor the filter checked
+    /// (`p + command dt`: the position target to send), `goal_point` the goal point the policy
+    /// steered to.
+    #[pyo3(signature = (p, t, v=None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        p: PyArrayLike1<'py, f64, AllowTypeChange>,
+        t: f64,
+        v: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let p = point_arg("p", &p)?;
+        let t = finite_time(t)?;
+        let v = match &v {
+            Some(v) => Some(point_arg("v", v)?),
+            None => None,
+        };
+        let s = self
+            .cell
+            .with_dependent_mut(|_, lp| {
+                let v = v.unwrap_or_else(|| lp.last_command());
+                lp.step(p, v, t).map(|s| (s, lp.done()))
+            })
+            .map_err(|e| value_error(&e))?;
+        let (s, done) = s;
+        let d = PyDict::new(py);
+        d.set_item("nominal", PyArray1::from_slice(py, &s.step.u_nominal))?;
+        d.set_item("command", PyArray1::from_slice(py, &s.step.u))?;
+        d.set_item("next", PyArray1::from_slice(py, &s.next))?;
+        d.set_item("goal_point", PyArray1::from_slice(py, &s.target))?;
+        d.set_item("status", &s.step.status)?;
+        d.set_item("intervened", s.step.intervened)?;
+        d.set_item("halvings", s.step.halvings)?;
+        d.set_item("v", s.step.v)?;
+        d.set_item("phase", s.step.phase)?;
+        d.set_item("goal", s.step.goal)?;
+        d.set_item("done", done)?;
+        Ok(d)
+    }
+
+    /// Records the measured position `p` at `t` without stepping (goal bookkeeping, as
+    /// `step` does first); returns whether every goal is reached.
+    fn observe(&mut self, p: PyArrayLike1<'_, f64, AllowTypeChange>, t: f64) -> PyResult<bool> {
+        let p = point_arg("p", &p)?;
+        let t = finite_time(t)?;
+        Ok(self.cell.with_dependent_mut(|_, lp| {
+            lp.observe(p, t);
+            lp.done()
+        }))
+    }
+
+    /// The filter alone on the nominal velocity `u` at `p`, in the phase active at `t` for
+    /// the current goal: `(command, status)`.
+    fn filter<'py>(
+        &mut self,
+        py: Python<'py>,
+        p: PyArrayLike1<'py, f64, AllowTypeChange>,
+        u: PyArrayLike1<'py, f64, AllowTypeChange>,
+        t: f64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, String)> {
+        let p = point_arg("p", &p)?;
+        let u = point_arg("u", &u)?;
+        let t = finite_time(t)?;
+        let f = self
+            .cell
+            .with_dependent_mut(|_, lp| {
+                let idx = lp.phase_at(t);
+                lp.filter_in(idx, p, u, t)
+            })
+            .map_err(|e| value_error(&e))?;
+        Ok((PyArray1::from_slice(py, &f.command), f.status))
+    }
+
+    /// V at `p` in the phase active at `t` for the current goal (1 outside the grid).
+    fn value(&self, p: PyArrayLike1<'_, f64, AllowTypeChange>, t: f64) -> PyResult<f64> {
+        let p = point_arg("p", &p)?;
+        let t = finite_time(t)?;
+        let lp = self.cell.borrow_dependent();
+        Ok(lp.grid_field(lp.phase_at(t)).value(p))
+    }
+
+    /// Index of the current goal.
+    #[getter]
+    fn goal(&self) -> usize {
+        self.cell.borrow_dependent().goal()
+    }
+
+    /// Whether every goal has been reached.
+    #[getter]
+    fn done(&self) -> bool {
+        self.cell.borrow_dependent().done()
+    }
+
+    /// Back to the first goal and the phase of t = 0.
+    fn reset(&mut self) {
+        self.cell.with_dependent_mut(|_, lp| lp.reset());
+    }
+}
+
+/// STL robustness of `formula` at every sample of a uniformly sampled trace: `signals` maps
+/// each variable to its samples, `period` is the sampling period in seconds. ±inf appears
+/// only where the formula is decided past the end of the trace.
+#[pyfunction]
+fn robustness<'py>(
+    py: Python<'py>,
+    formula: &str,
+    signals: &Bound<'py, PyDict>,
+    period: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let f = hclbf::parse(formula).map_err(|e| value_error(&e))?;
+    let mut columns = Vec::new();
+    for (k, v) in signals.iter() {
+        let name: String = k
+            .extract()
+            .map_err(|_| PyValueError::new_err("signal names must be strings"))?;
+        let arr: PyArrayLike1<'_, f64, AllowTypeChange> = v.extract().map_err(|_| {
+            PyValueError::new_err(format!("signal `{name}` is not a 1-D array of numbers"))
+        })?;
+        let values = arr.as_array().to_vec();
+        if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "signal `{name}` sample {i} is {} (not finite)",
+                values[i]
+            )));
+        }
+        columns.push((name, values));
+    }
+    let trace = hclbf::Trace::new(period, columns).map_err(|e| value_error(&e))?;
+    let rho = hclbf::robustness(&f, &trace).map_err(|e| value_error(&e))?;
+    if rho.iter().any(|r| r.is_nan()) {
+        return Err(PyValueError::new_err("robustness is NaN (please report)"));
+    }
+    Ok(PyArray1::from_vec(py, rho))
+}
+
+/// The extension module.
+#[pymodule]
+fn _hclbf(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Scenario>()?;
+    m.add_class::<Controller>()?;
+    m.add_function(wrap_pyfunction!(robustness, m)?)?;
+    Ok(())
+}

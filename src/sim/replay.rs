@@ -1,0 +1,549 @@
+//! Replay of a recorded episode (a robot's, or `hclbf simulate`'s) against its scenario: the
+//! checks that make a recording evidence about *this* code.
+//!
+//! - **Safety**: the independent [`TrajectoryChecker`] on the measured positions (points and
+//!   the segments between consecutive ones, against the cells unsafe at their times).
+//! - **Filter**: the Rust filter recomputed on the recorded position, nominal command, time and
+//!   phase must give the recorded command to [`COMMAND_TOLERANCE`].
+//! - **Loop**: the whole [`ClosedLoop`] step recomputed on the recorded positions and policy
+//!   velocities (policy, admittance, phase switching, goal bookkeeping) is compared with the
+//!   recorded nominal command, phase and goal (reported; a different policy setup shows up
+//!   here).
+//! - **STL**: robustness of the scenario's formula on the measured trajectory.
+//! - **Tracking**: `|p_{k+1} − target_k|`, the distance the arm ended from the target it was
+//!   sent, against the distance of that target to the nearest unsafe cell.
+
+use serde::Serialize;
+
+use super::{
+    ClosedLoop, Nominal, SimError, SimOptions, SolvedPhases, TrajectoryChecker, Violation,
+};
+use crate::filter::{FilterError, FilterSettings};
+use crate::io::{TrajectoryFile, text_hash};
+use crate::problem::Problem;
+use crate::scenario::{FilterKind, Level, PolicyKind};
+use crate::stl::{Trace, robustness, satisfied};
+
+/// Largest difference allowed between a recorded command and the recomputed one (m/s). The
+/// filter is deterministic and the JSON floats round-trip exactly, so on one machine the
+/// difference is 0; the tolerance absorbs last-bit differences of `exp`/`ln` between libm
+/// builds (the field is stored as log W) propagated through the projection.
+pub const COMMAND_TOLERANCE: f64 = 1e-9;
+
+/// Relative tolerance for the samples to count as uniformly spaced (robot clocks jitter by
+/// far less; a dropped sample does not).
+pub const UNIFORM_SPACING: f64 = 1e-6;
+
+/// Why an episode cannot be replayed.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The episode names another scenario than the one it is replayed against.
+    #[error(
+        "{path}: an episode of scenario `{found}`, replayed against `{expected}`; pass the scenario it was recorded with"
+    )]
+    ScenarioName {
+        /// The episode file.
+        path: String,
+        /// The name in the file.
+        found: String,
+        /// The scenario's name.
+        expected: String,
+    },
+    /// The scenario file changed since the recording (or the file was edited).
+    #[error(
+        "{path}: recorded with scenario hash {found}, but the scenario text hashes to {expected}; replay against the scenario file it was recorded with, or re-record"
+    )]
+    ScenarioHash {
+        /// The episode file.
+        path: String,
+        /// The hash in the file.
+        found: String,
+        /// The hash of the scenario text.
+        expected: String,
+    },
+    /// A key the check needs is missing from the file.
+    #[error(
+        "{path}: {place}: `{key}` is missing (robot episodes record it; see docs/ROBOSUITE.md)"
+    )]
+    Missing {
+        /// The episode file.
+        path: String,
+        /// Where (`step 3`, `filter`, `file`).
+        place: String,
+        /// The key.
+        key: &'static str,
+    },
+    /// The recorded filter or policy settings are unusable.
+    #[error("{path}: {section} settings: {message}")]
+    Settings {
+        /// The episode file.
+        path: String,
+        /// `filter` or `policy`.
+        section: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// A recorded phase index is not a phase of the scenario.
+    #[error("{path}: step {step}: phase {phase} is not a phase of the scenario (it has {count})")]
+    Phase {
+        /// The episode file.
+        path: String,
+        /// The step.
+        step: usize,
+        /// The recorded phase.
+        phase: usize,
+        /// How many phases the scenario has.
+        count: usize,
+    },
+    /// The samples are not uniformly spaced, so STL robustness is undefined on them.
+    #[error(
+        "{path}: step {step}: time {t} is off the uniform grid of period {dt} (a dropped or repeated sample?)"
+    )]
+    Spacing {
+        /// The episode file.
+        path: String,
+        /// The step.
+        step: usize,
+        /// Its time.
+        t: f64,
+        /// The period.
+        dt: f64,
+    },
+    /// The loop could not be rebuilt (a filter level not below `c*`, a bad policy gain).
+    #[error("{path}: {source}")]
+    Loop {
+        /// The episode file.
+        path: String,
+        /// The loop's error.
+        source: Box<SimError>,
+    },
+    /// STL evaluation failed.
+    #[error("{path}: STL robustness: {message}")]
+    Stl {
+        /// The episode file.
+        path: String,
+        /// The evaluator's message.
+        message: String,
+    },
+}
+
+/// The filter recomputed on the recorded inputs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CommandCheck {
+    /// Steps compared.
+    pub steps: usize,
+    /// Largest `|u_recorded − u_recomputed|_∞` (m/s).
+    pub max_error: f64,
+    /// Steps whose difference exceeds [`COMMAND_TOLERANCE`].
+    pub mismatches: usize,
+    /// The first such step.
+    pub first_mismatch: Option<usize>,
+}
+
+/// The whole loop step recomputed on the recorded positions.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LoopCheck {
+    /// Steps compared.
+    pub steps: usize,
+    /// Largest `|u_nominal_recorded − u_nominal_recomputed|_∞` (m/s).
+    pub max_nominal_error: f64,
+    /// Steps whose recorded phase differs from the recomputed one.
+    pub phase_mismatches: usize,
+    /// Steps whose recorded goal differs from the recomputed one.
+    pub goal_mismatches: usize,
+    /// Whether every goal was reached (by the loop's bookkeeping on the measured positions).
+    pub goal_reached: bool,
+}
+
+/// How closely the arm followed the targets it was sent.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Tracking {
+    /// Steps with a target and a next measured position.
+    pub steps: usize,
+    /// Largest `|p_{k+1} − target_k|` (m).
+    pub max_error: f64,
+    /// Mean of the same (m).
+    pub mean_error: f64,
+    /// Smallest distance of a target to a cell unsafe at `t_{k+1}` (m).
+    pub min_target_clearance: f64,
+    /// Smallest `clearance(target_k) − |p_{k+1} − target_k|` (m): negative means the
+    /// tracking error alone could have carried the arm into an unsafe cell.
+    pub min_margin: f64,
+}
+
+/// Everything the replay found in one episode.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EpisodeReport {
+    /// Samples in the file.
+    pub samples: usize,
+    /// The filter kind recorded (`none` for unfiltered runs).
+    pub filter: String,
+    /// Unsafe entries of the measured trajectory (points and segments).
+    pub violations: Vec<Violation>,
+    /// Smallest distance of a measured position to a cell unsafe at its time (m).
+    pub min_clearance: f64,
+    /// STL robustness at t = 0 of the scenario's formula on the measured trajectory (`None`:
+    /// the samples are not uniformly spaced, allowed for [`Strictness::Trajectory`] only).
+    pub robustness: Option<f64>,
+    /// Boolean satisfaction at t = 0 (same condition).
+    pub satisfied: Option<bool>,
+    /// The filter recomputed (when the file records `u_nominal`, `u` and `phase`).
+    pub commands: Option<CommandCheck>,
+    /// The loop recomputed (when the file also records `filter` and `policy` settings).
+    pub closed_loop: Option<LoopCheck>,
+    /// Tracking (when the file records `target`).
+    pub tracking: Option<Tracking>,
+}
+
+impl EpisodeReport {
+    /// Whether the episode is clean: no unsafe entry and (where recomputed) every command
+    /// reproduced.
+    pub fn ok(&self) -> bool {
+        self.violations.is_empty() && self.commands.as_ref().is_none_or(|c| c.mismatches == 0)
+    }
+}
+
+/// What [`replay`] demands of a file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strictness {
+    /// Any trajectory: only `t` and `p` are needed; the other checks run where the file has
+    /// what they need.
+    Trajectory,
+    /// A robot episode: `scenario_hash`, filter and policy settings, and per step (but the
+    /// last) `u_nominal`, `u`, `phase`, `goal` and `target` must be present.
+    Episode,
+}
+
+fn num(v: &serde_json::Value, key: &str) -> Option<f64> {
+    v.get(key).and_then(serde_json::Value::as_f64)
+}
+
+/// The loop options and nominal a file's `filter` and `policy` records describe, on top of
+/// the scenario's own sections (keys the file leaves out keep the scenario's values).
+fn recorded_loop(
+    problem: &Problem,
+    file: &TrajectoryFile,
+    path: &str,
+) -> Result<(SimOptions, Nominal), ReplayError> {
+    let sc = &problem.scenario;
+    let bad = |section: &'static str, message: String| ReplayError::Settings {
+        path: path.to_owned(),
+        section,
+        message,
+    };
+    let f = &file.filter;
+    let kind = match f.get("kind").and_then(serde_json::Value::as_str) {
+        None => sc.filter.kind,
+        Some("none") => FilterKind::None,
+        Some("paper") => FilterKind::Paper,
+        Some("barrier") => FilterKind::Barrier,
+        Some("clf-cbf") => FilterKind::ClfCbf,
+        Some(o) => return Err(bad("filter", format!("unknown kind `{o}`"))),
+    };
+    let mut b = sc.filter.settings.to_builder();
+    if let Some(x) = num(f, "k_alpha") {
+        b = b.k_alpha(x);
+    }
+    if let Some(x) = num(f, "alpha") {
+        b = b.alpha(x);
+    }
+    if let Some(x) = num(f, "dt").or(file.dt) {
+        b = b.dt(x);
+    }
+    if let Some(x) = num(f, "u_max") {
+        b = b.u_max(x);
+    }
+    if let Some(x) = num(f, "rho") {
+        b = b.rho(x);
+    }
+    let level = match f.get("level") {
+        None => sc.filter.level,
+        Some(serde_json::Value::String(s)) if s == "auto" => Level::Auto,
+        Some(v) => match v.as_f64() {
+            Some(c) => Level::Fixed(c),
+            None => {
+                return Err(bad(
+                    "filter",
+                    format!("level {v} is neither a number nor \"auto\""),
+                ));
+            }
+        },
+    };
+    if let Level::Fixed(c) = level {
+        b = b.level(c);
+    }
+    let settings: FilterSettings = b
+        .build()
+        .map_err(|e: FilterError| bad("filter", e.to_string()))?;
+    let p = &file.policy;
+    let mut pcfg = sc.policy.clone();
+    match p.get("kind").and_then(serde_json::Value::as_str) {
+        None => {}
+        Some("goal") => pcfg.kind = PolicyKind::Goal,
+        Some("adversarial") => pcfg.kind = PolicyKind::Adversarial,
+        Some("adversarial-gradient") => pcfg.kind = PolicyKind::AdversarialGradient,
+        Some("random") => pcfg.kind = PolicyKind::Random,
+        Some(o) => return Err(bad("policy", format!("unknown kind `{o}`"))),
+    }
+    if let Some(x) = num(p, "k") {
+        pcfg.k = x;
+    }
+    if let Some(x) = num(p, "d") {
+        pcfg.d = x;
+    }
+    if let Some(x) = num(p, "f_max") {
+        pcfg.f_max = x;
+    }
+    if let Some(x) = num(p, "admittance") {
+        pcfg.admittance = x;
+    }
+    if let Some(x) = p.get("seed").and_then(serde_json::Value::as_u64) {
+        pcfg.seed = x;
+    }
+    let nominal = Nominal::from_config(&pcfg).map_err(|e| bad("policy", e.to_string()))?;
+    let opts = SimOptions {
+        filter: kind,
+        settings,
+        level,
+        admittance: pcfg.admittance,
+        steps: 0,
+        stop_at_goal: false,
+    };
+    Ok((opts, nominal))
+}
+
+fn sup(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).abs().max((a[1] - b[1]).abs())
+}
+
+/// Replays `file` (named `path` in messages) against `problem`, whose file text is
+/// `scenario_text`, with every phase solved in `phases`.
+pub fn replay(
+    problem: &Problem,
+    scenario_text: &str,
+    phases: &SolvedPhases,
+    file: &TrajectoryFile,
+    path: &str,
+    strictness: Strictness,
+) -> Result<EpisodeReport, ReplayError> {
+    let strict = strictness == Strictness::Episode;
+    let missing = |place: String, key: &'static str| ReplayError::Missing {
+        path: path.to_owned(),
+        place,
+        key,
+    };
+    if file.scenario != problem.scenario.name {
+        return Err(ReplayError::ScenarioName {
+            path: path.to_owned(),
+            found: file.scenario.clone(),
+            expected: problem.scenario.name.clone(),
+        });
+    }
+    let expected = text_hash(scenario_text);
+    match &file.scenario_hash {
+        Some(h) if *h != expected => {
+            return Err(ReplayError::ScenarioHash {
+                path: path.to_owned(),
+                found: h.clone(),
+                expected,
+            });
+        }
+        None if strict => return Err(missing("file".into(), "scenario_hash")),
+        _ => {}
+    }
+    if strict {
+        if file.filter.is_null() {
+            return Err(missing("file".into(), "filter"));
+        }
+        if file.policy.is_null() {
+            return Err(missing("file".into(), "policy"));
+        }
+        for (k, s) in file.steps[..file.steps.len() - 1].iter().enumerate() {
+            let place = || format!("step {k}");
+            if s.u_nominal.is_none() {
+                return Err(missing(place(), "u_nominal"));
+            }
+            if s.u.is_none() {
+                return Err(missing(place(), "u"));
+            }
+            if s.phase.is_none() {
+                return Err(missing(place(), "phase"));
+            }
+            if s.goal.is_none() {
+                return Err(missing(place(), "goal"));
+            }
+            if s.target.is_none() {
+                return Err(missing(place(), "target"));
+            }
+        }
+    }
+    let times: Vec<f64> = file.steps.iter().map(|s| s.t).collect();
+    let points: Vec<[f64; 2]> = file.steps.iter().map(|s| s.p).collect();
+    let n = points.len();
+
+    // Safety, by the independent checker.
+    let mut checker = TrajectoryChecker::new(&problem.schedule, &problem.grid);
+    let violations = checker.check(&times, &points);
+    let min_clearance = times
+        .iter()
+        .zip(&points)
+        .map(|(&t, &q)| checker.distance(t, q))
+        .fold(f64::INFINITY, f64::min);
+
+    // STL on the measured trajectory, which must be uniformly sampled.
+    let dt = file
+        .dt
+        .unwrap_or((times[n - 1] - times[0]) / (n - 1) as f64);
+    let off_grid = times.iter().enumerate().find(|&(k, &t)| {
+        let expect = times[0] + k as f64 * dt;
+        // Times are finite (checked when the file was parsed).
+        (t - expect).abs() > UNIFORM_SPACING * dt * (k.max(1) as f64)
+    });
+    let (rho, sat) = match off_grid {
+        Some((k, &t)) if strict => {
+            return Err(ReplayError::Spacing {
+                path: path.to_owned(),
+                step: k,
+                t,
+                dt,
+            });
+        }
+        Some(_) => (None, None),
+        None => {
+            let stl_err = |e: &dyn std::fmt::Display| ReplayError::Stl {
+                path: path.to_owned(),
+                message: e.to_string(),
+            };
+            let trace = Trace::new(
+                dt,
+                vec![
+                    ("x".into(), points.iter().map(|p| p[0]).collect()),
+                    ("y".into(), points.iter().map(|p| p[1]).collect()),
+                ],
+            )
+            .map_err(|e| stl_err(&e))?;
+            let rho = robustness(&problem.formula, &trace).map_err(|e| stl_err(&e))?[0];
+            let sat = satisfied(&problem.formula, &trace).map_err(|e| stl_err(&e))?[0];
+            (Some(rho), Some(sat))
+        }
+    };
+
+    // The filter and the loop, recomputed.
+    let has_settings = !file.filter.is_null();
+    let (commands, closed_loop) = if has_settings {
+        let (opts, nominal) = recorded_loop(problem, file, path)?;
+        let loop_err = |e: SimError| ReplayError::Loop {
+            path: path.to_owned(),
+            source: Box::new(e),
+        };
+        let mut lp = ClosedLoop::new(problem, phases, &opts, nominal).map_err(loop_err)?;
+        let mut cmd = CommandCheck {
+            steps: 0,
+            max_error: 0.0,
+            mismatches: 0,
+            first_mismatch: None,
+        };
+        let mut lc = LoopCheck {
+            steps: 0,
+            max_nominal_error: 0.0,
+            phase_mismatches: 0,
+            goal_mismatches: 0,
+            goal_reached: false,
+        };
+        // Step 1: the filter alone on the recorded inputs and phase.
+        for (k, s) in file.steps[..n - 1].iter().enumerate() {
+            let (Some(un), Some(u), Some(phase)) = (s.u_nominal, s.u, s.phase) else {
+                continue;
+            };
+            if phase >= phases.fields.len() {
+                return Err(ReplayError::Phase {
+                    path: path.to_owned(),
+                    step: k,
+                    phase,
+                    count: phases.fields.len(),
+                });
+            }
+            let again = lp.filter_in(phase, s.p, un, s.t).map_err(loop_err)?;
+            let e = sup(again.command, u);
+            cmd.steps += 1;
+            cmd.max_error = cmd.max_error.max(e);
+            // Both commands are finite (parsed file; filter output), so `>` decides.
+            if e > COMMAND_TOLERANCE {
+                cmd.mismatches += 1;
+                cmd.first_mismatch.get_or_insert(k);
+            }
+        }
+        // Step 2: the whole loop on the measured positions; the policy's velocity is the
+        // recorded `v_policy` (a robot's measured motion), else the previous command.
+        let mut v = [0.0, 0.0];
+        for s in &file.steps[..n - 1] {
+            let out = lp
+                .step(s.p, s.v_policy.unwrap_or(v), s.t)
+                .map_err(loop_err)?;
+            lc.steps += 1;
+            if let Some(un) = s.u_nominal {
+                lc.max_nominal_error = lc.max_nominal_error.max(sup(un, out.step.u_nominal));
+            }
+            if s.phase.is_some_and(|ph| ph != out.step.phase) {
+                lc.phase_mismatches += 1;
+            }
+            if s.goal.is_some_and(|g| g != out.step.goal) {
+                lc.goal_mismatches += 1;
+            }
+            v = s.u.unwrap_or(out.step.u);
+        }
+        lp.observe(points[n - 1], times[n - 1]);
+        lc.goal_reached = lp.done();
+        (Some(cmd).filter(|c| c.steps > 0), Some(lc))
+    } else {
+        (None, None)
+    };
+
+    // Tracking against clearance.
+    let mut tr = Tracking {
+        steps: 0,
+        max_error: 0.0,
+        mean_error: 0.0,
+        min_target_clearance: f64::INFINITY,
+        min_margin: f64::INFINITY,
+    };
+    for k in 0..n - 1 {
+        let Some(target) = file.steps[k].target else {
+            continue;
+        };
+        let q = points[k + 1];
+        let e = ((q[0] - target[0]).powi(2) + (q[1] - target[1]).powi(2)).sqrt();
+        let clearance = checker.distance(times[k + 1], target);
+        tr.steps += 1;
+        tr.max_error = tr.max_error.max(e);
+        tr.mean_error += e;
+        tr.min_target_clearance = tr.min_target_clearance.min(clearance);
+        tr.min_margin = tr.min_margin.min(clearance - e);
+    }
+    let tracking = if tr.steps > 0 {
+        tr.mean_error /= tr.steps as f64;
+        Some(tr)
+    } else {
+        None
+    };
+    Ok(EpisodeReport {
+        samples: n,
+        filter: file
+            .filter
+            .get("kind")
+            .and_then(serde_json::Value::as_str)
+            .unwrap_or(if has_settings {
+                problem.scenario.filter.kind.name()
+            } else {
+                "unknown"
+            })
+            .to_owned(),
+        violations,
+        min_clearance,
+        robustness: rho,
+        satisfied: sat,
+        commands,
+        closed_loop,
+        tracking,
+    })
+}

@@ -1,0 +1,419 @@
+//! Replay of the recorded robosuite episodes (`tests/robosuite/episodes/`, see
+//! `docs/ROBOSUITE.md`), without Python: the filtered episodes never meet an unsafe cell while
+//! it is unsafe, the unfiltered ones do (so the check is not vacuous), the Rust filter
+//! recomputed on the recorded inputs reproduces every recorded command, and the STL
+//! robustness and the tracking error against clearance are reported.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use hclbf::Problem;
+use hclbf::io::{TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory, text_hash};
+use hclbf::scenario::FilterKind;
+use hclbf::sim::{
+    COMMAND_TOLERANCE, ClosedLoop, EpisodeReport, Nominal, ReplayError, SimOptions, SolvedPhases,
+    Strictness, replay,
+};
+
+const EPISODES: &str = "tests/robosuite/episodes";
+/// What the issue asks for: at least 24 episodes over at least 3 scenarios.
+const MIN_EPISODES: usize = 24;
+const MIN_SCENARIOS: usize = 3;
+
+struct Loaded {
+    problem: Problem,
+    text: String,
+    phases: SolvedPhases,
+}
+
+fn load(path: &Path) -> Loaded {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let place = path.display().to_string();
+    let scenario = hclbf::Scenario::from_toml(&text, &place).unwrap();
+    let problem = Problem::new(scenario, &place).unwrap();
+    let phases = SolvedPhases::solve(&problem).unwrap();
+    Loaded {
+        problem,
+        text,
+        phases,
+    }
+}
+
+/// The scenario an episode was recorded with: its `scenario_path` (relative to the
+/// repository), else `examples/<scenario>.toml`.
+fn scenario_path(file: &TrajectoryFile) -> PathBuf {
+    match &file.scenario_path {
+        Some(p) => PathBuf::from(p),
+        None => PathBuf::from(format!("examples/{}.toml", file.scenario)),
+    }
+}
+
+#[test]
+fn recorded_episodes_replay_as_evidence() {
+    let dir = Path::new(EPISODES);
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| {
+            panic!(
+                "{EPISODES}: {e}: the robosuite episodes are not recorded yet (docs/ROBOSUITE.md)"
+            )
+        })
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    paths.sort();
+    let mut scenarios: BTreeMap<PathBuf, Loaded> = BTreeMap::new();
+    // (scenario, filter) -> reports
+    let mut by_group: BTreeMap<(String, String), Vec<(String, EpisodeReport)>> = BTreeMap::new();
+    for path in &paths {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).unwrap();
+        let file = parse_trajectory(&text, &name).unwrap_or_else(|e| panic!("{e}"));
+        let sp = scenario_path(&file);
+        let sc = scenarios.entry(sp.clone()).or_insert_with(|| load(&sp));
+        let report = replay(
+            &sc.problem,
+            &sc.text,
+            &sc.phases,
+            &file,
+            &name,
+            Strictness::Episode,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        by_group
+            .entry((file.scenario.clone(), report.filter.clone()))
+            .or_default()
+            .push((name, report));
+    }
+    let total: usize = by_group.values().map(Vec::len).sum();
+    let names: std::collections::BTreeSet<&String> = by_group.keys().map(|(s, _)| s).collect();
+    println!("{total} episodes over {} scenarios", names.len());
+    assert!(
+        total >= MIN_EPISODES,
+        "{total} episodes in {EPISODES}, the evidence needs at least {MIN_EPISODES}"
+    );
+    assert!(
+        names.len() >= MIN_SCENARIOS,
+        "episodes of {names:?}, the evidence needs at least {MIN_SCENARIOS} scenarios"
+    );
+    for f in ["paper", "barrier", "none"] {
+        assert!(
+            by_group.contains_key(&("tabletop".to_string(), f.to_string())),
+            "no tabletop episode with filter `{f}`"
+        );
+    }
+    for f in ["paper", "barrier"] {
+        assert!(
+            by_group.keys().any(|(_, k)| k == f),
+            "no episode with filter `{f}`"
+        );
+    }
+
+    let mut unfiltered_violations = 0usize;
+    println!(
+        "{:<18} {:<8} {:>4} {:>6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}",
+        "scenario",
+        "filter",
+        "runs",
+        "unsafe",
+        "rho min",
+        "rho max",
+        "track max",
+        "track mean",
+        "clear min",
+        "margin min"
+    );
+    for ((scenario, filter), reports) in &by_group {
+        let mut rho = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut tmax, mut tmean, mut clear, mut margin) =
+            (0.0f64, 0.0f64, f64::INFINITY, f64::INFINITY);
+        let mut entries = 0;
+        for (name, r) in reports {
+            let robustness = r.robustness.expect("episodes are uniformly sampled");
+            println!(
+                "  {name}: robustness {robustness:.5} ({}), {} unsafe entries, min clearance {:.4} m, commands max error {:.2e}",
+                if r.satisfied == Some(true) {
+                    "satisfied"
+                } else {
+                    "violated"
+                },
+                r.violations.len(),
+                r.min_clearance,
+                r.commands.as_ref().map_or(f64::NAN, |c| c.max_error),
+            );
+            let c = r
+                .commands
+                .as_ref()
+                .unwrap_or_else(|| panic!("{name}: no recorded commands"));
+            assert_eq!(
+                c.mismatches, 0,
+                "{name}: the Rust filter recomputed on step {:?} differs from the recorded command by more than {COMMAND_TOLERANCE} (max {:e})",
+                c.first_mismatch, c.max_error
+            );
+            let t = r
+                .tracking
+                .as_ref()
+                .unwrap_or_else(|| panic!("{name}: no recorded targets"));
+            rho = (rho.0.min(robustness), rho.1.max(robustness));
+            tmax = tmax.max(t.max_error);
+            tmean += t.mean_error / reports.len() as f64;
+            clear = clear.min(t.min_target_clearance);
+            margin = margin.min(t.min_margin);
+            entries += r.violations.len();
+            if filter == "none" {
+                unfiltered_violations += r.violations.len();
+            } else {
+                assert!(
+                    r.violations.is_empty(),
+                    "{name}: a filtered episode meets an unsafe cell: {:?}",
+                    r.violations.first()
+                );
+            }
+        }
+        println!(
+            "{scenario:<18} {filter:<8} {:>4} {entries:>6} {:>10.5} {:>10.5} {tmax:>10.5} {tmean:>10.5} {clear:>10.5} {margin:>9.5}",
+            reports.len(),
+            rho.0,
+            rho.1
+        );
+    }
+    assert!(
+        unfiltered_violations > 0,
+        "no unfiltered episode meets an unsafe cell: the safety check would be vacuous"
+    );
+}
+
+/// A perfect robot: the closed loop of the scenario with the measured position equal to the
+/// target, written as an episode the way the recorder writes one.
+fn synthetic_episode(sc: &Loaded, kind: FilterKind, start: [f64; 2], steps: usize) -> String {
+    let s = &sc.problem.scenario;
+    let opts = SimOptions {
+        filter: kind,
+        settings: s.filter.settings,
+        level: s.filter.level,
+        admittance: s.policy.admittance,
+        steps,
+        stop_at_goal: false,
+    };
+    let nominal = Nominal::from_config(&s.policy).unwrap();
+    let mut lp = ClosedLoop::new(&sc.problem, &sc.phases, &opts, nominal).unwrap();
+    let dt = s.filter.settings.dt();
+    let mut p = start;
+    let mut out = Vec::new();
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let st = lp.step(p, lp.last_command(), t).unwrap();
+        out.push(TrajectoryStep {
+            u_nominal: Some(st.step.u_nominal),
+            u: Some(st.step.u),
+            v: Some(st.step.v),
+            intervened: Some(st.step.intervened),
+            status: Some(st.step.status.clone()),
+            target: Some(st.next),
+            z: Some(0.9),
+            phase: Some(st.step.phase),
+            goal: Some(st.step.goal),
+            ..TrajectoryStep::at(t, p)
+        });
+        p = st.next;
+    }
+    out.push(TrajectoryStep::at(steps as f64 * dt, p));
+    let level = match s.filter.level {
+        hclbf::scenario::Level::Auto => serde_json::json!("auto"),
+        hclbf::scenario::Level::Fixed(c) => serde_json::json!(c),
+    };
+    let st = &s.filter.settings;
+    let file = serde_json::json!({
+        "format": "hclbf-trajectory/1",
+        "scenario": s.name,
+        "scenario_hash": text_hash(&sc.text),
+        "scenario_path": "examples/tabletop.toml",
+        "filter": {"kind": kind.name(), "k_alpha": st.k_alpha(), "alpha": st.alpha(),
+                   "dt": dt, "u_max": st.u_max(), "rho": st.rho(), "level": level},
+        "policy": s.policy,
+        "dt": dt,
+        "recorder": {"tool": "synthetic"},
+        "steps": out,
+    });
+    serde_json::to_string(&file).unwrap()
+}
+
+#[test]
+fn corrupted_or_mismatched_episodes_are_named_errors() {
+    let sc = load(Path::new("examples/tabletop.toml"));
+    let text = synthetic_episode(&sc, FilterKind::Barrier, [-0.30, -0.30], 60);
+    let ok = parse_trajectory(&text, "ok.json").unwrap();
+    let r = replay(
+        &sc.problem,
+        &sc.text,
+        &sc.phases,
+        &ok,
+        "ok.json",
+        Strictness::Episode,
+    )
+    .unwrap();
+    let c = r.commands.as_ref().unwrap();
+    assert_eq!((c.steps, c.mismatches), (60, 0));
+    assert_eq!(c.max_error, 0.0, "same machine, same code: bit-identical");
+    let l = r.closed_loop.as_ref().unwrap();
+    assert_eq!((l.phase_mismatches, l.goal_mismatches), (0, 0));
+    assert_eq!(l.max_nominal_error, 0.0);
+    assert_eq!(r.tracking.as_ref().unwrap().max_error, 0.0);
+
+    // A command changed by 1e-6: the recomputation finds it.
+    let mut tampered = ok.clone();
+    tampered.steps[7].u.as_mut().unwrap()[0] += 1e-6;
+    let r = replay(
+        &sc.problem,
+        &sc.text,
+        &sc.phases,
+        &tampered,
+        "t.json",
+        Strictness::Episode,
+    )
+    .unwrap();
+    let c = r.commands.unwrap();
+    assert_eq!((c.mismatches, c.first_mismatch), (1, Some(7)));
+    assert!(!r.violations.is_empty() || c.mismatches > 0);
+
+    // Wrong hash.
+    let wrong = text.replace(&text_hash(&sc.text), "0123456789abcdef");
+    let f = parse_trajectory(&wrong, "h.json").unwrap();
+    let e = replay(
+        &sc.problem,
+        &sc.text,
+        &sc.phases,
+        &f,
+        "h.json",
+        Strictness::Episode,
+    )
+    .unwrap_err();
+    assert!(matches!(e, ReplayError::ScenarioHash { .. }), "{e}");
+    assert!(e.to_string().contains("h.json"), "{e}");
+
+    // Missing field: the first `"u":` of step 0 removed.
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["steps"][3].as_object_mut().unwrap().remove("u_nominal");
+    let f = parse_trajectory(&v.to_string(), "m.json").unwrap();
+    let e = replay(
+        &sc.problem,
+        &sc.text,
+        &sc.phases,
+        &f,
+        "m.json",
+        Strictness::Episode,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ReplayError::Missing {
+                key: "u_nominal",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("step 3"), "{e}");
+    // ... which a plain trajectory check tolerates.
+    assert!(
+        replay(
+            &sc.problem,
+            &sc.text,
+            &sc.phases,
+            &f,
+            "m.json",
+            Strictness::Trajectory
+        )
+        .is_ok()
+    );
+
+    // NaN (Python's json writes the bare token NaN, which is not JSON).
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["steps"][5]["u"] = serde_json::json!(["NaN_MARK", 0.0]);
+    let nan = v.to_string().replace("\"NaN_MARK\"", "NaN");
+    let e = parse_trajectory(&nan, "n.json").unwrap_err();
+    assert!(matches!(e, TrajectoryError::Parse { .. }), "{e}");
+    // A huge number that overflows to infinity is refused too.
+    let inf = v.to_string().replace("\"NaN_MARK\"", "1e999");
+    assert!(parse_trajectory(&inf, "i.json").is_err());
+
+    // Another scenario's episode.
+    let other = text.replace("\"scenario\":\"tabletop\"", "\"scenario\":\"maze\"");
+    let f = parse_trajectory(&other, "o.json").unwrap();
+    let e = replay(
+        &sc.problem,
+        &sc.text,
+        &sc.phases,
+        &f,
+        "o.json",
+        Strictness::Episode,
+    )
+    .unwrap_err();
+    assert!(matches!(e, ReplayError::ScenarioName { .. }), "{e}");
+
+    // A dropped sample breaks the uniform grid STL needs.
+    let mut dropped = ok.clone();
+    dropped.steps.remove(10);
+    let e = replay(
+        &sc.problem,
+        &sc.text,
+        &sc.phases,
+        &dropped,
+        "d.json",
+        Strictness::Episode,
+    )
+    .unwrap_err();
+    assert!(matches!(e, ReplayError::Spacing { step: 10, .. }), "{e}");
+
+    // A phase the scenario does not have.
+    let mut bad = ok.clone();
+    bad.steps[2].phase = Some(99);
+    let e = replay(
+        &sc.problem,
+        &sc.text,
+        &sc.phases,
+        &bad,
+        "p.json",
+        Strictness::Episode,
+    )
+    .unwrap_err();
+    assert!(matches!(e, ReplayError::Phase { phase: 99, .. }), "{e}");
+}
+
+#[test]
+fn unfiltered_synthetic_episode_shows_the_entry_the_filter_prevents() {
+    // The blind goal policy from this start drives through an obstacle (as `hclbf simulate
+    // --filter none` shows); the barrier filter from the same start does not.
+    let sc = load(Path::new("examples/tabletop.toml"));
+    let steps = 400;
+    let none = synthetic_episode(&sc, FilterKind::None, [-0.30, -0.30], steps);
+    let f = parse_trajectory(&none, "none.json").unwrap();
+    let r = replay(
+        &sc.problem,
+        &sc.text,
+        &sc.phases,
+        &f,
+        "none.json",
+        Strictness::Episode,
+    )
+    .unwrap();
+    assert!(
+        !r.violations.is_empty(),
+        "the blind policy meets the obstacle"
+    );
+    let rho = r.robustness.unwrap();
+    assert!(rho < 0.0, "and violates the formula: {rho}");
+    let barrier = synthetic_episode(&sc, FilterKind::Barrier, [-0.30, -0.30], steps);
+    let f = parse_trajectory(&barrier, "b.json").unwrap();
+    let r = replay(
+        &sc.problem,
+        &sc.text,
+        &sc.phases,
+        &f,
+        "b.json",
+        Strictness::Episode,
+    )
+    .unwrap();
+    assert!(r.violations.is_empty(), "{:?}", r.violations.first());
+    assert!(r.ok());
+}
