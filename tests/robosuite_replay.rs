@@ -1,8 +1,10 @@
 //! Replay of the recorded robosuite episodes (`tests/robosuite/episodes/`, see
-//! `docs/ROBOSUITE.md`), without Python: the filtered episodes never meet an unsafe cell while
-//! it is unsafe, the unfiltered ones do (so the check is not vacuous), the Rust filter
-//! recomputed on the recorded inputs reproduces every recorded command, and the STL
-//! robustness and the tracking error against clearance are reported.
+//! `docs/ROBOSUITE.md`), without Python: the episodes filtered by `barrier` and `clf-cbf` (the
+//! filters with the sampled-data guarantee) never meet an unsafe cell while it is unsafe,
+//! unless a region appeared over the arm (assumption C3, as `hclbf certify` judges); the
+//! unfiltered ones do (so the check is not vacuous); the Rust filter recomputed on the
+//! recorded inputs reproduces every recorded command, `paper` included; the STL robustness and
+//! the tracking error against clearance are reported.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -15,6 +17,8 @@ use hclbf::sim::{
     Strictness, replay,
 };
 
+/// The committed episodes; `HCLBF_EPISODES=DIR` replays another folder (e.g. a fresh
+/// recording before it is committed).
 const EPISODES: &str = "tests/robosuite/episodes";
 /// What the issue asks for: at least 24 episodes over at least 3 scenarios.
 const MIN_EPISODES: usize = 24;
@@ -50,11 +54,12 @@ fn scenario_path(file: &TrajectoryFile) -> PathBuf {
 
 #[test]
 fn recorded_episodes_replay_as_evidence() {
-    let dir = Path::new(EPISODES);
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+    let dir = PathBuf::from(std::env::var("HCLBF_EPISODES").unwrap_or_else(|_| EPISODES.into()));
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| {
             panic!(
-                "{EPISODES}: {e}: the robosuite episodes are not recorded yet (docs/ROBOSUITE.md)"
+                "{}: {e}: the robosuite episodes are not recorded yet (docs/ROBOSUITE.md)",
+                dir.display()
             )
         })
         .map(|e| e.unwrap().path())
@@ -89,7 +94,8 @@ fn recorded_episodes_replay_as_evidence() {
     println!("{total} episodes over {} scenarios", names.len());
     assert!(
         total >= MIN_EPISODES,
-        "{total} episodes in {EPISODES}, the evidence needs at least {MIN_EPISODES}"
+        "{total} episodes in {}, the evidence needs at least {MIN_EPISODES}",
+        dir.display()
     );
     assert!(
         names.len() >= MIN_SCENARIOS,
@@ -101,85 +107,146 @@ fn recorded_episodes_replay_as_evidence() {
             "no tabletop episode with filter `{f}`"
         );
     }
-    for f in ["paper", "barrier"] {
+    for f in ["paper", "barrier", "none"] {
+        let n = by_group.keys().filter(|(_, k)| k == f).count();
         assert!(
-            by_group.keys().any(|(_, k)| k == f),
-            "no episode with filter `{f}`"
+            n >= MIN_SCENARIOS,
+            "filter `{f}` recorded on {n} scenarios, the evidence needs {MIN_SCENARIOS}"
         );
     }
 
+    // Every episode is judged and printed before anything is asserted, so one run shows the
+    // whole evidence.
+    let mut failures: Vec<String> = Vec::new();
     let mut unfiltered_violations = 0usize;
-    println!(
-        "{:<18} {:<8} {:>4} {:>6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}",
-        "scenario",
-        "filter",
-        "runs",
-        "unsafe",
-        "rho min",
-        "rho max",
-        "track max",
-        "track mean",
-        "clear min",
-        "margin min"
-    );
+    let mut engulfed = 0usize;
+    let mut paper_violations = 0usize;
+    let mut table = Vec::new();
     for ((scenario, filter), reports) in &by_group {
         let mut rho = (f64::INFINITY, f64::NEG_INFINITY);
         let (mut tmax, mut tmean, mut clear, mut margin) =
             (0.0f64, 0.0f64, f64::INFINITY, f64::INFINITY);
-        let mut entries = 0;
+        let (mut entries, mut unsafe_runs, mut outside) = (0, 0, 0);
         for (name, r) in reports {
-            let robustness = r.robustness.expect("episodes are uniformly sampled");
+            let robustness = r.robustness.unwrap_or(f64::NAN);
+            let c = r.commands.as_ref();
+            let t = r.tracking.as_ref();
+            let l = r.closed_loop.as_ref();
             println!(
-                "  {name}: robustness {robustness:.5} ({}), {} unsafe entries, min clearance {:.4} m, commands max error {:.2e}",
+                "  {name}: rho {robustness:+.5} ({}), {} unsafe entries{}, min clearance {:.4}, start {}, commands max err {:.1e}, nominal max err {:.1e}, tracking max {:.4}",
                 if r.satisfied == Some(true) {
-                    "satisfied"
+                    "sat"
                 } else {
-                    "violated"
+                    "viol"
                 },
                 r.violations.len(),
+                r.engulfed_at
+                    .map_or(String::new(), |k| format!(" (engulfed at sample {k})")),
                 r.min_clearance,
-                r.commands.as_ref().map_or(f64::NAN, |c| c.max_error),
+                match r.start_certified {
+                    Some(true) => "in {V<=c}",
+                    Some(false) => "outside {V<=c}",
+                    None => "-",
+                },
+                c.map_or(f64::NAN, |c| c.max_error),
+                l.map_or(f64::NAN, |l| l.max_nominal_error),
+                t.map_or(f64::NAN, |t| t.max_error),
             );
-            let c = r
-                .commands
-                .as_ref()
-                .unwrap_or_else(|| panic!("{name}: no recorded commands"));
-            assert_eq!(
-                c.mismatches, 0,
-                "{name}: the Rust filter recomputed on step {:?} differs from the recorded command by more than {COMMAND_TOLERANCE} (max {:e})",
-                c.first_mismatch, c.max_error
-            );
-            let t = r
-                .tracking
-                .as_ref()
-                .unwrap_or_else(|| panic!("{name}: no recorded targets"));
+            match c {
+                None => failures.push(format!("{name}: no recorded commands")),
+                Some(c) if c.mismatches > 0 => failures.push(format!(
+                    "{name}: the Rust filter recomputed on step {:?} differs from the recorded command by more than {COMMAND_TOLERANCE} (max {:e})",
+                    c.first_mismatch, c.max_error
+                )),
+                Some(_) => {}
+            }
+            // The whole loop step (policy on the recorded velocity, admittance, phase and goal
+            // bookkeeping) recomputed on the measured positions reproduces the recording.
+            match l {
+                Some(l)
+                    if l.max_nominal_error <= COMMAND_TOLERANCE
+                        && l.phase_mismatches == 0
+                        && l.goal_mismatches == 0 => {}
+                Some(l) => failures.push(format!(
+                    "{name}: the closed loop recomputed differs: nominal by {:e}, {} phase and {} goal mismatches",
+                    l.max_nominal_error, l.phase_mismatches, l.goal_mismatches
+                )),
+                None => failures.push(format!("{name}: no filter/policy settings")),
+            }
+            if r.robustness.is_none() {
+                failures.push(format!("{name}: not uniformly sampled"));
+            }
+            match t {
+                None => failures.push(format!("{name}: no recorded targets")),
+                Some(t) => {
+                    tmax = tmax.max(t.max_error);
+                    tmean += t.mean_error / reports.len() as f64;
+                    clear = clear.min(t.min_target_clearance);
+                    margin = margin.min(t.min_margin);
+                }
+            }
             rho = (rho.0.min(robustness), rho.1.max(robustness));
-            tmax = tmax.max(t.max_error);
-            tmean += t.mean_error / reports.len() as f64;
-            clear = clear.min(t.min_target_clearance);
-            margin = margin.min(t.min_margin);
             entries += r.violations.len();
+            unsafe_runs += usize::from(!r.violations.is_empty());
+            outside += usize::from(r.start_certified == Some(false));
             if filter == "none" {
                 unfiltered_violations += r.violations.len();
-            } else {
-                assert!(
-                    r.violations.is_empty(),
-                    "{name}: a filtered episode meets an unsafe cell: {:?}",
-                    r.violations.first()
-                );
+            } else if filter == "paper" {
+                // The paper's rule has no sampled-data check and no velocity bound
+                // (docs/FILTERS.md, kept as published to show where it fails): its entries
+                // are evidence about the rule, reproduced command for command above, not a
+                // claim this test can hold it to.
+                paper_violations += r.violations.len();
+            } else if !r.violations.is_empty() {
+                if r.engulfed_at.is_some() {
+                    // A region appeared over the arm (assumption C3 broken): what certify
+                    // reports as inconclusive, not as a filter failure. Counted and shown.
+                    engulfed += 1;
+                } else {
+                    failures.push(format!(
+                        "{name}: a filtered episode meets an unsafe cell: {:?}",
+                        r.violations.first()
+                    ));
+                }
             }
         }
-        println!(
-            "{scenario:<18} {filter:<8} {:>4} {entries:>6} {:>10.5} {:>10.5} {tmax:>10.5} {tmean:>10.5} {clear:>10.5} {margin:>9.5}",
+        table.push(format!(
+            "{scenario:<16} {filter:<8} {:>4} {unsafe_runs:>6} {entries:>7} {outside:>7} {:>9.4} {:>9.4} {tmax:>9.4} {tmean:>9.4} {clear:>9.4} {margin:>9.4}",
             reports.len(),
             rho.0,
             rho.1
-        );
+        ));
     }
+    println!(
+        "\n{:<16} {:<8} {:>4} {:>6} {:>7} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "scenario",
+        "filter",
+        "runs",
+        "unsafe",
+        "entries",
+        "outside",
+        "rho min",
+        "rho max",
+        "track max",
+        "track avg",
+        "clear min",
+        "margin"
+    );
+    for row in &table {
+        println!("{row}");
+    }
+    println!(
+        "(scenario units, m; outside = runs starting outside the certified set; track = |p(k+1) - target(k)|; clear = distance of a target to the nearest unsafe cell; margin = min(clear - track))"
+    );
+    println!(
+        "{engulfed} barrier/clf-cbf episodes where a region appeared over the arm (C3 broken)"
+    );
+    println!("{paper_violations} unsafe entries in `paper` episodes (no sampled-data guarantee)");
     assert!(
         unfiltered_violations > 0,
         "no unfiltered episode meets an unsafe cell: the safety check would be vacuous"
     );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 /// A perfect robot: the closed loop of the scenario with the measured position equal to the

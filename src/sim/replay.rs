@@ -18,10 +18,10 @@ use serde::Serialize;
 use super::{
     ClosedLoop, Nominal, SimError, SimOptions, SolvedPhases, TrajectoryChecker, Violation,
 };
-use crate::filter::{FilterError, FilterSettings};
+use crate::filter::{BarrierField, FilterError, FilterSettings};
 use crate::io::{TrajectoryFile, text_hash};
 use crate::problem::Problem;
-use crate::scenario::{FilterKind, Level, PolicyKind};
+use crate::scenario::{FilterKind, Level, PolicyKind, loop_defaults};
 use crate::stl::{Trace, robustness, satisfied};
 
 /// Largest difference allowed between a recorded command and the recomputed one (m/s). The
@@ -180,6 +180,13 @@ pub struct EpisodeReport {
     pub filter: String,
     /// Unsafe entries of the measured trajectory (points and segments).
     pub violations: Vec<Violation>,
+    /// The first sample at which a region appeared in the filter's field over the measured
+    /// point (assumption C3 of docs/FILTERS.md broken: no filter can avoid it), if that
+    /// happened no later than the first unsafe entry; as `hclbf certify` judges its runs.
+    pub engulfed_at: Option<usize>,
+    /// Whether the first sample lies in the certified set `{V <= c}` of its phase (the
+    /// barrier filters' guarantee starts there); `None` for filters without a level.
+    pub start_certified: Option<bool>,
     /// Smallest distance of a measured position to a cell unsafe at its time (m).
     pub min_clearance: f64,
     /// STL robustness at t = 0 of the scenario's formula on the measured trajectory (`None`:
@@ -389,6 +396,13 @@ pub fn replay(
         .zip(&points)
         .map(|(&t, &q)| checker.distance(t, q))
         .fold(f64::INFINITY, f64::min);
+    let first_entry = violations.iter().map(|v| v.step).min();
+    let engulfed_at = first_entry.and_then(|first| {
+        let mut seen = TrajectoryChecker::with_lookahead(&problem.schedule, &problem.grid);
+        (1..n).take_while(|&k| k <= first + 1).find(|&k| {
+            seen.point_unsafe(times[k], points[k]) && !seen.point_unsafe(times[k - 1], points[k])
+        })
+    });
 
     // STL on the measured trajectory, which must be uniformly sampled.
     let dt = file
@@ -430,13 +444,24 @@ pub fn replay(
 
     // The filter and the loop, recomputed.
     let has_settings = !file.filter.is_null();
-    let (commands, closed_loop) = if has_settings {
+    let (commands, closed_loop, start_certified) = if has_settings {
         let (opts, nominal) = recorded_loop(problem, file, path)?;
         let loop_err = |e: SimError| ReplayError::Loop {
             path: path.to_owned(),
             source: Box::new(e),
         };
         let mut lp = ClosedLoop::new(problem, phases, &opts, nominal).map_err(loop_err)?;
+        let start_certified = match opts.filter {
+            FilterKind::Barrier | FilterKind::ClfCbf => {
+                let gf = lp.grid_field(lp.phase_at(times[0]));
+                let c = match opts.level {
+                    Level::Fixed(c) => c,
+                    Level::Auto => gf.certified_level() - loop_defaults::AUTO_LEVEL_GAP,
+                };
+                Some(gf.value(points[0]) <= c)
+            }
+            FilterKind::None | FilterKind::Paper => None,
+        };
         let mut cmd = CommandCheck {
             steps: 0,
             max_error: 0.0,
@@ -494,9 +519,9 @@ pub fn replay(
         }
         lp.observe(points[n - 1], times[n - 1]);
         lc.goal_reached = lp.done();
-        (Some(cmd).filter(|c| c.steps > 0), Some(lc))
+        (Some(cmd).filter(|c| c.steps > 0), Some(lc), start_certified)
     } else {
-        (None, None)
+        (None, None, None)
     };
 
     // Tracking against clearance.
@@ -539,6 +564,8 @@ pub fn replay(
             })
             .to_owned(),
         violations,
+        engulfed_at,
+        start_certified,
         min_clearance,
         robustness: rho,
         satisfied: sat,
