@@ -126,6 +126,7 @@ fn recorded_episodes_replay_as_evidence() {
         let mut rho = (f64::INFINITY, f64::NEG_INFINITY);
         let (mut tmax, mut tmean, mut clear, mut margin) =
             (0.0f64, 0.0f64, f64::INFINITY, f64::INFINITY);
+        let (mut bmax, mut bmargin) = (0.0f64, f64::INFINITY);
         let (mut entries, mut unsafe_runs, mut outside) = (0, 0, 0);
         for (name, r) in reports {
             let robustness = r.robustness.unwrap_or(f64::NAN);
@@ -183,6 +184,8 @@ fn recorded_episodes_replay_as_evidence() {
                     tmean += t.mean_error / reports.len() as f64;
                     clear = clear.min(t.min_target_clearance);
                     margin = margin.min(t.min_margin);
+                    bmax = bmax.max(t.max_error_within_bound);
+                    bmargin = bmargin.min(t.min_margin_within_bound);
                 }
             }
             rho = (rho.0.min(robustness), rho.1.max(robustness));
@@ -211,14 +214,14 @@ fn recorded_episodes_replay_as_evidence() {
             }
         }
         table.push(format!(
-            "{scenario:<16} {filter:<8} {:>4} {unsafe_runs:>6} {entries:>7} {outside:>7} {:>9.4} {:>9.4} {tmax:>9.4} {tmean:>9.4} {clear:>9.4} {margin:>9.4}",
+            "{scenario:<16} {filter:<8} {:>4} {unsafe_runs:>6} {entries:>7} {outside:>7} {:>9.4} {:>9.4} {tmax:>9.4} {tmean:>9.4} {clear:>9.4} {margin:>9.4} {bmax:>9.4} {bmargin:>9.4}",
             reports.len(),
             rho.0,
             rho.1
         ));
     }
     println!(
-        "\n{:<16} {:<8} {:>4} {:>6} {:>7} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "\n{:<16} {:<8} {:>4} {:>6} {:>7} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "scenario",
         "filter",
         "runs",
@@ -230,13 +233,15 @@ fn recorded_episodes_replay_as_evidence() {
         "track max",
         "track avg",
         "clear min",
-        "margin"
+        "margin",
+        "track<=u",
+        "margin<=u"
     );
     for row in &table {
         println!("{row}");
     }
     println!(
-        "(scenario units, m; outside = runs starting outside the certified set; track = |p(k+1) - target(k)|; clear = distance of a target to the nearest unsafe cell; margin = min(clear - track))"
+        "(scenario units, m; outside = runs starting outside the certified set; track = |p(k+1) - target(k)|; clear = distance of a target to the nearest unsafe cell; margin = min(clear - track); <=u: steps with |u| <= u_max only)"
     );
     println!(
         "{engulfed} barrier/clf-cbf episodes where a region appeared over the arm (C3 broken)"
@@ -483,4 +488,50 @@ fn unfiltered_synthetic_episode_shows_the_entry_the_filter_prevents() {
     .unwrap();
     assert!(r.violations.is_empty(), "{:?}", r.violations.first());
     assert!(r.ok());
+}
+
+#[test]
+fn certify_evidence_counts_this_scenarios_episodes() {
+    let sc = load(Path::new("examples/tabletop.toml"));
+    let ok = synthetic_episode(&sc, FilterKind::Barrier, [-0.30, -0.30], 400);
+    let unsafe_run = synthetic_episode(&sc, FilterKind::None, [-0.30, -0.30], 400);
+    let other_version = ok.replace(&text_hash(&sc.text), "0123456789abcdef");
+    let parse = |t: &str, n: &str| {
+        (
+            n.to_string(),
+            parse_trajectory(t, n).map_err(|e| e.to_string()),
+        )
+    };
+    let files = vec![
+        parse(&ok, "tabletop-barrier-goal-0.json"),
+        parse(&unsafe_run, "tabletop-none-goal-0.json"),
+        parse(&other_version, "tabletop-barrier-goal-1.json"),
+        parse(
+            "{\"format\": \"hclbf-trajectory/1\"",
+            "tabletop-paper-goal-0.json",
+        ),
+        parse(
+            "{\"format\": \"hclbf-trajectory/1\"",
+            "maze-paper-goal-0.json",
+        ),
+    ];
+    let ev = hclbf::certify::gather(&sc.problem, &sc.text, &sc.phases, "d", &files);
+    assert_eq!(ev.episodes(), 2);
+    assert_eq!(ev.other_versions, 1);
+    assert_eq!(
+        ev.rejected.len(),
+        1,
+        "only this scenario's corrupted file is cited"
+    );
+    assert!(ev.rejected[0].contains("tabletop-paper-goal-0.json"));
+    let b = ev.of("barrier").unwrap();
+    assert_eq!(
+        (b.episodes, b.unsafe_episodes, b.command_mismatches),
+        (1, 0, 0)
+    );
+    assert_eq!(ev.failures_of("barrier"), 0);
+    let n = ev.of("none").unwrap();
+    assert_eq!((n.episodes, n.unsafe_episodes), (1, 1));
+    assert!(n.unsafe_entries > 0);
+    assert_eq!(ev.failures_of("none"), 1);
 }

@@ -54,14 +54,16 @@ impl Evidence {
         self.filters.iter().map(|f| f.episodes).sum()
     }
 
-    /// Filtered episodes (any kind but `none`) with an unsafe entry or a command the Rust
-    /// filter does not reproduce.
-    pub fn filtered_failures(&self) -> usize {
-        self.filters
-            .iter()
-            .filter(|f| f.filter != "none")
-            .map(|f| f.unsafe_episodes + usize::from(f.command_mismatches > 0))
-            .sum()
+    /// The summary of one filter kind's episodes, if any were recorded.
+    pub fn of(&self, filter: &str) -> Option<&FilterEvidence> {
+        self.filters.iter().find(|f| f.filter == filter)
+    }
+
+    /// Episodes of `filter` with an unsafe entry, plus steps whose command the Rust filter
+    /// does not reproduce (0 when none were recorded).
+    pub fn failures_of(&self, filter: &str) -> usize {
+        self.of(filter)
+            .map_or(0, |f| f.unsafe_episodes + f.command_mismatches)
     }
 }
 

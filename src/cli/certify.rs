@@ -58,7 +58,7 @@ fn evidence_json(ev: &Evidence) -> serde_json::Value {
     })
 }
 
-fn evidence_md(md: &mut String, ev: &Evidence) {
+fn evidence_md(md: &mut String, ev: &Evidence, filter: &str) {
     let _ = writeln!(md, "\n## Robot evidence\n");
     let _ = writeln!(
         md,
@@ -96,12 +96,27 @@ fn evidence_md(md: &mut String, ev: &Evidence) {
             );
         }
     }
-    if ev.filtered_failures() > 0 {
-        let _ = writeln!(
-            md,
-            "\n**Warning:** {} filtered episodes met an unsafe cell or were not reproduced by the filter.",
-            ev.filtered_failures()
-        );
+    match ev.of(filter) {
+        None => {
+            let _ = writeln!(
+                md,
+                "\nNo episode was recorded with the certified filter `{filter}`."
+            );
+        }
+        Some(f) if ev.failures_of(filter) > 0 => {
+            let _ = writeln!(
+                md,
+                "\n**Warning:** with the certified filter `{filter}`, {} of {} episodes met an unsafe cell and {} recorded commands were not reproduced (a region appearing over the arm, assumption C3, counts here too: see `hclbf replay`).",
+                f.unsafe_episodes, f.episodes, f.command_mismatches
+            );
+        }
+        Some(f) => {
+            let _ = writeln!(
+                md,
+                "\nWith the certified filter `{filter}`: {} episodes, none met an unsafe cell, every recorded command reproduced.",
+                f.episodes
+            );
+        }
     }
     for r in &ev.rejected {
         let _ = writeln!(md, "- rejected: {r}");
@@ -359,7 +374,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         );
     }
     if let Some(ev) = &evidence {
-        evidence_md(&mut md, ev);
+        evidence_md(&mut md, ev, cert.filter.name());
     }
     let _ = writeln!(
         md,
@@ -387,10 +402,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     if let Some(ev) = &evidence {
         println!(
-            "evidence:  {} robot episodes in {} ({} filtered with an unsafe entry or a command not reproduced)",
+            "evidence:  {} robot episodes in {}; with `{}`: {} episodes, {} with an unsafe entry, {} commands not reproduced",
             ev.episodes(),
             ev.dir,
-            ev.filtered_failures()
+            cert.filter.name(),
+            ev.of(cert.filter.name()).map_or(0, |f| f.episodes),
+            ev.of(cert.filter.name()).map_or(0, |f| f.unsafe_episodes),
+            ev.of(cert.filter.name())
+                .map_or(0, |f| f.command_mismatches)
         );
     }
     println!("report:    {}", dir.join("report.md").display());

@@ -87,6 +87,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "scenario": problem.scenario.name,
             "samples": points.len(),
             "unsafe_entries": violations,
+            "engulfed_at": report.engulfed_at,
+            "start_certified": report.start_certified,
             "min_clearance": json_f64(report.min_clearance),
             "robustness": report.robustness.map(json_f64),
             "satisfied": report.satisfied,
@@ -100,6 +102,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 "mean_error": t.mean_error,
                 "min_target_clearance": json_f64(t.min_target_clearance),
                 "min_margin": json_f64(t.min_margin),
+                "max_error_within_bound": t.max_error_within_bound,
+                "min_margin_within_bound": json_f64(t.min_margin_within_bound),
             })),
             "ok": ok,
         });
@@ -116,6 +120,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "unsafe:     {} entries (points and segments)",
             violations.len()
         );
+        if let Some(k) = report.engulfed_at {
+            println!(
+                "            a region appeared in the field over the point at sample {k} (assumption C3 of docs/FILTERS.md broken)"
+            );
+        }
         for v in violations.iter().take(5) {
             println!(
                 "  step {} t = {:.3}: {:?} ({:.4}, {:.4}) -> ({:.4}, {:.4}), cell {:?}",
@@ -158,8 +167,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         if let Some(t) = &report.tracking {
             println!(
-                "tracking:   |p(k+1) - target(k)| max {:.4} m, mean {:.4} m; targets at least {:.4} m from unsafe cells; margin {:.4} m",
-                t.max_error, t.mean_error, t.min_target_clearance, t.min_margin
+                "tracking:   |p(k+1) - target(k)| max {:.4} m, mean {:.4} m; targets at least {:.4} m from unsafe cells; margin {:.4} m (steps with |u| <= u_max: error {:.4} m, margin {:.4} m)",
+                t.max_error,
+                t.mean_error,
+                t.min_target_clearance,
+                t.min_margin,
+                t.max_error_within_bound,
+                t.min_margin_within_bound
             );
         }
         println!(

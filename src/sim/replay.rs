@@ -169,6 +169,12 @@ pub struct Tracking {
     /// Smallest `clearance(target_k) − |p_{k+1} − target_k|` (m): negative means the
     /// tracking error alone could have carried the arm into an unsafe cell.
     pub min_margin: f64,
+    /// Largest tracking error over the steps whose command is within the velocity bound
+    /// (`|u|_∞ <= u_max`, the filter's setting): the error of normal operation, without the
+    /// recovery bursts of `barrier` and the explosions of `paper`.
+    pub max_error_within_bound: f64,
+    /// The same steps' smallest margin.
+    pub min_margin_within_bound: f64,
 }
 
 /// Everything the replay found in one episode.
@@ -531,7 +537,10 @@ pub fn replay(
         mean_error: 0.0,
         min_target_clearance: f64::INFINITY,
         min_margin: f64::INFINITY,
+        max_error_within_bound: 0.0,
+        min_margin_within_bound: f64::INFINITY,
     };
+    let u_max = num(&file.filter, "u_max").unwrap_or(problem.scenario.filter.settings.u_max());
     for k in 0..n - 1 {
         let Some(target) = file.steps[k].target else {
             continue;
@@ -544,6 +553,12 @@ pub fn replay(
         tr.mean_error += e;
         tr.min_target_clearance = tr.min_target_clearance.min(clearance);
         tr.min_margin = tr.min_margin.min(clearance - e);
+        if let Some(u) = file.steps[k].u
+            && u[0].abs().max(u[1].abs()) <= u_max
+        {
+            tr.max_error_within_bound = tr.max_error_within_bound.max(e);
+            tr.min_margin_within_bound = tr.min_margin_within_bound.min(clearance - e);
+        }
     }
     let tracking = if tr.steps > 0 {
         tr.mean_error /= tr.steps as f64;
