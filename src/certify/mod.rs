@@ -12,6 +12,9 @@
 mod counterexamples;
 
 pub use counterexamples::{counterexample_file_name, counterexamples};
+pub mod evidence;
+
+pub use evidence::{Evidence, FilterEvidence, gather};
 
 use serde::Serialize;
 
@@ -138,7 +141,7 @@ impl From<SimError> for CertifyError {
 
 /// Random starts in the certified set `{V ≤ c}` of the first phase (free cells only), drawn
 /// from a seeded SplitMix64 stream; at most `n`, fewer if the set is small.
-fn random_starts(phases: &SolvedPhases, n: usize, seed: u64) -> Vec<[f64; 2]> {
+pub fn random_starts(phases: &SolvedPhases, n: usize, seed: u64) -> Vec<[f64; 2]> {
     let Some(pf) = phases.fields.first() else {
         return Vec::new();
     };

@@ -4,8 +4,10 @@ use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
-use hclbf::certify::{CertifyOptions, Verdict, certify, counterexample_file_name, counterexamples};
-use hclbf::io::{png_bytes, text_hash};
+use hclbf::certify::{
+    CertifyOptions, Evidence, Verdict, certify, counterexample_file_name, counterexamples, gather,
+};
+use hclbf::io::{json_f64, png_bytes, text_hash};
 use hclbf::render::{Overlay, PictureOptions, Shade, draw_field};
 use hclbf::sim::SolvedPhases;
 use serde_json::json;
@@ -41,6 +43,10 @@ pub struct Args {
     /// `policies/cube_sac.safetensors`). Implies `--policy learned`.
     #[arg(long, value_name = "FILE")]
     policy_path: Option<PathBuf>,
+    /// Folder of recorded robot episodes to cite (default `tests/robosuite/episodes/` when it
+    /// exists); only episodes of this scenario's name and file hash count.
+    #[arg(long)]
+    evidence: Option<PathBuf>,
 }
 
 /// The `[policy]` record of report.json; the learned keys only when the learned policy ran.
@@ -134,6 +140,95 @@ fn prover_section(md: &mut String, p: &hclbf::certify::ProverSummary, scenario: 
         md,
         "\nReproduce: `cargo run --release -- prove {scenario} --max-dt` (add `--json` for every figure).\n"
     );
+}
+
+/// Where the robosuite recorder commits its episodes (docs/ROBOSUITE.md).
+const DEFAULT_EVIDENCE: &str = "tests/robosuite/episodes";
+
+fn evidence_json(ev: &Evidence) -> serde_json::Value {
+    json!({
+        "dir": ev.dir,
+        "episodes": ev.episodes(),
+        "other_versions": ev.other_versions,
+        "rejected": ev.rejected,
+        "filters": ev.filters.iter().map(|f| json!({
+            "filter": f.filter,
+            "episodes": f.episodes,
+            "unsafe_episodes": f.unsafe_episodes,
+            "unsafe_entries": f.unsafe_entries,
+            "command_mismatches": f.command_mismatches,
+            "satisfied": f.satisfied,
+            "min_robustness": json_f64(f.min_robustness),
+            "max_tracking_error": f.max_tracking_error,
+            "min_target_clearance": json_f64(f.min_target_clearance),
+            "min_clearance": json_f64(f.min_clearance),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn evidence_md(md: &mut String, ev: &Evidence, filter: &str) {
+    let _ = writeln!(md, "\n## Robot evidence\n");
+    let _ = writeln!(
+        md,
+        "{} recorded episodes of this scenario (same file hash) in `{}`, replayed by the Rust checker and filter (`hclbf replay`, docs/ROBOSUITE.md).{}\n",
+        ev.episodes(),
+        ev.dir,
+        if ev.other_versions > 0 {
+            format!(
+                " {} episodes of another version of the file were ignored.",
+                ev.other_versions
+            )
+        } else {
+            String::new()
+        }
+    );
+    if !ev.filters.is_empty() {
+        let _ = writeln!(
+            md,
+            "| filter | episodes | unsafe episodes (entries) | commands not reproduced | satisfied | min robustness | max tracking error (m) | min target clearance (m) | min clearance (m) |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        );
+        for f in &ev.filters {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} ({}) | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
+                f.filter,
+                f.episodes,
+                f.unsafe_episodes,
+                f.unsafe_entries,
+                f.command_mismatches,
+                f.satisfied,
+                f.min_robustness,
+                f.max_tracking_error,
+                f.min_target_clearance,
+                f.min_clearance
+            );
+        }
+    }
+    match ev.of(filter) {
+        None => {
+            let _ = writeln!(
+                md,
+                "\nNo episode was recorded with the certified filter `{filter}`."
+            );
+        }
+        Some(f) if ev.failures_of(filter) > 0 => {
+            let _ = writeln!(
+                md,
+                "\n**Warning:** with the certified filter `{filter}`, {} of {} episodes met an unsafe cell and {} recorded commands were not reproduced (a region appearing over the arm, assumption C3, counts here too: see `hclbf replay`).",
+                f.unsafe_episodes, f.episodes, f.command_mismatches
+            );
+        }
+        Some(f) => {
+            let _ = writeln!(
+                md,
+                "\nWith the certified filter `{filter}`: {} episodes, none met an unsafe cell, every recorded command reproduced.",
+                f.episodes
+            );
+        }
+    }
+    for r in &ev.rejected {
+        let _ = writeln!(md, "- rejected: {r}");
+    }
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -241,6 +336,25 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     };
     let traj_png = png_bytes(&draw_field(first, &traj, &opts));
 
+    // Robot evidence: the recorded episodes of this scenario, replayed.
+    let evidence_dir = args.evidence.clone().or_else(|| {
+        let d = PathBuf::from(DEFAULT_EVIDENCE);
+        d.is_dir().then_some(d)
+    });
+    let evidence = match &evidence_dir {
+        Some(d) => {
+            let files = hclbf::io::read_trajectory_dir(d)?;
+            Some(gather(
+                &problem,
+                &text,
+                &phases,
+                &d.display().to_string(),
+                &files,
+            ))
+        }
+        None => None,
+    };
+
     let verdict_word = match cert.verdict {
         Verdict::Certified => "certified",
         Verdict::Inconclusive => "inconclusive",
@@ -277,6 +391,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         })).collect::<Vec<_>>(),
         "prover": cert.prover,
         "prover_counterexample": prover_cx.as_ref().map(|p| p.display().to_string()),
+        "evidence": evidence.as_ref().map(evidence_json),
     });
 
     let mut md = String::new();
@@ -401,6 +516,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             replay_command(p)
         );
     }
+    if let Some(ev) = &evidence {
+        evidence_md(&mut md, ev, cert.filter.name());
+    }
     let _ = writeln!(
         md,
         "\nRegenerate: `cargo run --release -- certify {} --cases {} --seed {}`",
@@ -430,6 +548,18 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "counterexample: {} (replay: {})",
             p.display(),
             replay_command(p)
+        );
+    }
+    if let Some(ev) = &evidence {
+        println!(
+            "evidence:  {} robot episodes in {}; with `{}`: {} episodes, {} with an unsafe entry, {} commands not reproduced",
+            ev.episodes(),
+            ev.dir,
+            cert.filter.name(),
+            ev.of(cert.filter.name()).map_or(0, |f| f.episodes),
+            ev.of(cert.filter.name()).map_or(0, |f| f.unsafe_episodes),
+            ev.of(cert.filter.name())
+                .map_or(0, |f| f.command_mismatches)
         );
     }
     println!("report:    {}", dir.join("report.md").display());
