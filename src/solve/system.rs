@@ -45,16 +45,6 @@ impl Problem {
         }
     }
 
-    /// `y = A x` (0 off free cells), returning `xᵀ y` (fused: CG needs both).
-    pub fn apply_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
-        let mut s = 0.0;
-        self.for_each_ax(x, |c, v| {
-            y[c] = v;
-            s += x[c] * v;
-        });
-        s
-    }
-
     /// `out = rhs − A x` on free cells (0 elsewhere), returning ‖out‖₂.
     pub fn residual_of(&self, rhs: &[f64], x: &[f64], out: &mut [f64]) -> f64 {
         let mut s = 0.0;

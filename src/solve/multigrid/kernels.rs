@@ -1,0 +1,462 @@
+//! The V-cycle's kernels: streaming row passes over padded arrays, no edge tests, no
+//! allocation. Fine level: the masked 5-point operator straight from the free mask
+//! (matrix-free). Coarse levels: the stored symmetric 9-point stencils of [`Level`].
+//!
+//! Fusions (each is one pass over the fine arrays): red-black smoothing from zero;
+//! residual and restriction; prolongation, correction, black-red smoothing and the dot
+//! product `r·z` CG needs next; direction update, operator and curvature `d·A d`.
+
+use super::level::Level;
+
+/// The CG vectors, padded like [`Fine`]: iterate `x`, residual `r`, preconditioned
+/// residual `u = B r` and direction `p`. `A p` and `A u` are recomputed on the fly from
+/// the mask (cheaper than streaming two more vectors).
+pub(super) struct Vectors {
+    pub x: Vec<f64>,
+    pub r: Vec<f64>,
+    pub u: Vec<f64>,
+    pub p: Vec<f64>,
+}
+
+/// The fine level in padded layout: `nx`×`ny` cells, width `w = nx + 2`, ghost ring
+/// 0 in `mask`. Red cells are those with `i + j` even.
+pub(super) struct Fine<'a> {
+    pub nx: usize,
+    pub ny: usize,
+    pub w: usize,
+    /// 1 on free cells, 0 elsewhere (a multiply vectorises; a select on bytes does not
+    /// under SSE2).
+    pub mask: &'a [f64],
+}
+
+/// `a·b` with eight partial sums, so the loop vectorises (a single running sum is a
+/// serial chain of additions).
+#[inline(always)]
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+impl Fine<'_> {
+    /// Start of padded row `j` (0-based interior row), at its first interior cell.
+    #[inline(always)]
+    fn base(&self, j: usize) -> usize {
+        (j + 1) * self.w + 1
+    }
+
+    /// `(A x)` on one interior row into `out[0..nx]`, 0 off free cells.
+    #[inline(always)]
+    fn apply_row(&self, x: &[f64], j: usize, out: &mut [f64]) {
+        let (nx, w, b) = (self.nx, self.w, self.base(j));
+        let c = &x[b..b + nx];
+        let l = &x[b - 1..b - 1 + nx];
+        let r = &x[b + 1..b + 1 + nx];
+        let s = &x[b - w..b - w + nx];
+        let n = &x[b + w..b + w + nx];
+        let f = &self.mask[b..b + nx];
+        let out = &mut out[..nx];
+        for i in 0..nx {
+            out[i] = f[i] * (4.0 * c[i] - l[i] - r[i] - s[i] - n[i]);
+        }
+    }
+
+    /// `r = b − A x` (0 off free cells), returning ‖r‖₂².
+    pub fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64], row: &mut [f64]) -> f64 {
+        let nx = self.nx;
+        let mut ss = 0.0;
+        for j in 0..self.ny {
+            self.apply_row(x, j, row);
+            let o = self.base(j);
+            let (bb, rr) = (&b[o..o + nx], &mut r[o..o + nx]);
+            for i in 0..nx {
+                rr[i] = bb[i] - row[i];
+            }
+            ss += dot(rr, rr);
+        }
+        ss
+    }
+
+    /// `p = u + β p` on row `j`.
+    #[inline(always)]
+    fn direction_row(&self, v: &mut Vectors, beta: f64, j: usize) {
+        let (nx, o) = (self.nx, self.base(j));
+        let (u, p) = (&v.u[o..o + nx], &mut v.p[o..o + nx]);
+        for i in 0..nx {
+            p[i] = u[i] + beta * p[i];
+        }
+    }
+
+    /// `x += α p`, `r −= α A p` on row `j` (`ap` scratch); returns the row's `‖r‖₂²`.
+    #[inline(always)]
+    fn step_row(&self, v: &mut Vectors, alpha: f64, j: usize, ap: &mut [f64]) -> f64 {
+        let (nx, o) = (self.nx, self.base(j));
+        self.apply_row(&v.p, j, ap);
+        let (p, ap) = (&v.p[o..o + nx], &ap[..nx]);
+        let (x, r) = (&mut v.x[o..o + nx], &mut v.r[o..o + nx]);
+        for i in 0..nx {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * ap[i];
+        }
+        dot(r, r)
+    }
+
+    /// Pass A of a CG iteration, one sweep over the rows, each stage a row behind the
+    /// previous one: `p = u + βp`; `x += αp`, `r −= α A p` (A p computed on the fly, never
+    /// stored); then the first half of the V-cycle on the new residual: red-black
+    /// smoothing from zero into `u`, and the residual `r − A u` restricted to `coarse.r`.
+    /// Returns the new `‖r‖₂²`. Without a coarse level only the CG updates run.
+    pub fn pass_a(
+        &self,
+        v: &mut Vectors,
+        (alpha, beta): (f64, f64),
+        mut coarse: Option<&mut Level>,
+        bufs: &mut [Vec<f64>; 4],
+    ) -> f64 {
+        let (nx, ny) = (self.nx, self.ny);
+        let mut rr = 0.0;
+        let [dn, mid, up, ap] = bufs;
+        for b in [&mut *dn, &mut *mid, &mut *up] {
+            b[..nx + 2].fill(0.0);
+        }
+        let lag = if coarse.is_some() { 4 } else { 2 };
+        for j in 0..ny + lag - 1 {
+            if j < ny {
+                self.direction_row(v, beta, j);
+            }
+            if (1..=ny).contains(&j) {
+                rr += self.step_row(v, alpha, j - 1, ap);
+            }
+            let Some(coarse) = coarse.as_deref_mut() else {
+                continue;
+            };
+            if (2..=ny + 1).contains(&j) {
+                self.presmooth_row(&v.r, &mut v.u, j - 2);
+            }
+            if (3..=ny + 2).contains(&j) {
+                let k = j - 3;
+                if k % 2 == 0 {
+                    self.residual_row(&v.r, &v.u, k, &mut mid[1..=nx]);
+                    if k + 1 == ny {
+                        up[..nx + 2].fill(0.0);
+                        restrict_row(&dn[..nx + 2], &mid[..nx + 2], &up[..nx + 2], coarse, k / 2);
+                    }
+                } else {
+                    self.residual_row(&v.r, &v.u, k, &mut up[1..=nx]);
+                    restrict_row(&dn[..nx + 2], &mid[..nx + 2], &up[..nx + 2], coarse, k / 2);
+                    std::mem::swap(dn, up);
+                }
+            }
+        }
+        rr
+    }
+
+    /// Pass B, one sweep over the rows: `u += P x_c` on free cells, black then red
+    /// Gauss–Seidel (the adjoint of the presmoothing), and the dot products
+    /// `(r·u, (A u)·u)` CG needs (A u on the fly), each stage a row behind the previous
+    /// one. Without a coarse level only the dots are computed.
+    pub fn pass_b(
+        &self,
+        v: &mut Vectors,
+        coarse: Option<&Level>,
+        crow: &mut [f64],
+        au: &mut [f64],
+    ) -> (f64, f64) {
+        let (nx, ny) = (self.nx, self.ny);
+        let (mut ru, mut uau) = (0.0, 0.0);
+        let lag = if coarse.is_some() { 3 } else { 1 };
+        for j in 0..ny + lag {
+            if let Some(c) = coarse {
+                if j < ny {
+                    let o = self.base(j);
+                    prolong_row(c, j, crow, &mut v.u[o..o + nx], &self.mask[o..o + nx]);
+                }
+                if (1..=ny).contains(&j) {
+                    self.gs_row(&v.r, &mut v.u, j - 1, 1, au);
+                }
+                if (2..=ny + 1).contains(&j) {
+                    self.gs_row(&v.r, &mut v.u, j - 2, 0, au);
+                }
+            }
+            // Row j + 1 − lag of u is final; A u on the row before it needs rows up to it.
+            if j + 1 >= lag && j + 1 - lag < ny {
+                let o = self.base(j + 1 - lag);
+                ru += dot(&v.r[o..o + nx], &v.u[o..o + nx]);
+            }
+            if j >= lag && j - lag < ny {
+                let k = j - lag;
+                let o = self.base(k);
+                self.apply_row(&v.u, k, au);
+                uau += dot(&au[..nx], &v.u[o..o + nx]);
+            }
+        }
+        (ru, uau)
+    }
+
+    /// Red then black Gauss–Seidel from u = 0 on row `j`: red cells see only zero black
+    /// neighbours, so u_red = r/4, and black cells read those straight from `r` (which
+    /// is 0 off free cells, so only the centre needs the mask). Both values are computed
+    /// for every cell and the colour picks one (vectorises).
+    #[inline(always)]
+    fn presmooth_row(&self, b: &[f64], z: &mut [f64], j: usize) {
+        let (nx, w, o) = (self.nx, self.w, self.base(j));
+        let v = |a: usize| &b[a..a + nx];
+        let (bc, bl, br, bs, bn) = (v(o), v(o - 1), v(o + 1), v(o - w), v(o + w));
+        let f = &self.mask[o..o + nx];
+        let zz = &mut z[o..o + nx];
+        let red_first = j % 2;
+        for i in 0..nx {
+            let red = 0.25 * bc[i];
+            let black = f[i] * (0.25 * (bc[i] + 0.25 * (bl[i] + br[i] + bs[i] + bn[i])));
+            zz[i] = if i % 2 == red_first { red } else { black };
+        }
+    }
+
+    /// Gauss–Seidel update of the cells of colour `color` (0 red) in row `j`: the update
+    /// is computed for the whole row into `t` (no cell of this colour reads another),
+    /// then blended in by colour (both loops vectorise).
+    #[inline(always)]
+    fn gs_row(&self, b: &[f64], z: &mut [f64], j: usize, color: usize, t: &mut [f64]) {
+        let (nx, w, o) = (self.nx, self.w, self.base(j));
+        let t = &mut t[..nx];
+        {
+            let g = |a: usize| &z[a..a + nx];
+            let (zl, zr, zs, zn) = (g(o - 1), g(o + 1), g(o - w), g(o + w));
+            let bb = &b[o..o + nx];
+            for i in 0..nx {
+                t[i] = 0.25 * (bb[i] + zl[i] + zr[i] + zs[i] + zn[i]);
+            }
+        }
+        let f = &self.mask[o..o + nx];
+        let zz = &mut z[o..o + nx];
+        let parity = (j + color) % 2;
+        for i in 0..nx {
+            let v = f[i] * t[i];
+            zz[i] = if i % 2 == parity { v } else { zz[i] };
+        }
+    }
+
+    /// Symmetric red-black Gauss–Seidel sweeps on the fine level (tiny grids only).
+    pub fn rb_sweeps(&self, b: &[f64], z: &mut [f64], pairs: usize, t: &mut [f64]) {
+        for _ in 0..pairs {
+            for color in [0, 1, 1, 0] {
+                for j in 0..self.ny {
+                    self.gs_row(b, z, j, color, t);
+                }
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn residual_row(&self, b: &[f64], z: &[f64], j: usize, out: &mut [f64]) {
+        let (nx, o) = (self.nx, self.base(j));
+        self.apply_row(z, j, out);
+        let bb = &b[o..o + nx];
+        let f = &self.mask[o..o + nx];
+        let out = &mut out[..nx];
+        for i in 0..nx {
+            out[i] = f[i] * (bb[i] - out[i]);
+        }
+    }
+}
+
+/// Coarse row `jj` of `Pᵀ res` from three fine residual rows (padded, ghost ends 0):
+/// column sums with weights ½, 1, ½, then the same along the row. 0 on inactive points.
+#[inline(always)]
+fn restrict_row(dn: &[f64], mid: &[f64], up: &[f64], coarse: &mut Level, jj: usize) {
+    let (cx, o) = (coarse.nx, (jj + 1) * coarse.w + 1);
+    let col = |k: usize| 0.5 * (dn[k] + up[k]) + mid[k];
+    let act = &coarse.m[o..o + cx];
+    let r = &mut coarse.r[o..o + cx];
+    for ii in 0..cx {
+        // Fine point 2·ii sits at padded position 2·ii + 1.
+        let k = 2 * ii + 1;
+        r[ii] = act[ii] * (col(k) + 0.5 * (col(k - 1) + col(k + 1)));
+    }
+}
+
+/// Fine row `j` += (P x_c) on active points. `crow` is scratch of the coarse width.
+#[inline(always)]
+fn prolong_row(coarse: &Level, j: usize, crow: &mut [f64], fine: &mut [f64], act: &[f64]) {
+    let (cw, jj) = (coarse.w, j / 2);
+    let a = &coarse.x[(jj + 1) * cw..(jj + 2) * cw];
+    let c: &[f64] = if j.is_multiple_of(2) {
+        a
+    } else {
+        let b = &coarse.x[(jj + 2) * cw..(jj + 3) * cw];
+        for k in 0..cw {
+            crow[k] = 0.5 * (a[k] + b[k]);
+        }
+        &crow[..cw]
+    };
+    let nx = fine.len();
+    let pairs = nx / 2;
+    for ii in 0..pairs {
+        let (i, k) = (2 * ii, ii + 1);
+        fine[i] += act[i] * c[k];
+        fine[i + 1] += act[i + 1] * (0.5 * (c[k] + c[k + 1]));
+    }
+    if nx % 2 == 1 {
+        let i = nx - 1;
+        fine[i] += act[i] * c[pairs + 1];
+    }
+}
+
+impl Level {
+    /// `Σ` of the six north and south stencil terms at row `j` into `t[0..nx]`:
+    /// `t = r − (south + north)`, with `north` skipped when `north_zero`.
+    #[inline(always)]
+    fn rest(&self, j: usize, t: &mut [f64], north_zero: bool) {
+        let (nx, w) = (self.nx, self.w);
+        let o = (j + 1) * w + 1;
+        let x = &self.x;
+        fn f(v: &[super::level::Coef], a: usize, nx: usize) -> &[super::level::Coef] {
+            &v[a..a + nx]
+        }
+        let g = |a: usize| &x[a..a + nx];
+        let (r, t) = (&self.r[o..o + nx], &mut t[..nx]);
+        // South: links stored at the southern neighbours.
+        let (ns, nes, nws) = (
+            f(&self.n, o - w, nx),
+            f(&self.ne, o - w - 1, nx),
+            f(&self.nw, o - w + 1, nx),
+        );
+        let (xs, xsw, xse) = (g(o - w), g(o - w - 1), g(o - w + 1));
+        for i in 0..nx {
+            t[i] = r[i]
+                - (f64::from(ns[i]) * xs[i]
+                    + f64::from(nes[i]) * xsw[i]
+                    + f64::from(nws[i]) * xse[i]);
+        }
+        if !north_zero {
+            let (nn, nen, nwn) = (f(&self.n, o, nx), f(&self.ne, o, nx), f(&self.nw, o, nx));
+            let (xn, xne, xnw) = (g(o + w), g(o + w + 1), g(o + w - 1));
+            for i in 0..nx {
+                t[i] -= f64::from(nn[i]) * xn[i]
+                    + f64::from(nen[i]) * xne[i]
+                    + f64::from(nwn[i]) * xnw[i];
+            }
+        }
+    }
+
+    /// Forward lexicographic Gauss–Seidel sweep; `from_zero`: x is taken as 0 on entry
+    /// (north and east terms skipped, nothing read from the old x).
+    pub fn gs_forward(&mut self, from_zero: bool, t: &mut [f64], a: &mut [f64]) {
+        let (nx, w) = (self.nx, self.w);
+        for j in 0..self.ny {
+            self.rest(j, t, from_zero);
+            let o = (j + 1) * w + 1;
+            if !from_zero {
+                let (e, xe) = (&self.e[o..o + nx], &self.x[o + 1..o + 1 + nx]);
+                for i in 0..nx {
+                    t[i] -= f64::from(e[i]) * xe[i];
+                }
+            }
+            // The chain through the west neighbour, x_i = c_i − a_i x_{i−1} with
+            // c = t / d and a = e_{i−1} / d precomputed (vectorised), so the serial part
+            // is one multiply and one subtract per point.
+            let ew = &self.e[o - 1..o - 1 + nx];
+            let inv = &self.inv[o..o + nx];
+            let a = &mut a[..nx];
+            for i in 0..nx {
+                t[i] *= inv[i];
+                a[i] = f64::from(ew[i]) * inv[i];
+            }
+            let xr = &mut self.x[o..o + nx];
+            let mut prev = 0.0;
+            for i in 0..nx {
+                prev = t[i] - a[i] * prev;
+                xr[i] = prev;
+            }
+        }
+    }
+
+    /// Backward lexicographic Gauss–Seidel sweep (the adjoint of the forward one).
+    pub fn gs_backward(&mut self, t: &mut [f64], a: &mut [f64]) {
+        let (nx, w) = (self.nx, self.w);
+        for j in (0..self.ny).rev() {
+            self.rest(j, t, false);
+            let o = (j + 1) * w + 1;
+            let (ew, xw) = (&self.e[o - 1..o - 1 + nx], &self.x[o - 1..o - 1 + nx]);
+            for i in 0..nx {
+                t[i] -= f64::from(ew[i]) * xw[i];
+            }
+            let e = &self.e[o..o + nx];
+            let inv = &self.inv[o..o + nx];
+            let a = &mut a[..nx];
+            for i in 0..nx {
+                t[i] *= inv[i];
+                a[i] = f64::from(e[i]) * inv[i];
+            }
+            let xr = &mut self.x[o..o + nx];
+            let mut next = 0.0;
+            for i in (0..nx).rev() {
+                next = t[i] - a[i] * next;
+                xr[i] = next;
+            }
+        }
+    }
+
+    /// Residual `r − A x` of row `j` into `out[1..=nx]` (padded positions; ends left 0).
+    #[inline(always)]
+    fn residual_row(&self, j: usize, out: &mut [f64]) {
+        let nx = self.nx;
+        let o = (j + 1) * self.w + 1;
+        let t = &mut out[1..=nx];
+        self.rest(j, t, false);
+        let (d, e, ew) = (
+            &self.d[o..o + nx],
+            &self.e[o..o + nx],
+            &self.e[o - 1..o - 1 + nx],
+        );
+        let (xc, xe, xw) = (
+            &self.x[o..o + nx],
+            &self.x[o + 1..o + 1 + nx],
+            &self.x[o - 1..o - 1 + nx],
+        );
+        for i in 0..nx {
+            t[i] -= f64::from(d[i]) * xc[i] + f64::from(e[i]) * xe[i] + f64::from(ew[i]) * xw[i];
+        }
+    }
+
+    /// `coarse.r = Pᵀ (r − A x)`, the residual a row at a time.
+    pub fn residual_restrict(&self, coarse: &mut Level, bufs: &mut [Vec<f64>; 4]) {
+        let [dn, mid, up, _] = bufs;
+        let w = self.w;
+        dn[..w].fill(0.0);
+        mid[..w].fill(0.0);
+        up[..w].fill(0.0);
+        for jj in 0..coarse.ny {
+            let j = 2 * jj;
+            self.residual_row(j, &mut mid[..w]);
+            if j + 1 < self.ny {
+                self.residual_row(j + 1, &mut up[..w]);
+            } else {
+                up[..w].fill(0.0);
+            }
+            restrict_row(&dn[..w], &mid[..w], &up[..w], coarse, jj);
+            std::mem::swap(dn, up);
+        }
+    }
+
+    /// `x += P coarse.x` on active points.
+    pub fn prolong_add(&mut self, coarse: &Level, crow: &mut [f64]) {
+        let (nx, w) = (self.nx, self.w);
+        for j in 0..self.ny {
+            let o = (j + 1) * w + 1;
+            prolong_row(coarse, j, crow, &mut self.x[o..o + nx], &self.m[o..o + nx]);
+        }
+    }
+}
