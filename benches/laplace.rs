@@ -36,19 +36,85 @@ fn write_grid(name: &str, m: &Mask) {
     std::fs::write(dir.join(format!("{name}.txt")), s).expect("write grid");
 }
 
-fn report(case: &str, solver: &dyn LaplaceSolver, m: &Mask) {
-    let s = solver.solve(m, None).expect("bench problems are solvable");
+/// CPU time of this thread in ms. The machine is shared: wall-clock (criterion) counts
+/// the time other processes hold the core, thread CPU time does not.
+fn cpu_ms() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own; the clock id is a constant.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6
+}
+
+/// Median thread CPU time (ms) of `reps` runs of `f`.
+fn median_cpu(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut t: Vec<f64> = (0..reps)
+        .map(|_| {
+            let c = cpu_ms();
+            f();
+            cpu_ms() - c
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[reps / 2]
+}
+
+/// `make` builds a fresh solver (so kept hierarchies never make a cold solve warm).
+fn report<S: LaplaceSolver>(case: &str, make: impl Fn() -> S, m: &Mask) {
+    let s = make().solve(m, None).expect("bench problems are solvable");
+    // Independent check of the linear residual: the 5-point stencil straight from the
+    // mask and the stored field, not the solver's own residual code.
+    let cpu = median_cpu(3, || {
+        black_box(make().solve(m, None).unwrap());
+    });
     eprintln!(
-        "STATS {case}: solver={} iterations={} rel_residual={:.2e} deep_cells={} deep_rounds={} \
-         unresolved={} stall_cells={}",
+        "STATS {case}: solver={} iterations={} rel_residual={:.2e} check_residual={:.2e} \
+         cpu_ms={cpu:.1} deep_cells={} deep_rounds={} unresolved={} stall_cells={}",
         s.stats.solver,
         s.stats.iterations,
         s.stats.relative_residual,
+        check_residual(m, &s.field),
         s.stats.deep_cells,
         s.stats.deep_rounds,
         s.stats.unresolved.len(),
         stall_cells(&s.field).len()
     );
+}
+
+/// ‖b − A w‖₂ / ‖b‖₂ of the stored W on the free cells joined to a goal, computed here
+/// from the mask alone (goal W = 1, unsafe, unreachable and outside W = 0).
+fn check_residual(m: &Mask, f: &hclbf::Field) -> f64 {
+    let [nx, ny] = m.grid().shape();
+    let k = m.kinds();
+    let w = f.w_values();
+    let reach = hclbf::grid::goal_components(m);
+    let (mut rr, mut bb) = (0.0, 0.0);
+    for j in 0..ny {
+        for i in 0..nx {
+            let c = j * nx + i;
+            if k[c] != CellKind::Free || !reach[c] {
+                continue;
+            }
+            let (mut b, mut s) = (0.0, 4.0 * w[c]);
+            for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                let (a, bj) = (i as i64 + di, j as i64 + dj);
+                if a < 0 || bj < 0 || a >= nx as i64 || bj >= ny as i64 {
+                    continue;
+                }
+                let n = bj as usize * nx + a as usize;
+                match k[n] {
+                    CellKind::Goal => b += 1.0,
+                    CellKind::Free if reach[n] => s -= w[n],
+                    _ => {}
+                }
+            }
+            rr += (b - s) * (b - s);
+            bb += b * b;
+        }
+    }
+    (rr / bb).sqrt()
 }
 
 fn linear(tol: f64) -> SolveSettings {
@@ -70,26 +136,26 @@ fn bench(c: &mut Criterion) {
         // A fresh solver per iteration: the kept hierarchy must not make cold solves warm.
         report(
             &format!("mg_linear_1e-8/{n}"),
-            &Multigrid::new(linear(1e-8)),
+            || Multigrid::new(linear(1e-8)),
             &m,
         );
         g.bench_with_input(BenchmarkId::new("mg_linear_1e-8", n), &m, |b, m| {
             b.iter(|| black_box(Multigrid::new(linear(1e-8)).solve(m, None).unwrap()))
         });
-        report(&format!("default/{n}"), &Multigrid::default(), &m);
+        report(&format!("default/{n}"), Multigrid::default, &m);
         g.bench_with_input(BenchmarkId::new("default", n), &m, |b, m| {
             b.iter(|| black_box(Multigrid::default().solve(m, None).unwrap()))
         });
         if n <= SOR_MAX {
             let sor = Sor::new(linear(1e-8));
-            report(&format!("sor_1e-8/{n}"), &sor, &m);
+            report(&format!("sor_1e-8/{n}"), || sor.clone(), &m);
             g.bench_with_input(BenchmarkId::new("sor_1e-8", n), &m, |b, m| {
                 b.iter(|| black_box(sor.solve(m, None).unwrap()))
             });
         }
         if n <= DIRECT_MAX {
             let d = Direct::new(linear(1e-8));
-            report(&format!("direct/{n}"), &d, &m);
+            report(&format!("direct/{n}"), || d.clone(), &m);
             g.bench_with_input(BenchmarkId::new("direct", n), &m, |b, m| {
                 b.iter(|| black_box(d.solve(m, None).unwrap()))
             });
@@ -106,9 +172,26 @@ fn bench(c: &mut Criterion) {
     let mut m1 = m0.clone();
     m1.set_rect(n / 2, n / 3, n / 2 + 8, n / 3 + 8, CellKind::Unsafe);
     let w = primed.clone().solve(&m1, Some(&before)).unwrap();
+    // The clone (copying the kept hierarchy) is setup of the benchmark, not of the solve.
+    let mut warm_cpu: Vec<f64> = (0..3)
+        .map(|_| {
+            let s = primed.clone();
+            let c = cpu_ms();
+            black_box(s.solve(&m1, Some(&before)).unwrap());
+            cpu_ms() - c
+        })
+        .collect();
+    warm_cpu.sort_by(f64::total_cmp);
+    let cold_cpu = median_cpu(3, || {
+        black_box(Multigrid::new(linear(1e-8)).solve(&m1, None).unwrap());
+    });
     eprintln!(
-        "STATS warm/{n}: iterations={} rel_residual={:.2e}",
-        w.stats.iterations, w.stats.relative_residual
+        "STATS warm/{n}: iterations={} rel_residual={:.2e} check_residual={:.2e} \
+         cpu_ms={:.1} cold_cpu_ms={cold_cpu:.1}",
+        w.stats.iterations,
+        w.stats.relative_residual,
+        check_residual(&m1, &w.field),
+        warm_cpu[1],
     );
     g.bench_function(BenchmarkId::new("mg_linear_warm_obstacle", n), |b| {
         b.iter_batched(
@@ -123,7 +206,7 @@ fn bench(c: &mut Criterion) {
 
     let maze = serpentine_maze(257, 3);
     write_grid("maze257", &maze);
-    report("default_maze/257", &Multigrid::default(), &maze);
+    report("default_maze/257", Multigrid::default, &maze);
     g.bench_function(BenchmarkId::new("default_maze", 257), |b| {
         b.iter(|| black_box(Multigrid::default().solve(&maze, None).unwrap()))
     });

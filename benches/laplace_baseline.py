@@ -10,7 +10,9 @@ row j is y index j). Then:
 
 The system is the one the Rust solvers solve: unknown W = 1 - V on free cells,
 4 W_c - sum(free neighbours W_n) = number of goal neighbours (ghosts and unsafe are 0).
-Reported per grid and method: wall time (best of `REPEATS`, setup + solve), iterations,
+Reported per grid and method: wall time and process CPU time (best of `REPEATS`, setup +
+solve; the machine is shared, and CPU time does not count the time other processes hold
+the core), iterations,
 relative residual, cells with V >= 1 in float64 (W <= 1.1e-16 stored as V = 1 - W),
 cells with W <= 0, and stall cells (free cells reachable from a goal with no
 4-neighbour of strictly larger W).
@@ -19,6 +21,10 @@ cells with W <= 0, and stall cells (free cells reachable from a goal with no
 import os
 import sys
 import time
+
+# One thread, like the Rust side (set before NumPy loads its BLAS).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import numpy as np
 import pyamg
@@ -80,14 +86,15 @@ def stalls(w_full, reach, adj):
     return int(np.sum(reach & ~(best > w_full)))
 
 
-def report(name, method, t, it, a, b, x, cells, reach, goal, adj):
+def report(name, method, t, it, a, b, x, cells, reach, goal, adj, cpu=float("nan")):
     res = np.linalg.norm(b - a @ x) / np.linalg.norm(b)
     w = np.zeros(len(reach))
     w[goal] = 1.0
     w[cells] = x
     v = 1.0 - x
     print(
-        f"{name:10s} {method:10s} time={t * 1e3:10.1f} ms  it={it:4d}  rel_res={res:.1e}  "
+        f"{name:10s} {method:10s} time={t * 1e3:10.1f} ms  cpu={cpu * 1e3:10.1f} ms  "
+        f"it={it:4d}  rel_res={res:.1e}  "
         f"V>=1: {int(np.sum(v >= 1.0)):8d}  W<=0: {int(np.sum(x <= 0)):8d}  "
         f"stall={stalls(w, reach, adj):8d}  cells={len(reach)}",
         flush=True,
@@ -103,24 +110,26 @@ def main(names):
             continue
         a, b, cells, reach, goal, adj = system(g)
         if len(cells) <= SPSOLVE_MAX:
-            best = np.inf
+            best, best_cpu = np.inf, np.inf
             for _ in range(REPEATS):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 x = spla.spsolve(a.tocsc(), b)
                 best = min(best, time.perf_counter() - t0)
-            report(name, "spsolve", best, 1, a, b, x, cells, reach, goal, adj)
+                best_cpu = min(best_cpu, time.process_time() - c0)
+            report(name, "spsolve", best, 1, a, b, x, cells, reach, goal, adj, best_cpu)
         else:
             print(f"{name:10s} spsolve    skipped ({len(cells)} unknowns > {SPSOLVE_MAX})")
-        best, its = np.inf, 0
+        best, best_cpu, its = np.inf, np.inf, 0
         for _ in range(REPEATS):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             ml = pyamg.ruge_stuben_solver(a)
             residuals = []
             x = ml.solve(b, tol=TOL, accel="cg", residuals=residuals)
             el = time.perf_counter() - t0
+            best_cpu = min(best_cpu, time.process_time() - c0)
             if el < best:
                 best, its = el, len(residuals) - 1
-        report(name, "pyamg-rs", best, its, a, b, x, cells, reach, goal, adj)
+        report(name, "pyamg-rs", best, its, a, b, x, cells, reach, goal, adj, best_cpu)
 
 
 if __name__ == "__main__":
