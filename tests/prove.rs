@@ -320,3 +320,49 @@ fn cli_filter_none_exits_2_with_the_fix() {
     let (code, out, err) = cli_prove(&sc, &["--filter", "barrier"]);
     assert_eq!(code, 0, "{out}{err}");
 }
+
+/// A counterexample `hclbf prove --counterexample` writes is replayed by `hclbf replay`: the
+/// same step is taken again and the same violation found (exit 1); the file edited to start
+/// at rest in the goal (V = 0, the step stays put) replays safe (exit 0), so the replay is
+/// not a formality.
+#[test]
+fn cli_replay_reproduces_a_prover_counterexample() {
+    let dir = std::env::temp_dir().join(format!("hclbf-prove-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cx = dir.join("cx.json");
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/tabletop.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hclbf"))
+        .args([
+            "prove", scenario, "--filter", "paper", "--dt", "0.2", "--level", "0.9",
+        ])
+        .arg("--counterexample")
+        .arg(&cx)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("counterexample"), "{text}");
+    let replay = |file: &std::path::Path| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_hclbf"))
+            .arg("replay")
+            .arg(file)
+            .arg("--json")
+            .output()
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+            .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+        (out.status.code(), v)
+    };
+    let (code, v) = replay(&cx);
+    assert_eq!(code, Some(1), "{v}");
+    assert_eq!(v["violation"], v["recorded_violation"], "{v}");
+    let mut edited: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&cx).unwrap()).unwrap();
+    edited["u"] = serde_json::json!([0.0, 0.0]);
+    edited["p"] = serde_json::json!([0.25, 0.25]);
+    let safe = dir.join("cx_in_goal.json");
+    std::fs::write(&safe, edited.to_string()).unwrap();
+    let (code, v) = replay(&safe);
+    assert_eq!(code, Some(0), "{v}");
+    assert!(v["violation"].is_null(), "{v}");
+}

@@ -102,6 +102,117 @@ fn replay_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
     })
 }
 
+/// Re-runs a counterexample of `hclbf prove` (`"kind": "prove-counterexample"`): one filter
+/// step at its `p` with nominal `u` on its phase's field, with the recorded settings. Exit 1
+/// when the violation is reproduced, 0 when the step is now safe.
+fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
+    let path = args.trajectory.display();
+    let v: serde_json::Value = serde_json::from_str(text)?;
+    let num = |key: &str, obj: &serde_json::Value| -> anyhow::Result<f64> {
+        obj.get(key)
+            .and_then(serde_json::Value::as_f64)
+            .with_context(|| format!("{path}: `{key}` missing or not a number"))
+    };
+    let pair = |key: &str| -> anyhow::Result<[f64; 2]> {
+        serde_json::from_value(v.get(key).cloned().unwrap_or_default())
+            .with_context(|| format!("{path}: `{key}` must be a pair of numbers"))
+    };
+    let st = v
+        .get("settings")
+        .with_context(|| format!("{path}: `settings` missing"))?;
+    let filter: hclbf::scenario::FilterKind =
+        serde_json::from_value(st.get("filter").cloned().unwrap_or_default())
+            .with_context(|| format!("{path}: `settings.filter` is not a filter name"))?;
+    let halvings = st
+        .get("max_halvings")
+        .and_then(serde_json::Value::as_u64)
+        .with_context(|| format!("{path}: `settings.max_halvings` missing"))?;
+    let settings = hclbf::filter::FilterSettings::builder()
+        .k_alpha(num("k_alpha", st)?)
+        .alpha(num("alpha", st)?)
+        .dt(num("dt", st)?)
+        .u_max(num("u_max", st)?)
+        .rho(num("rho", st)?)
+        .margin(num("filter_margin", st)?)
+        .max_halvings(u32::try_from(halvings).context("`settings.max_halvings` too large")?)
+        .level(num("level_used", &v)?)
+        .build()
+        .with_context(|| format!("{path}: invalid filter settings"))?;
+    let clearance = num("clearance", st)?;
+    let (p, u) = (pair("p")?, pair("u")?);
+    let phase = v
+        .get("phase")
+        .with_context(|| format!("{path}: `phase` missing"))?;
+    let goal = num("goal", phase)? as usize;
+    let index = num("index", phase)? as usize;
+    let scenario = match &args.scenario {
+        Some(s) => s.clone(),
+        None => PathBuf::from(
+            v.get("scenario")
+                .and_then(serde_json::Value::as_str)
+                .with_context(|| format!("{path}: `scenario` missing; pass --scenario FILE"))?,
+        ),
+    };
+    let problem = load_problem(&scenario)?;
+    let phases = hclbf::prove::solve_phases(&problem)?;
+    let ph = phases
+        .iter()
+        .find(|ph| ph.goal == goal && ph.index == index)
+        .with_context(|| {
+            format!(
+                "{path}: {} has no phase {index} of goal {goal}",
+                scenario.display()
+            )
+        })?;
+    let found = hclbf::prove::replay(&ph.field, filter, settings, clearance, p, u)?;
+    let recorded = v.get("violation").and_then(serde_json::Value::as_str);
+    let now = found
+        .as_ref()
+        .map(|(_, viol)| viol.describe(settings.level(), clearance));
+    if args.json {
+        let out = json!({
+            "counterexample": path.to_string(),
+            "scenario": scenario.display().to_string(),
+            "phase": ph.label(),
+            "p": p, "u": u,
+            "command": found.as_ref().map(|(o, _)| o.command),
+            "next": found.as_ref().map(|(o, _)| o.next.map(json_f64)),
+            "violation": now,
+            "recorded_violation": recorded,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "prover counterexample: {path}\n  {} filter, dt = {} s, c = {}, E = {}, {} of {}",
+            filter.name(),
+            settings.dt(),
+            settings.level(),
+            clearance,
+            ph.label(),
+            scenario.display()
+        );
+        println!("  p = {p:?}, u = {u:?}");
+        match &found {
+            Some((o, _)) => println!(
+                "  reproduced: command {:?}, next {:?}: {}\n  recorded:   {}",
+                o.command,
+                o.next,
+                now.as_deref().unwrap_or(""),
+                recorded.unwrap_or("?")
+            ),
+            None => println!(
+                "  the step is now safe (recorded: {})",
+                recorded.unwrap_or("?")
+            ),
+        }
+    }
+    Ok(if found.is_some() {
+        Outcome::Problem
+    } else {
+        Outcome::Ok
+    })
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let raw = std::fs::read_to_string(&args.trajectory)
         .with_context(|| format!("cannot read {}", args.trajectory.display()))?;
@@ -110,6 +221,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_owned));
     if format.as_deref() == Some(COUNTEREXAMPLE_FORMAT) {
         return replay_counterexample(&args, &raw);
+    }
+    let kind = serde_json::from_str::<serde_json::Value>(&raw)
+        .ok()
+        .and_then(|v| v.get("kind").and_then(|f| f.as_str()).map(str::to_owned));
+    if kind.as_deref() == Some("prove-counterexample") {
+        return replay_prove_counterexample(&args, &raw);
     }
     let Some(scenario) = &args.scenario else {
         anyhow::bail!(
