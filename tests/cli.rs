@@ -358,6 +358,13 @@ fn certify_writes_replayable_counterexamples_once() {
         files,
         "copies in the report"
     );
+    // The prover refutes the paper's filter on the thin wall too; its one-step counterexample
+    // sits beside the report, and `hclbf replay` reproduces it.
+    let prover_cx = out.join("prover_counterexample.json");
+    assert!(prover_cx.exists(), "{}", text(&o));
+    let o = hclbf(&["replay", prover_cx.to_str().unwrap()]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    assert!(text(&o).contains("reproduced"), "{}", text(&o));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();

@@ -292,11 +292,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let mut prover_cx = None;
     if let Some(v) = &cert.prover.counterexample {
         let body = serde_json::to_string_pretty(v)?;
-        let path = dir.join("counterexamples").join(format!(
-            "{}-prove-{}.json",
-            sc.name,
-            text_hash(&body)
-        ));
+        // Beside the report, not in its `counterexamples/` (which mirrors the replayable
+        // closed-loop files of `--counterexamples`): it is one filter step, not a run.
+        let path = dir.join("prover_counterexample.json");
         write_file(&path, body.as_bytes())?;
         prover_cx = Some(path);
     }
@@ -490,7 +488,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if let Some(p) = &prover_cx {
         let _ = writeln!(
             md,
-            "- the prover's counterexample (a certified state and a nominal command): `{}`, replayed by `hclbf::prove::replay`.",
+            "- the prover's counterexample (a certified state and a nominal command): `{}`; replay: `cargo run --release -- replay {}` (one filter step on its phase's field).",
+            p.display(),
             p.display()
         );
     }
