@@ -7,7 +7,7 @@ import numpy.typing as npt
 
 ArrayLike2 = Union[npt.NDArray[np.float64], Sequence[float]]
 FilterName = Literal["none", "paper", "barrier", "clf-cbf"]
-PolicyName = Literal["goal", "adversarial", "adversarial-gradient", "random"]
+PolicyName = Literal["goal", "adversarial", "adversarial-gradient", "random", "learned"]
 
 class Region(TypedDict, total=False):
     kind: Literal["keep-out", "keep-in", "goal"]
@@ -39,8 +39,10 @@ class FilterSettings(TypedDict):
     level: Union[str, float]  # "auto" or the fixed level
     levels: list[float]  # the level each phase's filter uses (empty for paper/none)
 
-class PolicySettings(TypedDict):
+class PolicySettings(TypedDict, total=False):
     kind: str
+    alpha: float  # the admittance the loop runs with (the actor's training alpha for learned)
+    learned: dict[str, Any]  # learned only: path, pos_scale, vel_scale, admittance, actor {source, format, hash, spec}
     k: float
     d: float
     f_max: float
@@ -72,6 +74,7 @@ class Scenario:
         self,
         filter: Optional[FilterName] = None,
         policy: Optional[PolicyName] = None,
+        policy_path: Optional[str] = None,  # a learned actor (.safetensors/.onnx); implies "learned"
         **overrides: Union[float, int, str],
     ) -> Controller: ...
 

@@ -2,13 +2,19 @@
 bindings), as `hclbf-trajectory/1` files with the recorder's extra fields.
 
     python record.py [--out tests/robosuite/episodes] [--only tabletop] [--filters paper barrier none]
+                     [--policies goal learned] [--policy-path actor.safetensors]
+
+Two sets are recorded by default: the `goal` policy on every scenario under FILTERS, and the
+`learned` policy (the shipped SAC actor, or --policy-path) on LEARNED_SCENES under
+LEARNED_FILTERS, from the same starts; files are named <scenario>-<filter>-<policy>-<i>.json.
 
 Per control step k (20 Hz, dt = 0.05 s):
   p_k   = measured end effector (robot0_eef_pos) mapped to scenario coordinates,
   v_k   = (p_k - p_{k-1}) / dt, the measured velocity (0 at k = 0: the arm is at rest),
           recorded as "v_policy" so a replay can recompute the nominal bit for bit,
   out   = ctl.step(p_k, t_k, v_k): the goal force policy through the admittance map, filtered
-          by the Rust filter (or passed through for filter "none"),
+          by the Rust filter (or passed through for filter "none"); for `learned` the actor's
+          force (its observation: goal offset and this measured velocity) through the same map,
   target_k = p_k + u_k dt, sent as the absolute OSC world target at z = z_hold.
 The episode ends when every goal is reached (`done`) or at the scenario's horizon; the last
 step holds only the final measured position.
@@ -35,6 +41,11 @@ N_RANDOM = 2
 SEED = 6
 POLICY = "goal"
 FILTERS = ("paper", "barrier", "clf-cbf", "none")
+# The learned policy (issue 7): the filters with the sampled-data guarantee and the unfiltered
+# runs, on every scenario (its episodes are short: the files stay small, docs/ROBOSUITE.md).
+LEARNED = "learned"
+LEARNED_FILTERS = ("barrier", "clf-cbf", "none")
+LEARNED_SCENES = ("tabletop", "several_goals", "moving_obstacle")
 # Height of the repositioning move between episodes, above z_hold: the arm is brought to a
 # start over the drawn regions, not through them (it is setup, before t = 0, not evidence).
 LIFT = 0.12
@@ -184,8 +195,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=os.path.join(REPO, "tests", "robosuite", "episodes"))
     ap.add_argument("--only", nargs="*", help="scenario names to record (default: all)")
-    ap.add_argument("--filters", nargs="*", default=list(FILTERS))
-    ap.add_argument("--policy", default=POLICY)
+    ap.add_argument("--filters", nargs="*", help=f"filters (default: {FILTERS} for goal, {LEARNED_FILTERS} for learned)")
+    ap.add_argument("--policies", nargs="*", default=[POLICY, LEARNED])
+    ap.add_argument("--policy-path", help="the learned actor (.safetensors or .onnx; default the shipped one)")
     ap.add_argument("--random", type=int, default=N_RANDOM)
     ap.add_argument("--seed", type=int, default=SEED)
     args = ap.parse_args()
@@ -199,12 +211,19 @@ def main():
         starts += [np.asarray(s, dtype=float) for s in sc.random_starts(args.random, args.seed)]
         env = PandaTable(scene.tmap, regions=sc.regions(), cube_xy=scene.cube_xy)
         print(f"{sc.name}: env built in {env.build_seconds:.2f} s, {len(starts)} starts", flush=True)
-        for filt in args.filters:
-            ctl = sc.controller(filter=filt, policy=args.policy)
+        runs = []
+        for policy in args.policies:
+            if policy == LEARNED and not args.only and scene.name not in LEARNED_SCENES:
+                continue
+            default = LEARNED_FILTERS if policy == LEARNED else FILTERS
+            runs += [(policy, f) for f in (args.filters or default)]
+        for policy, filt in runs:
+            path = args.policy_path if policy == LEARNED else None
+            ctl = sc.controller(filter=filt, policy=policy, policy_path=path)
             for i, start in enumerate(starts):
                 seed = args.seed if i >= len(sc.starts) else None
                 ep = run_episode(env, sc, ctl, start, seed, scene)
-                name = f"{sc.name}-{filt}-{args.policy}-{i}.json"
+                name = f"{sc.name}-{filt}-{policy}-{i}.json"
                 write_episode(os.path.join(args.out, name), ep)
                 s = ep["summary"]
                 print(

@@ -65,7 +65,7 @@ def main():
         s = ep["summary"]
         scale = ep["recorder"]["map"]["scale"]
         ko = in_keep_out(ep, cache[key])
-        kind = ep["filter"].get("kind", "none")
+        kind = (ep["policy"].get("kind", "goal"), ep["filter"].get("kind", "none"))
         t = totals.setdefault(kind, {"n": 0, "goal": 0, "ko_eps": 0})
         t["n"] += 1
         t["goal"] += bool(s["goal_reached"])
@@ -77,9 +77,12 @@ def main():
             f"| {s['mean_tracking_error'] * scale * 1000:.2f} | {s['ms_per_step']:.0f} |"
         )
     lines += ["", f"{len(files)} files, {size / 1e6:.2f} MB.", ""]
-    lines += ["| filter | episodes | goal reached | episodes with a sample in a keep-out box |", "| --- | --- | --- | --- |"]
-    for kind, t in sorted(totals.items()):
-        lines.append(f"| {kind} | {t['n']} | {t['goal']} | {t['ko_eps']} |")
+    lines += [
+        "| policy | filter | episodes | goal reached | episodes with a sample in a keep-out box |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for (policy, kind), t in sorted(totals.items()):
+        lines.append(f"| {policy} | {kind} | {t['n']} | {t['goal']} | {t['ko_eps']} |")
     tmp = args.out + ".tmp"
     with open(tmp, "w") as fh:
         fh.write("\n".join(lines) + "\n")

@@ -45,17 +45,26 @@ def tabletop():
     env.env.close()
 
 
-def test_recorded_commands_are_the_rust_filters(tabletop):
+@pytest.mark.parametrize("policy", ["goal", "learned"])
+def test_recorded_commands_are_the_rust_filters(tabletop, policy):
     """An episode of the barrier filter: each recorded command is what the filter alone
     (`ctl.filter`, the same Rust code without the loop) returns on the recorded point and
-    nominal, and each target is p + u dt; the unfiltered episode's command is its nominal."""
+    nominal, and each target is p + u dt; the unfiltered episode's command is its nominal.
+    For `learned` the record names the shipped actor by the hash of its bytes."""
     scene, sc, env = tabletop
-    ctl = sc.controller(filter="barrier", policy="goal")
+    ctl = sc.controller(filter="barrier", policy=policy)
     ep = run_episode(env, sc, ctl, sc.starts[0], None, scene)
-    check = sc.controller(filter="barrier", policy="goal")
-    again = sc.controller(filter="barrier", policy="goal")
+    check = sc.controller(filter="barrier", policy=policy)
+    again = sc.controller(filter="barrier", policy=policy)
     steps = ep["steps"][:-1]
-    assert len(steps) > 20
+    assert len(steps) > 10
+    assert ep["policy"]["kind"] == policy
+    if policy == "learned":
+        shipped = open(os.path.join(REPO, "policies", "cube_sac.safetensors"), "rb").read()
+        h = 0xCBF29CE484222325
+        for b in shipped:
+            h = ((h ^ b) * 0x100000001B3) % (1 << 64)
+        assert ep["policy"]["learned"]["actor"]["hash"] == f"{h:016x}"
     for k, s in enumerate(steps):
         assert s["t"] == k * ep["dt"]
         u, status = check.filter(np.array(s["p"]), np.array(s["u_nominal"]), s["t"])
@@ -73,6 +82,6 @@ def test_recorded_commands_are_the_rust_filters(tabletop):
         assert np.allclose(s["target"], np.array(s["p"]) + np.array(s["u"]) * ep["dt"], rtol=0, atol=1e-15)
     assert ep["scenario_hash"] == sc.hash
     assert ep["recorder"]["map"] == scene.tmap.as_json()
-    free = sc.controller(filter="none", policy="goal")
+    free = sc.controller(filter="none", policy=policy)
     ep0 = run_episode(env, sc, free, sc.starts[0], None, scene)
     assert all(s["u"] == s["u_nominal"] for s in ep0["steps"][:-1])

@@ -11,6 +11,8 @@ use std::rc::Rc;
 use hclbf::compile::ConstraintKind;
 use hclbf::filter::{BarrierField, FilterSettings};
 use hclbf::io::text_hash;
+use hclbf::learn::ActorFormat;
+use hclbf::learn::file::attach_actor;
 use hclbf::scenario::{FilterKind, Level, PolicyConfig, PolicyKind, loop_defaults};
 use hclbf::sim::{ClosedLoop, Nominal, SimOptions, SolvedPhases, horizon};
 use hclbf::{Problem, Scenario as RustScenario};
@@ -122,7 +124,14 @@ impl Scenario {
         let place = path.display().to_string();
         let text = std::fs::read_to_string(&path)
             .map_err(|e| PyValueError::new_err(format!("{place}: cannot read the file: {e}")))?;
-        let scenario = RustScenario::from_toml(&text, &place).map_err(|e| value_error(&e))?;
+        let mut scenario = RustScenario::from_toml(&text, &place).map_err(|e| value_error(&e))?;
+        // A learned `[policy] path` is relative to the scenario file (as `hclbf simulate`).
+        if scenario.policy.kind == PolicyKind::Learned {
+            let base = path.parent().unwrap_or(std::path::Path::new(""));
+            attach_actor(&mut scenario.policy, base).map_err(|e| {
+                PyValueError::new_err(format!("{place}: [policy] path cannot be loaded: {e}"))
+            })?;
+        }
         let problem = Problem::new(scenario, &place).map_err(|e| value_error(&e))?;
         Ok(Scenario {
             data: Rc::new(ScenarioData {
@@ -242,14 +251,18 @@ impl Scenario {
     }
 
     /// A closed-loop controller: `filter` and `policy` default to the scenario's own;
-    /// keyword overrides: filter `k_alpha`, `alpha`, `dt`, `u_max`, `level` (a number, or
-    /// "auto"), `rho`; policy `k`, `d`, `f_max`, `admittance`, `seed`. Solves the field of
-    /// every phase (once per scenario).
-    #[pyo3(signature = (filter=None, policy=None, **overrides))]
+    /// `policy_path` is the learned policy's actor (`.safetensors` or `.onnx`, relative to
+    /// the current directory, as `hclbf simulate --policy-path`; implies `policy="learned"`;
+    /// default the scenario's `[policy] path`, else the shipped actor). Keyword overrides:
+    /// filter `k_alpha`, `alpha`, `dt`, `u_max`, `level` (a number, or "auto"), `rho`;
+    /// policy `k`, `d`, `f_max`, `admittance`, `seed`. Solves the field of every phase
+    /// (once per scenario).
+    #[pyo3(signature = (filter=None, policy=None, policy_path=None, **overrides))]
     fn controller(
         &self,
         filter: Option<&str>,
         policy: Option<&str>,
+        policy_path: Option<std::path::PathBuf>,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Controller> {
         let sc = &self.data.problem.scenario;
@@ -272,12 +285,31 @@ impl Scenario {
             Some("adversarial") => PolicyKind::Adversarial,
             Some("adversarial-gradient") => PolicyKind::AdversarialGradient,
             Some("random") => PolicyKind::Random,
+            Some("learned") => PolicyKind::Learned,
             Some(o) => {
                 return Err(PyValueError::new_err(format!(
-                    "policy `{o}` is not one of goal, adversarial, adversarial-gradient, random"
+                    "policy `{o}` is not one of goal, adversarial, adversarial-gradient, random, learned"
                 )));
             }
         };
+        if let Some(p) = &policy_path {
+            if pcfg.kind != PolicyKind::Learned && policy.is_some() {
+                return Err(PyValueError::new_err(format!(
+                    "policy_path {} is the learned policy's actor, but policy is `{}`; drop one",
+                    p.display(),
+                    pcfg.kind.name()
+                )));
+            }
+            if ActorFormat::from_name(&p.display().to_string()).is_none() {
+                return Err(PyValueError::new_err(format!(
+                    "policy_path {}: give an hclbf actor (`.safetensors`) or an ONNX actor (`.onnx`)",
+                    p.display()
+                )));
+            }
+            pcfg.kind = PolicyKind::Learned;
+            pcfg.learned.path = Some(p.clone());
+            pcfg.learned.actor = None;
+        }
         let mut b = sc.filter.settings.to_builder();
         let mut level = sc.filter.level;
         if let Some(kw) = overrides {
@@ -308,7 +340,11 @@ impl Scenario {
                     "k" => pcfg.k = num(&value)?,
                     "d" => pcfg.d = num(&value)?,
                     "f_max" => pcfg.f_max = num(&value)?,
-                    "admittance" => pcfg.admittance = num(&value)?,
+                    "admittance" => {
+                        // As `[policy] admittance`: the learned policy runs at it too.
+                        pcfg.admittance = num(&value)?;
+                        pcfg.learned.admittance = Some(pcfg.admittance);
+                    }
                     "seed" => {
                         pcfg.seed = value.extract().map_err(|_| {
                             PyValueError::new_err("seed must be an integer in [0, 2^64)")
@@ -316,7 +352,7 @@ impl Scenario {
                     }
                     other => {
                         return Err(PyValueError::new_err(format!(
-                            "unknown setting `{other}`: filter k_alpha, alpha, dt, u_max, level, rho; policy k, d, f_max, admittance, seed"
+                            "unknown setting `{other}`: filter k_alpha, alpha, dt, u_max, level, rho; policy k, d, f_max, admittance, seed, policy_path"
                         )));
                     }
                 }
@@ -326,11 +362,26 @@ impl Scenario {
             b = b.level(c);
         }
         let settings: FilterSettings = b.build().map_err(|e| value_error(&e))?;
+        if pcfg.kind == PolicyKind::Learned {
+            // `policy_path` relative to the current directory, the scenario's `[policy] path`
+            // relative to the scenario file (as `hclbf simulate`); neither: the shipped actor.
+            let scenario_dir = std::path::Path::new(&self.data.path)
+                .parent()
+                .map(std::path::Path::to_path_buf)
+                .unwrap_or_default();
+            let base = if policy_path.is_some() {
+                std::path::PathBuf::new()
+            } else {
+                scenario_dir
+            };
+            attach_actor(&mut pcfg, &base).map_err(|e| value_error(&e))?;
+        }
         let opts = SimOptions {
             filter: kind,
             settings,
             level,
-            admittance: pcfg.admittance,
+            // The learned policy runs at its training α unless `admittance` is given.
+            admittance: pcfg.alpha(pcfg.kind),
             steps: 0,
             stop_at_goal: false,
         };
@@ -421,7 +472,10 @@ impl Controller {
         Ok(d)
     }
 
-    /// `{"kind", "k", "d", "f_max", "admittance", "seed"}`.
+    /// `{"kind", "k", "d", "f_max", "admittance", "seed"}`, plus for the learned policy
+    /// `"learned": {"path", "pos_scale", "vel_scale", "admittance", "actor": {"source",
+    /// "format", "hash", "spec"}}` as `hclbf simulate` records it, and `"alpha"`, the
+    /// admittance the loop runs with (`admittance` for the hand-written policies).
     fn policy_settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let p = &self.policy;
         let d = PyDict::new(py);
@@ -431,6 +485,13 @@ impl Controller {
         d.set_item("f_max", p.f_max)?;
         d.set_item("admittance", p.admittance)?;
         d.set_item("seed", p.seed)?;
+        d.set_item("alpha", p.alpha(p.kind))?;
+        if p.kind == PolicyKind::Learned {
+            let text = serde_json::to_string(&p.learned)
+                .map_err(|e| PyValueError::new_err(format!("learned policy record: {e}")))?;
+            let learned = py.import("json")?.call_method1("loads", (text,))?;
+            d.set_item("learned", learned)?;
+        }
         Ok(d)
     }
 

@@ -79,11 +79,11 @@ def test_random_starts_are_free_and_seeded(tabletop):
                 assert not (x0 <= p[0] <= x1 and y0 <= p[1] <= y1)
 
 
-def simulate_file(tmp_path, scenario, filt, policy, start):
+def simulate_file(tmp_path, scenario, filt, policy, start, extra=()):
     out = tmp_path / f"{filt}-{policy}.json"
     r = subprocess.run(
         [str(BIN), "simulate", str(scenario), "--filter", filt, "--policy", policy,
-         f"--start={float(start[0])!r},{float(start[1])!r}", "--out", str(out)],
+         f"--start={float(start[0])!r},{float(start[1])!r}", "--out", str(out), *extra],
         check=False, capture_output=True, text=True,
     )
     # 0: safe, 1: the checker found an unsafe entry (expected for `none`); 2 is an error.
@@ -100,17 +100,33 @@ def simulate_file(tmp_path, scenario, filt, policy, start):
         ("tabletop", "clf-cbf", "adversarial"),
         ("moving_obstacle", "barrier", "goal"),
         ("several_goals", "barrier", "goal"),
+        # The learned actor (the shipped one, embedded in the library) at its training α.
+        ("tabletop", "barrier", "learned"),
+        ("tabletop", "clf-cbf", "learned"),
+        ("tabletop", "none", "learned"),
+        ("moving_obstacle", "barrier", "learned"),
+        ("several_goals", "clf-cbf", "learned"),
     ],
 )
 def test_step_equals_rust_simulate(tmp_path, scenario, filt, policy):
+    check_step_equals_simulate(tmp_path, scenario, filt, policy)
+
+
+def check_step_equals_simulate(tmp_path, scenario, filt, policy, policy_path=None):
     if not BIN.exists():
         pytest.fail(f"{BIN} missing: run `cargo build --release` (or set HCLBF_BIN)")
     path = EXAMPLES / f"{scenario}.toml"
     sc = hclbf.Scenario.load(str(path))
     start = sc.starts[0]
-    rec = simulate_file(tmp_path, path, filt, policy, start)
-    ctl = sc.controller(filter=filt, policy=policy)
+    extra = ("--policy-path", str(policy_path)) if policy_path else ()
+    rec = simulate_file(tmp_path, path, filt, policy, start, extra)
+    ctl = sc.controller(filter=filt, policy=policy, policy_path=policy_path)
     assert ctl.dt == rec["filter"]["dt"]
+    if policy == "learned":
+        # The same actor and admittance as the CLI recorded (its serialized [policy]).
+        ps = ctl.policy_settings()
+        assert ps["learned"] == rec["policy"]["learned"]
+        assert ps["alpha"] == rec["policy"]["learned"]["actor"]["spec"]["alpha"]
     p = np.array(start)
     steps = rec["steps"]
     assert len(steps) > 10
@@ -128,6 +144,56 @@ def test_step_equals_rust_simulate(tmp_path, scenario, filt, policy):
     assert p.tolist() == steps[-1]["p"]
     if rec["summary"]["summary"]["goal_reached"]:
         assert ctl.observe(p, len(steps[:-1]) * ctl.dt)
+
+
+def fnv1a(data: bytes) -> str:
+    h = 0xCBF29CE484222325
+    for b in data:
+        h = ((h ^ b) * 0x100000001B3) % (1 << 64)
+    return f"{h:016x}"
+
+
+def test_learned_policy_from_a_file_equals_rust_simulate(tmp_path):
+    # An actor given by path (here a copy of the shipped file) runs the same network as
+    # `hclbf simulate --policy-path`, and the record names it by the hash of its bytes.
+    actor = tmp_path / "copy.safetensors"
+    actor.write_bytes((ROOT / "policies" / "cube_sac.safetensors").read_bytes())
+    check_step_equals_simulate(tmp_path, "several_goals", "barrier", "learned", actor)
+    sc = hclbf.Scenario.load(str(EXAMPLES / "tabletop.toml"))
+    ctl = sc.controller(filter="none", policy_path=str(actor))  # implies policy="learned"
+    ps = ctl.policy_settings()
+    assert ps["kind"] == "learned"
+    assert ps["learned"]["actor"]["source"] == str(actor)
+    assert ps["learned"]["actor"]["hash"] == fnv1a(actor.read_bytes())
+    shipped = sc.controller(filter="none", policy="learned").policy_settings()
+    assert shipped["learned"]["actor"]["source"] == "policies/cube_sac.safetensors"
+    assert shipped["learned"]["actor"]["hash"] == ps["learned"]["actor"]["hash"]
+    # `admittance` overrides the training α, as `[policy] admittance` does.
+    assert sc.controller(policy="learned", admittance=0.2).policy_settings()["alpha"] == 0.2
+    assert sc.controller(policy="goal").policy_settings()["alpha"] == 0.1
+
+
+def test_learned_policy_errors(tmp_path, tabletop):
+    with pytest.raises(ValueError, match="give an hclbf actor"):
+        tabletop.controller(policy_path=str(tmp_path / "actor.pt"))
+    with pytest.raises(ValueError, match="but policy is `goal`"):
+        tabletop.controller(policy="goal", policy_path=str(tmp_path / "a.safetensors"))
+    with pytest.raises(ValueError, match="missing.safetensors"):
+        tabletop.controller(policy_path=str(tmp_path / "missing.safetensors"))
+    bad = tmp_path / "bad.safetensors"
+    bad.write_bytes(b"not a safetensors file")
+    with pytest.raises(ValueError, match="bad.safetensors"):
+        tabletop.controller(policy="learned", policy_path=str(bad))
+    with pytest.raises(ValueError, match="one of goal, .*learned"):
+        tabletop.controller(policy="sac")
+    # A scenario whose [policy] path is missing fails at load, naming the file.
+    text = (EXAMPLES / "tabletop.toml").read_text()
+    assert "\n[policy]\n" in text
+    text = text.replace("\n[policy]\n", '\n[policy]\nkind = "learned"\npath = "nope.safetensors"\n')
+    sc = tmp_path / "s.toml"
+    sc.write_text(text)
+    with pytest.raises(ValueError, match="nope.safetensors"):
+        hclbf.Scenario.load(str(sc))
 
 
 def test_reset_replays_the_same_steps(tabletop):

@@ -296,6 +296,7 @@ fn recorded_loop(
         Some("adversarial") => pcfg.kind = PolicyKind::Adversarial,
         Some("adversarial-gradient") => pcfg.kind = PolicyKind::AdversarialGradient,
         Some("random") => pcfg.kind = PolicyKind::Random,
+        Some("learned") => pcfg.kind = PolicyKind::Learned,
         Some(o) => return Err(bad("policy", format!("unknown kind `{o}`"))),
     }
     if let Some(x) = num(p, "k") {
@@ -313,16 +314,63 @@ fn recorded_loop(
     if let Some(x) = p.get("seed").and_then(serde_json::Value::as_u64) {
         pcfg.seed = x;
     }
+    if pcfg.kind == PolicyKind::Learned {
+        recorded_actor(&mut pcfg, p).map_err(|m| bad("policy", m))?;
+    }
     let nominal = Nominal::from_config(&pcfg).map_err(|e| bad("policy", e.to_string()))?;
     let opts = SimOptions {
         filter: kind,
         settings,
         level,
-        admittance: pcfg.admittance,
+        // The learned policy's α is its `learned.admittance`, else the actor's training α.
+        admittance: pcfg.alpha(pcfg.kind),
         steps: 0,
         stop_at_goal: false,
     };
     Ok((opts, nominal))
+}
+
+/// The actor a learned-policy record (`policy.learned`, as `hclbf simulate` and the Python
+/// bindings write it) names: the scenario's own actor or the shipped one, whichever has the
+/// recorded hash (no hash recorded: the scenario's, else the shipped). An actor that is
+/// neither is refused rather than replayed with another network.
+fn recorded_actor(
+    pcfg: &mut crate::scenario::PolicyConfig,
+    p: &serde_json::Value,
+) -> Result<(), String> {
+    let learned = p.get("learned");
+    if let Some(l) = learned {
+        match l.get("admittance") {
+            None | Some(serde_json::Value::Null) => pcfg.learned.admittance = None,
+            Some(v) => match v.as_f64() {
+                Some(x) => pcfg.learned.admittance = Some(x),
+                None => return Err(format!("learned.admittance {v} is not a number")),
+            },
+        }
+    }
+    let hash = learned
+        .and_then(|l| l.get("actor"))
+        .and_then(|a| a.get("hash"))
+        .and_then(serde_json::Value::as_str);
+    let candidates = [
+        pcfg.learned.actor.clone(),
+        Some(crate::learn::Actor::shipped()),
+    ];
+    let found = candidates
+        .into_iter()
+        .flatten()
+        .find(|a| hash.is_none_or(|h| a.hash() == h));
+    match found {
+        Some(a) => {
+            pcfg.learned.actor = Some(a);
+            Ok(())
+        }
+        None => Err(format!(
+            "the learned actor with hash {} is neither the scenario's nor the shipped one ({}); replay it with the scenario's [policy] path set to that actor",
+            hash.unwrap_or("?"),
+            crate::learn::SHIPPED_ACTOR_PATH
+        )),
+    }
 }
 
 fn sup(a: [f64; 2], b: [f64; 2]) -> f64 {
