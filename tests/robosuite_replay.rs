@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use hclbf::Problem;
 use hclbf::io::{TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory, text_hash};
-use hclbf::scenario::FilterKind;
+use hclbf::scenario::{FilterKind, PolicyConfig, PolicyKind};
 use hclbf::sim::{
     COMMAND_TOLERANCE, ClosedLoop, EpisodeReport, Nominal, ReplayError, SimOptions, SolvedPhases,
     Strictness, replay,
@@ -67,8 +67,11 @@ fn recorded_episodes_replay_as_evidence() {
         .collect();
     paths.sort();
     let mut scenarios: BTreeMap<PathBuf, Loaded> = BTreeMap::new();
-    // (scenario, filter) -> reports
-    let mut by_group: BTreeMap<(String, String), Vec<(String, EpisodeReport)>> = BTreeMap::new();
+    // (scenario, filter, policy) -> reports
+    let mut by_group: BTreeMap<(String, String, String), Vec<(String, EpisodeReport)>> =
+        BTreeMap::new();
+    // Learned-policy episodes (issue 7): (scenario, filter) -> unsafe entries.
+    let mut learned: BTreeMap<(String, String), usize> = BTreeMap::new();
     for path in &paths {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).unwrap();
@@ -84,13 +87,24 @@ fn recorded_episodes_replay_as_evidence() {
             Strictness::Episode,
         )
         .unwrap_or_else(|e| panic!("{e}"));
+        let policy = file
+            .policy
+            .get("kind")
+            .and_then(serde_json::Value::as_str)
+            .unwrap_or("-")
+            .to_string();
+        if policy == "learned" {
+            *learned
+                .entry((file.scenario.clone(), report.filter.clone()))
+                .or_default() += report.violations.len();
+        }
         by_group
-            .entry((file.scenario.clone(), report.filter.clone()))
+            .entry((file.scenario.clone(), report.filter.clone(), policy))
             .or_default()
             .push((name, report));
     }
     let total: usize = by_group.values().map(Vec::len).sum();
-    let names: std::collections::BTreeSet<&String> = by_group.keys().map(|(s, _)| s).collect();
+    let names: std::collections::BTreeSet<&String> = by_group.keys().map(|(s, _, _)| s).collect();
     println!("{total} episodes over {} scenarios", names.len());
     assert!(
         total >= MIN_EPISODES,
@@ -103,12 +117,15 @@ fn recorded_episodes_replay_as_evidence() {
     );
     for f in ["paper", "barrier", "none"] {
         assert!(
-            by_group.contains_key(&("tabletop".to_string(), f.to_string())),
+            by_group.contains_key(&("tabletop".to_string(), f.to_string(), "goal".to_string())),
             "no tabletop episode with filter `{f}`"
         );
     }
     for f in ["paper", "barrier", "none"] {
-        let n = by_group.keys().filter(|(_, k)| k == f).count();
+        let n = by_group
+            .keys()
+            .filter(|(_, k, p)| k == f && p == "goal")
+            .count();
         assert!(
             n >= MIN_SCENARIOS,
             "filter `{f}` recorded on {n} scenarios, the evidence needs {MIN_SCENARIOS}"
@@ -122,7 +139,7 @@ fn recorded_episodes_replay_as_evidence() {
     let mut engulfed = 0usize;
     let mut paper_violations = 0usize;
     let mut table = Vec::new();
-    for ((scenario, filter), reports) in &by_group {
+    for ((scenario, filter, policy), reports) in &by_group {
         let mut rho = (f64::INFINITY, f64::NEG_INFINITY);
         let (mut tmax, mut tmean, mut clear, mut margin) =
             (0.0f64, 0.0f64, f64::INFINITY, f64::INFINITY);
@@ -214,16 +231,17 @@ fn recorded_episodes_replay_as_evidence() {
             }
         }
         table.push(format!(
-            "{scenario:<16} {filter:<8} {:>4} {unsafe_runs:>6} {entries:>7} {outside:>7} {:>9.4} {:>9.4} {tmax:>9.4} {tmean:>9.4} {clear:>9.4} {margin:>9.4} {bmax:>9.4} {bmargin:>9.4}",
+            "{scenario:<16} {filter:<8} {policy:<8} {:>4} {unsafe_runs:>6} {entries:>7} {outside:>7} {:>9.4} {:>9.4} {tmax:>9.4} {tmean:>9.4} {clear:>9.4} {margin:>9.4} {bmax:>9.4} {bmargin:>9.4}",
             reports.len(),
             rho.0,
             rho.1
         ));
     }
     println!(
-        "\n{:<16} {:<8} {:>4} {:>6} {:>7} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "\n{:<16} {:<8} {:<8} {:>4} {:>6} {:>7} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "scenario",
         "filter",
+        "policy",
         "runs",
         "unsafe",
         "entries",
@@ -247,6 +265,22 @@ fn recorded_episodes_replay_as_evidence() {
         "{engulfed} barrier/clf-cbf episodes where a region appeared over the arm (C3 broken)"
     );
     println!("{paper_violations} unsafe entries in `paper` episodes (no sampled-data guarantee)");
+    println!("learned policy, unsafe entries per (scenario, filter): {learned:?}");
+    for f in ["barrier", "clf-cbf", "none"] {
+        assert!(
+            learned.contains_key(&("tabletop".to_string(), f.to_string())),
+            "no tabletop episode of the learned policy with filter `{f}`"
+        );
+    }
+    let learned_unfiltered: usize = learned
+        .iter()
+        .filter(|((_, f), _)| f == "none")
+        .map(|(_, n)| n)
+        .sum();
+    assert!(
+        learned_unfiltered > 0,
+        "no unfiltered learned-policy episode meets an unsafe cell: its filtered runs would prove nothing"
+    );
     assert!(
         unfiltered_violations > 0,
         "no unfiltered episode meets an unsafe cell: the safety check would be vacuous"
@@ -257,16 +291,27 @@ fn recorded_episodes_replay_as_evidence() {
 /// A perfect robot: the closed loop of the scenario with the measured position equal to the
 /// target, written as an episode the way the recorder writes one.
 fn synthetic_episode(sc: &Loaded, kind: FilterKind, start: [f64; 2], steps: usize) -> String {
+    synthetic_episode_with(sc, kind, start, steps, &sc.problem.scenario.policy)
+}
+
+/// [`synthetic_episode`] driven by the policy `pcfg` (recorded as the file's `policy`).
+fn synthetic_episode_with(
+    sc: &Loaded,
+    kind: FilterKind,
+    start: [f64; 2],
+    steps: usize,
+    pcfg: &PolicyConfig,
+) -> String {
     let s = &sc.problem.scenario;
     let opts = SimOptions {
         filter: kind,
         settings: s.filter.settings,
         level: s.filter.level,
-        admittance: s.policy.admittance,
+        admittance: pcfg.alpha(pcfg.kind),
         steps,
         stop_at_goal: false,
     };
-    let nominal = Nominal::from_config(&s.policy).unwrap();
+    let nominal = Nominal::from_config(pcfg).unwrap();
     let mut lp = ClosedLoop::new(&sc.problem, &sc.phases, &opts, nominal).unwrap();
     let dt = s.filter.settings.dt();
     let mut p = start;
@@ -301,7 +346,7 @@ fn synthetic_episode(sc: &Loaded, kind: FilterKind, start: [f64; 2], steps: usiz
         "scenario_path": "examples/tabletop.toml",
         "filter": {"kind": kind.name(), "k_alpha": st.k_alpha(), "alpha": st.alpha(),
                    "dt": dt, "u_max": st.u_max(), "rho": st.rho(), "level": level},
-        "policy": s.policy,
+        "policy": pcfg,
         "dt": dt,
         "recorder": {"tool": "synthetic"},
         "steps": out,
@@ -534,4 +579,47 @@ fn certify_evidence_counts_this_scenarios_episodes() {
     assert_eq!((n.episodes, n.unsafe_episodes), (1, 1));
     assert!(n.unsafe_entries > 0);
     assert_eq!(ev.failures_of("none"), 1);
+}
+
+#[test]
+fn learned_policy_episodes_replay_with_the_actor_they_name() {
+    let sc = load(Path::new("examples/tabletop.toml"));
+    let mut pcfg = sc.problem.scenario.policy.clone();
+    pcfg.kind = PolicyKind::Learned;
+    pcfg.learned.actor = Some(hclbf::learn::Actor::shipped());
+    let text = synthetic_episode_with(&sc, FilterKind::Barrier, [-0.30, -0.30], 40, &pcfg);
+    let run = |text: &str, name: &str| {
+        let f = parse_trajectory(text, name).unwrap();
+        replay(
+            &sc.problem,
+            &sc.text,
+            &sc.phases,
+            &f,
+            name,
+            Strictness::Episode,
+        )
+    };
+    let r = run(&text, "l.json").unwrap();
+    assert_eq!(r.commands.as_ref().unwrap().mismatches, 0);
+    let l = r.closed_loop.as_ref().unwrap();
+    assert_eq!(l.max_nominal_error, 0.0, "the same actor at the same alpha");
+    assert_eq!((l.phase_mismatches, l.goal_mismatches), (0, 0));
+
+    // The actor is matched by the hash of its bytes: another network is refused, not
+    // replayed with the shipped one.
+    let hash = hclbf::learn::Actor::shipped().hash();
+    assert!(text.contains(&hash));
+    let e = run(&text.replace(&hash, "00000000deadbeef"), "x.json").unwrap_err();
+    assert!(matches!(e, ReplayError::Settings { .. }), "{e}");
+    assert!(e.to_string().contains("00000000deadbeef"), "{e}");
+
+    // A recorded admittance other than the one the steps were made with shows up as a
+    // nominal mismatch (the learned alpha is read, not assumed).
+    let other = text.replace(
+        "\"admittance\":null",
+        &format!("\"admittance\":{}", 2.0 * pcfg.alpha(PolicyKind::Learned)),
+    );
+    assert_ne!(other, text);
+    let r = run(&other, "a.json").unwrap();
+    assert!(r.closed_loop.unwrap().max_nominal_error > 1e-3);
 }

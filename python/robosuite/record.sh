@@ -3,7 +3,8 @@
 #   1. the pinned venv .venv-robosuite (python/robosuite/requirements.txt),
 #   2. the hclbf bindings: $HCLBF_WHEEL if set, else built from python/ with maturin (release),
 #   3. the tests (test_scene.py, test_record.py) and the probes (docs/robosuite/*.jsonl),
-#   4. every episode into tests/robosuite/episodes/ (written to a scratch folder first, moved
+#   4. every episode (goal policy and, since issue 7, the learned one) into
+#      tests/robosuite/episodes/ (written to a scratch folder first, moved
 #      into place only when all of them were recorded: never a half-regenerated set),
 #   5. the picture docs/robosuite/scene.png (MuJoCo offscreen, EGL on the CPU) and the table
 #      of episodes docs/robosuite/episodes.md.
