@@ -362,9 +362,9 @@ fn certify_writes_replayable_counterexamples_once() {
     // sits beside the report, and `hclbf replay` reproduces it.
     let prover_cx = out.join("prover_counterexample.json");
     assert!(prover_cx.exists(), "{}", text(&o));
-    let o = hclbf(&["replay", prover_cx.to_str().unwrap()]);
-    assert_eq!(code(&o), 1, "{}", text(&o));
-    assert!(text(&o).contains("reproduced"), "{}", text(&o));
+    let r = hclbf(&["replay", prover_cx.to_str().unwrap()]);
+    assert_eq!(code(&r), 1, "{}", text(&r));
+    assert!(text(&r).contains("reproduced"), "{}", text(&r));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();

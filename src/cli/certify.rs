@@ -291,7 +291,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     // step violates the claim), replayable with `hclbf::prove::replay`.
     let mut prover_cx = None;
     if let Some(v) = &cert.prover.counterexample {
-        let body = serde_json::to_string_pretty(v)?;
+        // Name the scenario by the path it was read from, so `hclbf replay` finds it.
+        let mut v = v.clone();
+        v["scenario"] = json!(args.scenario.display().to_string());
+        let body = serde_json::to_string_pretty(&v)?;
         // Beside the report, not in its `counterexamples/` (which mirrors the replayable
         // closed-loop files of `--counterexamples`): it is one filter step, not a run.
         let path = dir.join("prover_counterexample.json");
