@@ -321,7 +321,8 @@ fn cli_filter_none_exits_2_with_the_fix() {
     assert_eq!(code, 0, "{out}{err}");
 }
 
-/// A counterexample `hclbf prove --counterexample` writes is replayed by `hclbf replay`: the
+/// A counterexample `hclbf prove --counterexample` writes (the paper's filter at its
+/// scenario's Δt = 2 s across a thin wall) is replayed by `hclbf replay`: the
 /// same step is taken again and the same violation found (exit 1); the file edited to start
 /// at rest in the goal (V = 0, the step stays put) replays safe (exit 0), so the replay is
 /// not a formality.
@@ -330,11 +331,12 @@ fn cli_replay_reproduces_a_prover_counterexample() {
     let dir = std::env::temp_dir().join(format!("hclbf-prove-replay-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cx = dir.join("cx.json");
-    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/tabletop.toml");
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/failing/paper_thin_wall.toml"
+    );
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_hclbf"))
-        .args([
-            "prove", scenario, "--filter", "paper", "--dt", "0.2", "--level", "0.9",
-        ])
+        .args(["prove", scenario])
         .arg("--counterexample")
         .arg(&cx)
         .output()
@@ -359,7 +361,7 @@ fn cli_replay_reproduces_a_prover_counterexample() {
     let mut edited: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&cx).unwrap()).unwrap();
     edited["u"] = serde_json::json!([0.0, 0.0]);
-    edited["p"] = serde_json::json!([0.25, 0.25]);
+    edited["p"] = serde_json::json!([0.65, 0.5]);
     let safe = dir.join("cx_in_goal.json");
     std::fs::write(&safe, edited.to_string()).unwrap();
     let (code, v) = replay(&safe);

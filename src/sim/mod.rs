@@ -10,7 +10,7 @@ pub use check::{TrajectoryChecker, Violation, ViolationKind, distance_to_unsafe}
 pub use counterexample::{COUNTEREXAMPLE_FORMAT, Counterexample, CounterexampleError, Expectation};
 pub use replay::{
     COMMAND_TOLERANCE, CommandCheck, EpisodeReport, LoopCheck, ReplayError, Strictness, Tracking,
-    UNIFORM_SPACING, replay,
+    UNIFORM_SPACING, command_matches, replay,
 };
 
 use std::borrow::BorrowMut;

@@ -24,11 +24,21 @@ use crate::problem::Problem;
 use crate::scenario::{FilterKind, Level, PolicyKind, loop_defaults};
 use crate::stl::{Trace, robustness, satisfied};
 
-/// Largest difference allowed between a recorded command and the recomputed one (m/s). The
-/// filter is deterministic and the JSON floats round-trip exactly, so on one machine the
-/// difference is 0; the tolerance absorbs last-bit differences of `exp`/`ln` between libm
-/// builds (the field is stored as log W) propagated through the projection.
+/// Largest difference allowed between a recorded command and the recomputed one: m/s for
+/// commands up to 1 m/s, relative above ([`command_matches`]). The filter is deterministic
+/// and the JSON floats round-trip exactly, so with the field of the recording the difference
+/// is 0. The field is an iterative solve stored as log W, so its last bits depend on the
+/// solver's version and on the libm `exp`/`ln`; the paper's projection divides by ‖∇V‖² and
+/// turns those last bits into differences of 1e-8 on its commands of 10⁴ m/s (the episodes
+/// were recorded before the multigrid rewrite and still agree to 1e-12 relative).
 pub const COMMAND_TOLERANCE: f64 = 1e-9;
+
+/// Whether a recomputed command reproduces a recorded one: `|again − recorded|∞ ≤
+/// COMMAND_TOLERANCE · max(1, |recorded|∞)`.
+pub fn command_matches(again: [f64; 2], recorded: [f64; 2]) -> bool {
+    let scale = recorded[0].abs().max(recorded[1].abs()).max(1.0);
+    sup(again, recorded) <= COMMAND_TOLERANCE * scale
+}
 
 /// Relative tolerance for the samples to count as uniformly spaced (robot clocks jitter by
 /// far less; a dropped sample does not).
@@ -546,8 +556,8 @@ pub fn replay(
             let e = sup(again.command, u);
             cmd.steps += 1;
             cmd.max_error = cmd.max_error.max(e);
-            // Both commands are finite (parsed file; filter output), so `>` decides.
-            if e > COMMAND_TOLERANCE {
+            // Both commands are finite (parsed file; filter output), so the test decides.
+            if !command_matches(again.command, u) {
                 cmd.mismatches += 1;
                 cmd.first_mismatch.get_or_insert(k);
             }
