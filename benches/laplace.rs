@@ -48,17 +48,27 @@ fn cpu_ms() -> f64 {
     t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6
 }
 
-/// Median thread CPU time (ms) of `reps` runs of `f`.
-fn median_cpu(reps: usize, mut f: impl FnMut()) -> f64 {
-    let mut t: Vec<f64> = (0..reps)
+/// Repetitions behind each `STATS` CPU figure.
+const CPU_REPS: usize = 5;
+
+/// (median, minimum) thread CPU time (ms) of `reps` runs of `f`. The minimum is the run
+/// least disturbed by other processes' cache and memory traffic (CPU time excludes their
+/// time on the core, not their contention), so it is the best estimate of the cost on an
+/// idle machine; the median shows the spread.
+fn median_cpu(reps: usize, mut f: impl FnMut()) -> (f64, f64) {
+    let t: Vec<f64> = (0..reps)
         .map(|_| {
             let c = cpu_ms();
             f();
             cpu_ms() - c
         })
         .collect();
+    med_min(t)
+}
+
+fn med_min(mut t: Vec<f64>) -> (f64, f64) {
     t.sort_by(f64::total_cmp);
-    t[reps / 2]
+    (t[t.len() / 2], t[0])
 }
 
 /// `make` builds a fresh solver (so kept hierarchies never make a cold solve warm).
@@ -66,12 +76,13 @@ fn report<S: LaplaceSolver>(case: &str, make: impl Fn() -> S, m: &Mask) {
     let s = make().solve(m, None).expect("bench problems are solvable");
     // Independent check of the linear residual: the 5-point stencil straight from the
     // mask and the stored field, not the solver's own residual code.
-    let cpu = median_cpu(3, || {
+    let (cpu, cpu_min) = median_cpu(CPU_REPS, || {
         black_box(make().solve(m, None).unwrap());
     });
     eprintln!(
         "STATS {case}: solver={} iterations={} rel_residual={:.2e} check_residual={:.2e} \
-         cpu_ms={cpu:.1} deep_cells={} deep_rounds={} unresolved={} stall_cells={}",
+         cpu_ms={cpu:.1} cpu_min_ms={cpu_min:.1} deep_cells={} deep_rounds={} unresolved={} \
+         stall_cells={}",
         s.stats.solver,
         s.stats.iterations,
         s.stats.relative_residual,
@@ -173,7 +184,7 @@ fn bench(c: &mut Criterion) {
     m1.set_rect(n / 2, n / 3, n / 2 + 8, n / 3 + 8, CellKind::Unsafe);
     let w = primed.clone().solve(&m1, Some(&before)).unwrap();
     // The clone (copying the kept hierarchy) is setup of the benchmark, not of the solve.
-    let mut warm_cpu: Vec<f64> = (0..3)
+    let warm_cpu: Vec<f64> = (0..CPU_REPS)
         .map(|_| {
             let s = primed.clone();
             let c = cpu_ms();
@@ -181,17 +192,17 @@ fn bench(c: &mut Criterion) {
             cpu_ms() - c
         })
         .collect();
-    warm_cpu.sort_by(f64::total_cmp);
-    let cold_cpu = median_cpu(3, || {
+    let (warm_cpu, warm_min) = med_min(warm_cpu);
+    let (cold_cpu, cold_min) = median_cpu(CPU_REPS, || {
         black_box(Multigrid::new(linear(1e-8)).solve(&m1, None).unwrap());
     });
     eprintln!(
         "STATS warm/{n}: iterations={} rel_residual={:.2e} check_residual={:.2e} \
-         cpu_ms={:.1} cold_cpu_ms={cold_cpu:.1}",
+         cpu_ms={warm_cpu:.1} cpu_min_ms={warm_min:.1} cold_cpu_ms={cold_cpu:.1} \
+         cold_cpu_min_ms={cold_min:.1}",
         w.stats.iterations,
         w.stats.relative_residual,
         check_residual(&m1, &w.field),
-        warm_cpu[1],
     );
     g.bench_function(BenchmarkId::new("mg_linear_warm_obstacle", n), |b| {
         b.iter_batched(

@@ -18,35 +18,44 @@ pub fn goal_components<const D: usize>(mask: &Mask<D>) -> Vec<bool> {
             stack.push(idx);
         }
     }
-    let mut visit = |n: usize, stack: &mut Vec<usize>| {
-        if !reach[n] && kinds[n] == CellKind::Free {
-            reach[n] = true;
-            stack.push(n);
-        }
-    };
     if D == 2 {
-        // Index arithmetic instead of the generic neighbour iterator (no divisions per
-        // step in the common case).
+        // Index arithmetic instead of the generic neighbour iterator, and the stack holds
+        // (i, j) so no step divides by nx (a 64-bit division per cell cost more than the
+        // rest of the fill).
         let [nx, ny] = [grid.shape()[0], grid.shape()[1]];
-        while let Some(c) = stack.pop() {
-            let (i, j) = (c % nx, c / nx);
+        let mut st: Vec<(u32, u32)> = stack
+            .drain(..)
+            .map(|c| ((c % nx) as u32, (c / nx) as u32))
+            .collect();
+        let mut visit = |i: usize, j: usize, st: &mut Vec<(u32, u32)>| {
+            let n = j * nx + i;
+            if !reach[n] && kinds[n] == CellKind::Free {
+                reach[n] = true;
+                st.push((i as u32, j as u32));
+            }
+        };
+        while let Some((i, j)) = st.pop() {
+            let (i, j) = (i as usize, j as usize);
             if i > 0 {
-                visit(c - 1, &mut stack);
+                visit(i - 1, j, &mut st);
             }
             if i + 1 < nx {
-                visit(c + 1, &mut stack);
+                visit(i + 1, j, &mut st);
             }
             if j > 0 {
-                visit(c - nx, &mut stack);
+                visit(i, j - 1, &mut st);
             }
             if j + 1 < ny {
-                visit(c + nx, &mut stack);
+                visit(i, j + 1, &mut st);
             }
         }
     } else {
         while let Some(c) = stack.pop() {
             for n in grid.neighbors(c) {
-                visit(n, &mut stack);
+                if !reach[n] && kinds[n] == CellKind::Free {
+                    reach[n] = true;
+                    stack.push(n);
+                }
             }
         }
     }

@@ -25,6 +25,7 @@
 
 mod kernels;
 mod level;
+mod real;
 
 use super::system::{LinearOutcome, LinearSolve, Problem};
 use super::{LaplaceSolver, Solution, SolveError, SolveSettings};
@@ -32,10 +33,14 @@ use crate::field::Field;
 use crate::grid::Mask;
 use kernels::{Fine, Vectors};
 use level::Level;
+use real::Real;
 use std::sync::Mutex;
 
 /// Multigrid-preconditioned conjugate gradients (the default solver). `iterations`
 /// counts CG iterations, each one V(1,1)-cycle.
+///
+/// Top-level solves run the cycle and CG in `f32` inside an `f64` refinement loop
+/// ([`mixed`]); the log-space refinement rounds run them in `f64` ([`plain`]).
 ///
 /// The solver keeps the multigrid hierarchy of its last full-grid solve. When the next
 /// mask differs in few cells (a phase adds an obstacle), only the coarse stencils those
@@ -53,7 +58,7 @@ struct Cache {
     nx: usize,
     ny: usize,
     free: Vec<bool>,
-    h: Hierarchy,
+    h: Hierarchy<f32>,
 }
 
 impl Clone for Multigrid {
@@ -114,7 +119,7 @@ impl LinearSolve for Multigrid {
         top: bool,
     ) -> Result<LinearOutcome, SolveError> {
         if !top {
-            return pcg(p, &mut Hierarchy::new(p), x0, tol, max_iterations);
+            return plain(p, x0, tol, max_iterations);
         }
         // A poisoned lock only means an earlier solve panicked; rebuild in that case.
         let mut guard = self.cache.lock().unwrap_or_else(|e| e.into_inner());
@@ -141,7 +146,7 @@ impl LinearSolve for Multigrid {
             });
         }
         let c = guard.as_mut().expect("cache filled above");
-        pcg(p, &mut c.h, x0, tol, max_iterations)
+        mixed(p, &mut c.h, x0, tol, max_iterations)
     }
 }
 
@@ -155,23 +160,23 @@ const COARSEST: usize = 3;
 const COARSEST_SWEEPS: usize = 8;
 
 /// The kept multigrid hierarchy and every work array of the cycle (no allocation per
-/// iteration).
+/// iteration), work vectors in precision `T`.
 #[derive(Clone)]
-struct Hierarchy {
-    levels: Vec<Level>,
+struct Hierarchy<T> {
+    levels: Vec<Level<T>>,
     /// Three row buffers (residual rows for the restriction) and a coarse row buffer.
-    bufs: [Vec<f64>; 4],
-    crow: Vec<f64>,
+    bufs: [Vec<T>; 4],
+    crow: Vec<T>,
 }
 
-impl Hierarchy {
+impl<T: Real> Hierarchy<T> {
     fn new(p: &Problem) -> Self {
         let levels = level::hierarchy(p.nx, p.ny, &p.free, COARSEST);
         let width = p.nx + 2;
         Self {
             levels,
-            bufs: std::array::from_fn(|_| vec![0.0; width]),
-            crow: vec![0.0; width],
+            bufs: std::array::from_fn(|_| vec![T::ZERO; width]),
+            crow: vec![T::ZERO; width],
         }
     }
 
@@ -195,11 +200,11 @@ impl Hierarchy {
     /// with `(α, β)`, then smoothing and restriction of the new residual), the coarse
     /// V-cycle, pass B (prolongation, smoothing, `w = A u`); returns `(‖r‖₂², r·u, w·u)`.
     /// `u = B r` for the symmetric V(1,1)-cycle B.
-    fn iterate(&mut self, fine: &Fine, v: &mut Vectors, ab: (f64, f64)) -> (f64, f64, f64) {
+    fn iterate(&mut self, fine: &Fine, v: &mut Vectors<T>, ab: (T, T)) -> (f64, f64, f64) {
         if self.levels.is_empty() {
             // Tiny grid: symmetric Gauss–Seidel on the fine operator is B.
             let rr = fine.pass_a(v, ab, None, &mut self.bufs);
-            v.u.fill(0.0);
+            v.u.fill(T::ZERO);
             fine.rb_sweeps(&v.r, &mut v.u, COARSEST_SWEEPS, &mut self.crow);
             let (ru, wu) = fine.pass_b(v, None, &mut self.crow, &mut self.bufs[3]);
             return (rr, ru, wu);
@@ -212,11 +217,11 @@ impl Hierarchy {
 }
 
 /// V-cycle on `levels`: solves `A_0 x = r` on `levels[0]` approximately, from zero.
-fn vcycle(levels: &mut [Level], bufs: &mut [Vec<f64>; 4], crow: &mut [f64]) {
+fn vcycle<T: Real>(levels: &mut [Level<T>], bufs: &mut [Vec<T>; 4], crow: &mut [T]) {
     let (head, tail) = levels.split_at_mut(1);
     let l = &mut head[0];
     if tail.is_empty() {
-        l.x.fill(0.0);
+        l.x.fill(T::ZERO);
         for _ in 0..COARSEST_SWEEPS {
             {
                 let [t, a, _, _] = &mut *bufs;
@@ -250,74 +255,258 @@ fn padded<T: Copy + Default>(nx: usize, ny: usize, v: &[T]) -> Vec<T> {
     out
 }
 
+/// The padded free mask as `f32` 0/1.
+fn padded_mask(p: &Problem) -> Vec<f32> {
+    let w = p.nx + 2;
+    let mut out = vec![0.0f32; w * (p.ny + 2)];
+    for j in 0..p.ny {
+        let row = &mut out[(j + 1) * w + 1..(j + 1) * w + 1 + p.nx];
+        for (o, &f) in row.iter_mut().zip(&p.free[j * p.nx..(j + 1) * p.nx]) {
+            *o = if f { 1.0 } else { 0.0 };
+        }
+    }
+    out
+}
+
+/// The interior of a padded vector, in the problem's layout.
+fn unpadded(nx: usize, ny: usize, v: &[f64]) -> Vec<f64> {
+    let w = nx + 2;
+    let mut out = vec![0.0; nx * ny];
+    for j in 0..ny {
+        out[j * nx..(j + 1) * nx].copy_from_slice(&v[(j + 1) * w + 1..(j + 1) * w + 1 + nx]);
+    }
+    out
+}
+
+/// Slack between two summation orders of the same residual norm (the kernels' row-wise
+/// partial sums and the problem's sequential sum): n·ε relative, far below this.
+const NORM_SLACK: f64 = 1e-9;
+
+/// The outcome with the true residual, by the problem's own (unpadded) code, not a
+/// recurrence; an error when that misses the tolerance (CG can stop at the rounding
+/// floor of a tolerance set below it, and that must not pass as converged).
+fn outcome(
+    p: &Problem,
+    x: &[f64],
+    iterations: usize,
+    bn: f64,
+    tol: f64,
+) -> Result<LinearOutcome, SolveError> {
+    let x = unpadded(p.nx, p.ny, x);
+    let relative_residual = p.residual_norm(&x) / bn;
+    if !(relative_residual <= tol * (1.0 + NORM_SLACK)) {
+        return Err(SolveError::NotConverged {
+            solver: "multigrid",
+            iterations,
+            relative_residual,
+        });
+    }
+    Ok(LinearOutcome {
+        x,
+        iterations,
+        relative_residual,
+    })
+}
+
+/// The `f64` solve: PCG with an `f64` cycle from `x0`.
+fn plain(
+    p: &Problem,
+    x0: Option<&[f64]>,
+    tol: f64,
+    max_iterations: usize,
+) -> Result<LinearOutcome, SolveError> {
+    let bn = p.b_norm();
+    if bn == 0.0 {
+        return Ok(zero_outcome(p));
+    }
+    let mask = padded_mask(p);
+    let fine = fine_of(p, &mask);
+    let b = padded(p.nx, p.ny, &p.b);
+    let x = match x0 {
+        Some(x0) => padded(p.nx, p.ny, x0),
+        None => vec![0.0; b.len()],
+    };
+    let mut v = Vectors::new(x);
+    let mut h = Hierarchy::<f64>::new(p);
+    let it = pcg(&fine, &mut h, &b, &mut v, bn, tol, max_iterations, false)?.iterations;
+    outcome(p, &v.x, it, bn, tol)
+}
+
+fn zero_outcome(p: &Problem) -> LinearOutcome {
+    LinearOutcome {
+        x: vec![0.0; p.len()],
+        iterations: 0,
+        relative_residual: 0.0,
+    }
+}
+
+fn fine_of<'a>(p: &Problem, mask: &'a [f32]) -> Fine<'a> {
+    Fine {
+        nx: p.nx,
+        ny: p.ny,
+        w: p.nx + 2,
+        mask,
+    }
+}
+
+/// Reduction a single `f32` correction round is asked for: `f32` holds about 7 digits
+/// and the correction's residual, recomputed in `f64`, carries the rounding of the
+/// `f32` operator applications (≈ 1e-7 relative times the size of the correction), so
+/// asking for much more than 4 digits only iterates on rounding.
+const ROUND_REDUCTION: f64 = 1e-5;
+/// Margin on the last round's target: the `f64` residual of the corrected iterate is
+/// somewhat above the `f32` recurrence's.
+const ROUND_MARGIN: f64 = 0.5;
+/// Rounds after which the `f32` loop hands over to the `f64` solve (never reached in
+/// the suites: two rounds reach 1e-8 from zero, one from a warm start).
+const MAX_ROUNDS: usize = 8;
+
+/// Mixed precision (iterative refinement): `x` and the residual `b − A x` in `f64`, each
+/// correction `A e = r` solved by PCG with the `f32` cycle to [`ROUND_REDUCTION`] (or
+/// what the tolerance still needs), `x += e`. Each round costs a V-cycle in `f32`, half
+/// the bytes of the `f64` one, so the solve streams about half the memory. The residual
+/// is scaled by a power of two (exact) before rounding to `f32`, so it sits in the middle
+/// of the `f32` range whatever its size. When a round fails to halve the `f64` residual
+/// (rounding of `f32` dominates, e.g. an extreme conditioning), the `f64` solve takes
+/// over from the current iterate, so the result never depends on `f32` reaching the
+/// tolerance.
+fn mixed(
+    p: &Problem,
+    h: &mut Hierarchy<f32>,
+    x0: Option<&[f64]>,
+    tol: f64,
+    max_iterations: usize,
+) -> Result<LinearOutcome, SolveError> {
+    let bn = p.b_norm();
+    if bn == 0.0 {
+        return Ok(zero_outcome(p));
+    }
+    let mask = padded_mask(p);
+    let fine = fine_of(p, &mask);
+    let len = mask.len();
+    let mut x = match x0 {
+        Some(x0) => padded(p.nx, p.ny, x0),
+        None => vec![0.0; len],
+    };
+    let mut v = Vectors::new(vec![0.0f32; len]);
+    let mut rhs = vec![0.0f32; len];
+    let mut row = vec![0.0; p.nx + 2];
+    let (mut it, mut prev) = (0, f64::INFINITY);
+    // 2^k with ‖r‖₂·2^k ≈ 1 for the (predicted) residual norm `n`.
+    let scale = |n: f64| (-n.max(f64::MIN_POSITIVE).log2().round()).exp2();
+    let mut s = scale(bn);
+    let mut rr = fine.correct_residual(&p.b, &mut x, None, &mut rhs, s, &mut row);
+    for round in 0.. {
+        let rn = rr.sqrt();
+        let rel = rn / bn;
+        if rel <= tol {
+            break;
+        }
+        if round == MAX_ROUNDS || !rel.is_finite() || rel > 0.5 * prev {
+            let b = padded(p.nx, p.ny, &p.b);
+            let mut w = Vectors::new(x);
+            let mut hf = Hierarchy::<f64>::new(p);
+            let left = max_iterations.saturating_sub(it);
+            it += pcg(&fine, &mut hf, &b, &mut w, bn, tol, left, false)?.iterations;
+            return outcome(p, &w.x, it, bn, tol);
+        }
+        if it >= max_iterations {
+            return Err(SolveError::NotConverged {
+                solver: "multigrid",
+                iterations: it,
+                relative_residual: rel,
+            });
+        }
+        prev = rel;
+        let goal = (ROUND_MARGIN * tol / rel).max(ROUND_REDUCTION);
+        v.x.fill(0.0);
+        let left = max_iterations - it;
+        let out = pcg(&fine, h, &rhs, &mut v, rn * s, goal, left, true)?;
+        it += out.iterations;
+        let inv = 1.0 / s;
+        s = scale(rn * out.relative_residual);
+        rr = fine.correct_residual(&p.b, &mut x, Some((&v.x, inv)), &mut rhs, s, &mut row);
+    }
+    outcome(p, &x, it, bn, tol)
+}
+
 /// Restarts from the true residual when the recurrence claims convergence but the true
 /// residual disagrees (rounding drift of the recurrences; never observed beyond one).
 const RESTARTS: usize = 3;
+
+/// How a [`pcg`] run ended.
+struct PcgOut {
+    iterations: usize,
+    /// Last residual norm over `bn` (the recurrence's, or the true one at a restart).
+    relative_residual: f64,
+}
 
 /// Preconditioned CG in the Chronopoulos–Gear form (Chronopoulos & Gear 1989): the two
 /// inner products of an iteration are taken together after the preconditioner, so the
 /// iteration is pass A, coarse cycle, pass B. Recurrences: `p = u + βp`, `s = w + βs`
 /// (= A p), `x += αp`, `r −= αs`, with `γ = r·u`, `δ = w·u`, `β = γ/γ_old`,
 /// `α = γ / (δ − βγ/α_old)`.
-fn pcg(
-    p: &Problem,
-    h: &mut Hierarchy,
-    x0: Option<&[f64]>,
+///
+/// Solves `A x = b` from `v.x` to `‖b − A x‖₂ ≤ tol·bn`. `lenient`: running out of
+/// iterations or stagnating returns what was reached instead of an error (a refinement
+/// round; its caller measures the outcome in `f64`).
+#[allow(clippy::too_many_arguments)]
+fn pcg<T: Real>(
+    fine: &Fine,
+    h: &mut Hierarchy<T>,
+    b: &[T],
+    v: &mut Vectors<T>,
+    bn: f64,
     tol: f64,
     max_iterations: usize,
-) -> Result<LinearOutcome, SolveError> {
-    let (nx, ny) = (p.nx, p.ny);
-    let bn = p.b_norm();
-    if bn == 0.0 {
-        return Ok(LinearOutcome {
-            x: vec![0.0; p.len()],
-            iterations: 0,
-            relative_residual: 0.0,
-        });
-    }
-    let mask: Vec<f64> = padded(nx, ny, &p.free)
-        .into_iter()
-        .map(|f| if f { 1.0 } else { 0.0 })
-        .collect();
-    let fine = Fine {
-        nx,
-        ny,
-        w: nx + 2,
-        mask: &mask,
-    };
-    let b = padded(nx, ny, &p.b);
-    let len = b.len();
-    let mut v = Vectors {
-        x: match x0 {
-            Some(x0) => padded(nx, ny, x0),
-            None => vec![0.0; len],
-        },
-        r: vec![0.0; len],
-        u: vec![0.0; len],
-        p: vec![0.0; len],
-    };
-    let mut row = vec![0.0; nx + 2];
+    lenient: bool,
+) -> Result<PcgOut, SolveError> {
+    let mut row = vec![T::ZERO; fine.nx + 2];
     let mut it = 0;
+    let mut rel = f64::INFINITY;
+    let give_up = |it: usize, rel: f64| {
+        if lenient {
+            Ok(PcgOut {
+                iterations: it,
+                relative_residual: rel,
+            })
+        } else {
+            Err(SolveError::NotConverged {
+                solver: "multigrid",
+                iterations: it,
+                relative_residual: rel,
+            })
+        }
+    };
+    // From x = 0 the residual is b itself (0 off free cells): a copy, not a stencil pass.
+    let mut from_zero = v.x.iter().all(|&x| x == T::ZERO);
     for _ in 0..=RESTARTS {
-        let rr = fine.residual(&b, &v.x, &mut v.r, &mut row);
-        let mut rel = rr.sqrt() / bn;
+        let rr = if from_zero {
+            from_zero = false;
+            v.r.copy_from_slice(b);
+            (0..fine.ny)
+                .map(|j| {
+                    let o = (j + 1) * fine.w + 1;
+                    kernels::dot(&b[o..o + fine.nx], &b[o..o + fine.nx])
+                })
+                .sum()
+        } else {
+            fine.residual(b, &v.x, &mut v.r, &mut row)
+        };
+        rel = rr.sqrt() / bn;
         if rel <= tol {
             break;
         }
         // Rounding floors the attainable residual; stop instead of iterating on at it.
         let (mut best, mut best_it) = (rel, it);
-        v.p.fill(0.0);
-        v.u.fill(0.0);
+        v.p.fill(T::ZERO);
+        v.u.fill(T::ZERO);
         // With α = β = 0 pass A leaves x, r, p alone and starts u = B r.
-        let (_, mut gamma, mut delta) = h.iterate(&fine, &mut v, (0.0, 0.0));
-        let (mut alpha, mut beta) = (0.0, 0.0);
+        let (_, mut gamma, mut delta) = h.iterate(fine, v, (T::ZERO, T::ZERO));
+        let (mut alpha, mut beta) = (0.0f64, 0.0f64);
         loop {
             if it >= max_iterations {
-                return Err(SolveError::NotConverged {
-                    solver: "multigrid",
-                    iterations: it,
-                    relative_residual: rel,
-                });
+                return give_up(it, rel);
             }
             let denom = if alpha == 0.0 {
                 delta
@@ -329,7 +518,7 @@ fn pcg(
                 break;
             }
             alpha = gamma / denom;
-            let (rr, g, d) = h.iterate(&fine, &mut v, (alpha, beta));
+            let (rr, g, d) = h.iterate(fine, v, (T::from_f64(alpha), T::from_f64(beta)));
             it += 1;
             rel = rr.sqrt() / bn;
             if rel <= tol {
@@ -338,26 +527,13 @@ fn pcg(
             if rel < 0.5 * best {
                 (best, best_it) = (rel, it);
             } else if it - best_it >= STAGNATION {
-                return Err(SolveError::NotConverged {
-                    solver: "multigrid",
-                    iterations: it,
-                    relative_residual: rel,
-                });
+                return give_up(it, rel);
             }
             beta = g / gamma;
             (gamma, delta) = (g, d);
         }
     }
-    let w = nx + 2;
-    let mut out = vec![0.0; p.len()];
-    for j in 0..ny {
-        out[j * nx..(j + 1) * nx].copy_from_slice(&v.x[(j + 1) * w + 1..(j + 1) * w + 1 + nx]);
-    }
-    // Report the true residual, by the problem's own (unpadded) code, not the recurrence.
-    let mut res = vec![0.0; p.len()];
-    let rel = p.residual(&out, &mut res) / bn;
-    Ok(LinearOutcome {
-        x: out,
+    Ok(PcgOut {
         iterations: it,
         relative_residual: rel,
     })
@@ -379,6 +555,75 @@ mod tests {
         Problem { nx, ny, free, b }
     }
 
+    /// A problem with the pipeline's right-hand side (b = number of goal neighbours).
+    fn goal_problem(m: &Mask) -> Problem {
+        let mut p = problem(m);
+        let (nx, ny) = (p.nx, p.ny);
+        for c in 0..p.len() {
+            if m.kinds()[c] != crate::grid::CellKind::Goal {
+                continue;
+            }
+            let (i, j) = (c % nx, c / nx);
+            for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                let (a, b) = (i as i64 + di, j as i64 + dj);
+                if a >= 0 && b >= 0 && (a as usize) < nx && (b as usize) < ny {
+                    let n = b as usize * nx + a as usize;
+                    if p.free[n] {
+                        p.b[n] += 1.0;
+                    }
+                }
+            }
+        }
+        p
+    }
+
+    /// The mixed-precision solve reaches the tolerance in the `f64` residual (recomputed
+    /// here, independently of the solver's report) and agrees with the all-`f64` solve
+    /// to what both tolerances allow.
+    #[test]
+    fn mixed_precision_matches_the_f64_solve() {
+        for (n, k, seed) in [(97, 14, 3), (160, 30, 8), (64, 0, 1)] {
+            let m = random_rectangles(n, k, seed);
+            let p = goal_problem(&m);
+            let bn = p.b_norm();
+            for tol in [1e-8, 1e-12] {
+                let mut h = Hierarchy::<f32>::new(&p);
+                let a = mixed(&p, &mut h, None, tol, 200).unwrap();
+                let b = plain(&p, None, tol, 200).unwrap();
+                for o in [&a, &b] {
+                    let true_rel = p.residual_norm(&o.x) / bn;
+                    assert!(true_rel <= tol, "n={n} tol={tol}: residual {true_rel}");
+                    assert!((o.relative_residual - true_rel).abs() <= 1e-3 * true_rel);
+                }
+                // ‖x_a − x_b‖ ≤ ‖A⁻¹‖ (‖r_a‖ + ‖r_b‖), and ‖A⁻¹‖ ≤ 1/λ_min < n² for
+                // the masked 5-point operator on an n×n grid (λ_min ≥ 2π²/(n+1)² / … ≥ 1/n²).
+                let bound = (n * n) as f64 * 2.0 * tol * bn;
+                let d =
+                    a.x.iter()
+                        .zip(&b.x)
+                        .map(|(x, y)| (x - y) * (x - y))
+                        .sum::<f64>()
+                        .sqrt();
+                assert!(d <= bound, "n={n} tol={tol}: ‖Δx‖ {d} > {bound}");
+            }
+        }
+    }
+
+    /// Asked for more than `f64` rounding allows, the mixed solve either gets there or
+    /// says it did not: it never returns a result above the tolerance as converged.
+    #[test]
+    fn mixed_precision_never_claims_an_unreached_tolerance() {
+        let m = random_rectangles(120, 20, 5);
+        let p = goal_problem(&m);
+        let bn = p.b_norm();
+        let mut h = Hierarchy::<f32>::new(&p);
+        match mixed(&p, &mut h, None, 1e-17, 300) {
+            Ok(o) => assert!(p.residual_norm(&o.x) / bn <= 1e-17),
+            Err(SolveError::NotConverged { .. }) => {}
+            Err(e) => panic!("unexpected error {e}"),
+        }
+    }
+
     #[test]
     fn local_update_matches_full_assembly() {
         let m0 = random_rectangles(77, 12, 9);
@@ -386,13 +631,13 @@ mod tests {
         m1.set_rect(30, 40, 36, 43, crate::grid::CellKind::Unsafe);
         m1.set_rect(3, 3, 4, 4, crate::grid::CellKind::Free);
         let (p0, p1) = (problem(&m0), problem(&m1));
-        let mut h = Hierarchy::new(&p0);
+        let mut h = Hierarchy::<f64>::new(&p0);
         let changed: Vec<usize> = (0..p0.len())
             .filter(|&i| p0.free[i] != p1.free[i])
             .collect();
         assert!(!changed.is_empty());
         h.update(&p1, &changed);
-        let fresh = Hierarchy::new(&p1);
+        let fresh = Hierarchy::<f64>::new(&p1);
         assert_eq!(h.levels.len(), fresh.levels.len());
         for (a, b) in h.levels.iter().zip(&fresh.levels) {
             assert_eq!(a.m, b.m);
@@ -417,8 +662,8 @@ mod tests {
         for (n, k, seed) in [(77, 12, 9), (64, 5, 2), (130, 30, 4), (33, 0, 1)] {
             let m = random_rectangles(n, k, seed);
             let p = problem(&m);
-            let fast = level::hierarchy(p.nx, p.ny, &p.free, COARSEST);
-            let slow = level::hierarchy_with(p.nx, p.ny, &p.free, COARSEST, false);
+            let fast = level::hierarchy::<f32>(p.nx, p.ny, &p.free, COARSEST);
+            let slow = level::hierarchy_with::<f32>(p.nx, p.ny, &p.free, COARSEST, false);
             assert_eq!(fast.len(), slow.len());
             for (a, b) in fast.iter().zip(&slow) {
                 assert_eq!(a.m, b.m);

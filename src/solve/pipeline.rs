@@ -33,12 +33,14 @@ pub(crate) fn run<L: LinearSolve>(
     let free: Vec<bool> = (0..grid.len())
         .map(|c| kinds[c] == CellKind::Free && reach[c])
         .collect();
+    // b_c = number of goal face-neighbours of free cell c, gathered from the goals (few)
+    // rather than tested at every cell.
     let mut b = vec![0.0; grid.len()];
-    for c in 0..grid.len() {
-        if free[c] {
-            b[c] = neighbors(nx, ny, c)
-                .filter(|&n| kinds[n] == CellKind::Goal)
-                .count() as f64;
+    for g in (0..grid.len()).filter(|&c| kinds[c] == CellKind::Goal) {
+        for n in neighbors(nx, ny, g) {
+            if free[n] {
+                b[n] += 1.0;
+            }
         }
     }
     let problem = Problem { nx, ny, free, b };

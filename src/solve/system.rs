@@ -56,6 +56,18 @@ impl Problem {
         s.sqrt()
     }
 
+    /// ‖b − A x‖₂ without storing the residual.
+    pub fn residual_norm(&self, x: &[f64]) -> f64 {
+        let mut s = 0.0;
+        self.for_each_ax(x, |c, v| {
+            if self.free[c] {
+                let r = self.b[c] - v;
+                s += r * r;
+            }
+        });
+        s.sqrt()
+    }
+
     /// `r = b − A x`, returning ‖r‖₂.
     pub fn residual(&self, x: &[f64], r: &mut [f64]) -> f64 {
         self.residual_of(&self.b, x, r)

@@ -6,16 +6,30 @@
 //! residual and restriction; prolongation, correction, black-red smoothing and the dot
 //! product `r·z` CG needs next; direction update, operator and curvature `d·A d`.
 
-use super::level::Level;
+use super::level::{Coef, Level};
+use super::real::Real;
 
 /// The CG vectors, padded like [`Fine`]: iterate `x`, residual `r`, preconditioned
 /// residual `u = B r` and direction `p`. `A p` and `A u` are recomputed on the fly from
 /// the mask (cheaper than streaming two more vectors).
-pub(super) struct Vectors {
-    pub x: Vec<f64>,
-    pub r: Vec<f64>,
-    pub u: Vec<f64>,
-    pub p: Vec<f64>,
+pub(super) struct Vectors<T> {
+    pub x: Vec<T>,
+    pub r: Vec<T>,
+    pub u: Vec<T>,
+    pub p: Vec<T>,
+}
+
+impl<T: Real> Vectors<T> {
+    /// Vectors around the iterate `x` (the others zero, same length).
+    pub fn new(x: Vec<T>) -> Self {
+        let len = x.len();
+        Self {
+            x,
+            r: vec![T::ZERO; len],
+            u: vec![T::ZERO; len],
+            p: vec![T::ZERO; len],
+        }
+    }
 }
 
 /// The fine level in padded layout: `nx`×`ny` cells, width `w = nx + 2`, ghost ring
@@ -25,17 +39,18 @@ pub(super) struct Fine<'a> {
     pub ny: usize,
     pub w: usize,
     /// 1 on free cells, 0 elsewhere (a multiply vectorises; a select on bytes does not
-    /// under SSE2).
-    pub mask: &'a [f64],
+    /// under SSE2). `f32` for both precisions: exact, and half the bytes of `f64`.
+    pub mask: &'a [f32],
 }
 
 /// `a·b` with eight partial sums, so the loop vectorises (a single running sum is a
-/// serial chain of additions).
+/// serial chain of additions). Callers take it a row at a time and add the rows in
+/// `f64`, so an `f32` dot rounds over at most a row's length.
 #[inline(always)]
-pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(super) fn dot<T: Real>(a: &[T], b: &[T]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 8];
+    let mut acc = [T::ZERO; 8];
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
     let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
@@ -44,10 +59,10 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
         }
     }
     let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
-    for (x, y) in ra.iter().zip(rb) {
+    for (&x, &y) in ra.iter().zip(rb) {
         s += x * y;
     }
-    s
+    s.to_f64()
 }
 
 impl Fine<'_> {
@@ -59,7 +74,7 @@ impl Fine<'_> {
 
     /// `(A x)` on one interior row into `out[0..nx]`, 0 off free cells.
     #[inline(always)]
-    fn apply_row(&self, x: &[f64], j: usize, out: &mut [f64]) {
+    fn apply_row<T: Real>(&self, x: &[T], j: usize, out: &mut [T]) {
         let (nx, w, b) = (self.nx, self.w, self.base(j));
         let c = &x[b..b + nx];
         let l = &x[b - 1..b - 1 + nx];
@@ -69,12 +84,12 @@ impl Fine<'_> {
         let f = &self.mask[b..b + nx];
         let out = &mut out[..nx];
         for i in 0..nx {
-            out[i] = f[i] * (4.0 * c[i] - l[i] - r[i] - s[i] - n[i]);
+            out[i] = T::of(f[i]) * (T::of(4.0) * c[i] - l[i] - r[i] - s[i] - n[i]);
         }
     }
 
     /// `r = b − A x` (0 off free cells), returning ‖r‖₂².
-    pub fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64], row: &mut [f64]) -> f64 {
+    pub fn residual<T: Real>(&self, b: &[T], x: &[T], r: &mut [T], row: &mut [T]) -> f64 {
         let nx = self.nx;
         let mut ss = 0.0;
         for j in 0..self.ny {
@@ -89,9 +104,53 @@ impl Fine<'_> {
         ss
     }
 
+    /// One refinement step in a single pass: `x += c·e` (when `e = Some((e, c))`), then
+    /// `out = s·(b − A x)` rounded to `f32` (0 off free cells), the residual itself in
+    /// `f64`; returns the unscaled `‖b − A x‖₂²`. `b` is in the problem's (unpadded)
+    /// layout. `s` is a power of two, so the scaling is exact and only the rounding to
+    /// `f32` loses anything. The residual runs a row behind the update.
+    pub fn correct_residual(
+        &self,
+        b: &[f64],
+        x: &mut [f64],
+        e: Option<(&[f32], f64)>,
+        out: &mut [f32],
+        s: f64,
+        row: &mut [f64],
+    ) -> f64 {
+        let (nx, ny) = (self.nx, self.ny);
+        let mut ss = 0.0;
+        for j in 0..=ny {
+            if let Some((e, c)) = e
+                && j < ny
+            {
+                let o = self.base(j);
+                for (xi, &ei) in x[o..o + nx].iter_mut().zip(&e[o..o + nx]) {
+                    *xi += f64::from(ei) * c;
+                }
+            }
+            if j == 0 {
+                continue;
+            }
+            let k = j - 1;
+            self.apply_row(x, k, row);
+            let (bb, rr) = (&b[k * nx..(k + 1) * nx], &mut row[..nx]);
+            let f = &self.mask[self.base(k)..self.base(k) + nx];
+            for i in 0..nx {
+                rr[i] = f64::from(f[i]) * (bb[i] - rr[i]);
+            }
+            ss += dot(rr, rr);
+            let o = self.base(k);
+            for (o, &r) in out[o..o + nx].iter_mut().zip(rr.iter()) {
+                *o = (r * s) as f32;
+            }
+        }
+        ss
+    }
+
     /// `p = u + β p` on row `j`.
     #[inline(always)]
-    fn direction_row(&self, v: &mut Vectors, beta: f64, j: usize) {
+    fn direction_row<T: Real>(&self, v: &mut Vectors<T>, beta: T, j: usize) {
         let (nx, o) = (self.nx, self.base(j));
         let (u, p) = (&v.u[o..o + nx], &mut v.p[o..o + nx]);
         for i in 0..nx {
@@ -101,7 +160,7 @@ impl Fine<'_> {
 
     /// `x += α p`, `r −= α A p` on row `j` (`ap` scratch); returns the row's `‖r‖₂²`.
     #[inline(always)]
-    fn step_row(&self, v: &mut Vectors, alpha: f64, j: usize, ap: &mut [f64]) -> f64 {
+    fn step_row<T: Real>(&self, v: &mut Vectors<T>, alpha: T, j: usize, ap: &mut [T]) -> f64 {
         let (nx, o) = (self.nx, self.base(j));
         self.apply_row(&v.p, j, ap);
         let (p, ap) = (&v.p[o..o + nx], &ap[..nx]);
@@ -118,18 +177,18 @@ impl Fine<'_> {
     /// stored); then the first half of the V-cycle on the new residual: red-black
     /// smoothing from zero into `u`, and the residual `r − A u` restricted to `coarse.r`.
     /// Returns the new `‖r‖₂²`. Without a coarse level only the CG updates run.
-    pub fn pass_a(
+    pub fn pass_a<T: Real>(
         &self,
-        v: &mut Vectors,
-        (alpha, beta): (f64, f64),
-        mut coarse: Option<&mut Level>,
-        bufs: &mut [Vec<f64>; 4],
+        v: &mut Vectors<T>,
+        (alpha, beta): (T, T),
+        mut coarse: Option<&mut Level<T>>,
+        bufs: &mut [Vec<T>; 4],
     ) -> f64 {
         let (nx, ny) = (self.nx, self.ny);
         let mut rr = 0.0;
         let [dn, mid, up, ap] = bufs;
         for b in [&mut *dn, &mut *mid, &mut *up] {
-            b[..nx + 2].fill(0.0);
+            b[..nx + 2].fill(T::ZERO);
         }
         let lag = if coarse.is_some() { 4 } else { 2 };
         for j in 0..ny + lag - 1 {
@@ -150,7 +209,7 @@ impl Fine<'_> {
                 if k % 2 == 0 {
                     self.residual_row(&v.r, &v.u, k, &mut mid[1..=nx]);
                     if k + 1 == ny {
-                        up[..nx + 2].fill(0.0);
+                        up[..nx + 2].fill(T::ZERO);
                         restrict_row(&dn[..nx + 2], &mid[..nx + 2], &up[..nx + 2], coarse, k / 2);
                     }
                 } else {
@@ -167,12 +226,12 @@ impl Fine<'_> {
     /// Gauss–Seidel (the adjoint of the presmoothing), and the dot products
     /// `(r·u, (A u)·u)` CG needs (A u on the fly), each stage a row behind the previous
     /// one. Without a coarse level only the dots are computed.
-    pub fn pass_b(
+    pub fn pass_b<T: Real>(
         &self,
-        v: &mut Vectors,
-        coarse: Option<&Level>,
-        crow: &mut [f64],
-        au: &mut [f64],
+        v: &mut Vectors<T>,
+        coarse: Option<&Level<T>>,
+        crow: &mut [T],
+        au: &mut [T],
     ) -> (f64, f64) {
         let (nx, ny) = (self.nx, self.ny);
         let (mut ru, mut uau) = (0.0, 0.0);
@@ -210,7 +269,7 @@ impl Fine<'_> {
     /// is 0 off free cells, so only the centre needs the mask). Both values are computed
     /// for every cell and the colour picks one (vectorises).
     #[inline(always)]
-    fn presmooth_row(&self, b: &[f64], z: &mut [f64], j: usize) {
+    fn presmooth_row<T: Real>(&self, b: &[T], z: &mut [T], j: usize) {
         let (nx, w, o) = (self.nx, self.w, self.base(j));
         let v = |a: usize| &b[a..a + nx];
         let (bc, bl, br, bs, bn) = (v(o), v(o - 1), v(o + 1), v(o - w), v(o + w));
@@ -218,8 +277,9 @@ impl Fine<'_> {
         let zz = &mut z[o..o + nx];
         let red_first = j % 2;
         for i in 0..nx {
-            let red = 0.25 * bc[i];
-            let black = f[i] * (0.25 * (bc[i] + 0.25 * (bl[i] + br[i] + bs[i] + bn[i])));
+            let q = T::of(0.25);
+            let red = q * bc[i];
+            let black = T::of(f[i]) * (q * (bc[i] + q * (bl[i] + br[i] + bs[i] + bn[i])));
             zz[i] = if i % 2 == red_first { red } else { black };
         }
     }
@@ -228,7 +288,7 @@ impl Fine<'_> {
     /// is computed for the whole row into `t` (no cell of this colour reads another),
     /// then blended in by colour (both loops vectorise).
     #[inline(always)]
-    fn gs_row(&self, b: &[f64], z: &mut [f64], j: usize, color: usize, t: &mut [f64]) {
+    fn gs_row<T: Real>(&self, b: &[T], z: &mut [T], j: usize, color: usize, t: &mut [T]) {
         let (nx, w, o) = (self.nx, self.w, self.base(j));
         let t = &mut t[..nx];
         {
@@ -236,20 +296,20 @@ impl Fine<'_> {
             let (zl, zr, zs, zn) = (g(o - 1), g(o + 1), g(o - w), g(o + w));
             let bb = &b[o..o + nx];
             for i in 0..nx {
-                t[i] = 0.25 * (bb[i] + zl[i] + zr[i] + zs[i] + zn[i]);
+                t[i] = T::of(0.25) * (bb[i] + zl[i] + zr[i] + zs[i] + zn[i]);
             }
         }
         let f = &self.mask[o..o + nx];
         let zz = &mut z[o..o + nx];
         let parity = (j + color) % 2;
         for i in 0..nx {
-            let v = f[i] * t[i];
+            let v = T::of(f[i]) * t[i];
             zz[i] = if i % 2 == parity { v } else { zz[i] };
         }
     }
 
     /// Symmetric red-black Gauss–Seidel sweeps on the fine level (tiny grids only).
-    pub fn rb_sweeps(&self, b: &[f64], z: &mut [f64], pairs: usize, t: &mut [f64]) {
+    pub fn rb_sweeps<T: Real>(&self, b: &[T], z: &mut [T], pairs: usize, t: &mut [T]) {
         for _ in 0..pairs {
             for color in [0, 1, 1, 0] {
                 for j in 0..self.ny {
@@ -260,44 +320,73 @@ impl Fine<'_> {
     }
 
     #[inline(always)]
-    fn residual_row(&self, b: &[f64], z: &[f64], j: usize, out: &mut [f64]) {
+    fn residual_row<T: Real>(&self, b: &[T], z: &[T], j: usize, out: &mut [T]) {
         let (nx, o) = (self.nx, self.base(j));
         self.apply_row(z, j, out);
         let bb = &b[o..o + nx];
         let f = &self.mask[o..o + nx];
         let out = &mut out[..nx];
         for i in 0..nx {
-            out[i] = f[i] * (bb[i] - out[i]);
+            out[i] = T::of(f[i]) * (bb[i] - out[i]);
         }
+    }
+}
+
+/// The first-order recurrence of a Gauss–Seidel row, `x_m = t_m − a_m x_{m−1}` with
+/// `x_{−1} = 0`, along the row (`FWD`) or against it (`m` counted from the east end).
+/// Taken two points at a time: `x_{m+1} = (t_{m+1} − a_{m+1} t_m) + a_{m+1} a_m x_{m−1}`,
+/// whose bracket and product do not depend on the chain, so the serial dependency is one
+/// multiply-add per *two* points (the recurrence, not the memory traffic, bounds the
+/// coarse sweeps). Same values as the point-by-point recurrence up to rounding.
+#[inline(always)]
+fn chain<T: Real, const FWD: bool>(t: &[T], a: &[T], x: &mut [T]) {
+    let n = x.len();
+    let at = |m: usize| if FWD { m } else { n - 1 - m };
+    let mut prev = T::ZERO;
+    let mut m = 0;
+    while m + 1 < n {
+        let (i, j) = (at(m), at(m + 1));
+        let c = t[j] - a[j] * t[i];
+        let g = a[j] * a[i];
+        x[i] = t[i] - a[i] * prev;
+        prev = c + g * prev;
+        x[j] = prev;
+        m += 2;
+    }
+    if m < n {
+        let i = at(m);
+        x[i] = t[i] - a[i] * prev;
     }
 }
 
 /// Coarse row `jj` of `Pᵀ res` from three fine residual rows (padded, ghost ends 0):
 /// column sums with weights ½, 1, ½, then the same along the row. 0 on inactive points.
 #[inline(always)]
-fn restrict_row(dn: &[f64], mid: &[f64], up: &[f64], coarse: &mut Level, jj: usize) {
+fn restrict_row<T: Real>(dn: &[T], mid: &[T], up: &[T], coarse: &mut Level<T>, jj: usize) {
     let (cx, o) = (coarse.nx, (jj + 1) * coarse.w + 1);
-    let col = |k: usize| 0.5 * (dn[k] + up[k]) + mid[k];
+    let h = T::of(0.5);
+    let col = |k: usize| h * (dn[k] + up[k]) + mid[k];
     let act = &coarse.m[o..o + cx];
     let r = &mut coarse.r[o..o + cx];
     for ii in 0..cx {
         // Fine point 2·ii sits at padded position 2·ii + 1.
         let k = 2 * ii + 1;
-        r[ii] = act[ii] * (col(k) + 0.5 * (col(k - 1) + col(k + 1)));
+        r[ii] = T::of(act[ii]) * (col(k) + h * (col(k - 1) + col(k + 1)));
     }
 }
 
 /// Fine row `j` += (P x_c) on active points. `crow` is scratch of the coarse width.
 #[inline(always)]
-fn prolong_row(coarse: &Level, j: usize, crow: &mut [f64], fine: &mut [f64], act: &[f64]) {
+fn prolong_row<T: Real>(coarse: &Level<T>, j: usize, crow: &mut [T], fine: &mut [T], act: &[f32]) {
     let (cw, jj) = (coarse.w, j / 2);
     let a = &coarse.x[(jj + 1) * cw..(jj + 2) * cw];
-    let c: &[f64] = if j.is_multiple_of(2) {
+    let h = T::of(0.5);
+    let c: &[T] = if j.is_multiple_of(2) {
         a
     } else {
         let b = &coarse.x[(jj + 2) * cw..(jj + 3) * cw];
         for k in 0..cw {
-            crow[k] = 0.5 * (a[k] + b[k]);
+            crow[k] = h * (a[k] + b[k]);
         }
         &crow[..cw]
     };
@@ -305,24 +394,24 @@ fn prolong_row(coarse: &Level, j: usize, crow: &mut [f64], fine: &mut [f64], act
     let pairs = nx / 2;
     for ii in 0..pairs {
         let (i, k) = (2 * ii, ii + 1);
-        fine[i] += act[i] * c[k];
-        fine[i + 1] += act[i + 1] * (0.5 * (c[k] + c[k + 1]));
+        fine[i] += T::of(act[i]) * c[k];
+        fine[i + 1] += T::of(act[i + 1]) * (h * (c[k] + c[k + 1]));
     }
     if nx % 2 == 1 {
         let i = nx - 1;
-        fine[i] += act[i] * c[pairs + 1];
+        fine[i] += T::of(act[i]) * c[pairs + 1];
     }
 }
 
-impl Level {
+impl<T: Real> Level<T> {
     /// `Σ` of the six north and south stencil terms at row `j` into `t[0..nx]`:
     /// `t = r − (south + north)`, with `north` skipped when `north_zero`.
     #[inline(always)]
-    fn rest(&self, j: usize, t: &mut [f64], north_zero: bool) {
+    fn rest(&self, j: usize, t: &mut [T], north_zero: bool) {
         let (nx, w) = (self.nx, self.w);
         let o = (j + 1) * w + 1;
         let x = &self.x;
-        fn f(v: &[super::level::Coef], a: usize, nx: usize) -> &[super::level::Coef] {
+        fn f(v: &[Coef], a: usize, nx: usize) -> &[Coef] {
             &v[a..a + nx]
         }
         let g = |a: usize| &x[a..a + nx];
@@ -335,25 +424,20 @@ impl Level {
         );
         let (xs, xsw, xse) = (g(o - w), g(o - w - 1), g(o - w + 1));
         for i in 0..nx {
-            t[i] = r[i]
-                - (f64::from(ns[i]) * xs[i]
-                    + f64::from(nes[i]) * xsw[i]
-                    + f64::from(nws[i]) * xse[i]);
+            t[i] = r[i] - (T::of(ns[i]) * xs[i] + T::of(nes[i]) * xsw[i] + T::of(nws[i]) * xse[i]);
         }
         if !north_zero {
             let (nn, nen, nwn) = (f(&self.n, o, nx), f(&self.ne, o, nx), f(&self.nw, o, nx));
             let (xn, xne, xnw) = (g(o + w), g(o + w + 1), g(o + w - 1));
             for i in 0..nx {
-                t[i] -= f64::from(nn[i]) * xn[i]
-                    + f64::from(nen[i]) * xne[i]
-                    + f64::from(nwn[i]) * xnw[i];
+                t[i] -= T::of(nn[i]) * xn[i] + T::of(nen[i]) * xne[i] + T::of(nwn[i]) * xnw[i];
             }
         }
     }
 
     /// Forward lexicographic Gauss–Seidel sweep; `from_zero`: x is taken as 0 on entry
     /// (north and east terms skipped, nothing read from the old x).
-    pub fn gs_forward(&mut self, from_zero: bool, t: &mut [f64], a: &mut [f64]) {
+    pub fn gs_forward(&mut self, from_zero: bool, t: &mut [T], a: &mut [T]) {
         let (nx, w) = (self.nx, self.w);
         for j in 0..self.ny {
             self.rest(j, t, from_zero);
@@ -361,57 +445,46 @@ impl Level {
             if !from_zero {
                 let (e, xe) = (&self.e[o..o + nx], &self.x[o + 1..o + 1 + nx]);
                 for i in 0..nx {
-                    t[i] -= f64::from(e[i]) * xe[i];
+                    t[i] -= T::of(e[i]) * xe[i];
                 }
             }
             // The chain through the west neighbour, x_i = c_i − a_i x_{i−1} with
-            // c = t / d and a = e_{i−1} / d precomputed (vectorised), so the serial part
-            // is one multiply and one subtract per point.
+            // c = t / d and a = e_{i−1} / d precomputed (vectorised).
             let ew = &self.e[o - 1..o - 1 + nx];
             let inv = &self.inv[o..o + nx];
             let a = &mut a[..nx];
             for i in 0..nx {
                 t[i] *= inv[i];
-                a[i] = f64::from(ew[i]) * inv[i];
+                a[i] = T::of(ew[i]) * inv[i];
             }
-            let xr = &mut self.x[o..o + nx];
-            let mut prev = 0.0;
-            for i in 0..nx {
-                prev = t[i] - a[i] * prev;
-                xr[i] = prev;
-            }
+            chain::<T, true>(&t[..nx], a, &mut self.x[o..o + nx]);
         }
     }
 
     /// Backward lexicographic Gauss–Seidel sweep (the adjoint of the forward one).
-    pub fn gs_backward(&mut self, t: &mut [f64], a: &mut [f64]) {
+    pub fn gs_backward(&mut self, t: &mut [T], a: &mut [T]) {
         let (nx, w) = (self.nx, self.w);
         for j in (0..self.ny).rev() {
             self.rest(j, t, false);
             let o = (j + 1) * w + 1;
             let (ew, xw) = (&self.e[o - 1..o - 1 + nx], &self.x[o - 1..o - 1 + nx]);
             for i in 0..nx {
-                t[i] -= f64::from(ew[i]) * xw[i];
+                t[i] -= T::of(ew[i]) * xw[i];
             }
             let e = &self.e[o..o + nx];
             let inv = &self.inv[o..o + nx];
             let a = &mut a[..nx];
             for i in 0..nx {
                 t[i] *= inv[i];
-                a[i] = f64::from(e[i]) * inv[i];
+                a[i] = T::of(e[i]) * inv[i];
             }
-            let xr = &mut self.x[o..o + nx];
-            let mut next = 0.0;
-            for i in (0..nx).rev() {
-                next = t[i] - a[i] * next;
-                xr[i] = next;
-            }
+            chain::<T, false>(&t[..nx], a, &mut self.x[o..o + nx]);
         }
     }
 
     /// Residual `r − A x` of row `j` into `out[1..=nx]` (padded positions; ends left 0).
     #[inline(always)]
-    fn residual_row(&self, j: usize, out: &mut [f64]) {
+    fn residual_row(&self, j: usize, out: &mut [T]) {
         let nx = self.nx;
         let o = (j + 1) * self.w + 1;
         let t = &mut out[1..=nx];
@@ -427,24 +500,24 @@ impl Level {
             &self.x[o - 1..o - 1 + nx],
         );
         for i in 0..nx {
-            t[i] -= f64::from(d[i]) * xc[i] + f64::from(e[i]) * xe[i] + f64::from(ew[i]) * xw[i];
+            t[i] -= T::of(d[i]) * xc[i] + T::of(e[i]) * xe[i] + T::of(ew[i]) * xw[i];
         }
     }
 
     /// `coarse.r = Pᵀ (r − A x)`, the residual a row at a time.
-    pub fn residual_restrict(&self, coarse: &mut Level, bufs: &mut [Vec<f64>; 4]) {
+    pub fn residual_restrict(&self, coarse: &mut Level<T>, bufs: &mut [Vec<T>; 4]) {
         let [dn, mid, up, _] = bufs;
         let w = self.w;
-        dn[..w].fill(0.0);
-        mid[..w].fill(0.0);
-        up[..w].fill(0.0);
+        dn[..w].fill(T::ZERO);
+        mid[..w].fill(T::ZERO);
+        up[..w].fill(T::ZERO);
         for jj in 0..coarse.ny {
             let j = 2 * jj;
             self.residual_row(j, &mut mid[..w]);
             if j + 1 < self.ny {
                 self.residual_row(j + 1, &mut up[..w]);
             } else {
-                up[..w].fill(0.0);
+                up[..w].fill(T::ZERO);
             }
             restrict_row(&dn[..w], &mid[..w], &up[..w], coarse, jj);
             std::mem::swap(dn, up);
@@ -452,7 +525,7 @@ impl Level {
     }
 
     /// `x += P coarse.x` on active points.
-    pub fn prolong_add(&mut self, coarse: &Level, crow: &mut [f64]) {
+    pub fn prolong_add(&mut self, coarse: &Level<T>, crow: &mut [T]) {
         let (nx, w) = (self.nx, self.w);
         for j in 0..self.ny {
             let o = (j + 1) * w + 1;

@@ -16,6 +16,8 @@
 //! rows near obstacles, goals and the border are gathered point by point. That keeps the
 //! setup at a few passes over the fine mask.
 
+use super::real::Real;
+
 /// Storage type of coarse stencil coefficients (assembled in `f64`; `f32` halves the
 /// traffic of the coarse sweeps, and the stored operator is what the cycle uses, so the
 /// preconditioner stays one fixed symmetric operator).
@@ -27,9 +29,10 @@ pub(super) fn pad(w: usize, i: isize, j: isize) -> usize {
     ((j + 1) as usize) * w + (i + 1) as usize
 }
 
-/// One coarse level.
+/// One coarse level; `T` is the precision of its work vectors (the stencil is
+/// [`Coef`] for both).
 #[derive(Clone)]
-pub(super) struct Level {
+pub(super) struct Level<T> {
     pub nx: usize,
     pub ny: usize,
     /// Padded width `nx + 2`.
@@ -42,12 +45,12 @@ pub(super) struct Level {
     pub nw: Vec<Coef>,
     /// 1 / diagonal on active points, 0 on inactive and ghost points: a multiply, not a
     /// divide, in the Gauss–Seidel recurrence, and it keeps inactive points at 0.
-    pub inv: Vec<f64>,
+    pub inv: Vec<T>,
     /// 1 on active points (diagonal > 0), 0 elsewhere, padded.
-    pub m: Vec<f64>,
+    pub m: Vec<f32>,
     /// Correction and right-hand side, padded.
-    pub x: Vec<f64>,
-    pub r: Vec<f64>,
+    pub x: Vec<T>,
+    pub r: Vec<T>,
 }
 
 /// A 9-point row, offsets `k = (dy + 1)·3 + (dx + 1)`.
@@ -145,7 +148,7 @@ pub(super) fn fine_link(
     }
 }
 
-impl Level {
+impl<T: Real> Level<T> {
     /// An all-zero level of `nx`×`ny` points.
     fn zeros(nx: usize, ny: usize) -> Self {
         let w = nx + 2;
@@ -159,10 +162,10 @@ impl Level {
             n: vec![0.0; len],
             ne: vec![0.0; len],
             nw: vec![0.0; len],
-            inv: vec![0.0; len],
+            inv: vec![T::ZERO; len],
             m: vec![0.0; len],
-            x: vec![0.0; len],
-            r: vec![0.0; len],
+            x: vec![T::ZERO; len],
+            r: vec![T::ZERO; len],
         }
     }
 
@@ -198,7 +201,11 @@ impl Level {
         let old = [self.d[p], self.e[p], self.n[p], self.ne[p], self.nw[p]];
         [self.d[p], self.e[p], self.n[p], self.ne[p], self.nw[p]] = new;
         self.m[p] = if act { 1.0 } else { 0.0 };
-        self.inv[p] = if act { 1.0 / f64::from(new[0]) } else { 0.0 };
+        self.inv[p] = if act {
+            T::from_f64(1.0 / f64::from(new[0]))
+        } else {
+            T::ZERO
+        };
         new != old
     }
 
@@ -261,12 +268,12 @@ fn standard_rap(fine: &Row) -> Row {
 
 /// Assemble `Pᵀ A P` from a fine operator given by `link`, with the fast path over the
 /// coarse rows flagged in `std_rows` (whose value is `std_row`).
-fn assemble(
+fn assemble<T: Real>(
     link: &impl Fn(isize, isize, usize) -> f64,
     (nfx, nfy): (usize, usize),
     std_rows: &[bool],
     std_row: &Row,
-) -> Level {
+) -> Level<T> {
     let (cx, cy) = (nfx.div_ceil(2), nfy.div_ceil(2));
     let mut l = Level::zeros(cx, cy);
     let nf = (nfx as isize, nfy as isize);
@@ -286,19 +293,24 @@ fn assemble(
 
 /// All coarse levels for the fine masked 5-point operator, down to at most `coarsest`
 /// points per side.
-pub(super) fn hierarchy(nx: usize, ny: usize, free: &[bool], coarsest: usize) -> Vec<Level> {
+pub(super) fn hierarchy<T: Real>(
+    nx: usize,
+    ny: usize,
+    free: &[bool],
+    coarsest: usize,
+) -> Vec<Level<T>> {
     hierarchy_with(nx, ny, free, coarsest, true)
 }
 
 /// [`hierarchy`], with the standard-row fast path on or off (off: every row gathered).
-pub(super) fn hierarchy_with(
+pub(super) fn hierarchy_with<T: Real>(
     nx: usize,
     ny: usize,
     free: &[bool],
     coarsest: usize,
     fast: bool,
-) -> Vec<Level> {
-    let mut levels: Vec<Level> = Vec::new();
+) -> Vec<Level<T>> {
+    let mut levels: Vec<Level<T>> = Vec::new();
     if nx <= coarsest && ny <= coarsest {
         return levels;
     }
@@ -322,7 +334,7 @@ pub(super) fn hierarchy_with(
         } else {
             vec![false; cx * cy]
         };
-        let srow = Level::stored(&standard_rap(&std.row));
+        let srow = Level::<T>::stored(&standard_rap(&std.row));
         let next = match levels.last() {
             None => assemble(&fine_link(nx, ny, free), (fx, fy), &rows, &srow),
             Some(l) => assemble(&l.link(), (fx, fy), &rows, &srow),
@@ -349,10 +361,10 @@ pub(super) type BBox = (usize, usize, usize, usize);
 /// Re-gather the rows of `coarse` that fine changes inside `bx` can reach (coarse row I
 /// depends on fine points within distance 2 of 2I). Returns the bounding box of the rows
 /// that actually changed.
-fn reassemble(
+fn reassemble<T: Real>(
     link: &impl Fn(isize, isize, usize) -> f64,
     (nfx, nfy): (usize, usize),
-    coarse: &mut Level,
+    coarse: &mut Level<T>,
     bx: BBox,
 ) -> Option<BBox> {
     let (cx, cy) = (coarse.nx, coarse.ny);
@@ -378,7 +390,13 @@ fn reassemble(
 
 /// Re-assemble, level by level, the coarse rows that the fine cells in `bx` (whose free
 /// flag flipped; `free` is the new mask) can reach.
-pub(super) fn update(levels: &mut [Level], nx: usize, ny: usize, free: &[bool], mut bx: BBox) {
+pub(super) fn update<T: Real>(
+    levels: &mut [Level<T>],
+    nx: usize,
+    ny: usize,
+    free: &[bool],
+    mut bx: BBox,
+) {
     for l in 0..levels.len() {
         let (head, tail) = levels.split_at_mut(l);
         let coarse = &mut tail[0];
