@@ -164,8 +164,11 @@ const COARSEST_SWEEPS: usize = 8;
 #[derive(Clone)]
 struct Hierarchy<T> {
     levels: Vec<Level<T>>,
-    /// Three row buffers (residual rows for the restriction) and a coarse row buffer.
+    /// Row buffers of the fine passes (three residual rows for the restriction, one
+    /// operator row), of the coarse sweeps (two for the Gauss–Seidel recurrence, three
+    /// residual rows) and a coarse row for the prolongation.
     bufs: [Vec<T>; 4],
+    cbufs: [Vec<T>; 5],
     crow: Vec<T>,
 }
 
@@ -176,6 +179,7 @@ impl<T: Real> Hierarchy<T> {
         Self {
             levels,
             bufs: std::array::from_fn(|_| vec![T::ZERO; width]),
+            cbufs: std::array::from_fn(|_| vec![T::ZERO; width]),
             crow: vec![T::ZERO; width],
         }
     }
@@ -210,39 +214,29 @@ impl<T: Real> Hierarchy<T> {
             return (rr, ru, wu);
         }
         let rr = fine.pass_a(v, ab, Some(&mut self.levels[0]), &mut self.bufs);
-        vcycle(&mut self.levels, &mut self.bufs, &mut self.crow);
+        vcycle(&mut self.levels, &mut self.cbufs, &mut self.crow);
         let (ru, wu) = fine.pass_b(v, Some(&self.levels[0]), &mut self.crow, &mut self.bufs[3]);
         (rr, ru, wu)
     }
 }
 
 /// V-cycle on `levels`: solves `A_0 x = r` on `levels[0]` approximately, from zero.
-fn vcycle<T: Real>(levels: &mut [Level<T>], bufs: &mut [Vec<T>; 4], crow: &mut [T]) {
+fn vcycle<T: Real>(levels: &mut [Level<T>], bufs: &mut [Vec<T>; 5], crow: &mut [T]) {
     let (head, tail) = levels.split_at_mut(1);
     let l = &mut head[0];
     if tail.is_empty() {
         l.x.fill(T::ZERO);
+        let [t, a, ..] = bufs;
         for _ in 0..COARSEST_SWEEPS {
-            {
-                let [t, a, _, _] = &mut *bufs;
-                l.gs_forward(false, t, a);
-            }
-            {
-                let [t, a, _, _] = &mut *bufs;
-                l.gs_backward(t, a);
-            }
+            l.gs_forward(false, t, a);
+            l.gs_backward(t, a);
         }
         return;
     }
-    {
-        let [t, a, _, _] = &mut *bufs;
-        l.gs_forward(true, t, a);
-    }
-    l.residual_restrict(&mut tail[0], bufs);
+    l.smooth_restrict(&mut tail[0], bufs);
     vcycle(tail, bufs, crow);
-    l.prolong_add(&tail[0], crow);
-    let [t, a, _, _] = &mut *bufs;
-    l.gs_backward(t, a);
+    let [t, a, ..] = bufs;
+    l.prolong_smooth(&tail[0], crow, t, a);
 }
 
 /// A vector of the problem's layout copied into the padded one (ghost ring 0).
@@ -654,6 +648,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The fused coarse sweeps compute exactly (bit for bit) what the separate sweeps do.
+    #[test]
+    fn fused_coarse_sweeps_equal_the_separate_ones() {
+        let m = random_rectangles(150, 25, 7);
+        let p = problem(&m);
+        let mut lv = level::hierarchy::<f32>(p.nx, p.ny, &p.free, COARSEST);
+        assert!(lv.len() >= 3);
+        // Some right-hand side on level 0 and a correction on level 1.
+        for (i, r) in lv[0].r.iter_mut().enumerate() {
+            *r = ((i * 7919) % 113) as f32 / 113.0 - 0.5;
+        }
+        for (i, x) in lv[1].x.iter_mut().enumerate() {
+            *x = ((i * 104729) % 97) as f32 / 97.0 - 0.5;
+        }
+        let w = p.nx + 2;
+        let mut b4: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0.0; w]);
+        let mut b5: [Vec<f32>; 5] = std::array::from_fn(|_| vec![0.0; w]);
+        let mut crow = vec![0.0f32; w];
+        let (mut l0a, mut l1a) = (lv[0].clone(), lv[1].clone());
+        {
+            let [t, a, ..] = &mut b4;
+            l0a.gs_forward(true, t, a);
+        }
+        l0a.residual_restrict(&mut l1a, &mut b4);
+        let (head, tail) = lv.split_at_mut(1);
+        head[0].smooth_restrict(&mut tail[0], &mut b5);
+        assert!(head[0].x == l0a.x && tail[0].r == l1a.r);
+        // Second half, from the same state.
+        let mut l0b = head[0].clone();
+        l0b.prolong_add(&tail[0], &mut crow);
+        {
+            let [t, a, ..] = &mut b4;
+            l0b.gs_backward(t, a);
+        }
+        let [t, a, ..] = &mut b5;
+        head[0].prolong_smooth(&tail[0], &mut crow, t, a);
+        assert!(head[0].x == l0b.x);
     }
 
     /// The fast path (standard rows) must agree with gathering every row.

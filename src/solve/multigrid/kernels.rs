@@ -435,50 +435,114 @@ impl<T: Real> Level<T> {
         }
     }
 
-    /// Forward lexicographic Gauss–Seidel sweep; `from_zero`: x is taken as 0 on entry
-    /// (north and east terms skipped, nothing read from the old x).
-    pub fn gs_forward(&mut self, from_zero: bool, t: &mut [T], a: &mut [T]) {
+    /// Row `j` of a forward lexicographic Gauss–Seidel sweep; `from_zero`: x is taken as
+    /// 0 on entry (north and east terms skipped, nothing read from the old x).
+    #[inline(always)]
+    fn forward_row(&mut self, j: usize, from_zero: bool, t: &mut [T], a: &mut [T]) {
         let (nx, w) = (self.nx, self.w);
-        for j in 0..self.ny {
-            self.rest(j, t, from_zero);
-            let o = (j + 1) * w + 1;
-            if !from_zero {
-                let (e, xe) = (&self.e[o..o + nx], &self.x[o + 1..o + 1 + nx]);
-                for i in 0..nx {
-                    t[i] -= T::of(e[i]) * xe[i];
-                }
-            }
-            // The chain through the west neighbour, x_i = c_i − a_i x_{i−1} with
-            // c = t / d and a = e_{i−1} / d precomputed (vectorised).
-            let ew = &self.e[o - 1..o - 1 + nx];
-            let inv = &self.inv[o..o + nx];
-            let a = &mut a[..nx];
+        self.rest(j, t, from_zero);
+        let o = (j + 1) * w + 1;
+        if !from_zero {
+            let (e, xe) = (&self.e[o..o + nx], &self.x[o + 1..o + 1 + nx]);
             for i in 0..nx {
-                t[i] *= inv[i];
-                a[i] = T::of(ew[i]) * inv[i];
+                t[i] -= T::of(e[i]) * xe[i];
             }
-            chain::<T, true>(&t[..nx], a, &mut self.x[o..o + nx]);
+        }
+        // The chain through the west neighbour, x_i = c_i − a_i x_{i−1} with
+        // c = t / d and a = e_{i−1} / d precomputed (vectorised).
+        let ew = &self.e[o - 1..o - 1 + nx];
+        let inv = &self.inv[o..o + nx];
+        let a = &mut a[..nx];
+        for i in 0..nx {
+            t[i] *= inv[i];
+            a[i] = T::of(ew[i]) * inv[i];
+        }
+        chain::<T, true>(&t[..nx], a, &mut self.x[o..o + nx]);
+    }
+
+    /// Row `j` of a backward sweep (the adjoint of the forward one).
+    #[inline(always)]
+    fn backward_row(&mut self, j: usize, t: &mut [T], a: &mut [T]) {
+        let (nx, w) = (self.nx, self.w);
+        self.rest(j, t, false);
+        let o = (j + 1) * w + 1;
+        let (ew, xw) = (&self.e[o - 1..o - 1 + nx], &self.x[o - 1..o - 1 + nx]);
+        for i in 0..nx {
+            t[i] -= T::of(ew[i]) * xw[i];
+        }
+        let e = &self.e[o..o + nx];
+        let inv = &self.inv[o..o + nx];
+        let a = &mut a[..nx];
+        for i in 0..nx {
+            t[i] *= inv[i];
+            a[i] = T::of(e[i]) * inv[i];
+        }
+        chain::<T, false>(&t[..nx], a, &mut self.x[o..o + nx]);
+    }
+
+    /// Forward lexicographic Gauss–Seidel sweep; `from_zero` as in [`Self::forward_row`].
+    pub fn gs_forward(&mut self, from_zero: bool, t: &mut [T], a: &mut [T]) {
+        for j in 0..self.ny {
+            self.forward_row(j, from_zero, t, a);
         }
     }
 
     /// Backward lexicographic Gauss–Seidel sweep (the adjoint of the forward one).
     pub fn gs_backward(&mut self, t: &mut [T], a: &mut [T]) {
-        let (nx, w) = (self.nx, self.w);
         for j in (0..self.ny).rev() {
-            self.rest(j, t, false);
+            self.backward_row(j, t, a);
+        }
+    }
+
+    /// The first half of the cycle on this level in one sweep: forward Gauss–Seidel from
+    /// zero, and `coarse.r = Pᵀ (r − A x)` a row behind it (the residual of row k needs
+    /// rows k − 1 ..= k + 1 final). Same values as [`Self::gs_forward`] then a separate
+    /// residual-and-restriction pass, with one stream over the level's arrays less.
+    pub fn smooth_restrict(&mut self, coarse: &mut Level<T>, bufs: &mut [Vec<T>; 5]) {
+        let [t, a, dn, mid, up] = bufs;
+        let (w, ny) = (self.w, self.ny);
+        dn[..w].fill(T::ZERO);
+        mid[..w].fill(T::ZERO);
+        up[..w].fill(T::ZERO);
+        for j in 0..=ny {
+            if j < ny {
+                self.forward_row(j, true, t, a);
+            }
+            let Some(k) = j.checked_sub(1) else {
+                continue;
+            };
+            if k % 2 == 0 {
+                self.residual_row(k, &mut mid[..w]);
+                if k + 1 == ny {
+                    up[..w].fill(T::ZERO);
+                    restrict_row(&dn[..w], &mid[..w], &up[..w], coarse, k / 2);
+                }
+            } else {
+                self.residual_row(k, &mut up[..w]);
+                restrict_row(&dn[..w], &mid[..w], &up[..w], coarse, k / 2);
+                std::mem::swap(dn, up);
+            }
+        }
+    }
+
+    /// The second half in one sweep: `x += P coarse.x` and the backward sweep, each row
+    /// corrected before the sweep reaches it and the row below it too (the sweep reads
+    /// that one as its south neighbour). Same values as [`Self::prolong_add`] then
+    /// [`Self::gs_backward`].
+    pub fn prolong_smooth(&mut self, coarse: &Level<T>, crow: &mut [T], t: &mut [T], a: &mut [T]) {
+        let (nx, w, ny) = (self.nx, self.w, self.ny);
+        let mut correct = |l: &mut Self, j: usize| {
             let o = (j + 1) * w + 1;
-            let (ew, xw) = (&self.e[o - 1..o - 1 + nx], &self.x[o - 1..o - 1 + nx]);
-            for i in 0..nx {
-                t[i] -= T::of(ew[i]) * xw[i];
+            prolong_row(coarse, j, crow, &mut l.x[o..o + nx], &l.m[o..o + nx]);
+        };
+        for j in (0..ny).rev() {
+            if j + 1 == ny {
+                correct(self, j);
             }
-            let e = &self.e[o..o + nx];
-            let inv = &self.inv[o..o + nx];
-            let a = &mut a[..nx];
-            for i in 0..nx {
-                t[i] *= inv[i];
-                a[i] = T::of(e[i]) * inv[i];
+            if j >= 1 {
+                correct(self, j - 1);
             }
-            chain::<T, false>(&t[..nx], a, &mut self.x[o..o + nx]);
+            self.backward_row(j, t, a);
         }
     }
 
@@ -504,7 +568,9 @@ impl<T: Real> Level<T> {
         }
     }
 
-    /// `coarse.r = Pᵀ (r − A x)`, the residual a row at a time.
+    /// `coarse.r = Pᵀ (r − A x)`, the residual a row at a time (the unfused reference for
+    /// [`Self::smooth_restrict`]).
+    #[cfg(test)]
     pub fn residual_restrict(&self, coarse: &mut Level<T>, bufs: &mut [Vec<T>; 4]) {
         let [dn, mid, up, _] = bufs;
         let w = self.w;
@@ -524,7 +590,9 @@ impl<T: Real> Level<T> {
         }
     }
 
-    /// `x += P coarse.x` on active points.
+    /// `x += P coarse.x` on active points (the unfused reference for
+    /// [`Self::prolong_smooth`]).
+    #[cfg(test)]
     pub fn prolong_add(&mut self, coarse: &Level<T>, crow: &mut [T]) {
         let (nx, w) = (self.nx, self.w);
         for j in 0..self.ny {
