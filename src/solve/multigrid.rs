@@ -288,7 +288,7 @@ fn outcome(
 ) -> Result<LinearOutcome, SolveError> {
     let x = unpadded(p.nx, p.ny, x);
     let relative_residual = p.residual_norm(&x) / bn;
-    if !(relative_residual <= tol * (1.0 + NORM_SLACK)) {
+    if relative_residual.is_nan() || relative_residual > tol * (1.0 + NORM_SLACK) {
         return Err(SolveError::NotConverged {
             solver: "multigrid",
             iterations,
