@@ -58,17 +58,20 @@ pub(crate) fn run<L: LinearSolve>(
         true,
     )?;
 
-    let mut log_w: Vec<f64> = (0..grid.len())
-        .map(|c| match kinds[c] {
+    let (iterations, relative_residual) = (out.iterations, out.relative_residual);
+    // ln W in place over the linear solution (one grid-sized buffer less to fault in).
+    let mut log_w = out.x;
+    for (c, l) in log_w.iter_mut().enumerate() {
+        *l = match kinds[c] {
             CellKind::Goal => 0.0,
-            _ if problem.free[c] && out.x[c] > 0.0 => out.x[c].min(1.0).ln(),
+            _ if problem.free[c] && *l > 0.0 => l.min(1.0).ln(),
             _ => f64::NEG_INFINITY,
-        })
-        .collect();
+        };
+    }
     let mut stats = SolveStats {
         solver: lin.name(),
-        iterations: out.iterations,
-        relative_residual: out.relative_residual,
+        iterations,
+        relative_residual,
         deep_rounds: 0,
         deep_cells: 0,
         unreachable: (0..grid.len())
