@@ -173,7 +173,7 @@ fn recorded_episodes_replay_as_evidence() {
             match c {
                 None => failures.push(format!("{name}: no recorded commands")),
                 Some(c) if c.mismatches > 0 => failures.push(format!(
-                    "{name}: the Rust filter recomputed on step {:?} differs from the recorded command by more than {COMMAND_TOLERANCE} (m/s, relative above 1 m/s; max {:e} m/s)",
+                    "{name}: the Rust filter recomputed on step {:?} differs from the recorded command by more than {COMMAND_TOLERANCE} m/s (max {:e} m/s)",
                     c.first_mismatch, c.max_error
                 )),
                 Some(_) => {}

@@ -24,20 +24,21 @@ use crate::problem::Problem;
 use crate::scenario::{FilterKind, Level, PolicyKind, loop_defaults};
 use crate::stl::{Trace, robustness, satisfied};
 
-/// Largest difference allowed between a recorded command and the recomputed one: m/s for
-/// commands up to 1 m/s, relative above ([`command_matches`]). The filter is deterministic
-/// and the JSON floats round-trip exactly, so with the field of the recording the difference
-/// is 0. The field is an iterative solve stored as log W, so its last bits depend on the
-/// solver's version and on the libm `exp`/`ln`; the paper's projection divides by ‖∇V‖² and
-/// turns those last bits into differences of 1e-8 on its commands of 10⁴ m/s (the episodes
-/// were recorded before the multigrid rewrite and still agree to 1e-12 relative).
+/// Largest difference allowed between a recorded command and the recomputed one (m/s,
+/// absolute, for every filter and every speed). The filter is deterministic and the JSON
+/// floats round-trip exactly, so with the field of the recording the difference is 0 (it is
+/// 0.0 on all 98 robosuite episodes, recorded with the mixed-precision multigrid solver). The
+/// field is an iterative solve stored as log W, so its last bits depend on the solver's
+/// version and on the libm `exp`/`ln`; the paper's projection divides by ‖∇V‖² and turns
+/// those last bits into differences of 1e-4 m/s on its commands of 10⁴ m/s. Episodes recorded
+/// with another solver therefore fail here and must be re-recorded (`record.sh`,
+/// docs/ROBOSUITE.md), not passed with a looser rule.
 pub const COMMAND_TOLERANCE: f64 = 1e-9;
 
 /// Whether a recomputed command reproduces a recorded one: `|again − recorded|∞ ≤
-/// COMMAND_TOLERANCE · max(1, |recorded|∞)`.
+/// COMMAND_TOLERANCE`.
 pub fn command_matches(again: [f64; 2], recorded: [f64; 2]) -> bool {
-    let scale = recorded[0].abs().max(recorded[1].abs()).max(1.0);
-    sup(again, recorded) <= COMMAND_TOLERANCE * scale
+    sup(again, recorded) <= COMMAND_TOLERANCE
 }
 
 /// Relative tolerance for the samples to count as uniformly spaced (robot clocks jitter by
