@@ -44,7 +44,16 @@ pub struct Violation {
 pub struct TrajectoryChecker {
     spec_schedule: Schedule,
     grid: Grid,
-    masks: Vec<(PhaseKey, Mask)>,
+    masks: Vec<KeyMask>,
+}
+
+/// The unsafe cells of one key, with their squares listed once (in cell order) for
+/// [`TrajectoryChecker::distance`], which is asked at every sample.
+#[derive(Debug)]
+struct KeyMask {
+    key: PhaseKey,
+    mask: Mask,
+    unsafe_squares: Vec<([f64; 2], [f64; 2])>,
 }
 
 impl TrajectoryChecker {
@@ -76,19 +85,29 @@ impl TrajectoryChecker {
 
     /// The unsafe cells at time `t` (goal-independent: goals do not change unsafe cells).
     fn mask_at(&mut self, t: f64) -> &Mask {
+        &self.key_mask_at(t).mask
+    }
+
+    fn key_mask_at(&mut self, t: f64) -> &KeyMask {
         let key = self.spec_schedule.key_at(t, 0);
-        if let Some(k) = self.masks.iter().position(|(k, _)| *k == key) {
-            return &self.masks[k].1;
+        if let Some(k) = self.masks.iter().position(|m| m.key == key) {
+            return &self.masks[k];
         }
         let (mask, _) = self.spec_schedule.mask_unchecked(&self.grid, &key);
-        self.masks.push((key, mask));
-        &self.masks.last().expect("just pushed").1
+        let unsafe_squares = unsafe_squares(&mask).collect();
+        self.masks.push(KeyMask {
+            key,
+            mask,
+            unsafe_squares,
+        });
+        self.masks.last().expect("just pushed")
     }
 
     /// Distance from `p` to the nearest square that is unsafe at `t` (0 inside one; the
     /// workspace border counts as unsafe).
     pub fn distance(&mut self, t: f64, p: [f64; 2]) -> f64 {
-        distance_to_unsafe(self.mask_at(t), p)
+        let m = self.key_mask_at(t);
+        distance_to_squares(m.mask.grid(), m.unsafe_squares.iter().copied(), p)
     }
 
     /// All violations of the trajectory `(t_k, p_k)`. A segment `p_k → p_{k+1}` is checked
@@ -198,20 +217,42 @@ fn clip(p: [f64; 2], q: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> bool {
 /// Distance from `p` to the nearest unsafe cell square of `mask` (0 inside one; the
 /// workspace border counts as unsafe). Brute force over the unsafe cells: for reports.
 pub fn distance_to_unsafe(mask: &Mask, p: [f64; 2]) -> f64 {
+    distance_to_squares(mask.grid(), unsafe_squares(mask), p)
+}
+
+/// The closed squares `(lo, hi)` of the unsafe cells of `mask`, in cell order.
+fn unsafe_squares(mask: &Mask) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
     let g = mask.grid();
+    mask.kinds()
+        .iter()
+        .enumerate()
+        .filter(|(_, k)| **k == CellKind::Unsafe)
+        .map(|(c, _)| g.cell_square(c))
+}
+
+/// Distance from `p` to the nearest of `squares` or to the border of `g`'s workspace.
+fn distance_to_squares(
+    g: &Grid,
+    squares: impl Iterator<Item = ([f64; 2], [f64; 2])>,
+    p: [f64; 2],
+) -> f64 {
     let (lo, hi) = (g.origin(), g.upper());
     let mut d = (p[0] - lo[0])
         .min(hi[0] - p[0])
         .min(p[1] - lo[1])
         .min(hi[1] - p[1])
         .max(0.0);
-    for (c, k) in mask.kinds().iter().enumerate() {
-        if *k == CellKind::Unsafe {
-            let (a, b) = g.cell_square(c);
-            let dx = (a[0] - p[0]).max(0.0).max(p[0] - b[0]);
-            let dy = (a[1] - p[1]).max(0.0).max(p[1] - b[1]);
-            d = d.min(dx.hypot(dy));
+    // A square whose larger per-axis gap already exceeds d (1 + 4ε) cannot lower d:
+    // hypot(dx, dy) ≥ max(dx, dy) (1 − 2ε) for a hypot within 2 ulp (glibc's is within 1),
+    // so skipping its hypot leaves the minimum bit for bit, and most squares are far.
+    let slack = 1.0 + 4.0 * f64::EPSILON;
+    for (a, b) in squares {
+        let dx = (a[0] - p[0]).max(0.0).max(p[0] - b[0]);
+        let dy = (a[1] - p[1]).max(0.0).max(p[1] - b[1]);
+        if dx.max(dy) > d * slack {
+            continue;
         }
+        d = d.min(dx.hypot(dy));
     }
     d
 }
@@ -219,6 +260,49 @@ pub fn distance_to_unsafe(mask: &Mask, p: [f64; 2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// The plain minimum over every unsafe cell and the border, no square skipped.
+    fn brute_distance(mask: &Mask, p: [f64; 2]) -> f64 {
+        let g = mask.grid();
+        let (lo, hi) = (g.origin(), g.upper());
+        let border = (p[0] - lo[0])
+            .min(hi[0] - p[0])
+            .min(p[1] - lo[1])
+            .min(hi[1] - p[1])
+            .max(0.0);
+        (0..g.len())
+            .filter(|&c| mask.kind(c) == CellKind::Unsafe)
+            .map(|c| {
+                let (a, b) = g.cell_square(c);
+                let dx = (a[0] - p[0]).max(0.0).max(p[0] - b[0]);
+                let dy = (a[1] - p[1]).max(0.0).max(p[1] - b[1]);
+                dx.hypot(dy)
+            })
+            .fold(border, f64::min)
+    }
+
+    proptest! {
+        /// Skipping the far squares' hypot changes no bit of the distance.
+        #[test]
+        fn distance_equals_the_unpruned_minimum(
+            unsafe_cells in proptest::collection::vec(any::<bool>(), 48),
+            p in (-1.0..9.0f64, -1.0..7.0f64),
+            cell in prop_oneof![Just(1.0), 0.01..3.0f64],
+        ) {
+            let grid = Grid::new([0.5, -0.25], cell, [8, 6]).unwrap();
+            let kinds = unsafe_cells
+                .iter()
+                .map(|&u| if u { CellKind::Unsafe } else { CellKind::Free })
+                .collect();
+            let mask = Mask::new(grid, kinds).unwrap();
+            let p = [p.0, p.1];
+            prop_assert_eq!(
+                distance_to_unsafe(&mask, p).to_bits(),
+                brute_distance(&mask, p).to_bits()
+            );
+        }
+    }
 
     #[test]
     fn clip_cases() {

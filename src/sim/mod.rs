@@ -340,6 +340,9 @@ pub struct ClosedLoop<'a, N: BorrowMut<Nominal>> {
     grid_fields: Vec<GridField<'a>>,
     filters: Vec<Option<Option<LoopFilter>>>,
     nearest: Vec<Option<Option<TowardNearestUnsafe>>>,
+    /// The goal points of each phase (its field and its goal's boxes fix them), computed
+    /// when the loop first enters the phase: a pass over every cell, too slow per step.
+    targets: Vec<Option<Vec<[f64; 2]>>>,
     goals_reached: Vec<Option<f64>>,
     goal: usize,
     key: PhaseKey,
@@ -374,6 +377,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             grid_fields,
             filters: (0..n).map(|_| None).collect(),
             nearest: (0..n).map(|_| None).collect(),
+            targets: vec![None; n],
             goals_reached: vec![None; problem.schedule.spec.goals.len()],
             goal: 0,
             key: problem.schedule.key_at(0.0, 0),
@@ -384,7 +388,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     }
 
     /// Back to the first goal and the phase of `t = 0` (cached filters are kept: they are
-    /// stateless apart from their counters).
+    /// stateless apart from their counters; so are the goal points of each phase).
     pub fn reset(&mut self) {
         self.goals_reached.iter_mut().for_each(|g| *g = None);
         self.goal = 0;
@@ -538,8 +542,10 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         let spec = &self.problem.schedule.spec;
         let pf = &self.phases.fields[idx];
         let gf = &self.grid_fields[idx];
-        let targets = goal_points(pf, &spec.goals[key.goal].regions);
-        let target = nearest_point(&targets, p);
+        // `idx` fixes the key, hence the goal, so the points are the phase's to keep.
+        let targets =
+            self.targets[idx].get_or_insert_with(|| goal_points(pf, &spec.goals[key.goal].regions));
+        let target = nearest_point(targets, p);
         let admittance = self.admittance;
         let u_nominal = match self.nominal.borrow_mut() {
             Nominal::Policy(pol) => admittance.nominal(pol.as_mut(), p, v, t, target),
