@@ -435,13 +435,34 @@ fn record_miss(case: &Case, prep: &Prepared, sim: &Simulation, miss: &Miss) {
     if std::env::var_os("HCLBF_RECORD_MISSES").is_none() {
         return;
     }
-    let mut cx = prep.cx.clone();
-    cx.description = format!(
+    let description = format!(
         "goal reaching (properties/goal_reaching.rs): the goal is missed within the bound \
          T = {:.3} s, classified {miss:?} (a genuine limitation, checked independently)",
         prep.bound
     );
-    cx.violation = sim.violations.first().cloned();
+    write_miss(
+        case,
+        prep.cx.clone(),
+        description,
+        Some(sim),
+        &class_name(miss),
+        "goal_miss",
+    );
+}
+
+/// Writes `cx` with `description`, the first violation of `sim` (expected, if any) and the
+/// goal-reaching record as `counterexamples/<prefix>-<hash of the case>.json`; returns the
+/// path.
+fn write_miss(
+    case: &Case,
+    mut cx: Counterexample,
+    description: String,
+    sim: Option<&Simulation>,
+    classification: &str,
+    prefix: &str,
+) -> String {
+    cx.description = description;
+    cx.violation = sim.and_then(|s| s.violations.first().cloned());
     if cx.violation.is_some() {
         cx.expect = Expectation::Violation;
     }
@@ -449,14 +470,15 @@ fn record_miss(case: &Case, prep: &Prepared, sim: &Simulation, miss: &Miss) {
     body["goal_reaching"] = serde_json::json!({
         "reached": false,
         "k_alpha": case.k_alpha,
-        "classification": class_name(miss),
+        "classification": classification,
     });
     let path = format!(
-        "counterexamples/goal_miss-{}.json",
+        "counterexamples/{prefix}-{}.json",
         hclbf::io::text_hash(&format!("{case:?}"))
     );
     let text = serde_json::to_string_pretty(&body).expect("serialisable");
     hclbf::io::write_atomic(std::path::Path::new(&path), text.as_bytes()).expect("write");
+    path
 }
 
 /// `Ok(None)`: reached within the bound; `Ok(Some(miss))`: a verified classification.
@@ -517,28 +539,17 @@ fn goal_reached_within_the_lyapunov_bound_or_classified() {
         Err(TestError::Fail(why, case)) => {
             let mut path = String::from("(not written: case could not be prepared)");
             if let Ok(prep) = prepare(&case) {
-                let mut cx = prep.cx;
-                cx.description = format!(
-                    "goal reaching (properties/goal_reaching.rs): found by proptest, shrunk: {why}"
+                let sim = prep.cx.replay().ok();
+                path = write_miss(
+                    &case,
+                    prep.cx,
+                    format!(
+                        "goal reaching (properties/goal_reaching.rs): found by proptest, shrunk: {why}"
+                    ),
+                    sim.as_ref(),
+                    "unclassified",
+                    "goal_reaching",
                 );
-                let sim = cx.replay().ok();
-                cx.violation = sim.as_ref().and_then(|s| s.violations.first().cloned());
-                if cx.violation.is_some() {
-                    cx.expect = Expectation::Violation;
-                }
-                let mut body = serde_json::to_value(&cx).expect("serialisable");
-                body["goal_reaching"] = serde_json::json!({
-                    "reached": false,
-                    "k_alpha": case.k_alpha,
-                    "classification": "unclassified",
-                });
-                path = format!(
-                    "counterexamples/goal_reaching-{}.json",
-                    hclbf::io::text_hash(&format!("{case:?}"))
-                );
-                let text = serde_json::to_string_pretty(&body).expect("serialisable");
-                hclbf::io::write_atomic(std::path::Path::new(&path), text.as_bytes())
-                    .expect("write the counterexample");
             }
             panic!("{why}\nminimal case: {case:?}\ncounterexample written to {path}");
         }

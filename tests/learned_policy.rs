@@ -408,15 +408,19 @@ fn train_policy_cli_writes_actor_and_curve() {
             .output()
             .unwrap()
     };
-    let o = run(&[
-        "train-policy",
-        "--steps",
-        "200",
-        "--seed",
-        "5",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    // 200 steps of seed 5, written to `to`.
+    let train = |to: &std::path::Path| {
+        run(&[
+            "train-policy",
+            "--steps",
+            "200",
+            "--seed",
+            "5",
+            "--out",
+            to.to_str().unwrap(),
+        ])
+    };
+    let o = train(&out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let actor = hclbf::learn::file::load_actor(&out).unwrap();
     assert_eq!(actor.spec().alpha, CubeConfig::default().alpha);
@@ -431,15 +435,7 @@ fn train_policy_cli_writes_actor_and_curve() {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     // Same seed, same bytes (sorted header, deterministic training).
     let again = dir.path().join("b.safetensors");
-    let o = run(&[
-        "train-policy",
-        "--steps",
-        "200",
-        "--seed",
-        "5",
-        "--out",
-        again.to_str().unwrap(),
-    ]);
+    let o = train(&again);
     assert!(o.status.success());
     assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&again).unwrap());
     let bad = run(&["train-policy", "--steps", "10", "--out", "x.bin"]);
