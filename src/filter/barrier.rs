@@ -61,22 +61,7 @@ impl BarrierFilter {
     }
 }
 
-impl<F: BarrierField + ?Sized> SafetyFilter<F> for BarrierFilter {
-    fn name(&self) -> &'static str {
-        "barrier"
-    }
-    fn settings(&self) -> &FilterSettings {
-        &self.settings
-    }
-    fn filter(&mut self, field: &F, p: [f64; 2], u: [f64; 2], _t: f64) -> FilterOutput {
-        let out = self.step(field, p, u);
-        self.stats.record(&out);
-        out
-    }
-    fn stats(&self) -> FilterStats {
-        self.stats
-    }
-}
+super::time_invariant_filter!(BarrierFilter, "barrier");
 
 #[cfg(test)]
 mod tests {

@@ -328,19 +328,4 @@ fn sign(x: f64) -> f64 {
     }
 }
 
-impl<F: BarrierField + ?Sized> SafetyFilter<F> for ClfCbfFilter {
-    fn name(&self) -> &'static str {
-        "clf-cbf"
-    }
-    fn settings(&self) -> &FilterSettings {
-        &self.settings
-    }
-    fn filter(&mut self, field: &F, p: [f64; 2], u: [f64; 2], _t: f64) -> FilterOutput {
-        let out = self.step(field, p, u);
-        self.stats.record(&out);
-        out
-    }
-    fn stats(&self) -> FilterStats {
-        self.stats
-    }
-}
+super::time_invariant_filter!(ClfCbfFilter, "clf-cbf");

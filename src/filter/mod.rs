@@ -153,6 +153,30 @@ impl FilterStats {
     }
 }
 
+/// `SafetyFilter` for a filter struct with `settings` and `stats` fields and a
+/// time-invariant `step(field, p, u)`: the trait's `filter` is that step, counted.
+macro_rules! time_invariant_filter {
+    ($filter:ty, $name:literal) => {
+        impl<F: BarrierField + ?Sized> SafetyFilter<F> for $filter {
+            fn name(&self) -> &'static str {
+                $name
+            }
+            fn settings(&self) -> &FilterSettings {
+                &self.settings
+            }
+            fn filter(&mut self, field: &F, p: [f64; 2], u: [f64; 2], _t: f64) -> FilterOutput {
+                let out = self.step(field, p, u);
+                self.stats.record(&out);
+                out
+            }
+            fn stats(&self) -> FilterStats {
+                self.stats
+            }
+        }
+    };
+}
+pub(crate) use time_invariant_filter;
+
 fn finite2(x: [f64; 2]) -> bool {
     x[0].is_finite() && x[1].is_finite()
 }
@@ -166,7 +190,6 @@ fn sanitize(u: [f64; 2]) -> ([f64; 2], bool) {
     }
 }
 
-/// Check the configured level against the field's certified level.
 /// The shared tail of the sampled-data filters: run the sampled-data step on the continuous
 /// command `cont` (decided with `status`) and package the output; a rejected step holds the
 /// position and reports `StepRejected`.

@@ -54,19 +54,4 @@ impl PaperFilter {
     }
 }
 
-impl<F: BarrierField + ?Sized> SafetyFilter<F> for PaperFilter {
-    fn name(&self) -> &'static str {
-        "paper"
-    }
-    fn settings(&self) -> &FilterSettings {
-        &self.settings
-    }
-    fn filter(&mut self, field: &F, p: [f64; 2], u: [f64; 2], _t: f64) -> FilterOutput {
-        let out = self.step(field, p, u);
-        self.stats.record(&out);
-        out
-    }
-    fn stats(&self) -> FilterStats {
-        self.stats
-    }
-}
+super::time_invariant_filter!(PaperFilter, "paper");
