@@ -8,7 +8,8 @@
 //! sign of a zero, which `==` ignores). No tolerance is needed anywhere in this suite.
 
 use hclbf::stl::strategy::{
-    SPATIAL, arb_extended_formula, arb_formula, arb_paper_formula, arb_trace,
+    SPATIAL, arb_boolean_over, arb_extended_formula, arb_formula, arb_op, arb_paper_formula,
+    arb_trace,
 };
 use hclbf::{
     CmpOp, Formula, FragmentClass, Interval, SpanTree, Trace, audit, parse, parse_with_spans,
@@ -169,28 +170,12 @@ fn spans_mirror(f: &Formula, s: &SpanTree, len: usize) -> bool {
 /// under a (possibly negated, possibly doubled) temporal operator: the inputs whose
 /// suggested rewrites are checked for equivalence.
 fn arb_rewritable() -> impl Strategy<Value = Formula> {
-    let ops = prop_oneof![
-        Just(CmpOp::Ge),
-        Just(CmpOp::Gt),
-        Just(CmpOp::Le),
-        Just(CmpOp::Lt),
-        Just(CmpOp::Eq),
-        Just(CmpOp::Ne),
-    ];
     let leaf = prop_oneof![
-        8 => hclbf::stl::strategy::arb_pred(SPATIAL, ops),
+        8 => hclbf::stl::strategy::arb_pred(SPATIAL, arb_op()),
         1 => Just(Formula::True),
         1 => Just(Formula::False),
     ];
-    let body = leaf.prop_recursive(4, 16, 2, |inner| {
-        prop_oneof![
-            inner.clone().prop_map(not),
-            (inner.clone(), inner.clone())
-                .prop_map(|(a, b)| Formula::And(Box::new(a), Box::new(b))),
-            (inner.clone(), inner.clone()).prop_map(|(a, b)| Formula::Or(Box::new(a), Box::new(b))),
-            (inner.clone(), inner).prop_map(|(a, b)| Formula::Implies(Box::new(a), Box::new(b))),
-        ]
-    });
+    let body = arb_boolean_over(leaf, 4, 16, 2);
     let iv = || (0u32..=3, 0u32..=4).prop_map(|(a, w)| Interval::bounded(a.into(), (a + w).into()));
     (0u8..6, iv(), iv(), body).prop_map(|(shape, iv, iv2, b)| match shape {
         0 => always(iv, b),

@@ -24,7 +24,7 @@ use serde::Serialize;
 
 use crate::compile::{CompileError, SQUARE_SLACK, Schedule, compile_formula};
 use crate::grid::{CellKind, Grid};
-use crate::stl::strategy::{SPATIAL, arb_formula, arb_op};
+use crate::stl::strategy::{SPATIAL, arb_boolean_over, arb_formula, arb_op};
 use crate::stl::{Formula, FragmentClass, Interval, Trace, audit, satisfied};
 
 /// Lookahead of the schedules under test (s): keep-out regions enter the field early, so
@@ -106,15 +106,7 @@ fn arb_body() -> impl Strategy<Value = Formula> {
 
 /// Any Boolean combination of atoms (no temporal operator), depth ≤ 3.
 fn arb_boolean_body() -> impl Strategy<Value = Formula> {
-    arb_atom().prop_recursive(3, 12, 3, |inner| {
-        prop_oneof![
-            inner.clone().prop_map(|a| Formula::Not(Box::new(a))),
-            (inner.clone(), inner.clone())
-                .prop_map(|(a, b)| Formula::And(Box::new(a), Box::new(b))),
-            (inner.clone(), inner.clone()).prop_map(|(a, b)| Formula::Or(Box::new(a), Box::new(b))),
-            (inner.clone(), inner).prop_map(|(a, b)| Formula::Implies(Box::new(a), Box::new(b))),
-        ]
-    })
+    arb_boolean_over(arb_atom(), 3, 12, 3)
 }
 
 fn arb_interval() -> impl Strategy<Value = Interval> {
@@ -311,21 +303,41 @@ pub struct ViolationCase {
     pub goal: usize,
 }
 
+/// The line a failing case of claim 2 or 3 prints: the formula, the grid, the phase and
+/// the probes (`what`: their name).
+fn write_case(
+    f: &mut fmt::Formatter<'_>,
+    formula: &Formula,
+    grid: &Grid,
+    t: f64,
+    goal: usize,
+    what: &str,
+    probes: &dyn fmt::Debug,
+) -> fmt::Result {
+    write!(
+        f,
+        "formula `{formula}`, grid {:?} cell {} shape {:?}, t = {t}, goal {goal}, {what} {probes:?}",
+        grid.origin(),
+        grid.cell(),
+        grid.shape(),
+    )
+}
+
 impl fmt::Display for ViolationCase {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
+        let points: Vec<_> = self
+            .points
+            .iter()
+            .map(|&s| point_in(&self.grid, &self.formula, s))
+            .collect();
+        write_case(
             f,
-            "formula `{}`, grid {:?} cell {} shape {:?}, t = {}, goal {}, points {:?}",
-            self.formula,
-            self.grid.origin(),
-            self.grid.cell(),
-            self.grid.shape(),
+            &self.formula,
+            &self.grid,
             self.t,
             self.goal,
-            self.points
-                .iter()
-                .map(|&s| point_in(&self.grid, &self.formula, s))
-                .collect::<Vec<_>>()
+            "points",
+            &points,
         )
     }
 }
@@ -403,16 +415,14 @@ pub struct GoalCase {
 
 impl fmt::Display for GoalCase {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
+        write_case(
             f,
-            "formula `{}`, grid {:?} cell {} shape {:?}, t = {}, goal {}, probes {:?}",
-            self.formula,
-            self.grid.origin(),
-            self.grid.cell(),
-            self.grid.shape(),
+            &self.formula,
+            &self.grid,
             self.t,
             self.goal,
-            self.probes
+            "probes",
+            &self.probes,
         )
     }
 }

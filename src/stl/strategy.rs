@@ -47,6 +47,25 @@ pub fn arb_pred(
     })
 }
 
+/// Boolean combinations (`!`, `&`, `|`, `->`, no temporal operator) of `leaf`, nested as
+/// `prop_recursive(depth, size, branch)` allows.
+pub fn arb_boolean_over(
+    leaf: impl Strategy<Value = Formula> + 'static,
+    depth: u32,
+    size: u32,
+    branch: u32,
+) -> impl Strategy<Value = Formula> {
+    leaf.prop_recursive(depth, size, branch, |inner| {
+        prop_oneof![
+            inner.clone().prop_map(|a| Formula::Not(Box::new(a))),
+            (inner.clone(), inner.clone())
+                .prop_map(|(a, b)| Formula::And(Box::new(a), Box::new(b))),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| Formula::Or(Box::new(a), Box::new(b))),
+            (inner.clone(), inner).prop_map(|(a, b)| Formula::Implies(Box::new(a), Box::new(b))),
+        ]
+    })
+}
+
 /// A bounded interval `[a, a + w]` in whole seconds (`w = 0` included).
 pub fn arb_bounded_interval() -> impl Strategy<Value = Interval> {
     prop_oneof![
