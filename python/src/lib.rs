@@ -376,15 +376,8 @@ impl Scenario {
             };
             attach_actor(&mut pcfg, &base).map_err(|e| value_error(&e))?;
         }
-        let opts = SimOptions {
-            filter: kind,
-            settings,
-            level,
-            // The learned policy runs at its training α unless `admittance` is given.
-            admittance: pcfg.alpha(pcfg.kind),
-            steps: 0,
-            stop_at_goal: false,
-        };
+        // The learned policy runs at its training α unless `admittance` is given.
+        let opts = SimOptions::stepper(kind, settings, level, pcfg.alpha(pcfg.kind));
         let nominal = Nominal::from_config(&pcfg).map_err(|e| value_error(&e))?;
         self.data.phases()?;
         let cell = LoopCell::try_new(self.data.clone(), |d| {

@@ -169,6 +169,27 @@ pub struct SimOptions {
     pub stop_at_goal: bool,
 }
 
+impl SimOptions {
+    /// Settings for a [`ClosedLoop`] driven one step at a time by its caller (a replay, a
+    /// robot, the Python bindings): no step count, no stop at the goal, which only
+    /// [`simulate`] reads.
+    pub fn stepper(
+        filter: FilterKind,
+        settings: FilterSettings,
+        level: Level,
+        admittance: f64,
+    ) -> SimOptions {
+        SimOptions {
+            filter,
+            settings,
+            level,
+            admittance,
+            steps: 0,
+            stop_at_goal: false,
+        }
+    }
+}
+
 /// One control step.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SimStep {

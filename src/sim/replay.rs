@@ -328,15 +328,8 @@ fn recorded_loop(
         recorded_actor(&mut pcfg, p).map_err(|m| bad("policy", m))?;
     }
     let nominal = Nominal::from_config(&pcfg).map_err(|e| bad("policy", e.to_string()))?;
-    let opts = SimOptions {
-        filter: kind,
-        settings,
-        level,
-        // The learned policy's α is its `learned.admittance`, else the actor's training α.
-        admittance: pcfg.alpha(pcfg.kind),
-        steps: 0,
-        stop_at_goal: false,
-    };
+    // The learned policy's α is its `learned.admittance`, else the actor's training α.
+    let opts = SimOptions::stepper(kind, settings, level, pcfg.alpha(pcfg.kind));
     Ok((opts, nominal))
 }
 
