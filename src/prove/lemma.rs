@@ -29,7 +29,7 @@ use rayon::prelude::*;
 use super::enclose::{Rect, field_bounds};
 use super::geometry::unsafe_square;
 use super::point::{check_point, make_filter};
-use super::search::{BoxStats, FieldProof, Found, UnknownBox};
+use super::search::{FieldProof, Found, PartResult, UnknownBox, merge};
 use super::{ProveError, ProveSettings};
 use crate::field::Field;
 use crate::filter::{GridField, SafetyFilter};
@@ -53,13 +53,6 @@ fn distance_lower_bound(r: &Rect, q: &Rect) -> f64 {
     gap(0).hypot(gap(1)) * (1.0 - 4.0 * f64::EPSILON)
 }
 
-struct SquareResult {
-    stats: BoxStats,
-    found: Option<Found>,
-    unknown: Vec<UnknownBox>,
-    unknown_count: u64,
-}
-
 /// The collar search around one unsafe cell's square.
 fn search_square<'a>(
     field: &'a Field,
@@ -68,7 +61,7 @@ fn search_square<'a>(
     s: &ProveSettings,
     idx: usize,
     stop: &AtomicBool,
-) -> SquareResult {
+) -> PartResult {
     let g = field.grid();
     let [i, j] = g.coords(idx);
     let q = unsafe_square(field, i as i64, j as i64);
@@ -87,23 +80,16 @@ fn search_square<'a>(
         lo: [(q.lo[0] - e).next_down(), (q.lo[1] - e).next_down()],
         hi: [(q.hi[0] + e).next_up(), (q.hi[1] + e).next_up()],
     };
-    let mut r = SquareResult {
-        stats: BoxStats::default(),
-        found: None,
-        unknown: Vec::new(),
-        unknown_count: 0,
-    };
+    let mut r = PartResult::new();
     let mut stack = vec![(start, 0u32)];
-    let keep_unknown = |r: &mut SquareResult, b: Rect, depth: u32| {
-        r.unknown_count += 1;
-        r.stats.unknown += (b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
-        if r.unknown.len() < s.keep_unknown {
-            r.unknown.push(UnknownBox {
-                p: b,
-                u: u_all,
-                depth,
-            });
-        }
+    let keep_unknown = |r: &mut PartResult, b: Rect, depth: u32| {
+        let area = (b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
+        let ub = UnknownBox {
+            p: b,
+            u: u_all,
+            depth,
+        };
+        r.undecided(ub, area, s.keep_unknown);
     };
     while let Some((b, depth)) = stack.pop() {
         if stop.load(Ordering::Relaxed) {
@@ -167,7 +153,7 @@ pub fn prove_by_lemma(field: &Field, s: &ProveSettings) -> Result<FieldProof, Pr
     let unsafe_cells: Vec<usize> = (0..field.grid().len())
         .filter(|&i| field.kinds()[i] == CellKind::Unsafe)
         .collect();
-    let results: Vec<SquareResult> = unsafe_cells
+    let results: Vec<PartResult> = unsafe_cells
         .into_par_iter()
         .map_init(
             || {
@@ -177,21 +163,12 @@ pub fn prove_by_lemma(field: &Field, s: &ProveSettings) -> Result<FieldProof, Pr
             |filter, idx| search_square(field, &gf, filter.as_mut(), s, idx, &stop),
         )
         .collect();
-    let mut proof = FieldProof::default();
-    for r in results {
-        proof.stats.examined += r.stats.examined;
-        proof.stats.max_depth = proof.stats.max_depth.max(r.stats.max_depth);
-        proof.stats.unknown += r.stats.unknown;
-        proof.unknown_count += r.unknown_count;
-        for b in r.unknown {
-            if proof.unknown.len() < s.keep_unknown {
-                proof.unknown.push(b);
-            }
-        }
-        if proof.counterexample.is_none() {
-            proof.counterexample = r.found;
-        }
-    }
+    // Only the collar's counters add up: its measures are not the grid's (set below).
+    let mut proof = merge(results, s.keep_unknown, |total, part| {
+        total.examined += part.examined;
+        total.max_depth = total.max_depth.max(part.max_depth);
+        total.unknown += part.unknown;
+    });
     let g = field.grid();
     let area = (g.upper()[0] - g.origin()[0]) * (g.upper()[1] - g.origin()[1]);
     if proof.counterexample.is_none() {

@@ -406,11 +406,56 @@ pub(super) fn quarters(field: &Field, idx: usize) -> [Rect; 4] {
     ]
 }
 
-struct CellResult {
-    stats: BoxStats,
-    found: Option<Found>,
+/// What one worker's search found: a cell of the box search, or the collar of one unsafe
+/// square for the lemma.
+pub(super) struct PartResult {
+    pub(super) stats: BoxStats,
+    pub(super) found: Option<Found>,
     unknown: Vec<UnknownBox>,
     unknown_count: u64,
+}
+
+impl PartResult {
+    pub(super) fn new() -> PartResult {
+        PartResult {
+            stats: BoxStats::default(),
+            found: None,
+            unknown: Vec::new(),
+            unknown_count: 0,
+        }
+    }
+
+    /// Counts `b`, of measure `measure`, as undecided; keeps it while fewer than `keep` are.
+    pub(super) fn undecided(&mut self, b: UnknownBox, measure: f64, keep: usize) {
+        self.stats.unknown += measure;
+        self.unknown_count += 1;
+        if self.unknown.len() < keep {
+            self.unknown.push(b);
+        }
+    }
+}
+
+/// The parts' proof, merged in order: `add` folds each part's counters into the total, the
+/// first `keep` undecided boxes are kept, the first counterexample wins. No time is set.
+pub(super) fn merge(
+    parts: Vec<PartResult>,
+    keep: usize,
+    add: impl Fn(&mut BoxStats, &BoxStats),
+) -> FieldProof {
+    let mut proof = FieldProof::default();
+    for r in parts {
+        add(&mut proof.stats, &r.stats);
+        proof.unknown_count += r.unknown_count;
+        for b in r.unknown {
+            if proof.unknown.len() < keep {
+                proof.unknown.push(b);
+            }
+        }
+        if proof.counterexample.is_none() {
+            proof.counterexample = r.found;
+        }
+    }
+    proof
 }
 
 fn corners(b: &UnknownBox) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
@@ -451,15 +496,10 @@ fn search_cell<'a>(
     filter: &mut (dyn SafetyFilter<GridField<'a>> + 'a),
     gf: &GridField<'a>,
     idx: usize,
-) -> CellResult {
+) -> PartResult {
     let s = ctx.s;
     let m = s.settings.u_max();
-    let mut r = CellResult {
-        stats: BoxStats::default(),
-        found: None,
-        unknown: Vec::new(),
-        unknown_count: 0,
-    };
+    let mut r = PartResult::new();
     let u0 = Rect {
         lo: [-m, -m],
         hi: [m, m],
@@ -493,11 +533,7 @@ fn search_cell<'a>(
                 break;
             }
             for b in left {
-                r.stats.unknown += measure(&b, m);
-                r.unknown_count += 1;
-                if r.unknown.len() < s.keep_unknown {
-                    r.unknown.push(b);
-                }
+                r.undecided(b, measure(&b, m), s.keep_unknown);
             }
             break;
         }
@@ -522,11 +558,7 @@ fn search_cell<'a>(
                     ctx.stop.store(true, Ordering::Relaxed);
                     break;
                 }
-                r.stats.unknown += measure(&b, m);
-                r.unknown_count += 1;
-                if r.unknown.len() < s.keep_unknown {
-                    r.unknown.push(b);
-                }
+                r.undecided(b, measure(&b, m), s.keep_unknown);
             }
         }
     }
@@ -561,7 +593,7 @@ pub fn box_search(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveE
         c: s.settings.level(),
         stop: &stop,
     };
-    let results: Vec<CellResult> = (0..field.grid().len())
+    let results: Vec<PartResult> = (0..field.grid().len())
         .into_par_iter()
         .map_init(
             || {
@@ -571,19 +603,7 @@ pub fn box_search(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveE
             |filter, idx| search_cell(&ctx, filter.as_mut(), &gf, idx),
         )
         .collect();
-    let mut proof = FieldProof::default();
-    for r in results {
-        proof.stats.add(&r.stats);
-        proof.unknown_count += r.unknown_count;
-        for b in r.unknown {
-            if proof.unknown.len() < s.keep_unknown {
-                proof.unknown.push(b);
-            }
-        }
-        if proof.counterexample.is_none() {
-            proof.counterexample = r.found;
-        }
-    }
+    let mut proof = merge(results, s.keep_unknown, BoxStats::add);
     proof.seconds = start.elapsed().as_secs_f64();
     Ok(proof)
 }
