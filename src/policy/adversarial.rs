@@ -1,6 +1,6 @@
 //! Adversarial policies: the worst nominal commands a safety filter should survive.
 
-use super::{Policy, PolicyError, check};
+use super::{Policy, PolicyError, check_positive};
 use crate::field::Field;
 use crate::filter::BarrierField;
 use crate::grid::CellKind;
@@ -16,12 +16,7 @@ pub struct TowardNearestUnsafe {
 impl TowardNearestUnsafe {
     /// `targets` non-empty and finite, `f_max` finite and > 0.
     pub fn new(targets: Vec<[f64; 2]>, f_max: f64) -> Result<Self, PolicyError> {
-        check(
-            "f_max",
-            f_max,
-            f_max.is_finite() && f_max > 0.0,
-            "a finite number > 0",
-        )?;
+        check_positive("f_max", f_max)?;
         if targets.is_empty() {
             return Err(PolicyError::NoTargets);
         }
@@ -55,13 +50,7 @@ impl Policy for TowardNearestUnsafe {
             .iter()
             .min_by(|a, b| d2(a).total_cmp(&d2(b)))
             .expect("non-empty by construction");
-        let d = [q[0] - p[0], q[1] - p[1]];
-        let n = d[0].hypot(d[1]);
-        if n > 0.0 && n.is_finite() {
-            [d[0] / n * self.f_max, d[1] / n * self.f_max]
-        } else {
-            [0.0, 0.0]
-        }
+        full_force([q[0] - p[0], q[1] - p[1]], self.f_max)
     }
 }
 
@@ -76,12 +65,7 @@ pub struct AlongGradient<'a, F: ?Sized> {
 impl<'a, F: BarrierField + ?Sized> AlongGradient<'a, F> {
     /// `f_max` finite and > 0.
     pub fn new(field: &'a F, f_max: f64) -> Result<Self, PolicyError> {
-        check(
-            "f_max",
-            f_max,
-            f_max.is_finite() && f_max > 0.0,
-            "a finite number > 0",
-        )?;
+        check_positive("f_max", f_max)?;
         Ok(AlongGradient { field, f_max })
     }
 }
@@ -91,13 +75,17 @@ impl<F: BarrierField + ?Sized> Policy for AlongGradient<'_, F> {
         "adversarial-gradient"
     }
     fn force(&mut self, p: [f64; 2], _v: [f64; 2], _t: f64, _goal: [f64; 2]) -> [f64; 2] {
-        let g = self.field.gradient(p);
-        let n = g[0].hypot(g[1]);
-        if n > 0.0 && n.is_finite() {
-            [g[0] / n * self.f_max, g[1] / n * self.f_max]
-        } else {
-            [0.0, 0.0]
-        }
+        full_force(self.field.gradient(p), self.f_max)
+    }
+}
+
+/// Force `f_max` along `d`; zero where `d` is zero or its norm is not finite.
+fn full_force(d: [f64; 2], f_max: f64) -> [f64; 2] {
+    let n = d[0].hypot(d[1]);
+    if n > 0.0 && n.is_finite() {
+        [d[0] / n * f_max, d[1] / n * f_max]
+    } else {
+        [0.0, 0.0]
     }
 }
 

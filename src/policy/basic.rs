@@ -1,6 +1,6 @@
 //! Goal-seeking, random and closure-backed policies.
 
-use super::{Policy, PolicyError, check};
+use super::{Policy, PolicyError, check, check_positive};
 use crate::grid::generate::SplitMix64;
 
 /// `F = K (x_goal − x) − D v`, optionally saturated at `‖F‖ ≤ f_max`.
@@ -14,7 +14,7 @@ pub struct GoalPolicy {
 impl GoalPolicy {
     /// Stiffness `k > 0`, damping `d ≥ 0`, no saturation.
     pub fn new(k: f64, d: f64) -> Result<Self, PolicyError> {
-        check("k", k, k.is_finite() && k > 0.0, "a finite number > 0")?;
+        check_positive("k", k)?;
         check("d", d, d.is_finite() && d >= 0.0, "a finite number ≥ 0")?;
         Ok(GoalPolicy {
             k,
@@ -64,12 +64,7 @@ pub struct RandomPolicy {
 impl RandomPolicy {
     /// Bound `f_max` finite and > 0; `seed` fixes the stream.
     pub fn new(f_max: f64, seed: u64) -> Result<Self, PolicyError> {
-        check(
-            "f_max",
-            f_max,
-            f_max.is_finite() && f_max > 0.0,
-            "a finite number > 0",
-        )?;
+        check_positive("f_max", f_max)?;
         Ok(RandomPolicy {
             rng: SplitMix64::new(seed),
             f_max,

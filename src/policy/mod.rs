@@ -81,6 +81,16 @@ pub(crate) fn check(
     }
 }
 
+/// `value` finite and > 0, else the error naming `name`.
+pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<(), PolicyError> {
+    check(
+        name,
+        value,
+        value.is_finite() && value > 0.0,
+        "a finite number > 0",
+    )
+}
+
 /// The admittance map `u = α F` (velocity per unit force).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Admittance {
@@ -90,12 +100,7 @@ pub struct Admittance {
 impl Admittance {
     /// `α` finite and > 0.
     pub fn new(alpha: f64) -> Result<Self, PolicyError> {
-        check(
-            "alpha",
-            alpha,
-            alpha.is_finite() && alpha > 0.0,
-            "a finite number > 0",
-        )?;
+        check_positive("alpha", alpha)?;
         Ok(Admittance { alpha })
     }
     /// `α`.
