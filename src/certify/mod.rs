@@ -43,6 +43,13 @@ pub enum Verdict {
     Counterexample,
 }
 
+impl Verdict {
+    /// `Certified` when `passed`, else `failure`.
+    fn certified_if(passed: bool, failure: Verdict) -> Verdict {
+        if passed { Verdict::Certified } else { failure }
+    }
+}
+
 /// One check with its figures.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Check {
@@ -239,11 +246,7 @@ pub fn certify(
         .count();
     checks.push(Check {
         name: "field",
-        verdict: if field_errors == 0 {
-            Verdict::Certified
-        } else {
-            Verdict::Inconclusive
-        },
+        verdict: Verdict::certified_if(field_errors == 0, Verdict::Inconclusive),
         figures: vec![
             format!("{} phase(s) solved", field.phases.len()),
             format!("{} stall cells", field.stall_cells),
@@ -268,11 +271,7 @@ pub fn certify(
         .fold(f64::INFINITY, f64::min);
     checks.push(Check {
         name: "closed-loop-safety",
-        verdict: if unsafe_runs.is_empty() {
-            Verdict::Certified
-        } else {
-            Verdict::Counterexample
-        },
+        verdict: Verdict::certified_if(unsafe_runs.is_empty(), Verdict::Counterexample),
         figures: vec![
             format!(
                 "{} runs ({} starts x {} policies), {} steps of {dt} s at most",
@@ -290,11 +289,7 @@ pub fn certify(
     });
     checks.push(Check {
         name: "phase-changes",
-        verdict: if engulfed == 0 {
-            Verdict::Certified
-        } else {
-            Verdict::Inconclusive
-        },
+        verdict: Verdict::certified_if(engulfed == 0, Verdict::Inconclusive),
         figures: vec![format!(
             "{engulfed} runs where a region appeared in the field over the point (assumption C3 of docs/FILTERS.md; raise `spec.lookahead` or keep the robot clear of announced regions)"
         )],
@@ -306,11 +301,7 @@ pub fn certify(
         .count();
     checks.push(Check {
         name: "goal-reaching",
-        verdict: if reached == goal_runs.len() {
-            Verdict::Certified
-        } else {
-            Verdict::Inconclusive
-        },
+        verdict: Verdict::certified_if(reached == goal_runs.len(), Verdict::Inconclusive),
         figures: {
             let mut f = vec![format!(
                 "{reached} of {} goal-policy runs reached every goal within its interval",
