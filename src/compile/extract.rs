@@ -204,17 +204,7 @@ fn add_literals(f: &Formula, region: &mut Region) -> Result<(), CompileError> {
         }
         Formula::Pred { var, op, c } => add_atom(f, var, *op, *c, region),
         Formula::Not(inner) => match &**inner {
-            Formula::Pred { var, op, c } => {
-                let negated = match op {
-                    CmpOp::Ge => CmpOp::Lt,
-                    CmpOp::Gt => CmpOp::Le,
-                    CmpOp::Le => CmpOp::Gt,
-                    CmpOp::Lt => CmpOp::Ge,
-                    CmpOp::Ne => CmpOp::Eq,
-                    CmpOp::Eq => CmpOp::Ne,
-                };
-                add_atom(f, var, negated, *c, region)
-            }
+            Formula::Pred { var, op, c } => add_atom(f, var, op.negate(), *c, region),
             Formula::Not(atom) => add_literals(atom, region),
             _ => Err(unsupported(
                 f,

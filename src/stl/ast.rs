@@ -36,6 +36,19 @@ impl CmpOp {
         }
     }
 
+    /// The complement: `!(x op c)` holds exactly where `x op.negate() c` does (finite
+    /// values; `>=` and `<`, `>` and `<=`, `==` and `!=` swap).
+    pub fn negate(self) -> CmpOp {
+        match self {
+            CmpOp::Ge => CmpOp::Lt,
+            CmpOp::Gt => CmpOp::Le,
+            CmpOp::Le => CmpOp::Gt,
+            CmpOp::Lt => CmpOp::Ge,
+            CmpOp::Eq => CmpOp::Ne,
+            CmpOp::Ne => CmpOp::Eq,
+        }
+    }
+
     /// The concrete syntax of the operator.
     pub fn symbol(self) -> &'static str {
         match self {

@@ -403,22 +403,16 @@ fn negate_literal(l: &Formula) -> Formula {
     match l {
         Formula::Not(a) => (**a).clone(),
         Formula::Pred { var, op, c } => {
-            let flipped = match op {
-                CmpOp::Ge => CmpOp::Lt,
-                CmpOp::Gt => CmpOp::Le,
-                CmpOp::Le => CmpOp::Gt,
-                CmpOp::Lt => CmpOp::Ge,
-                CmpOp::Eq | CmpOp::Ne => {
-                    return Formula::Not(Box::new(Formula::Pred {
-                        var: var.clone(),
-                        op: CmpOp::Eq,
-                        c: *c,
-                    }));
-                }
-            };
+            if matches!(op, CmpOp::Eq | CmpOp::Ne) {
+                return Formula::Not(Box::new(Formula::Pred {
+                    var: var.clone(),
+                    op: CmpOp::Eq,
+                    c: *c,
+                }));
+            }
             Formula::Pred {
                 var: var.clone(),
-                op: flipped,
+                op: op.negate(),
                 c: *c,
             }
         }
