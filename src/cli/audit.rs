@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use hclbf::check::{Severity, audit_fields};
+use hclbf::check::{PhaseReport, Severity, audit_fields};
 use hclbf::io::{json_f64, read_scenario};
 use hclbf::stl::{Audit, Diagnostic, FragmentClass, audit, parse_with_spans};
 use hclbf::{Problem, compile_formula};
@@ -79,6 +79,15 @@ fn self_check(args: &Args) -> anyhow::Result<Outcome> {
     })
 }
 
+/// A phase's window and cell counts, as `hclbf audit` and the certification report print
+/// them: `t in [t0, t1]: F free, G goal (O overruled), U unsafe`.
+pub(super) fn phase_cells(p: &PhaseReport) -> String {
+    format!(
+        "t in [{}, {}]: {} free, {} goal ({} overruled), {} unsafe",
+        p.t0, p.t1, p.free_cells, p.goal_cells, p.goal_cells_overruled, p.unsafe_cells
+    )
+}
+
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if !args.self_check && (args.cases.is_some() || args.seed.is_some()) {
         anyhow::bail!("--cases and --seed belong to --self-check");
@@ -140,14 +149,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         text += "unsafe overrules goal wherever both apply.\nphases:\n";
         for p in &fields.phases {
             text += &format!(
-                "  goal {} t in [{}, {}]: {} free, {} goal ({} overruled), {} unsafe; {} stall, {} unreachable\n",
+                "  goal {} {}; {} stall, {} unreachable\n",
                 p.goal,
-                p.t0,
-                p.t1,
-                p.free_cells,
-                p.goal_cells,
-                p.goal_cells_overruled,
-                p.unsafe_cells,
+                phase_cells(p),
                 p.stall_cells.len(),
                 p.unreachable_free_cells
             );

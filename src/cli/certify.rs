@@ -142,6 +142,20 @@ fn prover_section(md: &mut String, p: &hclbf::certify::ProverSummary, scenario: 
     );
 }
 
+/// A Markdown table: the header row, its rule, one row per item of `rows` (cells already
+/// formatted).
+fn md_table(md: &mut String, header: &[&str], rows: impl IntoIterator<Item = Vec<String>>) {
+    let _ = writeln!(
+        md,
+        "| {} |\n|{}",
+        header.join(" | "),
+        " --- |".repeat(header.len())
+    );
+    for row in rows {
+        let _ = writeln!(md, "| {} |", row.join(" | "));
+    }
+}
+
 /// Where the robosuite recorder commits its episodes (docs/ROBOSUITE.md).
 const DEFAULT_EVIDENCE: &str = "tests/robosuite/episodes";
 
@@ -183,26 +197,33 @@ fn evidence_md(md: &mut String, ev: &Evidence, filter: &str) {
         }
     );
     if !ev.filters.is_empty() {
-        let _ = writeln!(
+        md_table(
             md,
-            "| filter | episodes | unsafe episodes (entries) | commands not reproduced | satisfied | min robustness | max tracking error (m) | min target clearance (m) | min clearance (m) |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+            &[
+                "filter",
+                "episodes",
+                "unsafe episodes (entries)",
+                "commands not reproduced",
+                "satisfied",
+                "min robustness",
+                "max tracking error (m)",
+                "min target clearance (m)",
+                "min clearance (m)",
+            ],
+            ev.filters.iter().map(|f| {
+                vec![
+                    f.filter.to_string(),
+                    f.episodes.to_string(),
+                    format!("{} ({})", f.unsafe_episodes, f.unsafe_entries),
+                    f.command_mismatches.to_string(),
+                    f.satisfied.to_string(),
+                    format!("{:.4}", f.min_robustness),
+                    format!("{:.4}", f.max_tracking_error),
+                    format!("{:.4}", f.min_target_clearance),
+                    format!("{:.4}", f.min_clearance),
+                ]
+            }),
         );
-        for f in &ev.filters {
-            let _ = writeln!(
-                md,
-                "| {} | {} | {} ({}) | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |",
-                f.filter,
-                f.episodes,
-                f.unsafe_episodes,
-                f.unsafe_entries,
-                f.command_mismatches,
-                f.satisfied,
-                f.min_robustness,
-                f.max_tracking_error,
-                f.min_target_clearance,
-                f.min_clearance
-            );
-        }
     }
     match ev.of(filter) {
         None => {
@@ -430,31 +451,25 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         problem.grid.origin()[0],
         problem.grid.origin()[1]
     );
-    let _ = writeln!(
-        md,
-        "## Checks\n\n| check | verdict | figures |\n| --- | --- | --- |"
+    let _ = writeln!(md, "## Checks\n");
+    md_table(
+        &mut md,
+        &["check", "verdict", "figures"],
+        cert.checks.iter().map(|c| {
+            vec![
+                c.name.to_string(),
+                format!("{:?}", c.verdict),
+                c.figures.join("; "),
+            ]
+        }),
     );
-    for c in &cert.checks {
-        let _ = writeln!(
-            md,
-            "| {} | {:?} | {} |",
-            c.name,
-            c.verdict,
-            c.figures.join("; ")
-        );
-    }
     let _ = writeln!(md, "\n## Field\n");
     for p in &cert.field.phases {
         let _ = writeln!(
             md,
-            "- goal {}, t in [{}, {}]: {} free, {} goal ({} overruled), {} unsafe cells; {} stall cells; solver {} iterations, relative residual {:.1e}",
+            "- goal {}, {} cells; {} stall cells; solver {} iterations, relative residual {:.1e}",
             p.goal,
-            p.t0,
-            p.t1,
-            p.free_cells,
-            p.goal_cells,
-            p.goal_cells_overruled,
-            p.unsafe_cells,
+            super::audit::phase_cells(p),
             p.stall_cells.len(),
             p.iterations,
             p.relative_residual
@@ -464,27 +479,37 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         let _ = writeln!(md, "- {:?} [{}]: {}", f.severity, f.check, f.message);
     }
     let _ = writeln!(md, "\n![field](field.png)\n\n## Closed loop\n");
-    let _ = writeln!(
-        md,
-        "| start | policy | steps | goal reached | interventions | infeasible | min distance (m) | unsafe entries |\n| --- | --- | --- | --- | --- | --- | --- | --- |"
+    md_table(
+        &mut md,
+        &[
+            "start",
+            "policy",
+            "steps",
+            "goal reached",
+            "interventions",
+            "infeasible",
+            "min distance (m)",
+            "unsafe entries",
+        ],
+        cert.runs.iter().map(|r| {
+            let s = &r.sim.summary;
+            vec![
+                format!(
+                    "({:.3}, {:.3}){}",
+                    r.start[0],
+                    r.start[1],
+                    if r.scenario_start { "" } else { " (random)" }
+                ),
+                r.policy.to_string(),
+                s.steps.to_string(),
+                s.goal_reached.to_string(),
+                s.interventions.to_string(),
+                s.infeasible_steps.to_string(),
+                format!("{:.4}", s.min_distance_to_unsafe),
+                s.violations.to_string(),
+            ]
+        }),
     );
-    for r in &cert.runs {
-        let s = &r.sim.summary;
-        let _ = writeln!(
-            md,
-            "| ({:.3}, {:.3}){} | {} | {} | {} | {} | {} | {:.4} | {} |",
-            r.start[0],
-            r.start[1],
-            if r.scenario_start { "" } else { " (random)" },
-            r.policy,
-            s.steps,
-            s.goal_reached,
-            s.interventions,
-            s.infeasible_steps,
-            s.min_distance_to_unsafe,
-            s.violations
-        );
-    }
     let _ = writeln!(md, "\n![trajectories](trajectories.png)\n");
     prover_section(&mut md, &cert.prover, &args.scenario.display().to_string());
     let _ = writeln!(md, "## Counterexamples\n");
