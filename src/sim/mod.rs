@@ -169,6 +169,27 @@ pub struct SimOptions {
     pub stop_at_goal: bool,
 }
 
+impl SimOptions {
+    /// Settings for a [`ClosedLoop`] driven one step at a time by its caller (a replay, a
+    /// robot, the Python bindings): no step count, no stop at the goal, which only
+    /// [`simulate`] reads.
+    pub fn stepper(
+        filter: FilterKind,
+        settings: FilterSettings,
+        level: Level,
+        admittance: f64,
+    ) -> SimOptions {
+        SimOptions {
+            filter,
+            settings,
+            level,
+            admittance,
+            steps: 0,
+            stop_at_goal: false,
+        }
+    }
+}
+
 /// One control step.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SimStep {
@@ -340,6 +361,9 @@ pub struct ClosedLoop<'a, N: BorrowMut<Nominal>> {
     grid_fields: Vec<GridField<'a>>,
     filters: Vec<Option<Option<LoopFilter>>>,
     nearest: Vec<Option<Option<TowardNearestUnsafe>>>,
+    /// The goal points of each phase (its field and its goal's boxes fix them), computed
+    /// when the loop first enters the phase: a pass over every cell, too slow per step.
+    targets: Vec<Option<Vec<[f64; 2]>>>,
     goals_reached: Vec<Option<f64>>,
     goal: usize,
     key: PhaseKey,
@@ -374,6 +398,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             grid_fields,
             filters: (0..n).map(|_| None).collect(),
             nearest: (0..n).map(|_| None).collect(),
+            targets: vec![None; n],
             goals_reached: vec![None; problem.schedule.spec.goals.len()],
             goal: 0,
             key: problem.schedule.key_at(0.0, 0),
@@ -384,7 +409,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     }
 
     /// Back to the first goal and the phase of `t = 0` (cached filters are kept: they are
-    /// stateless apart from their counters).
+    /// stateless apart from their counters; so are the goal points of each phase).
     pub fn reset(&mut self) {
         self.goals_reached.iter_mut().for_each(|g| *g = None);
         self.goal = 0;
@@ -538,8 +563,10 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         let spec = &self.problem.schedule.spec;
         let pf = &self.phases.fields[idx];
         let gf = &self.grid_fields[idx];
-        let targets = goal_points(pf, &spec.goals[key.goal].regions);
-        let target = nearest_point(&targets, p);
+        // `idx` fixes the key, hence the goal, so the points are the phase's to keep.
+        let targets =
+            self.targets[idx].get_or_insert_with(|| goal_points(pf, &spec.goals[key.goal].regions));
+        let target = nearest_point(targets, p);
         let admittance = self.admittance;
         let u_nominal = match self.nominal.borrow_mut() {
             Nominal::Policy(pol) => admittance.nominal(pol.as_mut(), p, v, t, target),
