@@ -262,14 +262,17 @@ fn padded_mask(p: &Problem) -> Vec<f32> {
     out
 }
 
-/// The interior of a padded vector, in the problem's layout.
-fn unpadded(nx: usize, ny: usize, v: &[f64]) -> Vec<f64> {
+/// The interior of a padded vector, in the problem's layout, in place (row j moves to a
+/// lower index than any row after it still occupies, so a forward copy is safe; no new
+/// grid-sized buffer).
+fn unpadded(nx: usize, ny: usize, mut v: Vec<f64>) -> Vec<f64> {
     let w = nx + 2;
-    let mut out = vec![0.0; nx * ny];
     for j in 0..ny {
-        out[j * nx..(j + 1) * nx].copy_from_slice(&v[(j + 1) * w + 1..(j + 1) * w + 1 + nx]);
+        let o = (j + 1) * w + 1;
+        v.copy_within(o..o + nx, j * nx);
     }
-    out
+    v.truncate(nx * ny);
+    v
 }
 
 /// Slack between two summation orders of the same residual norm (the kernels' row-wise
@@ -281,7 +284,7 @@ const NORM_SLACK: f64 = 1e-9;
 /// floor of a tolerance set below it, and that must not pass as converged).
 fn outcome(
     p: &Problem,
-    x: &[f64],
+    x: Vec<f64>,
     iterations: usize,
     bn: f64,
     tol: f64,
@@ -322,8 +325,18 @@ fn plain(
     };
     let mut v = Vectors::new(x);
     let mut h = Hierarchy::<f64>::new(p);
-    let it = pcg(&fine, &mut h, &b, &mut v, bn, tol, max_iterations, false)?.iterations;
-    outcome(p, &v.x, it, bn, tol)
+    let it = pcg(
+        &fine,
+        &mut h,
+        Some(&b),
+        &mut v,
+        bn,
+        tol,
+        max_iterations,
+        false,
+    )?
+    .iterations;
+    outcome(p, v.x, it, bn, tol)
 }
 
 fn zero_outcome(p: &Problem) -> LinearOutcome {
@@ -383,13 +396,13 @@ fn mixed(
         None => vec![0.0; len],
     };
     let mut v = Vectors::new(vec![0.0f32; len]);
-    let mut rhs = vec![0.0f32; len];
     let mut row = vec![0.0; p.nx + 2];
     let (mut it, mut prev) = (0, f64::INFINITY);
     // 2^k with ‖r‖₂·2^k ≈ 1 for the (predicted) residual norm `n`.
     let scale = |n: f64| (-n.max(f64::MIN_POSITIVE).log2().round()).exp2();
     let mut s = scale(bn);
-    let mut rr = fine.correct_residual(&p.b, &mut x, None, &mut rhs, s, &mut row);
+    // The scaled residual goes straight into `v.r`, the right-hand side of the next round.
+    let mut rr = fine.correct_residual(&p.b, &mut x, None, &mut v.r, s, &mut row);
     for round in 0.. {
         let rn = rr.sqrt();
         let rel = rn / bn;
@@ -401,8 +414,8 @@ fn mixed(
             let mut w = Vectors::new(x);
             let mut hf = Hierarchy::<f64>::new(p);
             let left = max_iterations.saturating_sub(it);
-            it += pcg(&fine, &mut hf, &b, &mut w, bn, tol, left, false)?.iterations;
-            return outcome(p, &w.x, it, bn, tol);
+            it += pcg(&fine, &mut hf, Some(&b), &mut w, bn, tol, left, false)?.iterations;
+            return outcome(p, w.x, it, bn, tol);
         }
         if it >= max_iterations {
             return Err(SolveError::NotConverged {
@@ -415,13 +428,13 @@ fn mixed(
         let goal = (ROUND_MARGIN * tol / rel).max(ROUND_REDUCTION);
         v.x.fill(0.0);
         let left = max_iterations - it;
-        let out = pcg(&fine, h, &rhs, &mut v, rn * s, goal, left, true)?;
+        let out = pcg(&fine, h, None, &mut v, rn * s, goal, left, true)?;
         it += out.iterations;
         let inv = 1.0 / s;
         s = scale(rn * out.relative_residual);
-        rr = fine.correct_residual(&p.b, &mut x, Some((&v.x, inv)), &mut rhs, s, &mut row);
+        rr = fine.correct_residual(&p.b, &mut x, Some((&v.x, inv)), &mut v.r, s, &mut row);
     }
-    outcome(p, &x, it, bn, tol)
+    outcome(p, x, it, bn, tol)
 }
 
 /// Restarts from the true residual when the recurrence claims convergence but the true
@@ -441,14 +454,15 @@ struct PcgOut {
 /// (= A p), `x += αp`, `r −= αs`, with `γ = r·u`, `δ = w·u`, `β = γ/γ_old`,
 /// `α = γ / (δ − βγ/α_old)`.
 ///
-/// Solves `A x = b` from `v.x` to `‖b − A x‖₂ ≤ tol·bn`. `lenient`: running out of
-/// iterations or stagnating returns what was reached instead of an error (a refinement
-/// round; its caller measures the outcome in `f64`).
+/// Solves `A x = b` from `v.x` to `‖b − A x‖₂ ≤ tol·bn`. `b = None`: `v.x` is 0 and
+/// `v.r` already holds the right-hand side (a refinement round, whose caller recomputes
+/// the residual in `f64`: no restarts). `lenient`: running out of iterations or
+/// stagnating returns what was reached instead of an error.
 #[allow(clippy::too_many_arguments)]
 fn pcg<T: Real>(
     fine: &Fine,
     h: &mut Hierarchy<T>,
-    b: &[T],
+    b: Option<&[T]>,
     v: &mut Vectors<T>,
     bn: f64,
     tol: f64,
@@ -472,20 +486,11 @@ fn pcg<T: Real>(
             })
         }
     };
-    // From x = 0 the residual is b itself (0 off free cells): a copy, not a stencil pass.
-    let mut from_zero = v.x.iter().all(|&x| x == T::ZERO);
-    for _ in 0..=RESTARTS {
-        let rr = if from_zero {
-            from_zero = false;
-            v.r.copy_from_slice(b);
-            (0..fine.ny)
-                .map(|j| {
-                    let o = (j + 1) * fine.w + 1;
-                    kernels::dot(&b[o..o + fine.nx], &b[o..o + fine.nx])
-                })
-                .sum()
-        } else {
-            fine.residual(b, &v.x, &mut v.r, &mut row)
+    let restarts = if b.is_some() { RESTARTS } else { 0 };
+    for _ in 0..=restarts {
+        let rr = match b {
+            Some(b) => fine.residual(b, &v.x, &mut v.r, &mut row),
+            None => fine.norm2(&v.r),
         };
         rel = rr.sqrt() / bn;
         if rel <= tol {

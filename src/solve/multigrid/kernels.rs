@@ -88,6 +88,16 @@ impl Fine<'_> {
         }
     }
 
+    /// ‖v‖₂² over the interior (row-wise partial sums, as the passes take it).
+    pub fn norm2<T: Real>(&self, v: &[T]) -> f64 {
+        (0..self.ny)
+            .map(|j| {
+                let o = self.base(j);
+                dot(&v[o..o + self.nx], &v[o..o + self.nx])
+            })
+            .sum()
+    }
+
     /// `r = b − A x` (0 off free cells), returning ‖r‖₂².
     pub fn residual<T: Real>(&self, b: &[T], x: &[T], r: &mut [T], row: &mut [T]) -> f64 {
         let nx = self.nx;
