@@ -91,10 +91,9 @@ pub(crate) fn direct_solve(p: &Problem) -> Result<LinearOutcome, SolveError> {
     for (k, &c) in cells.iter().enumerate() {
         x[c] = rhs[k];
     }
-    let mut r = vec![0.0; p.len()];
     let bn = p.b_norm();
     let rel = if bn > 0.0 {
-        p.residual(&x, &mut r) / bn
+        p.residual_norm(&x) / bn
     } else {
         0.0
     };

@@ -317,25 +317,34 @@ fn plain(
         return Ok(zero_outcome(p));
     }
     let mask = padded_mask(p);
-    let fine = fine_of(p, &mask);
-    let b = padded(p.nx, p.ny, &p.b);
-    let x = match x0 {
+    let x = padded_start(p, x0, mask.len());
+    f64_pcg(p, &fine_of(p, &mask), x, bn, tol, max_iterations, 0)
+}
+
+/// The padded starting iterate: `x0`, or zero.
+fn padded_start(p: &Problem, x0: Option<&[f64]>, len: usize) -> Vec<f64> {
+    match x0 {
         Some(x0) => padded(p.nx, p.ny, x0),
-        None => vec![0.0; b.len()],
-    };
+        None => vec![0.0; len],
+    }
+}
+
+/// PCG with an `f64` cycle from the padded iterate `x`, after `done` iterations spent
+/// elsewhere (they count towards the cap and the report).
+fn f64_pcg(
+    p: &Problem,
+    fine: &Fine,
+    x: Vec<f64>,
+    bn: f64,
+    tol: f64,
+    max_iterations: usize,
+    done: usize,
+) -> Result<LinearOutcome, SolveError> {
+    let b = padded(p.nx, p.ny, &p.b);
     let mut v = Vectors::new(x);
     let mut h = Hierarchy::<f64>::new(p);
-    let it = pcg(
-        &fine,
-        &mut h,
-        Some(&b),
-        &mut v,
-        bn,
-        tol,
-        max_iterations,
-        false,
-    )?
-    .iterations;
+    let left = max_iterations.saturating_sub(done);
+    let it = done + pcg(fine, &mut h, Some(&b), &mut v, bn, tol, left, false)?.iterations;
     outcome(p, v.x, it, bn, tol)
 }
 
@@ -391,10 +400,7 @@ fn mixed(
     let mask = padded_mask(p);
     let fine = fine_of(p, &mask);
     let len = mask.len();
-    let mut x = match x0 {
-        Some(x0) => padded(p.nx, p.ny, x0),
-        None => vec![0.0; len],
-    };
+    let mut x = padded_start(p, x0, len);
     let mut v = Vectors::new(vec![0.0f32; len]);
     let mut row = vec![0.0; p.nx + 2];
     let (mut it, mut prev) = (0, f64::INFINITY);
@@ -410,12 +416,7 @@ fn mixed(
             break;
         }
         if round == MAX_ROUNDS || !rel.is_finite() || rel > 0.5 * prev {
-            let b = padded(p.nx, p.ny, &p.b);
-            let mut w = Vectors::new(x);
-            let mut hf = Hierarchy::<f64>::new(p);
-            let left = max_iterations.saturating_sub(it);
-            it += pcg(&fine, &mut hf, Some(&b), &mut w, bn, tol, left, false)?.iterations;
-            return outcome(p, w.x, it, bn, tol);
+            return f64_pcg(p, &fine, x, bn, tol, max_iterations, it);
         }
         if it >= max_iterations {
             return Err(SolveError::NotConverged {
