@@ -200,23 +200,25 @@ impl<T: Real> Hierarchy<T> {
         }
     }
 
-    /// One CG iteration's two passes around the coarse cycle: pass A (vector updates
-    /// with `(α, β)`, then smoothing and restriction of the new residual), the coarse
-    /// V-cycle, pass B (prolongation, smoothing, `w = A u`); returns `(‖r‖₂², r·u, w·u)`.
-    /// `u = B r` for the symmetric V(1,1)-cycle B.
-    fn iterate(&mut self, fine: &Fine, v: &mut Vectors<T>, ab: (T, T)) -> (f64, f64, f64) {
+    /// The first half of a CG iteration: pass A (vector updates with `(α, β)`, then
+    /// smoothing and restriction of the new residual); returns the new `‖r‖₂²`. The
+    /// caller checks convergence before paying for [`Self::finish`].
+    fn advance(&mut self, fine: &Fine, v: &mut Vectors<T>, ab: (T, T)) -> f64 {
+        let coarse = self.levels.first_mut();
+        fine.pass_a(v, ab, coarse, &mut self.bufs)
+    }
+
+    /// The second half: the coarse V-cycle and pass B (prolongation, smoothing,
+    /// `w = A u`); returns `(r·u, w·u)` for `u = B r`, B the symmetric V(1,1)-cycle.
+    fn finish(&mut self, fine: &Fine, v: &mut Vectors<T>) -> (f64, f64) {
         if self.levels.is_empty() {
             // Tiny grid: symmetric Gauss–Seidel on the fine operator is B.
-            let rr = fine.pass_a(v, ab, None, &mut self.bufs);
             v.u.fill(T::ZERO);
             fine.rb_sweeps(&v.r, &mut v.u, COARSEST_SWEEPS, &mut self.crow);
-            let (ru, wu) = fine.pass_b(v, None, &mut self.crow, &mut self.bufs[3]);
-            return (rr, ru, wu);
+            return fine.pass_b(v, None, &mut self.crow, &mut self.bufs[3]);
         }
-        let rr = fine.pass_a(v, ab, Some(&mut self.levels[0]), &mut self.bufs);
         vcycle(&mut self.levels, &mut self.cbufs, &mut self.crow);
-        let (ru, wu) = fine.pass_b(v, Some(&self.levels[0]), &mut self.crow, &mut self.bufs[3]);
-        (rr, ru, wu)
+        fine.pass_b(v, Some(&self.levels[0]), &mut self.crow, &mut self.bufs[3])
     }
 }
 
@@ -502,7 +504,8 @@ fn pcg<T: Real>(
         v.p.fill(T::ZERO);
         v.u.fill(T::ZERO);
         // With α = β = 0 pass A leaves x, r, p alone and starts u = B r.
-        let (_, mut gamma, mut delta) = h.iterate(fine, v, (T::ZERO, T::ZERO));
+        h.advance(fine, v, (T::ZERO, T::ZERO));
+        let (mut gamma, mut delta) = h.finish(fine, v);
         let (mut alpha, mut beta) = (0.0f64, 0.0f64);
         loop {
             if it >= max_iterations {
@@ -518,9 +521,10 @@ fn pcg<T: Real>(
                 break;
             }
             alpha = gamma / denom;
-            let (rr, g, d) = h.iterate(fine, v, (T::from_f64(alpha), T::from_f64(beta)));
+            let rr = h.advance(fine, v, (T::from_f64(alpha), T::from_f64(beta)));
             it += 1;
             rel = rr.sqrt() / bn;
+            // Converged: the cycle and pass B would only prepare a step never taken.
             if rel <= tol {
                 break;
             }
@@ -529,6 +533,7 @@ fn pcg<T: Real>(
             } else if it - best_it >= STAGNATION {
                 return give_up(it, rel);
             }
+            let (g, d) = h.finish(fine, v);
             beta = g / gamma;
             (gamma, delta) = (g, d);
         }
