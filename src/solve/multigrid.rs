@@ -31,7 +31,7 @@ use super::system::{LinearOutcome, LinearSolve, Problem};
 use super::{LaplaceSolver, Solution, SolveError, SolveSettings};
 use crate::field::Field;
 use crate::grid::Mask;
-use kernels::{Fine, Vectors};
+use kernels::{Fine, Step, Vectors};
 use level::Level;
 use real::Real;
 use std::sync::Mutex;
@@ -200,12 +200,12 @@ impl<T: Real> Hierarchy<T> {
         }
     }
 
-    /// The first half of a CG iteration: pass A (vector updates with `(α, β)`, then
-    /// smoothing and restriction of the new residual); returns the new `‖r‖₂²`. The
+    /// The first half of a CG iteration: pass A (direction update with `β`, the step,
+    /// then smoothing and restriction of the new residual); returns the new `‖r‖₂²`. The
     /// caller checks convergence before paying for [`Self::finish`].
-    fn advance(&mut self, fine: &Fine, v: &mut Vectors<T>, ab: (T, T)) -> f64 {
+    fn advance(&mut self, fine: &Fine, v: &mut Vectors<T>, beta: f64, step: Step) -> f64 {
         let coarse = self.levels.first_mut();
-        fine.pass_a(v, ab, coarse, &mut self.bufs)
+        fine.pass_a(v, T::from_f64(beta), step, coarse, &mut self.bufs)
     }
 
     /// The second half: the coarse V-cycle and pass B (prolongation, smoothing,
@@ -346,7 +346,7 @@ fn f64_pcg(
     let mut v = Vectors::new(x);
     let mut h = Hierarchy::<f64>::new(p);
     let left = max_iterations.saturating_sub(done);
-    let it = done + pcg(fine, &mut h, Some(&b), &mut v, bn, tol, left, false)?.iterations;
+    let it = done + pcg(fine, &mut h, &b, &mut v, bn, tol, left)?;
     outcome(p, v.x, it, bn, tol)
 }
 
@@ -367,27 +367,34 @@ fn fine_of<'a>(p: &Problem, mask: &'a [f32]) -> Fine<'a> {
     }
 }
 
-/// Reduction a single `f32` correction round is asked for: `f32` holds about 7 digits
-/// and the correction's residual, recomputed in `f64`, carries the rounding of the
-/// `f32` operator applications (≈ 1e-7 relative times the size of the correction), so
-/// asking for much more than 4 digits only iterates on rounding.
-const ROUND_REDUCTION: f64 = 1e-5;
-/// Margin on the last round's target: the `f64` residual of the corrected iterate is
-/// somewhat above the `f32` recurrence's.
+/// Reduction of the `f32` recurrence residual after which it is replaced by the true
+/// one. The recurrence drifts from the true residual by the rounding of the `f32`
+/// operator applications, about 1e-7 of the residual at the last replacement, so after
+/// a gain of 1e-3 the drift is at most ~1e-4 of the residual CG steers by. Measured on
+/// six random 40-rectangle workspaces each at 512², 1024² and 2048²: 1e-2 to 1e-4 need
+/// the same iterations within one, 1e-5 up to five more at 2048² (the recurrence then
+/// steers by rounding), and a replacement costs about a tenth of a cycle.
+const ROUND_REDUCTION: f64 = 1e-3;
+/// Margin on the final replacement's target: the true residual is somewhat above the
+/// `f32` recurrence's.
 const ROUND_MARGIN: f64 = 0.5;
-/// Rounds after which the `f32` loop hands over to the `f64` solve (never reached in
-/// the suites: two rounds reach 1e-8 from zero, one from a warm start).
-const MAX_ROUNDS: usize = 8;
+/// Replacements after which the `f32` loop hands over to the `f64` solve (1e-8 from zero
+/// takes three, 1e-12 four).
+const MAX_ROUNDS: usize = 12;
 
-/// Mixed precision (iterative refinement): `x` and the residual `b − A x` in `f64`, each
-/// correction `A e = r` solved by PCG with the `f32` cycle to [`ROUND_REDUCTION`] (or
-/// what the tolerance still needs), `x += e`. Each round costs a V-cycle in `f32`, half
-/// the bytes of the `f64` one, so the solve streams about half the memory. The residual
-/// is scaled by a power of two (exact) before rounding to `f32`, so it sits in the middle
-/// of the `f32` range whatever its size. When a round fails to halve the `f64` residual
-/// (rounding of `f32` dominates, e.g. an extreme conditioning), the `f64` solve takes
-/// over from the current iterate, so the result never depends on `f32` reaching the
-/// tolerance.
+/// Mixed precision: `x` and the residual `b − A x` in `f64`, CG's vectors, the cycle
+/// and the recurrences in `f32` (half the bytes of the `f64` V-cycle, which is what the
+/// passes are bound by). The `f32` iterate holds the correction since the last
+/// *residual replacement*: when the recurrence has gained [`ROUND_REDUCTION`] (or is
+/// predicted to meet the tolerance this iteration), that iteration's pass A folds the
+/// correction into the `f64` iterate and recomputes the residual from it in `f64`
+/// ([`Step::Replace`]). CG keeps its direction across the replacement, so nothing of
+/// the Krylov space is lost (a restarted refinement loop pays a cycle and a slower
+/// start per round). The residual is scaled once by a power of two (exact) so that it
+/// starts near unit norm in `f32`. The solve ends only on a replaced (true) residual.
+/// When a replacement fails to halve the true residual, CG breaks down, or the `f32`
+/// recurrence stagnates, the `f64` solve takes over from the current iterate, so the
+/// result never depends on `f32` reaching the tolerance.
 fn mixed(
     p: &Problem,
     h: &mut Hierarchy<f32>,
@@ -405,21 +412,29 @@ fn mixed(
     let mut x = padded_start(p, x0, len);
     let mut v = Vectors::new(vec![0.0f32; len]);
     let mut row = vec![0.0; p.nx + 2];
-    let (mut it, mut prev) = (0, f64::INFINITY);
-    // 2^k with ‖r‖₂·2^k ≈ 1 for the (predicted) residual norm `n`.
-    let scale = |n: f64| (-n.max(f64::MIN_POSITIVE).log2().round()).exp2();
-    let mut s = scale(bn);
-    // The scaled residual goes straight into `v.r`, the right-hand side of the next round.
-    let mut rr = fine.correct_residual(&p.b, &mut x, None, &mut v.r, s, &mut row);
-    for round in 0.. {
-        let rn = rr.sqrt();
-        let rel = rn / bn;
-        if rel <= tol {
-            break;
-        }
-        if round == MAX_ROUNDS || !rel.is_finite() || rel > 0.5 * prev {
-            return f64_pcg(p, &fine, x, bn, tol, max_iterations, it);
-        }
+    // 2^k with ‖b‖₂·2^k ≈ 1.
+    let s = (-bn.max(f64::MIN_POSITIVE).log2().round()).exp2();
+    let sbn = s * bn;
+    // The scaled residual goes straight into `v.r`.
+    let rr = fine.correct_residual(&p.b, &mut x, None, &mut v.r, s, &mut row);
+    let mut rel = rr.sqrt() / bn;
+    if rel <= tol {
+        return outcome(p, x, 0, bn, tol);
+    }
+    if !rel.is_finite() {
+        return f64_pcg(p, &fine, x, bn, tol, max_iterations, 0);
+    }
+    // The true residual at the last replacement, and the replacements so far.
+    let (mut anchor, mut rounds) = (rel, 0);
+    // Reduction of the last iteration (1 until one is seen), to predict the next.
+    let mut ratio = 1.0f64;
+    let (mut best, mut best_it) = (rel, 0);
+    let mut it = 0;
+    // Pass A with α = β = 0 leaves x, r, p alone and starts u = B r.
+    h.advance(&fine, &mut v, 0.0, Step::Recurrence(0.0));
+    let (mut gamma, mut delta) = h.finish(&fine, &mut v);
+    let (mut alpha, mut beta) = (0.0f64, 0.0f64);
+    loop {
         if it >= max_iterations {
             return Err(SolveError::NotConverged {
                 solver: "multigrid",
@@ -427,15 +442,53 @@ fn mixed(
                 relative_residual: rel,
             });
         }
-        prev = rel;
-        let goal = (ROUND_MARGIN * tol / rel).max(ROUND_REDUCTION);
-        v.x.fill(0.0);
-        let left = max_iterations - it;
-        let out = pcg(&fine, h, None, &mut v, rn * s, goal, left, true)?;
-        it += out.iterations;
-        let inv = 1.0 / s;
-        s = scale(rn * out.relative_residual);
-        rr = fine.correct_residual(&p.b, &mut x, Some((&v.x, inv)), &mut v.r, s, &mut row);
+        let denom = if alpha == 0.0 {
+            delta
+        } else {
+            delta - beta * gamma / alpha
+        };
+        // A zero or negative curvature: `f32` rounding dominates; `f64` takes over from
+        // the iterate with the correction folded in.
+        if !(denom > 0.0 && gamma > 0.0) {
+            fine.correct_residual(&p.b, &mut x, Some((&v.x, 1.0 / s)), &mut v.r, s, &mut row);
+            return f64_pcg(p, &fine, x, bn, tol, max_iterations, it);
+        }
+        alpha = gamma / denom;
+        let target = (ROUND_MARGIN * tol).max(ROUND_REDUCTION * anchor);
+        let replace = rel * ratio <= target || it - best_it >= STAGNATION;
+        let step = if replace {
+            Step::Replace {
+                alpha,
+                b: &p.b,
+                x: &mut x,
+                s,
+                row: &mut row,
+            }
+        } else {
+            Step::Recurrence(alpha)
+        };
+        let rr = h.advance(&fine, &mut v, beta, step);
+        it += 1;
+        let new = rr.sqrt() / sbn;
+        ratio = (new / rel).min(1.0);
+        rel = new;
+        if replace {
+            if rel <= tol {
+                break;
+            }
+            rounds += 1;
+            if rounds == MAX_ROUNDS || !rel.is_finite() || rel > 0.5 * anchor {
+                return f64_pcg(p, &fine, x, bn, tol, max_iterations, it);
+            }
+            anchor = rel;
+            (best, best_it) = (rel, it);
+        }
+        if rel < 0.5 * best {
+            (best, best_it) = (rel, it);
+        }
+        let (g, d) = h.finish(&fine, &mut v);
+        beta = g / gamma;
+        (gamma, delta) = (g, d);
     }
     outcome(p, x, it, bn, tol)
 }
@@ -444,58 +497,36 @@ fn mixed(
 /// residual disagrees (rounding drift of the recurrences; never observed beyond one).
 const RESTARTS: usize = 3;
 
-/// How a [`pcg`] run ended.
-struct PcgOut {
-    iterations: usize,
-    /// Last residual norm over `bn` (the recurrence's, or the true one at a restart).
-    relative_residual: f64,
-}
-
 /// Preconditioned CG in the Chronopoulos–Gear form (Chronopoulos & Gear 1989): the two
 /// inner products of an iteration are taken together after the preconditioner, so the
 /// iteration is pass A, coarse cycle, pass B. Recurrences: `p = u + βp`, `s = w + βs`
 /// (= A p), `x += αp`, `r −= αs`, with `γ = r·u`, `δ = w·u`, `β = γ/γ_old`,
 /// `α = γ / (δ − βγ/α_old)`.
 ///
-/// Solves `A x = b` from `v.x` to `‖b − A x‖₂ ≤ tol·bn`. `b = None`: `v.x` is 0 and
-/// `v.r` already holds the right-hand side (a refinement round, whose caller recomputes
-/// the residual in `f64`: no restarts). `lenient`: running out of iterations or
-/// stagnating returns what was reached instead of an error.
+/// Solves `A x = b` from `v.x` to `‖b − A x‖₂ ≤ tol·bn`, restarting from the true
+/// residual when the recurrence claims convergence but the true residual disagrees;
+/// returns the iterations taken.
 #[allow(clippy::too_many_arguments)]
 fn pcg<T: Real>(
     fine: &Fine,
     h: &mut Hierarchy<T>,
-    b: Option<&[T]>,
+    b: &[T],
     v: &mut Vectors<T>,
     bn: f64,
     tol: f64,
     max_iterations: usize,
-    lenient: bool,
-) -> Result<PcgOut, SolveError> {
+) -> Result<usize, SolveError> {
     let mut row = vec![T::ZERO; fine.nx + 2];
     let mut it = 0;
-    let mut rel = f64::INFINITY;
     let give_up = |it: usize, rel: f64| {
-        if lenient {
-            Ok(PcgOut {
-                iterations: it,
-                relative_residual: rel,
-            })
-        } else {
-            Err(SolveError::NotConverged {
-                solver: "multigrid",
-                iterations: it,
-                relative_residual: rel,
-            })
-        }
+        Err(SolveError::NotConverged {
+            solver: "multigrid",
+            iterations: it,
+            relative_residual: rel,
+        })
     };
-    let restarts = if b.is_some() { RESTARTS } else { 0 };
-    for _ in 0..=restarts {
-        let rr = match b {
-            Some(b) => fine.residual(b, &v.x, &mut v.r, &mut row),
-            None => fine.norm2(&v.r),
-        };
-        rel = rr.sqrt() / bn;
+    for _ in 0..=RESTARTS {
+        let mut rel = fine.residual(b, &v.x, &mut v.r, &mut row).sqrt() / bn;
         if rel <= tol {
             break;
         }
@@ -504,7 +535,7 @@ fn pcg<T: Real>(
         v.p.fill(T::ZERO);
         v.u.fill(T::ZERO);
         // With α = β = 0 pass A leaves x, r, p alone and starts u = B r.
-        h.advance(fine, v, (T::ZERO, T::ZERO));
+        h.advance(fine, v, 0.0, Step::Recurrence(0.0));
         let (mut gamma, mut delta) = h.finish(fine, v);
         let (mut alpha, mut beta) = (0.0f64, 0.0f64);
         loop {
@@ -521,7 +552,7 @@ fn pcg<T: Real>(
                 break;
             }
             alpha = gamma / denom;
-            let rr = h.advance(fine, v, (T::from_f64(alpha), T::from_f64(beta)));
+            let rr = h.advance(fine, v, beta, Step::Recurrence(alpha));
             it += 1;
             rel = rr.sqrt() / bn;
             // Converged: the cycle and pass B would only prepare a step never taken.
@@ -538,10 +569,7 @@ fn pcg<T: Real>(
             (gamma, delta) = (g, d);
         }
     }
-    Ok(PcgOut {
-        iterations: it,
-        relative_residual: rel,
-    })
+    Ok(it)
 }
 
 #[cfg(test)]

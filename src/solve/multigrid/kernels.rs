@@ -32,6 +32,24 @@ impl<T: Real> Vectors<T> {
     }
 }
 
+/// How pass A moves the iterate and the residual after the direction update.
+pub(super) enum Step<'a> {
+    /// The CG recurrence with step `α`: `x += αp`, `r −= α A p`.
+    Recurrence(f64),
+    /// Residual replacement (van der Vorst & Ye 2000) with step `α`: the work-precision
+    /// iterate `x`, a correction at scale `s` since the last replacement, is folded with
+    /// `αp` into the `f64` iterate (padded), zeroed, and `r = s·(b − A x₆₄)` is computed
+    /// from it in `f64` (`b` unpadded, `row` scratch of the row width), so the recurrence's
+    /// rounding drift is discarded while CG keeps its direction.
+    Replace {
+        alpha: f64,
+        b: &'a [f64],
+        x: &'a mut [f64],
+        s: f64,
+        row: &'a mut [f64],
+    },
+}
+
 /// The fine level in padded layout: `nx`×`ny` cells, width `w = nx + 2`, ghost ring
 /// 0 in `mask`. Red cells are those with `i + j` even.
 pub(super) struct Fine<'a> {
@@ -86,16 +104,6 @@ impl Fine<'_> {
         for i in 0..nx {
             out[i] = T::of(f[i]) * (T::of(4.0) * c[i] - l[i] - r[i] - s[i] - n[i]);
         }
-    }
-
-    /// ‖v‖₂² over the interior (row-wise partial sums, as the passes take it).
-    pub fn norm2<T: Real>(&self, v: &[T]) -> f64 {
-        (0..self.ny)
-            .map(|j| {
-                let o = self.base(j);
-                dot(&v[o..o + self.nx], &v[o..o + self.nx])
-            })
-            .sum()
     }
 
     /// `r = b − A x` (0 off free cells), returning ‖r‖₂².
@@ -182,15 +190,60 @@ impl Fine<'_> {
         dot(r, r)
     }
 
+    /// Residual replacement on row `j`, stage one: `x₆₄ += (x + α p)/s` (the correction
+    /// held in `T` since the last replacement, and this step), then `x = 0`.
+    #[inline(always)]
+    fn fold_row<T: Real>(
+        &self,
+        v: &mut Vectors<T>,
+        alpha: f64,
+        j: usize,
+        x64: &mut [f64],
+        inv: f64,
+    ) {
+        let (nx, o) = (self.nx, self.base(j));
+        let (p, x) = (&v.p[o..o + nx], &mut v.x[o..o + nx]);
+        for ((xo, xi), &pi) in x64[o..o + nx].iter_mut().zip(x.iter_mut()).zip(p) {
+            *xo += (xi.to_f64() + alpha * pi.to_f64()) * inv;
+            *xi = T::ZERO;
+        }
+    }
+
+    /// Residual replacement on row `j`, stage two: `r = s·(b − A x₆₄)` rounded to `T`,
+    /// the residual itself in `f64` (`row`); returns its unscaled `‖·‖₂²`. `b` is in the
+    /// problem's (unpadded) layout.
+    #[inline(always)]
+    fn true_residual_row<T: Real>(
+        &self,
+        r: &mut [T],
+        j: usize,
+        (b, x64, s): (&[f64], &[f64], f64),
+        row: &mut [f64],
+    ) -> f64 {
+        let (nx, o) = (self.nx, self.base(j));
+        self.apply_row(x64, j, row);
+        let (bb, rr) = (&b[j * nx..(j + 1) * nx], &mut row[..nx]);
+        let f = &self.mask[o..o + nx];
+        for i in 0..nx {
+            rr[i] = f64::from(f[i]) * (bb[i] - rr[i]);
+        }
+        for (o, &v) in r[o..o + nx].iter_mut().zip(rr.iter()) {
+            *o = T::from_f64(v * s);
+        }
+        dot(rr, rr)
+    }
+
     /// Pass A of a CG iteration, one sweep over the rows, each stage a row behind the
-    /// previous one: `p = u + βp`; `x += αp`, `r −= α A p` (A p computed on the fly, never
-    /// stored); then the first half of the V-cycle on the new residual: red-black
+    /// previous one: `p = u + βp`; the step (see [`Step`]; A p is computed on the fly,
+    /// never stored); then the first half of the V-cycle on the new residual: red-black
     /// smoothing from zero into `u`, and the residual `r − A u` restricted to `coarse.r`.
-    /// Returns the new `‖r‖₂²`. Without a coarse level only the CG updates run.
+    /// Returns the new `‖r‖₂²` (at the scale of `r`; after a replacement, the true
+    /// residual's, scaled exactly). Without a coarse level only the CG updates run.
     pub fn pass_a<T: Real>(
         &self,
         v: &mut Vectors<T>,
-        (alpha, beta): (T, T),
+        beta: T,
+        mut step: Step<'_>,
         mut coarse: Option<&mut Level<T>>,
         bufs: &mut [Vec<T>; 4],
     ) -> f64 {
@@ -204,9 +257,17 @@ impl Fine<'_> {
         for j in 0..ny + lag - 1 {
             if j < ny {
                 self.direction_row(v, beta, j);
+                if let Step::Replace { alpha, x, s, .. } = &mut step {
+                    self.fold_row(v, *alpha, j, x, 1.0 / *s);
+                }
             }
             if (1..=ny).contains(&j) {
-                rr += self.step_row(v, alpha, j - 1, ap);
+                rr += match &mut step {
+                    Step::Recurrence(alpha) => self.step_row(v, T::from_f64(*alpha), j - 1, ap),
+                    Step::Replace { b, x, s, row, .. } => {
+                        *s * *s * self.true_residual_row(&mut v.r, j - 1, (b, x, *s), row)
+                    }
+                };
             }
             let Some(coarse) = coarse.as_deref_mut() else {
                 continue;
