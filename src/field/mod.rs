@@ -1,11 +1,13 @@
 //! The solved field and its interpolation.
 //!
 //! # What is stored, and what is derived
-//! The field stores **log W per cell**, where W = 1 − V is the harmonic function with
-//! W = 1 on goal cells and W = 0 on unsafe cells and outside. Far from the goal V rounds
-//! to 1 in `f64` (and W itself underflows in long corridors), but log W keeps every cell's
-//! ordering, so the descent direction survives. `W = exp(log W)` and `V = 1 − W` per
-//! cell are cached for speed; they are exact roundings of the stored log W.
+//! The field holds **W and log W per cell**, where W = 1 − V is the harmonic function
+//! with W = 1 on goal cells and W = 0 on unsafe cells and outside. Far from the goal V
+//! rounds to 1 in `f64` (and W itself underflows in long corridors), but log W keeps
+//! every cell's ordering, so the descent direction survives. Each cell has one primary
+//! value, the other is its rounding: W where the linear solve resolved the cell (log W =
+//! ln W), log W where it was refined in log space or the field was built from log W
+//! (W = exp log W). log W, where derived, and `V = 1 − W` are computed on first use.
 //!
 //! # Interpolation
 //! `value` and `gradient` use the bilinear interpolant of the cell-centre W values,
@@ -21,6 +23,7 @@ mod stall;
 pub use stall::{Descent, descend, stall_cells};
 
 use crate::grid::{CellKind, Grid, Mask};
+use std::sync::OnceLock;
 
 /// Why a field could not be built from given values.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -38,13 +41,23 @@ pub enum FieldError {
 }
 
 /// A solved harmonic field on a 2-D grid.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Field {
     grid: Grid,
     kinds: Vec<CellKind>,
-    log_w: Vec<f64>,
     w: Vec<f64>,
-    v: Vec<f64>,
+    /// Given (log-space cells primary) or `ln W` on first use.
+    log_w: OnceLock<Vec<f64>>,
+    /// `1 − W`, on first use.
+    v: OnceLock<Vec<f64>>,
+}
+
+/// Fields are equal when their grids, kinds and values are (however far each has
+/// computed its derived values).
+impl PartialEq for Field {
+    fn eq(&self, o: &Self) -> bool {
+        self.grid == o.grid && self.kinds == o.kinds && self.w == o.w && self.log_w() == o.log_w()
+    }
 }
 
 impl Field {
@@ -72,14 +85,31 @@ impl Field {
 
     /// Callers guarantee the invariants checked by [`Field::from_log_w`].
     pub(crate) fn from_parts(mask: &Mask, log_w: Vec<f64>) -> Self {
-        let w: Vec<f64> = log_w.iter().map(|&l| l.exp()).collect();
-        let v = w.iter().map(|&w| 1.0 - w).collect();
+        let w = log_w.iter().map(|&l| l.exp()).collect();
+        Self::with_log_w(mask, w, log_w)
+    }
+
+    /// W and log W both given (each cell's primary value and its rounding). Callers
+    /// guarantee `w[c] = exp(log_w[c])` or `log_w[c] = ln w[c]` and the kinds' values.
+    pub(crate) fn with_log_w(mask: &Mask, w: Vec<f64>, log_w: Vec<f64>) -> Self {
         Self {
             grid: mask.grid().clone(),
             kinds: mask.kinds().to_vec(),
-            log_w,
             w,
-            v,
+            log_w: OnceLock::from(log_w),
+            v: OnceLock::new(),
+        }
+    }
+
+    /// W per cell as the linear solve left it (log W derived when first asked for).
+    /// Callers guarantee goal 1, unsafe 0, free in [0, 1].
+    pub(crate) fn from_w(mask: &Mask, w: Vec<f64>) -> Self {
+        Self {
+            grid: mask.grid().clone(),
+            kinds: mask.kinds().to_vec(),
+            w,
+            log_w: OnceLock::new(),
+            v: OnceLock::new(),
         }
     }
 
@@ -98,19 +128,25 @@ impl Field {
         Mask::new(self.grid.clone(), self.kinds.clone()).expect("lengths agree by construction")
     }
 
-    /// V per cell (`1 − W`, rounded): 0 on goals, 1 on unsafe cells.
+    /// V per cell (`1 − W`, rounded): 0 on goals, 1 on unsafe cells. Computed on the
+    /// first call.
     pub fn values(&self) -> &[f64] {
-        &self.v
+        self.v
+            .get_or_init(|| self.w.iter().map(|&w| 1.0 - w).collect())
     }
 
-    /// W = 1 − V per cell, `exp(log W)` (underflows to 0 below ~1e-308).
+    /// W = 1 − V per cell: the linear solve's value, or `exp(log W)` for cells refined in
+    /// log space (underflows to 0 below ~1e-308).
     pub fn w_values(&self) -> &[f64] {
         &self.w
     }
 
-    /// The stored quantity: natural log of W per cell (−∞ where W = 0).
+    /// Natural log of W per cell (−∞ where W = 0): the refined value for cells resolved
+    /// in log space, `ln W` for the others (computed on the first call).
     pub fn log_w(&self) -> &[f64] {
-        &self.log_w
+        // ln 0 = −∞ by IEEE 754, the value unsafe and unresolved cells carry.
+        self.log_w
+            .get_or_init(|| self.w.iter().map(|&w| w.ln()).collect())
     }
 
     /// Kind of the cell containing `p`; `Unsafe` outside the grid or for NaN input.
@@ -184,17 +220,17 @@ impl Field {
         let terms = [
             (
                 (1.0 - fx) * (1.0 - fy),
-                self.cell_value(&self.log_w, i0, j0, ninf),
+                self.cell_value(self.log_w(), i0, j0, ninf),
             ),
             (
                 fx * (1.0 - fy),
-                self.cell_value(&self.log_w, i0 + 1, j0, ninf),
+                self.cell_value(self.log_w(), i0 + 1, j0, ninf),
             ),
             (
                 (1.0 - fx) * fy,
-                self.cell_value(&self.log_w, i0, j0 + 1, ninf),
+                self.cell_value(self.log_w(), i0, j0 + 1, ninf),
             ),
-            (fx * fy, self.cell_value(&self.log_w, i0 + 1, j0 + 1, ninf)),
+            (fx * fy, self.cell_value(self.log_w(), i0 + 1, j0 + 1, ninf)),
         ];
         let m = terms
             .iter()
@@ -296,10 +332,10 @@ impl Field {
         let ([i0, j0], _) = self.patch(t);
         let ninf = f64::NEG_INFINITY;
         let l = [
-            self.cell_value(&self.log_w, i0, j0, ninf),
-            self.cell_value(&self.log_w, i0 + 1, j0, ninf),
-            self.cell_value(&self.log_w, i0, j0 + 1, ninf),
-            self.cell_value(&self.log_w, i0 + 1, j0 + 1, ninf),
+            self.cell_value(self.log_w(), i0, j0, ninf),
+            self.cell_value(self.log_w(), i0 + 1, j0, ninf),
+            self.cell_value(self.log_w(), i0, j0 + 1, ninf),
+            self.cell_value(self.log_w(), i0 + 1, j0 + 1, ninf),
         ];
         let scale = l.iter().copied().fold(ninf, f64::max);
         if scale == ninf {

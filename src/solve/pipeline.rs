@@ -59,13 +59,14 @@ pub(crate) fn run<L: LinearSolve>(
     )?;
 
     let (iterations, relative_residual) = (out.iterations, out.relative_residual);
-    // ln W in place over the linear solution (one grid-sized buffer less to fault in).
-    let mut log_w = out.x;
-    for (c, l) in log_w.iter_mut().enumerate() {
-        *l = match kinds[c] {
-            CellKind::Goal => 0.0,
-            _ if problem.free[c] && *l > 0.0 => l.min(1.0).ln(),
-            _ => f64::NEG_INFINITY,
+    // W in place over the linear solution: the boundary values, and free cells clamped
+    // to [0, 1] (rounding can leave a hair outside).
+    let mut w = out.x;
+    for (c, x) in w.iter_mut().enumerate() {
+        *x = match kinds[c] {
+            CellKind::Goal => 1.0,
+            _ if problem.free[c] && *x > 0.0 => x.min(1.0),
+            _ => 0.0,
         };
     }
     let mut stats = SolveStats {
@@ -79,31 +80,36 @@ pub(crate) fn run<L: LinearSolve>(
             .collect(),
         unresolved: Vec::new(),
     };
-    if settings.deep_threshold() > 0.0 {
-        refine(lin, &problem, &mut log_w, settings, &mut stats)?;
+    let field = if settings.deep_threshold() > 0.0 {
+        let mut log_w: Vec<f64> = w.iter().map(|&w| w.ln()).collect();
+        // Refined (and unresolved) cells carry log W as their primary value.
+        for c in refine(lin, &problem, &mut log_w, settings, &mut stats)? {
+            w[c] = log_w[c].exp();
+        }
+        Field::with_log_w(mask, w, log_w)
     } else {
         stats.unresolved = (0..grid.len())
-            .filter(|&c| problem.free[c] && log_w[c] == f64::NEG_INFINITY)
+            .filter(|&c| problem.free[c] && w[c] == 0.0)
             .collect();
-    }
-    Ok(Solution {
-        field: Field::from_parts(mask, log_w),
-        stats,
-    })
+        Field::from_w(mask, w)
+    };
+    Ok(Solution { field, stats })
 }
 
-/// Re-solve, in rounds, every free cell whose log W is below `ln(deep_threshold)`.
+/// Re-solve, in rounds, every free cell whose log W is below `ln(deep_threshold)`;
+/// returns those cells (whose log W changed).
 fn refine<L: LinearSolve>(
     lin: &L,
     p: &Problem,
     log_w: &mut [f64],
     settings: &SolveSettings,
     stats: &mut SolveStats,
-) -> Result<(), SolveError> {
+) -> Result<Vec<usize>, SolveError> {
     let (nx, ny) = (p.nx, p.ny);
     let cut = settings.deep_threshold().ln();
     let mut deep: Vec<bool> = (0..p.len()).map(|c| p.free[c] && log_w[c] < cut).collect();
-    let mut remaining = deep.iter().filter(|&&d| d).count();
+    let touched: Vec<usize> = (0..p.len()).filter(|&c| deep[c]).collect();
+    let mut remaining = touched.len();
     stats.deep_cells = remaining;
     while remaining > 0 {
         // Bounding box of the deep cells, so each round costs the size of what is left.
@@ -177,7 +183,7 @@ fn refine<L: LinearSolve>(
     for &c in &stats.unresolved {
         log_w[c] = f64::NEG_INFINITY;
     }
-    Ok(())
+    Ok(touched)
 }
 
 /// Label the 4-connected pieces of `deep` and give each the largest log W of the
