@@ -728,6 +728,27 @@ mod tests {
         assert!(head[0].x == l0b.x);
     }
 
+    /// The windowed fine gather gives the generic gather's rows, bit for bit.
+    #[test]
+    fn windowed_fine_rows_equal_the_generic_gather() {
+        for (n, k, seed) in [(77, 12, 9), (64, 5, 2), (33, 0, 1), (31, 6, 3)] {
+            let m = random_rectangles(n, k, seed);
+            let p = problem(&m);
+            let link = level::fine_link(p.nx, p.ny, &p.free);
+            let c = n.div_ceil(2) as isize;
+            let (nf, nc) = ((n as isize, n as isize), (c, c));
+            for jj in 0..c {
+                for ii in 0..c {
+                    assert_eq!(
+                        level::fine_rap_row(p.nx, p.ny, &p.free, (ii, jj)),
+                        level::rap_row(&link, nf, nc, (ii, jj)),
+                        "n={n} row ({ii}, {jj})"
+                    );
+                }
+            }
+        }
+    }
+
     /// The fast path (standard rows) must agree with gathering every row.
     #[test]
     fn fast_assembly_matches_gathering_every_row() {

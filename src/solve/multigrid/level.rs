@@ -120,7 +120,9 @@ pub(super) fn rap_row(
     row
 }
 
-/// The fine masked 5-point operator (level 0) as a `link` function.
+/// The fine masked 5-point operator (level 0) as a `link` function (the reference for
+/// [`fine_rap_row`]).
+#[cfg(test)]
 pub(super) fn fine_link(
     nx: usize,
     ny: usize,
@@ -145,6 +147,80 @@ pub(super) fn fine_link(
             }
             _ => 0.0,
         }
+    }
+}
+
+/// Row `(ii, jj)` of `Pᵀ A P` for the fine masked 5-point operator: [`rap_row`] with
+/// [`fine_link`]'s values, read from the 5×5 window of free flags the row depends on
+/// (looked up once here rather than, edge tests and all, at each of the ~90 link
+/// evaluations). Same values in the same order of summation, so the same bits.
+pub(super) fn fine_rap_row(nx: usize, ny: usize, free: &[bool], (ii, jj): (isize, isize)) -> Row {
+    let (ci, cj) = (2 * ii, 2 * jj);
+    let (nxi, nyi) = (nx as isize, ny as isize);
+    let mut win = [[false; 5]; 5];
+    let mut fill = |lo: usize, hi: usize, ring: bool| {
+        let mut any = false;
+        for (b, row) in win.iter_mut().enumerate().take(hi + 1).skip(lo) {
+            let fj = cj + b as isize - 2;
+            if fj < 0 || fj >= nyi {
+                continue;
+            }
+            for (a, f) in row.iter_mut().enumerate().take(hi + 1).skip(lo) {
+                let fi = ci + a as isize - 2;
+                if ring && (1..=3).contains(&a) && (1..=3).contains(&b) {
+                    continue;
+                }
+                *f = fi >= 0 && fi < nxi && free[fj as usize * nx + fi as usize];
+                any |= *f;
+            }
+        }
+        any
+    };
+    // No free point among the 3×3 the row sums over: an inactive (zero) row, the common
+    // case inside obstacles, decided without the outer ring.
+    if !fill(1, 3, false) {
+        return [0.0; 9];
+    }
+    fill(0, 4, true);
+    let at = |i: isize, j: isize| win[(j - cj + 2) as usize][(i - ci + 2) as usize];
+    let link = |i: isize, j: isize, k: usize| {
+        if !at(i, j) {
+            return 0.0;
+        }
+        match k {
+            4 => 4.0,
+            1 | 3 | 5 | 7 => {
+                let (dx, dy) = offset(k);
+                if at(i + dx, j + dy) { -1.0 } else { 0.0 }
+            }
+            _ => 0.0,
+        }
+    };
+    let nc = (nx.div_ceil(2) as isize, ny.div_ceil(2) as isize);
+    rap_row(&link, (nxi, nyi), nc, (ii, jj))
+}
+
+/// A row as stored: diagonal and forward links (east, north, north-east, north-west),
+/// 1 / diagonal, and whether the point is active.
+#[derive(Clone, Copy)]
+struct Packed<T> {
+    c: [Coef; 5],
+    inv: T,
+    act: bool,
+}
+
+impl<T: Real> Packed<T> {
+    /// A row with a non-positive diagonal (no active fine support) packs as inactive zeros.
+    fn of(r: &Row) -> Self {
+        let act = r[4] > 0.0;
+        let r = if act { *r } else { [0.0; 9] };
+        let c = [r[4], r[5], r[7], r[8], r[6]].map(|v| v as Coef);
+        let inv = if act {
+            T::from_f64(1.0 / f64::from(c[0]))
+        } else {
+            T::ZERO
+        };
+        Self { c, inv, act }
     }
 }
 
@@ -191,22 +267,21 @@ impl<T: Real> Level<T> {
         }
     }
 
-    /// Store row `r` at point `(i, j)`; returns whether anything changed. A row with a
-    /// non-positive diagonal (no active fine support) is stored as inactive zeros.
+    /// Store the packed row `r` at padded position `p`.
+    #[inline]
+    fn put(&mut self, p: usize, r: &Packed<T>) {
+        [self.d[p], self.e[p], self.n[p], self.ne[p], self.nw[p]] = r.c;
+        self.m[p] = if r.act { 1.0 } else { 0.0 };
+        self.inv[p] = r.inv;
+    }
+
+    /// Store row `r` at point `(i, j)`; returns whether anything changed.
     fn set_row(&mut self, i: usize, j: usize, r: &Row) -> bool {
         let p = pad(self.w, i as isize, j as isize);
-        let act = r[4] > 0.0;
-        let r = if act { *r } else { [0.0; 9] };
-        let new = [r[4], r[5], r[7], r[8], r[6]].map(|v| v as Coef);
+        let new = Packed::of(r);
         let old = [self.d[p], self.e[p], self.n[p], self.ne[p], self.nw[p]];
-        [self.d[p], self.e[p], self.n[p], self.ne[p], self.nw[p]] = new;
-        self.m[p] = if act { 1.0 } else { 0.0 };
-        self.inv[p] = if act {
-            T::from_f64(1.0 / f64::from(new[0]))
-        } else {
-            T::ZERO
-        };
-        new != old
+        self.put(p, &new);
+        new.c != old
     }
 
     /// The standard row of this level as stored, if point `(i, j)` were standard.
@@ -266,25 +341,24 @@ fn standard_rap(fine: &Row) -> Row {
     rap_row(&|_, _, k| fine[k], (big, big), (big, big), (8, 8))
 }
 
-/// Assemble `Pᵀ A P` from a fine operator given by `link`, with the fast path over the
-/// coarse rows flagged in `std_rows` (whose value is `std_row`).
+/// Assemble `Pᵀ A P`, row `(ii, jj)` gathered by `gather`, with the fast path over the
+/// coarse rows flagged in `std_rows` (whose value is `std_row`), on a coarse grid of
+/// `cx`×`cy` points.
 fn assemble<T: Real>(
-    link: &impl Fn(isize, isize, usize) -> f64,
-    (nfx, nfy): (usize, usize),
+    gather: impl Fn((isize, isize)) -> Row,
+    (cx, cy): (usize, usize),
     std_rows: &[bool],
     std_row: &Row,
 ) -> Level<T> {
-    let (cx, cy) = (nfx.div_ceil(2), nfy.div_ceil(2));
     let mut l = Level::zeros(cx, cy);
-    let nf = (nfx as isize, nfy as isize);
-    let nc = (cx as isize, cy as isize);
+    let std = Packed::<T>::of(std_row);
     for jj in 0..cy {
         for ii in 0..cx {
+            let p = pad(l.w, ii as isize, jj as isize);
             if std_rows[jj * cx + ii] {
-                l.set_row(ii, jj, std_row);
+                l.put(p, &std);
             } else {
-                let r = rap_row(link, nf, nc, (ii as isize, jj as isize));
-                l.set_row(ii, jj, &r);
+                l.put(p, &Packed::of(&gather((ii as isize, jj as isize))));
             }
         }
     }
@@ -335,9 +409,11 @@ pub(super) fn hierarchy_with<T: Real>(
             vec![false; cx * cy]
         };
         let srow = Level::<T>::stored(&standard_rap(&std.row));
+        let nf = (fx as isize, fy as isize);
+        let nc = (cx as isize, cy as isize);
         let next = match levels.last() {
-            None => assemble(&fine_link(nx, ny, free), (fx, fy), &rows, &srow),
-            Some(l) => assemble(&l.link(), (fx, fy), &rows, &srow),
+            None => assemble(|c| fine_rap_row(nx, ny, free, c), (cx, cy), &rows, &srow),
+            Some(l) => assemble(|c| rap_row(&l.link(), nf, nc, c), (cx, cy), &rows, &srow),
         };
         levels.push(next);
         if cx <= coarsest && cy <= coarsest {
@@ -362,8 +438,7 @@ pub(super) type BBox = (usize, usize, usize, usize);
 /// depends on fine points within distance 2 of 2I). Returns the bounding box of the rows
 /// that actually changed.
 fn reassemble<T: Real>(
-    link: &impl Fn(isize, isize, usize) -> f64,
-    (nfx, nfy): (usize, usize),
+    gather: impl Fn((isize, isize)) -> Row,
     coarse: &mut Level<T>,
     bx: BBox,
 ) -> Option<BBox> {
@@ -371,12 +446,10 @@ fn reassemble<T: Real>(
     let (i0, i1, j0, j1) = bx;
     let lo = |f: usize| f.saturating_sub(2).div_ceil(2);
     let hi = |f: usize, n: usize| ((f + 2) / 2).min(n - 1);
-    let nf = (nfx as isize, nfy as isize);
-    let nc = (cx as isize, cy as isize);
     let mut out: Option<BBox> = None;
     for jj in lo(j0)..=hi(j1, cy) {
         for ii in lo(i0)..=hi(i1, cx) {
-            let r = rap_row(link, nf, nc, (ii as isize, jj as isize));
+            let r = gather((ii as isize, jj as isize));
             if coarse.set_row(ii, jj, &r) {
                 out = Some(match out {
                     None => (ii, ii, jj, jj),
@@ -400,9 +473,13 @@ pub(super) fn update<T: Real>(
     for l in 0..levels.len() {
         let (head, tail) = levels.split_at_mut(l);
         let coarse = &mut tail[0];
+        let nc = (coarse.nx as isize, coarse.ny as isize);
         let next = match head.last() {
-            None => reassemble(&fine_link(nx, ny, free), (nx, ny), coarse, bx),
-            Some(f) => reassemble(&f.link(), (f.nx, f.ny), coarse, bx),
+            None => reassemble(|c| fine_rap_row(nx, ny, free, c), coarse, bx),
+            Some(f) => {
+                let nf = (f.nx as isize, f.ny as isize);
+                reassemble(|c| rap_row(&f.link(), nf, nc, c), coarse, bx)
+            }
         };
         match next {
             Some(b) => bx = b,
