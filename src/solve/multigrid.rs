@@ -154,6 +154,17 @@ impl LinearSolve for Multigrid {
 /// tolerance is below what rounding allows for this problem).
 const STAGNATION: usize = 30;
 
+/// Gauss–Seidel sweeps before and after the coarse correction on level 1, and on the
+/// levels below it. Lexicographic Gauss–Seidel smooths the 9-point Galerkin stencils
+/// less than red-black does the fine 5-point one, and a second sweep on levels ≥ 2 (a
+/// sixteenth of the fine points and less) took 1e-8 from 10 to 8 iterations at 1024²
+/// and from 11 to 9 at 2048² on the benchmark workspace, and the totals over six random
+/// workspaces from 54 to 48 (512²), 59 to 49 (1024²) and 64 to 53 (2048²); a second
+/// sweep on level 1 too saved at most one more iteration in six solves, at a quarter of
+/// the fine points' cost per sweep.
+const LEVEL1_SWEEPS: usize = 1;
+const DEEP_SWEEPS: usize = 2;
+
 /// Coarsest level: at most this many points per side.
 const COARSEST: usize = 3;
 /// Symmetric Gauss–Seidel sweep pairs on the coarsest level (≤ 9 unknowns).
@@ -217,13 +228,20 @@ impl<T: Real> Hierarchy<T> {
             fine.rb_sweeps(&v.r, &mut v.u, COARSEST_SWEEPS, &mut self.crow);
             return fine.pass_b(v, None, &mut self.crow, &mut self.bufs[3]);
         }
-        vcycle(&mut self.levels, &mut self.cbufs, &mut self.crow);
+        vcycle(
+            &mut self.levels,
+            &mut self.cbufs,
+            &mut self.crow,
+            LEVEL1_SWEEPS,
+        );
         fine.pass_b(v, Some(&self.levels[0]), &mut self.crow, &mut self.bufs[3])
     }
 }
 
-/// V-cycle on `levels`: solves `A_0 x = r` on `levels[0]` approximately, from zero.
-fn vcycle<T: Real>(levels: &mut [Level<T>], bufs: &mut [Vec<T>; 5], crow: &mut [T]) {
+/// V-cycle on `levels`: solves `A_0 x = r` on `levels[0]` approximately, from zero,
+/// with `sweeps` forward Gauss–Seidel sweeps before the coarse correction and as many
+/// backward ones after it (the adjoint, so the cycle stays symmetric).
+fn vcycle<T: Real>(levels: &mut [Level<T>], bufs: &mut [Vec<T>; 5], crow: &mut [T], sweeps: usize) {
     let (head, tail) = levels.split_at_mut(1);
     let l = &mut head[0];
     if tail.is_empty() {
@@ -235,10 +253,19 @@ fn vcycle<T: Real>(levels: &mut [Level<T>], bufs: &mut [Vec<T>; 5], crow: &mut [
         }
         return;
     }
-    l.smooth_restrict(&mut tail[0], bufs);
-    vcycle(tail, bufs, crow);
+    {
+        let [t, a, ..] = bufs;
+        for s in 0..sweeps - 1 {
+            l.gs_forward(s == 0, t, a);
+        }
+    }
+    l.smooth_restrict(&mut tail[0], bufs, sweeps == 1);
+    vcycle(tail, bufs, crow, DEEP_SWEEPS);
     let [t, a, ..] = bufs;
     l.prolong_smooth(&tail[0], crow, t, a);
+    for _ in 1..sweeps {
+        l.gs_backward(t, a);
+    }
 }
 
 /// A vector of the problem's layout copied into the padded one (ghost ring 0).
@@ -714,8 +741,22 @@ mod tests {
         }
         l0a.residual_restrict(&mut l1a, &mut b4);
         let (head, tail) = lv.split_at_mut(1);
-        head[0].smooth_restrict(&mut tail[0], &mut b5);
+        head[0].smooth_restrict(&mut tail[0], &mut b5, true);
         assert!(head[0].x == l0a.x && tail[0].r == l1a.r);
+        // The fused sweep from a non-zero start (a second presmoothing sweep).
+        let (mut l0c, mut l1c) = (head[0].clone(), tail[0].clone());
+        {
+            let [t, a, ..] = &mut b4;
+            l0c.gs_forward(false, t, a);
+        }
+        l0c.residual_restrict(&mut l1c, &mut b4);
+        let (mut l0d, mut l1d) = (head[0].clone(), tail[0].clone());
+        l0d.smooth_restrict(&mut l1d, &mut b5, false);
+        assert!(l0d.x == l0c.x && l1d.r == l1c.r);
+        assert!(
+            l0d.x != head[0].x,
+            "the second sweep changed nothing: the check is void"
+        );
         // Second half, from the same state.
         let mut l0b = head[0].clone();
         l0b.prolong_add(&tail[0], &mut crow);

@@ -565,11 +565,17 @@ impl<T: Real> Level<T> {
         }
     }
 
-    /// The first half of the cycle on this level in one sweep: forward Gauss–Seidel from
-    /// zero, and `coarse.r = Pᵀ (r − A x)` a row behind it (the residual of row k needs
-    /// rows k − 1 ..= k + 1 final). Same values as [`Self::gs_forward`] then a separate
-    /// residual-and-restriction pass, with one stream over the level's arrays less.
-    pub fn smooth_restrict(&mut self, coarse: &mut Level<T>, bufs: &mut [Vec<T>; 5]) {
+    /// The last presmoothing sweep on this level fused with the restriction: forward
+    /// Gauss–Seidel (from zero when `from_zero`), and `coarse.r = Pᵀ (r − A x)` a row
+    /// behind it (the residual of row k needs rows k − 1 ..= k + 1 final). Same values as
+    /// [`Self::gs_forward`] then a separate residual-and-restriction pass, with one stream
+    /// over the level's arrays less.
+    pub fn smooth_restrict(
+        &mut self,
+        coarse: &mut Level<T>,
+        bufs: &mut [Vec<T>; 5],
+        from_zero: bool,
+    ) {
         let [t, a, dn, mid, up] = bufs;
         let (w, ny) = (self.w, self.ny);
         dn[..w].fill(T::ZERO);
@@ -577,7 +583,7 @@ impl<T: Real> Level<T> {
         up[..w].fill(T::ZERO);
         for j in 0..=ny {
             if j < ny {
-                self.forward_row(j, true, t, a);
+                self.forward_row(j, from_zero, t, a);
             }
             let Some(k) = j.checked_sub(1) else {
                 continue;
