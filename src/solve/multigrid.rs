@@ -698,9 +698,15 @@ mod tests {
         assert!(!changed.is_empty());
         h.update(&p1, &changed);
         let fresh = Hierarchy::<f64>::new(&p1);
-        assert_eq!(h.levels.len(), fresh.levels.len());
-        for (a, b) in h.levels.iter().zip(&fresh.levels) {
-            assert_eq!(a.m, b.m);
+        assert_same_stencils(&h.levels, &fresh.levels, "update");
+    }
+
+    /// Same levels, same active points, and every stored coefficient equal to the `f32`
+    /// storage precision (1e-6 relative, or absolute below 1).
+    fn assert_same_stencils<T>(a: &[Level<T>], b: &[Level<T>], what: &str) {
+        assert_eq!(a.len(), b.len(), "{what}: level count");
+        for (a, b) in a.iter().zip(b) {
+            assert_eq!(a.m, b.m, "{what}: active points");
             for (va, vb) in [
                 (&a.d, &b.d),
                 (&a.e, &b.e),
@@ -710,7 +716,10 @@ mod tests {
             ] {
                 for (&x, &y) in va.iter().zip(vb.iter()) {
                     let (x, y) = (f64::from(x), f64::from(y));
-                    assert!((x - y).abs() <= 1e-6 * y.abs().max(1.0), "{x} vs {y}");
+                    assert!(
+                        (x - y).abs() <= 1e-6 * y.abs().max(1.0),
+                        "{what}: {x} vs {y}"
+                    );
                 }
             }
         }
@@ -798,25 +807,7 @@ mod tests {
             let p = problem(&m);
             let fast = level::hierarchy::<f32>(p.nx, p.ny, &p.free, COARSEST);
             let slow = level::hierarchy_with::<f32>(p.nx, p.ny, &p.free, COARSEST, false);
-            assert_eq!(fast.len(), slow.len());
-            for (a, b) in fast.iter().zip(&slow) {
-                assert_eq!(a.m, b.m);
-                for (va, vb) in [
-                    (&a.d, &b.d),
-                    (&a.e, &b.e),
-                    (&a.n, &b.n),
-                    (&a.ne, &b.ne),
-                    (&a.nw, &b.nw),
-                ] {
-                    for (&x, &y) in va.iter().zip(vb.iter()) {
-                        let (x, y) = (f64::from(x), f64::from(y));
-                        assert!(
-                            (x - y).abs() <= 1e-6 * y.abs().max(1.0),
-                            "n={n}: {x} vs {y}"
-                        );
-                    }
-                }
-            }
+            assert_same_stencils(&fast, &slow, &format!("n={n}"));
         }
     }
 }
