@@ -92,23 +92,21 @@ impl Field {
     /// W and log W both given (each cell's primary value and its rounding). Callers
     /// guarantee `w[c] = exp(log_w[c])` or `log_w[c] = ln w[c]` and the kinds' values.
     pub(crate) fn with_log_w(mask: &Mask, w: Vec<f64>, log_w: Vec<f64>) -> Self {
-        Self {
-            grid: mask.grid().clone(),
-            kinds: mask.kinds().to_vec(),
-            w,
-            log_w: OnceLock::from(log_w),
-            v: OnceLock::new(),
-        }
+        Self::assemble(mask, w, OnceLock::from(log_w))
     }
 
     /// W per cell as the linear solve left it (log W derived when first asked for).
     /// Callers guarantee goal 1, unsafe 0, free in [0, 1].
     pub(crate) fn from_w(mask: &Mask, w: Vec<f64>) -> Self {
+        Self::assemble(mask, w, OnceLock::new())
+    }
+
+    fn assemble(mask: &Mask, w: Vec<f64>, log_w: OnceLock<Vec<f64>>) -> Self {
         Self {
             grid: mask.grid().clone(),
             kinds: mask.kinds().to_vec(),
             w,
-            log_w: OnceLock::new(),
+            log_w,
             v: OnceLock::new(),
         }
     }

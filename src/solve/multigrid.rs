@@ -341,21 +341,25 @@ fn plain(
     tol: f64,
     max_iterations: usize,
 ) -> Result<LinearOutcome, SolveError> {
-    let bn = p.b_norm();
-    if bn == 0.0 {
+    let Some((bn, mask, x)) = start(p, x0) else {
         return Ok(zero_outcome(p));
-    }
-    let mask = padded_mask(p);
-    let x = padded_start(p, x0, mask.len());
+    };
     f64_pcg(p, &fine_of(p, &mask), x, bn, tol, max_iterations, 0)
 }
 
-/// The padded starting iterate: `x0`, or zero.
-fn padded_start(p: &Problem, x0: Option<&[f64]>, len: usize) -> Vec<f64> {
-    match x0 {
-        Some(x0) => padded(p.nx, p.ny, x0),
-        None => vec![0.0; len],
+/// What every top-level PCG starts from: `‖b‖₂`, the padded free mask and the padded
+/// iterate (`x0`, or zero); `None` when `b = 0` (the solution is 0).
+fn start(p: &Problem, x0: Option<&[f64]>) -> Option<(f64, Vec<f32>, Vec<f64>)> {
+    let bn = p.b_norm();
+    if bn == 0.0 {
+        return None;
     }
+    let mask = padded_mask(p);
+    let x = match x0 {
+        Some(x0) => padded(p.nx, p.ny, x0),
+        None => vec![0.0; mask.len()],
+    };
+    Some((bn, mask, x))
 }
 
 /// PCG with an `f64` cycle from the padded iterate `x`, after `done` iterations spent
@@ -429,15 +433,11 @@ fn mixed(
     tol: f64,
     max_iterations: usize,
 ) -> Result<LinearOutcome, SolveError> {
-    let bn = p.b_norm();
-    if bn == 0.0 {
+    let Some((bn, mask, mut x)) = start(p, x0) else {
         return Ok(zero_outcome(p));
-    }
-    let mask = padded_mask(p);
+    };
     let fine = fine_of(p, &mask);
-    let len = mask.len();
-    let mut x = padded_start(p, x0, len);
-    let mut v = Vectors::new(vec![0.0f32; len]);
+    let mut v = Vectors::new(vec![0.0f32; mask.len()]);
     let mut row = vec![0.0; p.nx + 2];
     // 2^k with ‖b‖₂·2^k ≈ 1.
     let s = (-bn.max(f64::MIN_POSITIVE).log2().round()).exp2();
