@@ -150,14 +150,6 @@ impl ClfCbfFilter {
         if updated.is_err() {
             return (descent, failed);
         }
-        self.solver.solve();
-        let sol = &self.solver.solution;
-        if !matches!(
-            sol.status,
-            SolverStatus::Solved | SolverStatus::AlmostSolved
-        ) {
-            return (descent, failed);
-        }
         let qp = SmallQp {
             pd: [1.0, 1.0, s.rho()],
             q,
@@ -172,8 +164,24 @@ impl ClfCbfFilter {
             ],
             h: b,
         };
-        let raw = [sol.x[0], sol.x[1], sol.x[2]];
-        let x = qp.polish(raw).unwrap_or(raw);
+        self.solver.solve();
+        let sol = &self.solver.solution;
+        let x = if matches!(
+            sol.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
+            let raw = [sol.x[0], sol.x[1], sol.x[2]];
+            qp.polish(raw).unwrap_or(raw)
+        } else {
+            // The QP is feasible (checked above) and strictly convex, so its optimum is
+            // the KKT point of some active set: search them all rather than give up when
+            // the interior-point method stalls (seen on a well-posed instance, committed
+            // in counterexamples/proptest/projection.txt).
+            match qp.exact() {
+                Some(x) => x,
+                None => return (descent, failed),
+            }
+        };
         // Clamp: clarabel's iterate may exceed the box by its feasibility tolerance.
         let x = [x[0].clamp(-m, m), x[1].clamp(-m, m)];
         let viol = an[0] * x[0] + an[1] * x[1] - b_bar * inv;
@@ -255,6 +263,24 @@ impl SmallQp {
             }
         }
         None
+    }
+
+    /// The optimum by exhaustive active-set search: every set of at most three of the
+    /// seven rows (64 KKT systems of size ≤ 6). A strictly convex QP in three variables has
+    /// an optimal active set of at most three linearly independent rows, so a feasible QP
+    /// always yields one; `None` only when rounding defeats every candidate.
+    fn exact(&self) -> Option<[f64; 3]> {
+        (0u32..(1 << 7))
+            .filter(|m| m.count_ones() <= 3)
+            .find_map(|m| {
+                let mut act = [0usize; 3];
+                let mut na = 0;
+                for row in (0..7).filter(|&r| m & (1 << r) != 0) {
+                    act[na] = row;
+                    na += 1;
+                }
+                self.kkt(&act[..na])
+            })
     }
 
     /// The KKT point with constraints `act` held as equalities, if it is primal feasible
