@@ -398,22 +398,21 @@ enum Nnf {
 }
 
 /// `¬l` as a fragment literal: flips the comparison (exact in both semantics, since
-/// `-(x - c) == c - x` in floating point), `¬(x == c)` stays a negated atom.
+/// `-(x - c) == c - x` in floating point); `¬(x == c)` stays a negated atom and
+/// `¬(x != c)` is the atom `x == c`.
 fn negate_literal(l: &Formula) -> Formula {
     match l {
         Formula::Not(a) => (**a).clone(),
         Formula::Pred { var, op, c } => {
-            if matches!(op, CmpOp::Eq | CmpOp::Ne) {
-                return Formula::Not(Box::new(Formula::Pred {
-                    var: var.clone(),
-                    op: CmpOp::Eq,
-                    c: *c,
-                }));
-            }
-            Formula::Pred {
+            let pred = |op| Formula::Pred {
                 var: var.clone(),
-                op: op.negate(),
+                op,
                 c: *c,
+            };
+            match op {
+                CmpOp::Eq => Formula::Not(Box::new(pred(CmpOp::Eq))),
+                CmpOp::Ne => pred(CmpOp::Eq),
+                _ => pred(op.negate()),
             }
         }
         other => Formula::Not(Box::new(other.clone())),
@@ -633,6 +632,28 @@ fn rewrite_conjunct(f: &Formula) -> Option<Formula> {
 mod tests {
     use super::*;
     use crate::stl::parse::{parse, parse_with_spans};
+
+    /// Every literal's negation holds exactly where the literal fails (Boolean
+    /// semantics, at values below, on and above the constant).
+    #[test]
+    fn negated_literals_are_complements() {
+        use crate::stl::eval::satisfied;
+        use crate::stl::trace::Trace;
+        let t = Trace::new(1.0, vec![("x".into(), vec![0.5, 1.0, 1.5])]).unwrap();
+        for op in ["<", "<=", ">", ">=", "==", "!="] {
+            let lit = parse(&format!("x {op} 1")).unwrap();
+            for l in [lit.clone(), Formula::Not(Box::new(lit))] {
+                let (a, b) = (
+                    satisfied(&l, &t).unwrap(),
+                    satisfied(&negate_literal(&l), &t).unwrap(),
+                );
+                assert!(
+                    a.iter().zip(&b).all(|(a, b)| a != b),
+                    "{l:?}: {a:?} vs {b:?}"
+                );
+            }
+        }
+    }
 
     fn run(src: &str) -> Audit {
         let (f, s) = parse_with_spans(src).unwrap();
