@@ -37,6 +37,7 @@
 //! all, ln W relaxed with log-sum-exp Gauss–Seidel sweeps; slow (O(path length) sweeps),
 //! used as an independent reference for deep corridors.
 
+mod alloc;
 mod direct;
 mod logrelax;
 mod multigrid;

@@ -27,6 +27,7 @@ mod kernels;
 mod level;
 mod real;
 
+use super::alloc::{Buf, zeroed};
 use super::system::{LinearOutcome, LinearSolve, Problem};
 use super::{LaplaceSolver, Solution, SolveError, SolveSettings};
 use crate::field::Field;
@@ -269,9 +270,9 @@ fn vcycle<T: Real>(levels: &mut [Level<T>], bufs: &mut [Vec<T>; 5], crow: &mut [
 }
 
 /// A vector of the problem's layout copied into the padded one (ghost ring 0).
-fn padded<T: Copy + Default>(nx: usize, ny: usize, v: &[T]) -> Vec<T> {
+fn padded<T: Copy + bytemuck::Zeroable>(nx: usize, ny: usize, v: &[T]) -> Buf<T> {
     let w = nx + 2;
-    let mut out = vec![T::default(); w * (ny + 2)];
+    let mut out = Buf::zeroed(w * (ny + 2));
     for j in 0..ny {
         out[(j + 1) * w + 1..(j + 1) * w + 1 + nx].copy_from_slice(&v[j * nx..(j + 1) * nx]);
     }
@@ -279,9 +280,9 @@ fn padded<T: Copy + Default>(nx: usize, ny: usize, v: &[T]) -> Vec<T> {
 }
 
 /// The padded free mask as `f32` 0/1.
-fn padded_mask(p: &Problem) -> Vec<f32> {
+fn padded_mask(p: &Problem) -> Buf<f32> {
     let w = p.nx + 2;
-    let mut out = vec![0.0f32; w * (p.ny + 2)];
+    let mut out = Buf::zeroed(w * (p.ny + 2));
     for j in 0..p.ny {
         let row = &mut out[(j + 1) * w + 1..(j + 1) * w + 1 + p.nx];
         for (o, &f) in row.iter_mut().zip(&p.free[j * p.nx..(j + 1) * p.nx]) {
@@ -291,17 +292,15 @@ fn padded_mask(p: &Problem) -> Vec<f32> {
     out
 }
 
-/// The interior of a padded vector, in the problem's layout, in place (row j moves to a
-/// lower index than any row after it still occupies, so a forward copy is safe; no new
-/// grid-sized buffer).
-fn unpadded(nx: usize, ny: usize, mut v: Vec<f64>) -> Vec<f64> {
+/// The interior of a padded vector, in the problem's layout.
+fn unpadded(nx: usize, ny: usize, v: &[f64]) -> Vec<f64> {
     let w = nx + 2;
-    for j in 0..ny {
+    let mut out: Vec<f64> = zeroed(nx * ny);
+    for (j, row) in out.chunks_exact_mut(nx).enumerate() {
         let o = (j + 1) * w + 1;
-        v.copy_within(o..o + nx, j * nx);
+        row.copy_from_slice(&v[o..o + nx]);
     }
-    v.truncate(nx * ny);
-    v
+    out
 }
 
 /// Slack between two summation orders of the same residual norm (the kernels' row-wise
@@ -313,7 +312,7 @@ const NORM_SLACK: f64 = 1e-9;
 /// floor of a tolerance set below it, and that must not pass as converged).
 fn outcome(
     p: &Problem,
-    x: Vec<f64>,
+    x: &[f64],
     iterations: usize,
     bn: f64,
     tol: f64,
@@ -349,7 +348,7 @@ fn plain(
 
 /// What every top-level PCG starts from: `‖b‖₂`, the padded free mask and the padded
 /// iterate (`x0`, or zero); `None` when `b = 0` (the solution is 0).
-fn start(p: &Problem, x0: Option<&[f64]>) -> Option<(f64, Vec<f32>, Vec<f64>)> {
+fn start(p: &Problem, x0: Option<&[f64]>) -> Option<(f64, Buf<f32>, Buf<f64>)> {
     let bn = p.b_norm();
     if bn == 0.0 {
         return None;
@@ -357,7 +356,7 @@ fn start(p: &Problem, x0: Option<&[f64]>) -> Option<(f64, Vec<f32>, Vec<f64>)> {
     let mask = padded_mask(p);
     let x = match x0 {
         Some(x0) => padded(p.nx, p.ny, x0),
-        None => vec![0.0; mask.len()],
+        None => Buf::zeroed(mask.len()),
     };
     Some((bn, mask, x))
 }
@@ -367,7 +366,7 @@ fn start(p: &Problem, x0: Option<&[f64]>) -> Option<(f64, Vec<f32>, Vec<f64>)> {
 fn f64_pcg(
     p: &Problem,
     fine: &Fine,
-    x: Vec<f64>,
+    x: Buf<f64>,
     bn: f64,
     tol: f64,
     max_iterations: usize,
@@ -378,7 +377,7 @@ fn f64_pcg(
     let mut h = Hierarchy::<f64>::new(p);
     let left = max_iterations.saturating_sub(done);
     let it = done + pcg(fine, &mut h, &b, &mut v, bn, tol, left)?;
-    outcome(p, v.x, it, bn, tol)
+    outcome(p, &v.x, it, bn, tol)
 }
 
 fn zero_outcome(p: &Problem) -> LinearOutcome {
@@ -437,7 +436,7 @@ fn mixed(
         return Ok(zero_outcome(p));
     };
     let fine = fine_of(p, &mask);
-    let mut v = Vectors::new(vec![0.0f32; mask.len()]);
+    let mut v = Vectors::new(Buf::zeroed(mask.len()));
     let mut row = vec![0.0; p.nx + 2];
     // 2^k with ‖b‖₂·2^k ≈ 1.
     let s = (-bn.max(f64::MIN_POSITIVE).log2().round()).exp2();
@@ -446,7 +445,7 @@ fn mixed(
     let rr = fine.correct_residual(&p.b, &mut x, None, &mut v.r, s, &mut row);
     let mut rel = rr.sqrt() / bn;
     if rel <= tol {
-        return outcome(p, x, 0, bn, tol);
+        return outcome(p, &x, 0, bn, tol);
     }
     if !rel.is_finite() {
         return f64_pcg(p, &fine, x, bn, tol, max_iterations, 0);
@@ -517,7 +516,7 @@ fn mixed(
         beta = g / gamma;
         (gamma, delta) = (g, d);
     }
-    outcome(p, x, it, bn, tol)
+    outcome(p, &x, it, bn, tol)
 }
 
 /// Restarts from the true residual when the recurrence claims convergence but the true

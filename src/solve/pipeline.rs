@@ -1,6 +1,7 @@
 //! The pipeline every solver shares: linear solve for W, then log-space refinement of
 //! the cells where W is too small for the linear solve's absolute accuracy.
 
+use super::alloc::zeroed;
 use super::direct::direct_solve;
 use super::system::{LinearSolve, Problem};
 use super::{Solution, SolveError, SolveSettings, SolveStats};
@@ -30,12 +31,13 @@ pub(crate) fn run<L: LinearSolve>(
     let [nx, ny] = grid.shape();
     let kinds = mask.kinds();
     let reach = goal_components(mask);
-    let free: Vec<bool> = (0..grid.len())
-        .map(|c| kinds[c] == CellKind::Free && reach[c])
-        .collect();
+    let mut free: Vec<bool> = zeroed(grid.len());
+    for (c, f) in free.iter_mut().enumerate() {
+        *f = kinds[c] == CellKind::Free && reach[c];
+    }
     // b_c = number of goal face-neighbours of free cell c, gathered from the goals (few)
     // rather than tested at every cell.
-    let mut b = vec![0.0; grid.len()];
+    let mut b = zeroed(grid.len());
     for g in (0..grid.len()).filter(|&c| kinds[c] == CellKind::Goal) {
         for n in neighbors(nx, ny, g) {
             if free[n] {
@@ -81,7 +83,10 @@ pub(crate) fn run<L: LinearSolve>(
         unresolved: Vec::new(),
     };
     let field = if settings.deep_threshold() > 0.0 {
-        let mut log_w: Vec<f64> = w.iter().map(|&w| w.ln()).collect();
+        let mut log_w: Vec<f64> = zeroed(w.len());
+        for (l, &w) in log_w.iter_mut().zip(&w) {
+            *l = w.ln();
+        }
         // Refined (and unresolved) cells carry log W as their primary value.
         for c in refine(lin, &problem, &mut log_w, settings, &mut stats)? {
             w[c] = log_w[c].exp();

@@ -8,26 +8,27 @@
 
 use super::level::{Coef, Level};
 use super::real::Real;
+use crate::solve::alloc::Buf;
 
 /// The CG vectors, padded like [`Fine`]: iterate `x`, residual `r`, preconditioned
 /// residual `u = B r` and direction `p`. `A p` and `A u` are recomputed on the fly from
 /// the mask (cheaper than streaming two more vectors).
 pub(super) struct Vectors<T> {
-    pub x: Vec<T>,
-    pub r: Vec<T>,
-    pub u: Vec<T>,
-    pub p: Vec<T>,
+    pub x: Buf<T>,
+    pub r: Buf<T>,
+    pub u: Buf<T>,
+    pub p: Buf<T>,
 }
 
 impl<T: Real> Vectors<T> {
     /// Vectors around the iterate `x` (the others zero, same length).
-    pub fn new(x: Vec<T>) -> Self {
+    pub fn new(x: Buf<T>) -> Self {
         let len = x.len();
         Self {
             x,
-            r: vec![T::ZERO; len],
-            u: vec![T::ZERO; len],
-            p: vec![T::ZERO; len],
+            r: Buf::zeroed(len),
+            u: Buf::zeroed(len),
+            p: Buf::zeroed(len),
         }
     }
 }

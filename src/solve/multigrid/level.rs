@@ -17,6 +17,7 @@
 //! setup at a few passes over the fine mask.
 
 use super::real::Real;
+use crate::solve::alloc::Buf;
 
 /// Storage type of coarse stencil coefficients (assembled in `f64`; `f32` halves the
 /// traffic of the coarse sweeps, and the stored operator is what the cycle uses, so the
@@ -38,19 +39,19 @@ pub(super) struct Level<T> {
     /// Padded width `nx + 2`.
     pub w: usize,
     /// Diagonal and forward links (east, north, north-east, north-west), padded.
-    pub d: Vec<Coef>,
-    pub e: Vec<Coef>,
-    pub n: Vec<Coef>,
-    pub ne: Vec<Coef>,
-    pub nw: Vec<Coef>,
+    pub d: Buf<Coef>,
+    pub e: Buf<Coef>,
+    pub n: Buf<Coef>,
+    pub ne: Buf<Coef>,
+    pub nw: Buf<Coef>,
     /// 1 / diagonal on active points, 0 on inactive and ghost points: a multiply, not a
     /// divide, in the Gauss–Seidel recurrence, and it keeps inactive points at 0.
-    pub inv: Vec<T>,
+    pub inv: Buf<T>,
     /// 1 on active points (diagonal > 0), 0 elsewhere, padded.
-    pub m: Vec<f32>,
+    pub m: Buf<f32>,
     /// Correction and right-hand side, padded.
-    pub x: Vec<T>,
-    pub r: Vec<T>,
+    pub x: Buf<T>,
+    pub r: Buf<T>,
 }
 
 /// A 9-point row, offsets `k = (dy + 1)·3 + (dx + 1)`.
@@ -233,15 +234,15 @@ impl<T: Real> Level<T> {
             nx,
             ny,
             w,
-            d: vec![0.0; len],
-            e: vec![0.0; len],
-            n: vec![0.0; len],
-            ne: vec![0.0; len],
-            nw: vec![0.0; len],
-            inv: vec![T::ZERO; len],
-            m: vec![0.0; len],
-            x: vec![T::ZERO; len],
-            r: vec![T::ZERO; len],
+            d: Buf::zeroed(len),
+            e: Buf::zeroed(len),
+            n: Buf::zeroed(len),
+            ne: Buf::zeroed(len),
+            nw: Buf::zeroed(len),
+            inv: Buf::zeroed(len),
+            m: Buf::zeroed(len),
+            x: Buf::zeroed(len),
+            r: Buf::zeroed(len),
         }
     }
 

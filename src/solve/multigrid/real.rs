@@ -21,6 +21,7 @@ pub(super) trait Real:
     + MulAssign
     + Send
     + Sync
+    + bytemuck::Zeroable
     + 'static
 {
     const ZERO: Self;

@@ -1,0 +1,233 @@
+//! Grid-sized work memory. A cold 1024² solve touches about 60 MB of fresh memory. In
+//! 4 KiB pages that is ~15 000 page faults, each zeroing one page, which measured about a
+//! sixth of the solve, and the streaming passes then miss the TLB every 4 KiB. So the
+//! solver's large buffers are backed by transparent huge pages (2 MiB, Linux): [`Buf`]
+//! maps them on their own, 2 MiB-aligned and advised with `madvise(MADV_HUGEPAGE)`
+//! before anything touches them, so each 2 MiB costs one fault (a cold 1024² solve
+//! went from ~15 000 faults to ~2 500, and 10–15 % faster). It changes no value:
+//! contents and arithmetic are the same with 4 KiB pages (on other systems, for small
+//! buffers, when a mapping fails, or when the kernel's THP mode is `never`).
+//!
+//! [`zeroed`] is the same advice for a plain `Vec` whose storage the caller hands on
+//! (it covers only the whole huge pages inside the allocation, so it helps less).
+
+use bytemuck::Zeroable;
+use std::ops::{Deref, DerefMut};
+
+/// The huge page size the advice is for (x86-64 and aarch64 with 4 KiB base pages).
+const HUGE: usize = 2 << 20;
+
+/// A fixed-length, zero-initialised buffer; huge-page backed from half a huge page
+/// (1 MiB) up. The half: a first coarse level's arrays at 1024² are just over 1 MiB, and
+/// one huge page for each (at most twice its bytes, zeroed by one fault) measured faster
+/// than 260 small faults.
+pub(crate) struct Buf<T> {
+    store: Store<T>,
+}
+
+enum Store<T> {
+    Vec(Vec<T>),
+    #[cfg(target_os = "linux")]
+    Map(map::Map<T>),
+}
+
+impl<T: Zeroable + Copy> Buf<T> {
+    /// `len` zeros (all-zero bytes, which `Zeroable` makes a valid `T`).
+    pub fn zeroed(len: usize) -> Self {
+        #[cfg(target_os = "linux")]
+        if std::mem::size_of::<T>() * len >= HUGE / 2
+            && let Some(m) = map::Map::zeroed(len)
+        {
+            return Self {
+                store: Store::Map(m),
+            };
+        }
+        Self {
+            store: Store::Vec(vec![T::zeroed(); len]),
+        }
+    }
+}
+
+impl<T> Deref for Buf<T> {
+    type Target = [T];
+    fn deref(&self) -> &[T] {
+        match &self.store {
+            Store::Vec(v) => v,
+            #[cfg(target_os = "linux")]
+            Store::Map(m) => m.as_slice(),
+        }
+    }
+}
+
+impl<T> DerefMut for Buf<T> {
+    fn deref_mut(&mut self) -> &mut [T] {
+        match &mut self.store {
+            Store::Vec(v) => v,
+            #[cfg(target_os = "linux")]
+            Store::Map(m) => m.as_mut_slice(),
+        }
+    }
+}
+
+/// A copy in a plain `Vec` (solvers are cloned rarely; huge pages do not matter there).
+impl<T: Clone> Clone for Buf<T> {
+    fn clone(&self) -> Self {
+        Self {
+            store: Store::Vec(self.to_vec()),
+        }
+    }
+}
+
+/// Equal values, whatever backs them.
+impl<T: PartialEq> PartialEq for Buf<T> {
+    fn eq(&self, other: &Self) -> bool {
+        **self == **other
+    }
+}
+
+impl<T: std::fmt::Debug> std::fmt::Debug for Buf<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
+}
+
+/// `len` default (zero) values in a `Vec`, the whole huge pages inside it advised.
+/// `vec!` of a zero value comes from `calloc`, which for large sizes maps fresh
+/// untouched pages, so the advice usually precedes the first fault.
+pub(crate) fn zeroed<T: Clone + Default>(len: usize) -> Vec<T> {
+    let v = vec![T::default(); len];
+    let start = v.as_ptr() as usize;
+    let end = start + std::mem::size_of_val(v.as_slice());
+    let (a, b) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+    #[cfg(target_os = "linux")]
+    if b > a {
+        // SAFETY: [a, b) lies inside `v`'s live allocation, and MADV_HUGEPAGE changes
+        // only how the kernel backs those pages, never their contents. A failure is
+        // ignored: the advice is optional.
+        unsafe {
+            libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
+        }
+    }
+    let _ = (a, b);
+    v
+}
+
+#[cfg(target_os = "linux")]
+mod map {
+    use super::HUGE;
+    use bytemuck::Zeroable;
+    use std::marker::PhantomData;
+    use std::ptr::NonNull;
+
+    /// An anonymous private mapping holding `len` values at a 2 MiB-aligned address.
+    pub(super) struct Map<T> {
+        data: NonNull<T>,
+        len: usize,
+        base: *mut libc::c_void,
+        size: usize,
+        _own: PhantomData<T>,
+    }
+
+    // SAFETY: `Map` owns its mapping exclusively, like a `Vec<T>`.
+    unsafe impl<T: Send> Send for Map<T> {}
+    // SAFETY: shared access only reads, like `&[T]`.
+    unsafe impl<T: Sync> Sync for Map<T> {}
+
+    impl<T: Zeroable> Map<T> {
+        /// `None` when the mapping fails (the caller falls back to a `Vec`).
+        pub fn zeroed(len: usize) -> Option<Self> {
+            let bytes = std::mem::size_of::<T>().checked_mul(len)?;
+            let used = bytes.checked_next_multiple_of(HUGE)?;
+            // One huge page of slack so an aligned start always fits.
+            let size = used.checked_add(HUGE)?;
+            // SAFETY: a fresh anonymous mapping; no existing memory is affected.
+            let base = unsafe {
+                libc::mmap(
+                    std::ptr::null_mut(),
+                    size,
+                    libc::PROT_READ | libc::PROT_WRITE,
+                    libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+                    -1,
+                    0,
+                )
+            };
+            if base == libc::MAP_FAILED {
+                return None;
+            }
+            let aligned = (base as usize).next_multiple_of(HUGE);
+            // SAFETY: [aligned, aligned + used) lies inside the mapping made above. The
+            // advice only changes the page size backing it (and is optional: its error,
+            // when THP is compiled out, is ignored).
+            unsafe {
+                libc::madvise(aligned as *mut libc::c_void, used, libc::MADV_HUGEPAGE);
+            }
+            Some(Self {
+                // SAFETY: `aligned` is inside a successful mapping, so non-null, and a
+                // multiple of 2 MiB, so aligned for any `T`.
+                data: unsafe { NonNull::new_unchecked(aligned as *mut T) },
+                len,
+                base,
+                size,
+                _own: PhantomData,
+            })
+        }
+    }
+
+    impl<T> Map<T> {
+        pub fn as_slice(&self) -> &[T] {
+            // SAFETY: `len` values from `data` lie in the mapping, which anonymous
+            // mapping zero-filled (a valid `T` by `Zeroable`) and which only this `Map`
+            // writes, through `&mut self`.
+            unsafe { std::slice::from_raw_parts(self.data.as_ptr(), self.len) }
+        }
+
+        pub fn as_mut_slice(&mut self) -> &mut [T] {
+            // SAFETY: as in `as_slice`, and `&mut self` makes the access exclusive.
+            unsafe { std::slice::from_raw_parts_mut(self.data.as_ptr(), self.len) }
+        }
+    }
+
+    impl<T> Drop for Map<T> {
+        fn drop(&mut self) {
+            // SAFETY: `base`/`size` are the mapping made in `zeroed`, unmapped once;
+            // no slice into it outlives `self`. The values need no drop (`Zeroable`
+            // types here are plain numbers).
+            unsafe {
+                libc::munmap(self.base, self.size);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn buffers_are_zero_and_writable_at_every_size() {
+        for len in [0, 1, 1000, HUGE / 8 - 1, HUGE / 8, (HUGE / 8) * 3 + 5] {
+            let mut b: Buf<f64> = Buf::zeroed(len);
+            assert_eq!(b.len(), len);
+            assert!(b.iter().all(|&x| x == 0.0));
+            for (i, x) in b.iter_mut().enumerate() {
+                *x = i as f64;
+            }
+            let c = b.clone();
+            assert!(c.iter().enumerate().all(|(i, &x)| x == i as f64));
+            drop(b);
+            assert_eq!(c.len(), len);
+            let f: Buf<bool> = Buf::zeroed(len);
+            assert!(f.iter().all(|&x| !x));
+            let v: Vec<f32> = zeroed(len);
+            assert!(v.len() == len && v.iter().all(|&x| x == 0.0));
+        }
+    }
+
+    #[test]
+    fn large_buffers_start_on_a_huge_page() {
+        let b: Buf<f32> = Buf::zeroed(HUGE);
+        #[cfg(target_os = "linux")]
+        assert_eq!(b.as_ptr() as usize % HUGE, 0);
+        assert_eq!(b.len(), HUGE);
+    }
+}
