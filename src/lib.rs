@@ -4,6 +4,9 @@
 //!
 //! See `docs/ARCHITECTURE.md` for the pipeline and the code map.
 
+// The one exception, `solve/alloc.rs`, allows it for its mappings.
+#![deny(unsafe_code)]
+
 pub mod certify;
 pub mod check;
 pub mod compile;

@@ -4,6 +4,6 @@ a grid, the safety filter around a policy, and the closed loop one control step 
 All errors are ``ValueError`` carrying the Rust message. See ``python/README.md``.
 """
 
-from ._hclbf import Controller, Scenario, robustness
+from ._hclbf import Controller, Scenario, __version__, robustness
 
-__all__ = ["Scenario", "Controller", "robustness"]
+__all__ = ["Scenario", "Controller", "robustness", "__version__"]

@@ -7,6 +7,8 @@ import numpy.typing as npt
 
 ArrayLike2 = Union[npt.NDArray[np.float64], Sequence[float]]
 FilterName = Literal["none", "paper", "barrier", "clf-cbf"]
+__version__: str  # the package version, as in pyproject.toml
+
 PolicyName = Literal["goal", "adversarial", "adversarial-gradient", "random", "learned"]
 
 class Region(TypedDict, total=False):

@@ -632,5 +632,8 @@ fn _hclbf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_class::<Controller>()?;
     m.add_function(wrap_pyfunction!(robustness, m)?)?;
+    // The package version (python/Cargo.toml, kept equal to pyproject.toml's), which
+    // recorded episodes store as their provenance.
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

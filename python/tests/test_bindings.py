@@ -26,6 +26,17 @@ def tabletop():
     return hclbf.Scenario.load(str(EXAMPLES / "tabletop.toml"))
 
 
+def test_version_is_the_package_version():
+    """`__version__` is pyproject.toml's version (recorded episodes store it)."""
+    pyproject = (pathlib.Path(__file__).parents[1] / "pyproject.toml").read_text()
+    declared = next(
+        line.split("=", 1)[1].strip().strip('"')
+        for line in pyproject.splitlines()
+        if line.startswith("version")
+    )
+    assert hclbf.__version__ == declared
+
+
 def test_scenario_load(tabletop):
     sc = tabletop
     assert sc.name == "tabletop"

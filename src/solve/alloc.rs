@@ -10,6 +10,7 @@
 //!
 //! [`zeroed`] is the same advice for a plain `Vec` whose storage the caller hands on
 //! (it covers only the whole huge pages inside the allocation, so it helps less).
+#![allow(unsafe_code)]
 
 use bytemuck::Zeroable;
 use std::ops::{Deref, DerefMut};
