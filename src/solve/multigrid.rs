@@ -495,10 +495,21 @@ fn mixed(
         };
         let rr = h.advance(&fine, &mut v, beta, step);
         it += 1;
-        let new = rr.sqrt() / sbn;
+        let mut new = rr.sqrt() / sbn;
+        let mut replaced = replace;
+        if !replace && new <= tol {
+            // The recurrence met the tolerance sooner than predicted: replace now, in a
+            // pass of its own (a fraction of an iteration), so that the solve can end
+            // here instead of one iteration later.
+            let rr =
+                fine.correct_residual(&p.b, &mut x, Some((&v.x, 1.0 / s)), &mut v.r, s, &mut row);
+            v.x.fill(0.0);
+            new = rr.sqrt() / bn;
+            replaced = true;
+        }
         ratio = (new / rel).min(1.0);
         rel = new;
-        if replace {
+        if replaced {
             if rel <= tol {
                 break;
             }
