@@ -13,7 +13,10 @@
 #![allow(unsafe_code)]
 
 use bytemuck::Zeroable;
+use std::alloc::Layout;
+use std::marker::PhantomData;
 use std::ops::{Deref, DerefMut};
+use std::ptr::NonNull;
 
 /// The huge page size the advice is for (x86-64 and aarch64 with 4 KiB base pages).
 const HUGE: usize = 2 << 20;
@@ -21,30 +24,61 @@ const HUGE: usize = 2 << 20;
 /// A fixed-length, zero-initialised buffer; huge-page backed from half a huge page
 /// (1 MiB) up. The half: a first coarse level's arrays at 1024² are just over 1 MiB, and
 /// one huge page for each (at most twice its bytes, zeroed by one fault) measured faster
-/// than 260 small faults.
+/// than 260 small faults. Smaller buffers come from the global allocator. The slice is a
+/// pointer and a length whatever backs it, so indexing costs what a `Vec`'s does.
 pub(crate) struct Buf<T> {
-    store: Store<T>,
+    data: NonNull<T>,
+    len: usize,
+    owner: Owner,
+    _own: PhantomData<T>,
 }
 
-enum Store<T> {
-    Vec(Vec<T>),
+/// Who frees the memory.
+enum Owner {
+    /// Nothing to free (length 0, or a zero-sized `T`).
+    None,
+    /// The global allocator, with this layout.
+    Heap(Layout),
+    /// An anonymous mapping of `size` bytes at `base`.
     #[cfg(target_os = "linux")]
-    Map(map::Map<T>),
+    Map { base: usize, size: usize },
 }
+
+// SAFETY: a `Buf` owns its memory exclusively, like a `Vec<T>`.
+unsafe impl<T: Send> Send for Buf<T> {}
+// SAFETY: shared access only reads, like `&[T]`.
+unsafe impl<T: Sync> Sync for Buf<T> {}
 
 impl<T: Zeroable + Copy> Buf<T> {
-    /// `len` zeros (all-zero bytes, which `Zeroable` makes a valid `T`).
+    /// `len` zeros (all-zero bytes, which `Zeroable` makes a valid `T`; `Copy`, so
+    /// nothing to drop).
     pub fn zeroed(len: usize) -> Self {
+        let layout = Layout::array::<T>(len).expect("buffer size overflows");
         #[cfg(target_os = "linux")]
-        if std::mem::size_of::<T>() * len >= HUGE / 2
-            && let Some(m) = map::Map::zeroed(len)
+        if layout.size() >= HUGE / 2
+            && let Some((data, base, size)) = map_zeroed(layout.size())
         {
-            return Self {
-                store: Store::Map(m),
-            };
+            return Self::own(data.cast(), len, Owner::Map { base, size });
         }
+        if layout.size() == 0 {
+            return Self::own(NonNull::dangling(), len, Owner::None);
+        }
+        // SAFETY: the layout has a non-zero size.
+        let p = unsafe { std::alloc::alloc_zeroed(layout) };
+        let Some(data) = NonNull::new(p.cast::<T>()) else {
+            std::alloc::handle_alloc_error(layout)
+        };
+        Self::own(data, len, Owner::Heap(layout))
+    }
+}
+
+impl<T> Buf<T> {
+    fn own(data: NonNull<T>, len: usize, owner: Owner) -> Self {
         Self {
-            store: Store::Vec(vec![T::zeroed(); len]),
+            data,
+            len,
+            owner,
+            _own: PhantomData,
         }
     }
 }
@@ -52,30 +86,58 @@ impl<T: Zeroable + Copy> Buf<T> {
 impl<T> Deref for Buf<T> {
     type Target = [T];
     fn deref(&self) -> &[T] {
-        match &self.store {
-            Store::Vec(v) => v,
-            #[cfg(target_os = "linux")]
-            Store::Map(m) => m.as_slice(),
-        }
+        // SAFETY: `data` points to `len` initialised values this `Buf` owns (zeroed
+        // at creation, a valid `T` by `Zeroable`, or written by `clone`), aligned for
+        // `T` (allocator layout, or a 2 MiB boundary); only `&mut self` writes them.
+        unsafe { std::slice::from_raw_parts(self.data.as_ptr(), self.len) }
     }
 }
 
 impl<T> DerefMut for Buf<T> {
     fn deref_mut(&mut self) -> &mut [T] {
-        match &mut self.store {
-            Store::Vec(v) => v,
+        // SAFETY: as in `deref`, and `&mut self` makes the access exclusive.
+        unsafe { std::slice::from_raw_parts_mut(self.data.as_ptr(), self.len) }
+    }
+}
+
+impl<T> Drop for Buf<T> {
+    fn drop(&mut self) {
+        // The values need no drop: a `Buf` is only ever made of `Copy` values (by
+        // `zeroed`, and clones of those).
+        match self.owner {
+            Owner::None => {}
+            // SAFETY: allocated in `zeroed` or `clone` with exactly this layout, freed once.
+            Owner::Heap(layout) => unsafe {
+                std::alloc::dealloc(self.data.as_ptr().cast(), layout)
+            },
             #[cfg(target_os = "linux")]
-            Store::Map(m) => m.as_mut_slice(),
+            // SAFETY: the mapping made in `map_zeroed`, unmapped once; no slice into it
+            // outlives `self`.
+            Owner::Map { base, size } => unsafe {
+                libc::munmap(base as *mut libc::c_void, size);
+            },
         }
     }
 }
 
-/// A copy in a plain `Vec` (solvers are cloned rarely; huge pages do not matter there).
+/// A copy on the global allocator (solvers are cloned rarely; huge pages do not matter
+/// there).
 impl<T: Clone> Clone for Buf<T> {
     fn clone(&self) -> Self {
-        Self {
-            store: Store::Vec(self.to_vec()),
+        let layout = Layout::array::<T>(self.len).expect("a live buffer's layout");
+        if layout.size() == 0 {
+            return Self::own(NonNull::dangling(), self.len, Owner::None);
         }
+        // SAFETY: non-zero size.
+        let p = unsafe { std::alloc::alloc(layout) }.cast::<T>();
+        let Some(data) = NonNull::new(p) else {
+            std::alloc::handle_alloc_error(layout)
+        };
+        for (i, x) in self.iter().enumerate() {
+            // SAFETY: `i < len`, inside the new allocation; each slot written once.
+            unsafe { data.as_ptr().add(i).write(x.clone()) };
+        }
+        Self::own(data, self.len, Owner::Heap(layout))
     }
 }
 
@@ -113,91 +175,36 @@ pub(crate) fn zeroed<T: Clone + Default>(len: usize) -> Vec<T> {
     v
 }
 
+/// A fresh anonymous mapping with `bytes` bytes at a 2 MiB-aligned address, advised for
+/// huge pages: (data, mapping base, mapping size); `None` when the mapping fails (the
+/// caller falls back to the allocator).
 #[cfg(target_os = "linux")]
-mod map {
-    use super::HUGE;
-    use bytemuck::Zeroable;
-    use std::marker::PhantomData;
-    use std::ptr::NonNull;
-
-    /// An anonymous private mapping holding `len` values at a 2 MiB-aligned address.
-    pub(super) struct Map<T> {
-        data: NonNull<T>,
-        len: usize,
-        base: *mut libc::c_void,
-        size: usize,
-        _own: PhantomData<T>,
+fn map_zeroed(bytes: usize) -> Option<(NonNull<u8>, usize, usize)> {
+    let used = bytes.checked_next_multiple_of(HUGE)?;
+    // One huge page of slack so an aligned start always fits.
+    let size = used.checked_add(HUGE)?;
+    // SAFETY: a fresh anonymous mapping; no existing memory is affected.
+    let base = unsafe {
+        libc::mmap(
+            std::ptr::null_mut(),
+            size,
+            libc::PROT_READ | libc::PROT_WRITE,
+            libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+            -1,
+            0,
+        )
+    };
+    if base == libc::MAP_FAILED {
+        return None;
     }
-
-    // SAFETY: `Map` owns its mapping exclusively, like a `Vec<T>`.
-    unsafe impl<T: Send> Send for Map<T> {}
-    // SAFETY: shared access only reads, like `&[T]`.
-    unsafe impl<T: Sync> Sync for Map<T> {}
-
-    impl<T: Zeroable> Map<T> {
-        /// `None` when the mapping fails (the caller falls back to a `Vec`).
-        pub fn zeroed(len: usize) -> Option<Self> {
-            let bytes = std::mem::size_of::<T>().checked_mul(len)?;
-            let used = bytes.checked_next_multiple_of(HUGE)?;
-            // One huge page of slack so an aligned start always fits.
-            let size = used.checked_add(HUGE)?;
-            // SAFETY: a fresh anonymous mapping; no existing memory is affected.
-            let base = unsafe {
-                libc::mmap(
-                    std::ptr::null_mut(),
-                    size,
-                    libc::PROT_READ | libc::PROT_WRITE,
-                    libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
-                    -1,
-                    0,
-                )
-            };
-            if base == libc::MAP_FAILED {
-                return None;
-            }
-            let aligned = (base as usize).next_multiple_of(HUGE);
-            // SAFETY: [aligned, aligned + used) lies inside the mapping made above. The
-            // advice only changes the page size backing it (and is optional: its error,
-            // when THP is compiled out, is ignored).
-            unsafe {
-                libc::madvise(aligned as *mut libc::c_void, used, libc::MADV_HUGEPAGE);
-            }
-            Some(Self {
-                // SAFETY: `aligned` is inside a successful mapping, so non-null, and a
-                // multiple of 2 MiB, so aligned for any `T`.
-                data: unsafe { NonNull::new_unchecked(aligned as *mut T) },
-                len,
-                base,
-                size,
-                _own: PhantomData,
-            })
-        }
+    let aligned = (base as usize).next_multiple_of(HUGE);
+    // SAFETY: [aligned, aligned + used) lies inside the mapping made above. The advice
+    // only changes the page size backing it (and is optional: its error, when THP is
+    // compiled out, is ignored). Anonymous mappings read as zeros.
+    unsafe {
+        libc::madvise(aligned as *mut libc::c_void, used, libc::MADV_HUGEPAGE);
     }
-
-    impl<T> Map<T> {
-        pub fn as_slice(&self) -> &[T] {
-            // SAFETY: `len` values from `data` lie in the mapping, which anonymous
-            // mapping zero-filled (a valid `T` by `Zeroable`) and which only this `Map`
-            // writes, through `&mut self`.
-            unsafe { std::slice::from_raw_parts(self.data.as_ptr(), self.len) }
-        }
-
-        pub fn as_mut_slice(&mut self) -> &mut [T] {
-            // SAFETY: as in `as_slice`, and `&mut self` makes the access exclusive.
-            unsafe { std::slice::from_raw_parts_mut(self.data.as_ptr(), self.len) }
-        }
-    }
-
-    impl<T> Drop for Map<T> {
-        fn drop(&mut self) {
-            // SAFETY: `base`/`size` are the mapping made in `zeroed`, unmapped once;
-            // no slice into it outlives `self`. The values need no drop (`Zeroable`
-            // types here are plain numbers).
-            unsafe {
-                libc::munmap(self.base, self.size);
-            }
-        }
-    }
+    Some((NonNull::new(aligned as *mut u8)?, base as usize, size))
 }
 
 #[cfg(test)]
