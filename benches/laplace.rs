@@ -49,7 +49,7 @@ fn cpu_ms() -> f64 {
 }
 
 /// Repetitions behind each `STATS` CPU figure.
-const CPU_REPS: usize = 5;
+const CPU_REPS: usize = 10;
 
 /// (median, minimum) thread CPU time (ms) of `reps` runs of `f`. The minimum is the run
 /// least disturbed by other processes' cache and memory traffic (CPU time excludes their
