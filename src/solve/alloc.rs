@@ -162,18 +162,35 @@ pub(crate) fn zeroed<T: Clone + Default>(len: usize) -> Vec<T> {
     let start = v.as_ptr() as usize;
     let end = start + std::mem::size_of_val(v.as_slice());
     let (a, b) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
-    #[cfg(target_os = "linux")]
     if b > a {
-        // SAFETY: [a, b) lies inside `v`'s live allocation, and MADV_HUGEPAGE changes
-        // only how the kernel backs those pages, never their contents. A failure is
-        // ignored: the advice is optional.
-        unsafe {
-            libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
-        }
+        advise_huge(a, b - a);
     }
-    let _ = (a, b);
     v
 }
+
+/// `f(0), …, f(len − 1)` in a [`zeroed`] (huge-page advised) `Vec`.
+pub(crate) fn from_fn<T: Clone + Default>(len: usize, mut f: impl FnMut(usize) -> T) -> Vec<T> {
+    let mut v = zeroed(len);
+    for (c, x) in v.iter_mut().enumerate() {
+        *x = f(c);
+    }
+    v
+}
+
+/// Advises `[addr, addr + len)`, whole huge pages inside memory the caller owns, for
+/// transparent huge pages. A failure (EINVAL when THP is compiled out) is ignored: the
+/// advice is optional.
+#[cfg(target_os = "linux")]
+fn advise_huge(addr: usize, len: usize) {
+    // SAFETY: the range lies inside a live allocation or mapping of the caller's, and
+    // MADV_HUGEPAGE changes only how the kernel backs those pages, never their contents.
+    unsafe {
+        libc::madvise(addr as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn advise_huge(_addr: usize, _len: usize) {}
 
 /// A fresh anonymous mapping with `bytes` bytes at a 2 MiB-aligned address, advised for
 /// huge pages: (data, mapping base, mapping size); `None` when the mapping fails (the
@@ -197,13 +214,9 @@ fn map_zeroed(bytes: usize) -> Option<(NonNull<u8>, usize, usize)> {
     if base == libc::MAP_FAILED {
         return None;
     }
+    // [aligned, aligned + used) lies inside the mapping; anonymous mappings read as zeros.
     let aligned = (base as usize).next_multiple_of(HUGE);
-    // SAFETY: [aligned, aligned + used) lies inside the mapping made above. The advice
-    // only changes the page size backing it (and is optional: its error, when THP is
-    // compiled out, is ignored). Anonymous mappings read as zeros.
-    unsafe {
-        libc::madvise(aligned as *mut libc::c_void, used, libc::MADV_HUGEPAGE);
-    }
+    advise_huge(aligned, used);
     Some((NonNull::new(aligned as *mut u8)?, base as usize, size))
 }
 
@@ -228,6 +241,8 @@ mod tests {
             assert!(f.iter().all(|&x| !x));
             let v: Vec<f32> = zeroed(len);
             assert!(v.len() == len && v.iter().all(|&x| x == 0.0));
+            let g: Vec<usize> = from_fn(len, |c| 3 * c);
+            assert!(g.len() == len && g.iter().enumerate().all(|(c, &x)| x == 3 * c));
         }
     }
 

@@ -1,7 +1,7 @@
 //! The pipeline every solver shares: linear solve for W, then log-space refinement of
 //! the cells where W is too small for the linear solve's absolute accuracy.
 
-use super::alloc::zeroed;
+use super::alloc::{from_fn, zeroed};
 use super::direct::direct_solve;
 use super::system::{LinearSolve, Problem};
 use super::{Solution, SolveError, SolveSettings, SolveStats};
@@ -31,10 +31,7 @@ pub(crate) fn run<L: LinearSolve>(
     let [nx, ny] = grid.shape();
     let kinds = mask.kinds();
     let reach = goal_components(mask);
-    let mut free: Vec<bool> = zeroed(grid.len());
-    for (c, f) in free.iter_mut().enumerate() {
-        *f = kinds[c] == CellKind::Free && reach[c];
-    }
+    let free = from_fn(grid.len(), |c| kinds[c] == CellKind::Free && reach[c]);
     // b_c = number of goal face-neighbours of free cell c, gathered from the goals (few)
     // rather than tested at every cell.
     let mut b = zeroed(grid.len());
@@ -83,10 +80,7 @@ pub(crate) fn run<L: LinearSolve>(
         unresolved: Vec::new(),
     };
     let field = if settings.deep_threshold() > 0.0 {
-        let mut log_w: Vec<f64> = zeroed(w.len());
-        for (l, &w) in log_w.iter_mut().zip(&w) {
-            *l = w.ln();
-        }
+        let mut log_w = from_fn(w.len(), |c| w[c].ln());
         // Refined (and unresolved) cells carry log W as their primary value.
         for c in refine(lin, &problem, &mut log_w, settings, &mut stats)? {
             w[c] = log_w[c].exp();
