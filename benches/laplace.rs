@@ -6,7 +6,7 @@
 
 use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use hclbf::grid::generate::{random_rectangles, serpentine_maze};
-use hclbf::solve::{Direct, LaplaceSolver, Multigrid, SolveSettings, Sor};
+use hclbf::solve::{Direct, LaplaceSolver, Multigrid, SolveSettings, SolveStats, Sor};
 use hclbf::{CellKind, Mask, stall_cells};
 use std::hint::black_box;
 use std::time::Duration;
@@ -196,13 +196,22 @@ fn bench(c: &mut Criterion) {
     let (cold_cpu, cold_min) = median_cpu(CPU_REPS, || {
         black_box(Multigrid::new(linear(1e-8)).solve(&m1, None).unwrap());
     });
+    // What the warm start buys is the decades its start already has: the iterations
+    // gain decades at the cold solve's rate.
+    let c = Multigrid::new(linear(1e-8)).solve(&m1, None).unwrap();
+    let decades = |s: &SolveStats| (s.initial_residual / s.relative_residual).log10();
     eprintln!(
-        "STATS warm/{n}: iterations={} rel_residual={:.2e} check_residual={:.2e} \
-         cpu_ms={warm_cpu:.1} cpu_min_ms={warm_min:.1} cold_cpu_ms={cold_cpu:.1} \
-         cold_cpu_min_ms={cold_min:.1}",
+        "STATS warm/{n}: iterations={} initial_residual={:.2e} rel_residual={:.2e} \
+         check_residual={:.2e} decades_per_iteration={:.2} cold_iterations={} \
+         cold_decades_per_iteration={:.2} cpu_ms={warm_cpu:.1} cpu_min_ms={warm_min:.1} \
+         cold_cpu_ms={cold_cpu:.1} cold_cpu_min_ms={cold_min:.1}",
         w.stats.iterations,
+        w.stats.initial_residual,
         w.stats.relative_residual,
         check_residual(&m1, &w.field),
+        decades(&w.stats) / w.stats.iterations as f64,
+        c.stats.iterations,
+        decades(&c.stats) / c.stats.iterations as f64,
     );
     g.bench_function(BenchmarkId::new("mg_linear_warm_obstacle", n), |b| {
         b.iter_batched(

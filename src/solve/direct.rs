@@ -67,6 +67,7 @@ pub(crate) fn direct_solve(p: &Problem) -> Result<LinearOutcome, SolveError> {
             x,
             iterations: 0,
             relative_residual: 0.0,
+            initial_residual: 0.0,
         });
     }
     let mut trip = Vec::with_capacity(3 * n);
@@ -101,5 +102,7 @@ pub(crate) fn direct_solve(p: &Problem) -> Result<LinearOutcome, SolveError> {
         x,
         iterations: 1,
         relative_residual: rel,
+        // The factorisation uses no start: it solves from zero.
+        initial_residual: if bn > 0.0 { 1.0 } else { 0.0 },
     })
 }

@@ -54,6 +54,7 @@ impl LaplaceSolver for LogRelax {
         let ln4 = 4f64.ln();
         let mut sweeps = 0;
         let mut res = max_residual(nx, ny, &free, &lw);
+        let initial_residual = res;
         while res > self.tolerance {
             if sweeps >= self.max_sweeps {
                 return Err(SolveError::NotConverged {
@@ -80,6 +81,7 @@ impl LaplaceSolver for LogRelax {
             solver: "logrelax",
             iterations: sweeps,
             relative_residual: res,
+            initial_residual,
             deep_rounds: 0,
             deep_cells: 0,
             unreachable: (0..kinds.len())

@@ -83,6 +83,11 @@ pub struct SolveStats {
     pub iterations: usize,
     /// ‖b − A w‖₂ / ‖b‖₂ of the linear solve.
     pub relative_residual: f64,
+    /// ‖b − A w₀‖₂ / ‖b‖₂ of the start `w₀` the linear solve iterated from: 1 from zero
+    /// (a cold solve, and always for the direct solve), less from a warm start. What a
+    /// warm start saved is the decades between this and 1. The log-space relaxation
+    /// reports its first largest log-space residual instead.
+    pub initial_residual: f64,
     /// Log-space refinement rounds.
     pub deep_rounds: usize,
     /// Cells re-solved in log space.

@@ -309,12 +309,13 @@ const NORM_SLACK: f64 = 1e-9;
 
 /// The outcome with the true residual, by the problem's own (unpadded) code, not a
 /// recurrence; an error when that misses the tolerance (CG can stop at the rounding
-/// floor of a tolerance set below it, and that must not pass as converged).
+/// floor of a tolerance set below it, and that must not pass as converged). `initial`
+/// is the start's relative residual.
 fn outcome(
     p: &Problem,
     x: &[f64],
     iterations: usize,
-    bn: f64,
+    (bn, initial): (f64, f64),
     tol: f64,
 ) -> Result<LinearOutcome, SolveError> {
     let x = unpadded(p.nx, p.ny, x);
@@ -330,6 +331,7 @@ fn outcome(
         x,
         iterations,
         relative_residual,
+        initial_residual: initial,
     })
 }
 
@@ -343,7 +345,7 @@ fn plain(
     let Some((bn, mask, x)) = start(p, x0) else {
         return Ok(zero_outcome(p));
     };
-    f64_pcg(p, &fine_of(p, &mask), x, bn, tol, max_iterations, 0)
+    f64_pcg(p, &fine_of(p, &mask), x, (bn, None), tol, max_iterations, 0)
 }
 
 /// What every top-level PCG starts from: `‖b‖₂`, the padded free mask and the padded
@@ -362,12 +364,13 @@ fn start(p: &Problem, x0: Option<&[f64]>) -> Option<(f64, Buf<f32>, Buf<f64>)> {
 }
 
 /// PCG with an `f64` cycle from the padded iterate `x`, after `done` iterations spent
-/// elsewhere (they count towards the cap and the report).
+/// elsewhere (they count towards the cap and the report) from a start of relative
+/// residual `initial` (`None`: `x` is the start).
 fn f64_pcg(
     p: &Problem,
     fine: &Fine,
     x: Buf<f64>,
-    bn: f64,
+    (bn, initial): (f64, Option<f64>),
     tol: f64,
     max_iterations: usize,
     done: usize,
@@ -376,8 +379,8 @@ fn f64_pcg(
     let mut v = Vectors::new(x);
     let mut h = Hierarchy::<f64>::new(p);
     let left = max_iterations.saturating_sub(done);
-    let it = done + pcg(fine, &mut h, &b, &mut v, bn, tol, left)?;
-    outcome(p, &v.x, it, bn, tol)
+    let (it, first) = pcg(fine, &mut h, &b, &mut v, bn, tol, left)?;
+    outcome(p, &v.x, done + it, (bn, initial.unwrap_or(first)), tol)
 }
 
 fn zero_outcome(p: &Problem) -> LinearOutcome {
@@ -385,6 +388,7 @@ fn zero_outcome(p: &Problem) -> LinearOutcome {
         x: vec![0.0; p.len()],
         iterations: 0,
         relative_residual: 0.0,
+        initial_residual: 0.0,
     }
 }
 
@@ -444,11 +448,12 @@ fn mixed(
     // The scaled residual goes straight into `v.r`.
     let rr = fine.correct_residual(&p.b, &mut x, None, &mut v.r, s, &mut row);
     let mut rel = rr.sqrt() / bn;
+    let start = (bn, rel);
     if rel <= tol {
-        return outcome(p, &x, 0, bn, tol);
+        return outcome(p, &x, 0, start, tol);
     }
     if !rel.is_finite() {
-        return f64_pcg(p, &fine, x, bn, tol, max_iterations, 0);
+        return f64_pcg(p, &fine, x, (bn, None), tol, max_iterations, 0);
     }
     // The true residual at the last replacement, and the replacements so far.
     let (mut anchor, mut rounds) = (rel, 0);
@@ -477,7 +482,7 @@ fn mixed(
         // the iterate with the correction folded in.
         if !(denom > 0.0 && gamma > 0.0) {
             fine.correct_residual(&p.b, &mut x, Some((&v.x, 1.0 / s)), &mut v.r, s, &mut row);
-            return f64_pcg(p, &fine, x, bn, tol, max_iterations, it);
+            return f64_pcg(p, &fine, x, (bn, Some(start.1)), tol, max_iterations, it);
         }
         alpha = gamma / denom;
         let target = (ROUND_MARGIN * tol).max(ROUND_REDUCTION * anchor);
@@ -515,7 +520,7 @@ fn mixed(
             }
             rounds += 1;
             if rounds == MAX_ROUNDS || !rel.is_finite() || rel > 0.5 * anchor {
-                return f64_pcg(p, &fine, x, bn, tol, max_iterations, it);
+                return f64_pcg(p, &fine, x, (bn, Some(start.1)), tol, max_iterations, it);
             }
             anchor = rel;
             (best, best_it) = (rel, it);
@@ -527,7 +532,7 @@ fn mixed(
         beta = g / gamma;
         (gamma, delta) = (g, d);
     }
-    outcome(p, &x, it, bn, tol)
+    outcome(p, &x, it, start, tol)
 }
 
 /// Restarts from the true residual when the recurrence claims convergence but the true
@@ -542,7 +547,7 @@ const RESTARTS: usize = 3;
 ///
 /// Solves `A x = b` from `v.x` to `‖b − A x‖₂ ≤ tol·bn`, restarting from the true
 /// residual when the recurrence claims convergence but the true residual disagrees;
-/// returns the iterations taken.
+/// returns the iterations taken and the start's relative residual.
 #[allow(clippy::too_many_arguments)]
 fn pcg<T: Real>(
     fine: &Fine,
@@ -552,9 +557,10 @@ fn pcg<T: Real>(
     bn: f64,
     tol: f64,
     max_iterations: usize,
-) -> Result<usize, SolveError> {
+) -> Result<(usize, f64), SolveError> {
     let mut row = vec![T::ZERO; fine.nx + 2];
     let mut it = 0;
+    let mut first = None;
     let give_up = |it: usize, rel: f64| {
         Err(SolveError::NotConverged {
             solver: "multigrid",
@@ -564,6 +570,7 @@ fn pcg<T: Real>(
     };
     for _ in 0..=RESTARTS {
         let mut rel = fine.residual(b, &v.x, &mut v.r, &mut row).sqrt() / bn;
+        first.get_or_insert(rel);
         if rel <= tol {
             break;
         }
@@ -606,7 +613,7 @@ fn pcg<T: Real>(
             (gamma, delta) = (g, d);
         }
     }
-    Ok(it)
+    Ok((it, first.unwrap_or(0.0)))
 }
 
 #[cfg(test)]

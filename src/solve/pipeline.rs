@@ -57,7 +57,8 @@ pub(crate) fn run<L: LinearSolve>(
         true,
     )?;
 
-    let (iterations, relative_residual) = (out.iterations, out.relative_residual);
+    let (iterations, relative_residual, initial_residual) =
+        (out.iterations, out.relative_residual, out.initial_residual);
     // W in place over the linear solution: the boundary values, and free cells clamped
     // to [0, 1] (rounding can leave a hair outside).
     let mut w = out.x;
@@ -72,6 +73,7 @@ pub(crate) fn run<L: LinearSolve>(
         solver: lin.name(),
         iterations,
         relative_residual,
+        initial_residual,
         deep_rounds: 0,
         deep_cells: 0,
         unreachable: (0..grid.len())

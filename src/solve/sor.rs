@@ -56,10 +56,12 @@ impl LinearSolve for Sor {
                 x: vec![0.0; p.len()],
                 iterations: 0,
                 relative_residual: 0.0,
+                initial_residual: 0.0,
             });
         }
         let mut r = vec![0.0; p.len()];
         let mut rel = p.residual(&x, &mut r) / bn;
+        let initial_residual = rel;
         let mut it = 0;
         while rel > tol {
             if it >= max_iterations {
@@ -104,6 +106,7 @@ impl LinearSolve for Sor {
             x,
             iterations: it,
             relative_residual: rel,
+            initial_residual,
         })
     }
 }

@@ -84,6 +84,8 @@ pub(crate) struct LinearOutcome {
     pub x: Vec<f64>,
     pub iterations: usize,
     pub relative_residual: f64,
+    /// The relative residual of the start the solve iterated from (1 from zero).
+    pub initial_residual: f64,
 }
 
 /// A solver of [`Problem`]s to a relative residual `tol`.

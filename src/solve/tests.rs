@@ -157,6 +157,78 @@ fn warm_start_reuses_the_previous_field() {
     }
 }
 
+/// ‖b − A w₀‖₂ / ‖b‖₂ of the start a warm solve takes from `old`, by a direct loop
+/// over the 5-point stencil (the reference for `initial_residual`).
+fn start_residual(m: &Mask, old: &crate::field::Field) -> f64 {
+    let [nx, ny] = m.grid().shape();
+    let (kinds, reach, w) = (m.kinds(), crate::grid::goal_components(m), old.w_values());
+    let free = |i: usize, j: usize| kinds[j * nx + i] == CellKind::Free && reach[j * nx + i];
+    let (mut rr, mut bb) = (0.0f64, 0.0f64);
+    for j in 0..ny {
+        for i in 0..nx {
+            if !free(i, j) {
+                continue;
+            }
+            let (mut b, mut aw) = (0.0, 4.0 * w[j * nx + i]);
+            let nbs = [
+                (i > 0).then(|| (i - 1, j)),
+                (i + 1 < nx).then(|| (i + 1, j)),
+                (j > 0).then(|| (i, j - 1)),
+                (j + 1 < ny).then(|| (i, j + 1)),
+            ];
+            for (a, c) in nbs.into_iter().flatten() {
+                if kinds[c * nx + a] == CellKind::Goal {
+                    b += 1.0;
+                } else if free(a, c) {
+                    aw -= w[c * nx + a];
+                }
+            }
+            rr += (b - aw) * (b - aw);
+            bb += b * b;
+        }
+    }
+    (rr / bb).sqrt()
+}
+
+#[test]
+fn initial_residual_is_that_of_the_start() {
+    let mut m = generate::random_rectangles(96, 12, 11);
+    let linear = SolveSettings::builder()
+        .deep_threshold(0.0)
+        .build()
+        .unwrap();
+    let cold = Multigrid::new(linear).solve(&m, None).unwrap();
+    for s in [
+        &cold,
+        &Sor::default().solve(&m, None).unwrap(),
+        &Direct::default().solve(&m, None).unwrap(),
+    ] {
+        // From zero the residual is b itself.
+        assert!(
+            (s.stats.initial_residual - 1.0).abs() <= 1e-12,
+            "{:?}",
+            s.stats
+        );
+    }
+    // The first free cell turns unsafe: the old field is a good but inexact start.
+    let free = m.kinds().iter().position(|&k| k == CellKind::Free).unwrap();
+    m.set(free, CellKind::Unsafe).unwrap();
+    let expect = start_residual(&m, &cold.field);
+    assert!(expect > 1e-9 && expect < 1e-1, "{expect}");
+    for s in [
+        Multigrid::new(linear).solve(&m, Some(&cold.field)).unwrap(),
+        Sor::default().solve(&m, Some(&cold.field)).unwrap(),
+    ] {
+        let got = s.stats.initial_residual;
+        // Two summation orders of the same norm: rounding only.
+        assert!(
+            (got - expect).abs() <= 1e-9 * expect,
+            "{}: {got} vs {expect}",
+            s.stats.solver
+        );
+    }
+}
+
 #[test]
 fn errors_are_reported() {
     let g = Grid::new([0.0, 0.0], 1.0, [4, 4]).unwrap();
