@@ -12,7 +12,7 @@ use hclbf::render::{Overlay, PictureOptions, Shade, draw_field};
 use hclbf::sim::SolvedPhases;
 use serde_json::json;
 
-use super::{Outcome, load_problem, write_file};
+use super::{Outcome, load_problem, write_file, write_files};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -554,13 +554,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         args.seed
     );
 
-    write_file(&dir.join("field.png"), &field_png)?;
-    write_file(&dir.join("trajectories.png"), &traj_png)?;
-    write_file(
-        &dir.join("report.json"),
-        serde_json::to_string_pretty(&report_json)?.as_bytes(),
-    )?;
-    write_file(&dir.join("report.md"), md.as_bytes())?;
+    // One set: a report.md beside the pictures of an earlier run would mislead.
+    let json_text = serde_json::to_string_pretty(&report_json)?;
+    write_files(&[
+        (&dir.join("field.png"), &field_png),
+        (&dir.join("trajectories.png"), &traj_png),
+        (&dir.join("report.json"), json_text.as_bytes()),
+        (&dir.join("report.md"), md.as_bytes()),
+    ])?;
     println!("verdict:   {verdict_word} ({})", sc.name);
     for c in &cert.checks {
         println!(

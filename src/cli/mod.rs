@@ -100,6 +100,23 @@ pub fn load_problem(path: &std::path::Path) -> anyhow::Result<hclbf::Problem> {
 
 /// Writes a file whole or not at all, with the path in the error.
 pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
-    use anyhow::Context;
-    hclbf::io::write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    write_files(&[(path, bytes)])
+}
+
+/// Writes files that belong together: all whole, or (on a write error) none of them,
+/// with the failing path in the error.
+pub fn write_files(files: &[(&std::path::Path, &[u8])]) -> anyhow::Result<()> {
+    hclbf::io::write_atomic_all(files).map_err(|(path, e)| {
+        anyhow::Error::new(e).context(format!("cannot write {}", path.display()))
+    })
+}
+
+/// `out`'s file name with its last extension replaced by `suffix`, beside it
+/// (`f.npy`, `.log_w.npy` → `f.log_w.npy`; `run.v2.npy` → `run.v2.log_w.npy`).
+pub fn beside(out: &std::path::Path, suffix: &str) -> std::path::PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    out.with_file_name(format!("{stem}{suffix}"))
 }

@@ -6,14 +6,15 @@ use hclbf::io::{field_json, npy_f64, npy_kinds};
 use hclbf::{CellKind, PhaseField, Problem, stall_cells};
 use serde_json::json;
 
-use super::{Outcome, load_problem, write_file};
+use super::{Outcome, beside, load_problem, write_file, write_files};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
     /// One JSON document: geometry, phase, kinds, V and log W.
     Json,
-    /// NumPy arrays of shape (ny, nx): V in OUT, log W in OUT.log_w.npy, kinds (0 free,
-    /// 1 goal, 2 unsafe) in OUT.kinds.npy.
+    /// NumPy arrays of shape (ny, nx): V in OUT, log W and kinds (0 free, 1 goal, 2
+    /// unsafe) beside it with OUT's extension replaced (f.npy: f.log_w.npy, f.kinds.npy);
+    /// the three are written as a set.
     Npy,
 }
 
@@ -91,16 +92,18 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 write_file(out, serde_json::to_string(&doc)?.as_bytes())?;
             }
             Format::Npy => {
-                let stem = out.with_extension("");
-                write_file(out, &npy_f64(&[ny, nx], field.values()))?;
-                write_file(
-                    &stem.with_extension("log_w.npy"),
-                    &npy_f64(&[ny, nx], field.log_w()),
-                )?;
-                write_file(
-                    &stem.with_extension("kinds.npy"),
-                    &npy_kinds(&[ny, nx], field.kinds()),
-                )?;
+                // One set: a V file beside stale log W or kinds would mislead.
+                write_files(&[
+                    (out, &npy_f64(&[ny, nx], field.values())),
+                    (
+                        &beside(out, ".log_w.npy"),
+                        &npy_f64(&[ny, nx], field.log_w()),
+                    ),
+                    (
+                        &beside(out, ".kinds.npy"),
+                        &npy_kinds(&[ny, nx], field.kinds()),
+                    ),
+                ])?;
             }
         }
     }

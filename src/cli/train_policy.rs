@@ -2,7 +2,7 @@
 //! learning curve (CSV and PNG) beside it.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use hclbf::io::png_bytes;
@@ -10,7 +10,7 @@ use hclbf::learn::curve::{curve_csv, curve_picture};
 use hclbf::learn::{TrainConfig, train};
 use hclbf::policy::{ActorSpec, LearnedPolicy};
 
-use super::{Outcome, write_file};
+use super::{Outcome, beside, write_files};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -24,14 +24,6 @@ pub struct Args {
     /// `<stem>_curve.png` beside it.
     #[arg(long)]
     out: PathBuf,
-}
-
-fn beside(out: &Path, suffix: &str) -> PathBuf {
-    let stem = out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "policy".into());
-    out.with_file_name(format!("{stem}{suffix}"))
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -89,11 +81,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let mut meta = LearnedPolicy::metadata(&spec);
     meta.insert("seed".into(), cfg.seed.to_string());
     meta.insert("steps".into(), cfg.steps.to_string());
-    write_file(&args.out, &out.actor.to_safetensors(meta)?)?;
     let csv = beside(&args.out, "_curve.csv");
     let png = beside(&args.out, "_curve.png");
-    write_file(&csv, curve_csv(&out.curve).as_bytes())?;
-    write_file(&png, &png_bytes(&curve_picture(&out.curve, 640, 400)))?;
+    write_files(&[
+        (&args.out, &out.actor.to_safetensors(meta)?),
+        (&csv, curve_csv(&out.curve).as_bytes()),
+        (&png, &png_bytes(&curve_picture(&out.curve, 640, 400))),
+    ])?;
     let last = out.curve.last();
     println!(
         "trained {} steps (seed {}) in {secs:.1} s; final evaluation: success {:.0}% on {} tasks",

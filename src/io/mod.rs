@@ -10,7 +10,7 @@ pub mod field_out;
 pub mod picture;
 pub mod trajectory;
 
-pub use atomic::write_atomic;
+pub use atomic::{write_atomic, write_atomic_all};
 pub use csv_trace::{CsvTrace, CsvTraceError, parse_csv_trace, read_csv_trace};
 pub use field_out::{field_json, json_f64, npy_f64, npy_kinds};
 pub use picture::{png_bytes, svg_document};
