@@ -278,6 +278,15 @@ fn bad_scenarios_are_input_errors_naming_the_key() {
             base.replace("x >= 0.20 & x <= 0.30", "x >= 0.20 & x <= 0.205"),
             "goal",
         ),
+        // A third bound is an error, not silently dropped.
+        (
+            base.replace("x = [-0.40, 0.40]", "x = [-0.40, 0.0, 0.40]"),
+            "expected an array of 2 elements",
+        ),
+        (
+            base.replace("cell = 0.01", "cells = [80, 80, 7]"),
+            "expected an array of 2 elements",
+        ),
     ];
     for (body, needle) in cases {
         let (_d, s) = scenario_file(&body);
@@ -288,6 +297,23 @@ fn bad_scenarios_are_input_errors_naming_the_key() {
             assert!(!text(&o).contains("panicked"), "{}", text(&o));
         }
     }
+    // More control steps than the limit, from the horizon or asked for: an input error
+    // before anything is allocated, not an abort.
+    let (_d, s) = scenario_file(&base.replace("F[0,30]", "F[0,1e300]"));
+    let (e, t) = scenario_file(&base);
+    let rep = e.path().join("rep");
+    let rep = rep.to_str().unwrap();
+    for args in [
+        vec!["simulate", s.as_str()],
+        vec!["certify", s.as_str(), "--cases", "1", "--out", rep],
+        vec!["simulate", t.as_str(), "--steps", "18446744073709551615"],
+        vec!["simulate", t.as_str(), "--dt", "1e-300"],
+    ] {
+        let o = hclbf(&args);
+        assert_eq!(code(&o), 2, "{args:?}: {}", text(&o));
+        assert!(text(&o).contains("control steps"), "{args:?}: {}", text(&o));
+    }
+    assert!(!e.path().join("rep").exists());
 }
 
 #[test]

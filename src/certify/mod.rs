@@ -29,6 +29,7 @@ use crate::problem::{Problem, ProblemError};
 use crate::scenario::{FilterKind, PolicyConfig, PolicyKind, loop_defaults};
 use crate::sim::{
     Nominal, SimError, SimOptions, Simulation, SolvedPhases, TrajectoryChecker, horizon, simulate,
+    steps_for,
 };
 
 /// The verdict of a check or of the whole certification.
@@ -186,7 +187,7 @@ pub fn certify(
     let field = audit_fields(problem)?;
     let phases = SolvedPhases::solve(problem)?;
     let dt = sc.filter.settings.dt();
-    let steps = (horizon(problem) / dt).ceil().max(1.0) as usize;
+    let steps = steps_for(horizon(problem), dt)?;
     let mut starts: Vec<([f64; 2], bool)> = sc.starts.iter().map(|&s| (s, true)).collect();
     starts.extend(
         random_starts(&phases, opts.cases, opts.seed)

@@ -98,6 +98,23 @@ pub fn load_problem(path: &std::path::Path) -> anyhow::Result<hclbf::Problem> {
     Ok(hclbf::Problem::new(scenario, &path.display().to_string())?)
 }
 
+/// The error and its causes joined by `: `, each cause left out when the text so far
+/// already says it (a library error that shows its source in its own message, as
+/// `run: {0}` does, would otherwise print it twice).
+pub fn error_text(err: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in err.chain() {
+        let c = cause.to_string();
+        if text.is_empty() {
+            text = c;
+        } else if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
+}
+
 /// Writes a file whole or not at all, with the path in the error.
 pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
     write_files(&[(path, bytes)])
@@ -119,4 +136,23 @@ pub fn beside(out: &std::path::Path, suffix: &str) -> std::path::PathBuf {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     out.with_file_name(format!("{stem}{suffix}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("run: {0}")]
+    struct Shows(#[source] std::io::Error);
+
+    #[test]
+    fn a_cause_already_shown_is_not_repeated() {
+        let io = || std::io::Error::other("disk full");
+        let e = anyhow::Error::new(Shows(io())).context("f.json: cannot replay");
+        assert_eq!(error_text(&e), "f.json: cannot replay: run: disk full");
+        // A cause the message does not show is still appended.
+        let e = anyhow::Error::new(io()).context("cannot write f.json");
+        assert_eq!(error_text(&e), "cannot write f.json: disk full");
+    }
 }

@@ -6,7 +6,7 @@ use hclbf::Problem;
 use hclbf::filter::FilterSettings;
 use hclbf::io::{TRAJECTORY_FORMAT, TrajectoryFile, TrajectoryStep, text_hash};
 use hclbf::scenario::{FilterKind, Level, PolicyKind};
-use hclbf::sim::{Nominal, SimOptions, Simulation, SolvedPhases, horizon, simulate};
+use hclbf::sim::{Nominal, SimOptions, Simulation, SolvedPhases, horizon, simulate, steps_for};
 use serde_json::json;
 
 use super::{Outcome, load_problem, write_file};
@@ -206,9 +206,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             args.scenario.display()
         ),
     };
-    let steps = args
-        .steps
-        .unwrap_or_else(|| (horizon(&problem) / dt).ceil().max(1.0) as usize);
+    let steps = match args.steps {
+        Some(n) => n,
+        None => steps_for(horizon(&problem), dt)?,
+    };
     let phases = SolvedPhases::solve(&problem)?;
     let opts = SimOptions {
         filter: kind,

@@ -1,60 +1,100 @@
 //! Files are written whole or not at all: write a temporary file beside the target, then
-//! rename it over the target (atomic on POSIX file systems).
+//! rename it over the target (atomic on POSIX file systems). A symbolic link is followed
+//! (its target is replaced, the link kept); a target that is not a regular file (a
+//! device such as `/dev/stdout` or `/dev/null`, a FIFO) is written into directly, since
+//! renaming over it would replace the device node with a file.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Writes `bytes` to `path` atomically, creating parent folders.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     write_atomic_all(&[(path, bytes)]).map_err(|(_, e)| e)
 }
 
+/// How one target of a set is written.
+enum Plan {
+    /// A synced temporary, renamed over `target` on commit.
+    Rename { tmp: PathBuf, target: PathBuf },
+    /// A device or FIFO: written into on commit (no atomicity is possible).
+    Direct,
+}
+
 /// Writes a set of files that only make sense together (arrays of one field, the parts
 /// of a report): every file's bytes go to a temporary beside its target first, and only
 /// when all of them are on disk are they renamed over the targets. A failure while
-/// writing (full disk, unwritable folder) leaves no target touched and no temporary
-/// behind; only a rename failing after an earlier one succeeded (within one folder, a
-/// failing disk) can leave the set mixed. The error names the file that failed.
+/// writing (full disk, unwritable folder, a folder in the way) leaves no target touched
+/// and no temporary behind; only a rename (or a write into a device) failing after an
+/// earlier one succeeded can leave the set mixed. The error names the file that failed.
 pub fn write_atomic_all<'a>(files: &[(&'a Path, &[u8])]) -> Result<(), (&'a Path, std::io::Error)> {
-    let mut temps = Vec::with_capacity(files.len());
+    let mut plans = Vec::with_capacity(files.len());
+    let drop_temps = |plans: &[Plan]| {
+        for p in plans {
+            if let Plan::Rename { tmp, .. } = p {
+                let _ = std::fs::remove_file(tmp);
+            }
+        }
+    };
     for &(path, bytes) in files {
-        match write_temp(path, bytes) {
-            Ok(tmp) => temps.push(tmp),
+        match plan(path, bytes) {
+            Ok(p) => plans.push(p),
             Err(e) => {
-                for t in &temps {
-                    let _ = std::fs::remove_file(t);
-                }
+                drop_temps(&plans);
                 return Err((path, e));
             }
         }
     }
-    for (k, (&(path, _), tmp)) in files.iter().zip(&temps).enumerate() {
-        if let Err(e) = std::fs::rename(tmp, path) {
-            for t in &temps[k..] {
-                let _ = std::fs::remove_file(t);
-            }
+    for (k, (&(path, bytes), p)) in files.iter().zip(&plans).enumerate() {
+        let done = match p {
+            Plan::Rename { tmp, target } => std::fs::rename(tmp, target),
+            Plan::Direct => std::fs::OpenOptions::new()
+                .write(true)
+                .truncate(true)
+                .open(path)
+                .and_then(|mut f| f.write_all(bytes).and_then(|()| f.flush())),
+        };
+        if let Err(e) = done {
+            drop_temps(&plans[k..]);
             return Err((path, e));
         }
     }
     Ok(())
 }
 
-/// Writes `bytes` to a synced temporary file beside `path` (creating the folder) and
-/// returns its path; removes it again on failure. A folder at `path` is refused here,
-/// before any rename, since a rename could not replace it.
-fn write_temp(path: &Path, bytes: &[u8]) -> std::io::Result<std::path::PathBuf> {
-    if path.is_dir() {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::IsADirectory,
-            "a folder is in the way; remove it or choose another output name",
-        ));
-    }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
+/// Decides how `path` is written and, for a file, writes `bytes` to a synced temporary
+/// beside it (creating the folder); removes the temporary again on failure. A folder at
+/// `path` is refused here, before any rename, since a rename could not replace it.
+fn plan(path: &Path, bytes: &[u8]) -> std::io::Result<Plan> {
+    let target = match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                "a folder is in the way; remove it or choose another output name",
+            ));
+        }
+        Ok(m) if !m.is_file() => return Ok(Plan::Direct),
+        // A link to a file: replace the file it points to, keep the link.
+        Ok(_) => std::fs::canonicalize(path)?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => path.to_path_buf(),
+        Err(e) => return Err(e),
     };
-    std::fs::create_dir_all(dir)?;
-    let name = path
+    let dir = match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| match e.kind() {
+        std::io::ErrorKind::AlreadyExists | std::io::ErrorKind::NotADirectory => {
+            std::io::Error::new(
+                e.kind(),
+                format!(
+                    "{} is not a folder (a file is in the way); choose another output path",
+                    dir.display()
+                ),
+            )
+        }
+        _ => e,
+    })?;
+    let name = target
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
@@ -65,7 +105,7 @@ fn write_temp(path: &Path, bytes: &[u8]) -> std::io::Result<std::path::PathBuf> 
         f.sync_all()
     })();
     match result {
-        Ok(()) => Ok(tmp),
+        Ok(()) => Ok(Plan::Rename { tmp, target }),
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
             Err(e)
@@ -119,5 +159,33 @@ mod tests {
         );
         assert_eq!(std::fs::read(&a).unwrap(), b"old");
         assert_eq!(names(d.path()), ["a.npy", "blocker", "c.npy"]);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn links_are_followed_and_devices_written_into() {
+        let d = tempfile::tempdir().unwrap();
+        let real = d.path().join("real.json");
+        std::fs::write(&real, b"old").unwrap();
+        let link = d.path().join("link.json");
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(std::fs::read(&real).unwrap(), b"new");
+        assert_eq!(names(d.path()), ["link.json", "real.json"]);
+        // A device stays a device; a full one is an error, not a silent success.
+        write_atomic(Path::new("/dev/null"), b"x").unwrap();
+        let full = Path::new("/dev/full");
+        if full.exists() {
+            let e = write_atomic(full, b"x").unwrap_err();
+            assert_eq!(e.kind(), std::io::ErrorKind::StorageFull);
+            assert!(!std::fs::metadata(full).unwrap().is_file());
+        }
+        assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
     }
 }

@@ -110,10 +110,37 @@ struct RawScenario {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawWorkspace {
+    #[serde(deserialize_with = "exactly")]
     x: [f64; 2],
+    #[serde(deserialize_with = "exactly")]
     y: [f64; 2],
     cell: Option<f64>,
+    #[serde(default, deserialize_with = "exactly_some")]
     cells: Option<[usize; 2]>,
+}
+
+/// A TOML array of exactly `N` elements. The `toml` crate reads a fixed-size array from
+/// the first `N` elements and drops the rest without a word, so `x = [-0.4, 0, 0.4]`
+/// would silently be the range [-0.4, 0].
+fn exactly<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let v: Vec<T> = Vec::deserialize(d)?;
+    let n = v.len();
+    v.try_into().map_err(|_| {
+        serde::de::Error::invalid_length(n, &format!("an array of {N} elements").as_str())
+    })
+}
+
+/// [`exactly`] for an optional key.
+fn exactly_some<'de, D, T, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    exactly(d).map(Some)
 }
 
 #[derive(Deserialize)]

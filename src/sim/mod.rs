@@ -52,6 +52,31 @@ pub enum SimError {
     /// The start point is not a finite point.
     #[error("start ({0}, {1}) is not a finite point")]
     BadStart(f64, f64),
+    /// The run would take more than [`MAX_STEPS`] control steps (a horizon far beyond
+    /// the period, or a step count asked for): use a larger `dt` or fewer steps.
+    #[error(
+        "the run would take {steps:.3e} control steps, more than the limit of {MAX_STEPS}: \
+         use a larger dt (`[filter] dt`, `--dt`), a shorter specification horizon, or \
+         fewer `--steps`"
+    )]
+    TooManySteps {
+        /// The steps asked for (`horizon / dt` rounded up, or the given count).
+        steps: f64,
+    },
+}
+
+/// Most control steps one run may take: 10⁶ steps hold ~110 MB of records and run in
+/// seconds; a 120 s task at a 1 kHz control rate is 1.2·10⁵.
+pub const MAX_STEPS: usize = 1_000_000;
+
+/// Control steps that cover `horizon` seconds at period `dt` (at least one), or
+/// [`SimError::TooManySteps`] beyond [`MAX_STEPS`] (also for a non-finite ratio).
+pub fn steps_for(horizon: f64, dt: f64) -> Result<usize, SimError> {
+    let steps = (horizon / dt).ceil();
+    if steps.is_nan() || steps > MAX_STEPS as f64 {
+        return Err(SimError::TooManySteps { steps });
+    }
+    Ok(steps.max(1.0) as usize)
 }
 
 impl From<ProblemError> for SimError {
@@ -619,6 +644,11 @@ pub fn simulate(
     if !(start[0].is_finite() && start[1].is_finite()) {
         return Err(SimError::BadStart(start[0], start[1]));
     }
+    if opts.steps > MAX_STEPS {
+        return Err(SimError::TooManySteps {
+            steps: opts.steps as f64,
+        });
+    }
     let mut lp = ClosedLoop::new(problem, phases, opts, nominal)?;
     let dt = opts.settings.dt();
     let (mut p, mut v) = (start, [0.0, 0.0]);
@@ -667,4 +697,23 @@ pub fn simulate(
         violations,
         summary,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steps_cover_the_horizon_up_to_the_limit() {
+        assert_eq!(steps_for(30.0, 0.05).unwrap(), 600);
+        assert_eq!(steps_for(30.01, 0.05).unwrap(), 601);
+        assert_eq!(steps_for(0.0, 0.05).unwrap(), 1);
+        assert_eq!(steps_for(1.0, 1e-6).unwrap(), MAX_STEPS);
+        for (h, dt) in [(1.0, 0.9e-6), (1e300, 1.0), (1.0, 1e-320), (f64::NAN, 0.1)] {
+            assert!(
+                matches!(steps_for(h, dt), Err(SimError::TooManySteps { .. })),
+                "{h} / {dt}"
+            );
+        }
+    }
 }
