@@ -287,6 +287,8 @@ fn bad_scenarios_are_input_errors_naming_the_key() {
             base.replace("cell = 0.01", "cells = [80, 80, 7]"),
             "expected an array of 2 elements",
         ),
+        // A level at or below 0 would make every check of {V ≤ c} vacuous.
+        (format!("{base}\n[filter]\nlevel = -1\n"), "filter.level"),
     ];
     for (body, needle) in cases {
         let (_d, s) = scenario_file(&body);
@@ -314,6 +316,11 @@ fn bad_scenarios_are_input_errors_naming_the_key() {
         assert!(text(&o).contains("control steps"), "{args:?}: {}", text(&o));
     }
     assert!(!e.path().join("rep").exists());
+    for level in ["-1", "0", "1.5", "nan"] {
+        let o = hclbf(&["prove", TABLETOP, &format!("--level={level}")]);
+        assert_eq!(code(&o), 2, "--level {level}: {}", text(&o));
+        assert!(text(&o).contains("(0, 1)"), "--level {level}: {}", text(&o));
+    }
 }
 
 #[test]

@@ -108,12 +108,18 @@ fn parse_level(text: &str) -> anyhow::Result<Level> {
     if text.trim() == "auto" {
         return Ok(Level::Auto);
     }
+    // As for `[filter] level`: at or below 0 the certified set is empty or the goal alone.
     text.trim()
         .parse::<f64>()
         .ok()
-        .filter(|c| c.is_finite())
+        .filter(|c| *c > 0.0 && *c < 1.0)
         .map(Level::Fixed)
-        .ok_or_else(|| anyhow::anyhow!("--level {text}: expected a finite number or `auto`"))
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "--level {text}: expected a number in (0, 1) or `auto` (at or below 0 the \
+                 certified set {{V <= c}} is empty or the goal alone, and a proof about it vacuous)"
+            )
+        })
 }
 
 /// The scenario's `[filter]`, each key overridden by its flag when given.

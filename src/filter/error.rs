@@ -8,7 +8,8 @@ pub enum FilterError {
     /// A setting is outside its valid range; the message names the setting and its range.
     #[error(
         "filter setting `{name}` = {value} is invalid: it must be {requirement} \
-         (set it with `FilterSettingsBuilder::{name}`)"
+         (a scenario's `[filter] {name}`, the command's option of that name, or \
+         `FilterSettingsBuilder::{name}` in Rust)"
     )]
     InvalidSetting {
         /// Name of the builder method / setting.
@@ -21,8 +22,9 @@ pub enum FilterError {
     /// The barrier level `c` is not safely below the certified level `c*` of the field.
     #[error(
         "barrier level c = {level} is not below the certified level c* = {c_star} minus the \
-         rounding margin {margin}: choose `FilterSettingsBuilder::level` below {c_star} - {margin} \
-         (c* is the minimum of V over the unsafe cells)"
+         rounding margin {margin}: choose a level below {c_star} - {margin} (a scenario's \
+         `[filter] level`, `--level`, or `FilterSettingsBuilder::level`; c* is the minimum \
+         of V over the unsafe cells)"
     )]
     LevelNotCertified {
         /// The configured level `c`.

@@ -242,6 +242,19 @@ pub fn filter_config(
         .u_max(raw.u_max.unwrap_or(loop_defaults::U_MAX))
         .rho(raw.rho.unwrap_or(filter_defaults::RHO));
     if let Some(c) = raw.level {
+        // A grid field's V lies in [0, 1]: below 0 the certified set {V ≤ c} is empty, at
+        // 0 it is the goal alone, and every claim about it would hold vacuously.
+        if !(c > 0.0 && c < 1.0) {
+            return Err(ScenarioError::Invalid {
+                place: place.to_owned(),
+                key: "filter.level".into(),
+                message: format!(
+                    "= {c}: the barrier level must lie in (0, 1) (V is in [0, 1], so at or \
+                     below 0 the certified set {{V <= c}} is empty or the goal alone and every \
+                     check of it vacuous); omit the key for the automatic level c* - 1e-6"
+                ),
+            });
+        }
         b = b.level(c);
     }
     let settings = b.build().map_err(|e| ScenarioError::Invalid {
