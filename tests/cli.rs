@@ -446,6 +446,36 @@ fn certify_writes_replayable_counterexamples_once() {
         json["counterexamples"].as_array().unwrap().len(),
         files.len()
     );
+    // The same scenario with a sound filter, into the same folder: certified, and the
+    // earlier run's counterexamples are gone from the report (a stale one beside a
+    // "certified" report.md would contradict it); files not ours stay.
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let fixed = std::fs::read_to_string(FAILING).unwrap().replace(
+        "kind = \"paper\"\ndt = 2.0",
+        "kind = \"barrier\"\ndt = 0.05",
+    );
+    let (_f, fixed) = scenario_file(&fixed);
+    let o = hclbf(&[
+        "certify",
+        &fixed,
+        "--cases",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--counterexamples",
+        cx.to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert!(!prover_cx.exists(), "{}", text(&o));
+    assert!(listing(&out.join("counterexamples")).is_empty());
+    assert!(out.join("notes.txt").exists());
+    // Likewise `prove --counterexample`: a refuted run writes it, a proved run removes it.
+    let pcx = dir.path().join("pcx.json");
+    let pcx_s = pcx.to_str().unwrap();
+    let o = hclbf(&["prove", FAILING, "--counterexample", pcx_s]);
+    assert_eq!((code(&o), pcx.exists()), (1, true), "{}", text(&o));
+    let o = hclbf(&["prove", &fixed, "--counterexample", pcx_s]);
+    assert_eq!((code(&o), pcx.exists()), (0, false), "{}", text(&o));
     // The tests never write into the repository's counterexamples/.
     assert_eq!(listing(&repo_cx), before);
     // A trajectory still needs its scenario.

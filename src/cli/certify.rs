@@ -12,7 +12,7 @@ use hclbf::render::{Overlay, PictureOptions, Shade, draw_field};
 use hclbf::sim::SolvedPhases;
 use serde_json::json;
 
-use super::{Outcome, load_problem, write_file, write_files};
+use super::{Outcome, is_ours, load_problem, remove_stale, write_file, write_files};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -554,6 +554,28 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         args.seed
     );
 
+    // An earlier run's counterexamples in this folder would contradict this verdict: the
+    // copies and the prover's file are removed unless this run wrote them (only files of
+    // our formats; anything else in the folder is left alone).
+    let copies: Vec<&str> = cx_files.iter().map(|(_, name, _)| name.as_str()).collect();
+    let mut stale = remove_stale(&dir.join("counterexamples"), &copies, |p| {
+        is_ours(p, "format", hclbf::sim::COUNTEREXAMPLE_FORMAT)
+    })?;
+    let keep: &[&str] = if prover_cx.is_some() {
+        &["prover_counterexample.json"]
+    } else {
+        &[]
+    };
+    stale.extend(remove_stale(&dir, keep, |p| {
+        p.file_name() == Some("prover_counterexample.json".as_ref())
+            && is_ours(p, "kind", "prove-counterexample")
+    })?);
+    for p in &stale {
+        eprintln!(
+            "removed {} (an earlier run's, not this verdict's)",
+            p.display()
+        );
+    }
     // One set: a report.md beside the pictures of an earlier run would mislead.
     let json_text = serde_json::to_string_pretty(&report_json)?;
     write_files(&[

@@ -128,6 +128,40 @@ pub fn write_files(files: &[(&std::path::Path, &[u8])]) -> anyhow::Result<()> {
     })
 }
 
+/// Whether `path` is a JSON file whose `key` is `value` (a file this tool wrote: only
+/// such files are removed as stale).
+pub fn is_ours(path: &std::path::Path, key: &str, value: &str) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|v| v[key] == value)
+}
+
+/// Removes the files in `dir` that an earlier run of the same command wrote (`ours`)
+/// and this run did not (`keep`, file names), so that a report folder never shows a
+/// counterexample the current verdict does not have. Returns the removed paths.
+pub fn remove_stale(
+    dir: &std::path::Path,
+    keep: &[&str],
+    ours: impl Fn(&std::path::Path) -> bool,
+) -> anyhow::Result<Vec<std::path::PathBuf>> {
+    use anyhow::Context;
+    let mut removed = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(removed);
+    };
+    for e in entries.flatten() {
+        let path = e.path();
+        let name = e.file_name().to_string_lossy().into_owned();
+        if path.is_file() && !keep.contains(&name.as_str()) && ours(&path) {
+            std::fs::remove_file(&path)
+                .with_context(|| format!("cannot remove the stale {}", path.display()))?;
+            removed.push(path);
+        }
+    }
+    Ok(removed)
+}
+
 /// `out`'s file name with its last extension replaced by `suffix`, beside it
 /// (`f.npy`, `.log_w.npy` → `f.log_w.npy`; `run.v2.npy` → `run.v2.log_w.npy`).
 pub fn beside(out: &std::path::Path, suffix: &str) -> std::path::PathBuf {

@@ -12,7 +12,9 @@ use hclbf::render::{PictureOptions, draw_field};
 use hclbf::scenario::FilterConfig;
 use serde_json::json;
 
-use super::{Outcome, load_problem, write_file};
+use anyhow::Context;
+
+use super::{Outcome, is_ours, load_problem, write_file};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum FilterArg {
@@ -294,6 +296,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         });
         match cx {
             Some(v) => write_file(path, serde_json::to_string_pretty(&v)?.as_bytes())?,
+            // An earlier run's counterexample there would contradict this verdict.
+            None if is_ours(path, "kind", "prove-counterexample") => {
+                std::fs::remove_file(path)
+                    .with_context(|| format!("cannot remove the stale {}", path.display()))?;
+                eprintln!(
+                    "no counterexample: {} not written (an earlier run's file there was removed)",
+                    path.display()
+                );
+            }
             None => eprintln!("no counterexample: {} not written", path.display()),
         }
     }
