@@ -613,3 +613,20 @@ fn audit_self_check_runs_the_soundness_property() {
     let bad = hclbf(&["audit", "--self-check", "--cases", "0"]);
     assert_eq!(code(&bad), 2, "{}", text(&bad));
 }
+
+#[test]
+fn replay_holds_a_robot_episode_to_what_the_recorder_writes() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let episode = format!("{root}/tests/robosuite/episodes/moving_obstacle-barrier-goal-0.json");
+    let scenario = format!("{root}/examples/moving_obstacle.toml");
+    let o = hclbf(&["replay", &episode, "--scenario", &scenario]);
+    assert!(text(&o).contains("recomputed on 600 steps"), "{}", text(&o));
+    // One step's command removed: a damaged episode, not a step to skip.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&episode).unwrap()).unwrap();
+    v["steps"][3].as_object_mut().unwrap().remove("u");
+    let (_d, damaged) = trace_file("e.json", &v.to_string());
+    let o = hclbf(&["replay", damaged.to_str().unwrap(), "--scenario", &scenario]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(text(&o).contains("step 3: `u` is missing"), "{}", text(&o));
+}

@@ -240,14 +240,21 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let phases = SolvedPhases::solve(&problem)?;
     // Unsafe entries, STL robustness, and (where the file records them) the filter and the
     // loop recomputed and the tracking error: a wrong scenario hash or malformed settings
-    // are input errors.
+    // are input errors. A robot episode (it names its recorder) is held to what the
+    // recorder writes, as `certify --evidence` does: a step missing its command or a
+    // dropped sample is a corrupted file, not a step to skip.
+    let strictness = if traj.recorder.is_null() {
+        Strictness::Trajectory
+    } else {
+        Strictness::Episode
+    };
     let report = replay(
         &problem,
         &text,
         &phases,
         &traj,
         &args.trajectory.display().to_string(),
-        Strictness::Trajectory,
+        strictness,
     )?;
     let times: Vec<f64> = traj.steps.iter().map(|s| s.t).collect();
     let points: Vec<[f64; 2]> = traj.steps.iter().map(|s| s.p).collect();
