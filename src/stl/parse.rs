@@ -392,25 +392,53 @@ impl Parser<'_> {
     }
 
     fn or_level(&mut self) -> Result<Node, ParseError> {
-        let mut l = self.and_level()?;
+        let mut operands = vec![self.and_level()?];
+        let mut ops = Vec::new();
         while self.peek().kind == Tok::Or {
-            let op = self.pos;
+            ops.push(self.pos);
             self.bump();
-            let r = self.and_level()?;
-            l = self.binary(l, r, op, Formula::Or)?;
+            operands.push(self.and_level()?);
         }
-        Ok(l)
+        self.balanced(operands, &ops, Formula::Or)
     }
 
     fn and_level(&mut self) -> Result<Node, ParseError> {
-        let mut l = self.until_level()?;
+        let mut operands = vec![self.until_level()?];
+        let mut ops = Vec::new();
         while self.peek().kind == Tok::And {
-            let op = self.pos;
+            ops.push(self.pos);
             self.bump();
-            let r = self.until_level()?;
-            l = self.binary(l, r, op, Formula::And)?;
+            operands.push(self.until_level()?);
         }
-        Ok(l)
+        self.balanced(operands, &ops, Formula::And)
+    }
+
+    /// A chain `a ∘ b ∘ c ∘ …` of an associative operator (`and`, `or`: min and max)
+    /// as a balanced tree, so its depth grows with the logarithm of its length: a
+    /// scenario may list thousands of keep-out boxes, far more than [`MAX_DEPTH`].
+    /// `ops[k]` is the token between operands `k` and `k + 1`. Chains of up to two
+    /// operators keep the left-nested shape of the grammar (`(a ∘ b) ∘ c`).
+    fn balanced(
+        &self,
+        mut operands: Vec<Node>,
+        ops: &[usize],
+        build: fn(Box<Formula>, Box<Formula>) -> Formula,
+    ) -> Result<Node, ParseError> {
+        debug_assert_eq!(operands.len(), ops.len() + 1);
+        if operands.len() <= 3 {
+            let mut it = operands.into_iter();
+            let mut l = it.next().expect("one operand at least");
+            for (r, &op) in it.zip(ops) {
+                l = self.binary(l, r, op, build)?;
+            }
+            return Ok(l);
+        }
+        let right = operands.split_off(operands.len() / 2);
+        let mid = ops[operands.len() - 1];
+        let (lops, rops) = (&ops[..operands.len() - 1], &ops[operands.len()..]);
+        let l = self.balanced(operands, lops, build)?;
+        let r = self.balanced(right, rops, build)?;
+        self.binary(l, r, mid, build)
     }
 
     fn unary(&mut self) -> Result<Node, ParseError> {
@@ -817,11 +845,47 @@ mod tests {
         assert!(e.expected.contains("256"), "{e}");
         let deep = format!("{}x > 0", "!".repeat(100_000));
         assert!(parse(&deep).unwrap_err().expected.contains("256"));
-        let long = vec!["x > 0"; 100_000].join(" & ");
+        // A non-associative chain stays left-nested, so its length is its depth.
+        let long = vec!["x > 0"; 100_000].join(" U[0,1] ");
+        assert!(parse(&long).unwrap_err().expected.contains("256"));
+        let long = vec!["x > 0"; 100_000].join(" -> ");
         assert!(parse(&long).unwrap_err().expected.contains("256"));
         let ok = format!("{}x > 0{}", "(".repeat(200), ")".repeat(200));
         assert!(parse(&ok).is_ok());
-        let ok = vec!["x > 0"; 200].join(" & ");
-        assert!(parse(&ok).is_ok());
+    }
+
+    #[test]
+    fn long_and_or_chains_are_balanced_and_mean_the_same() {
+        // 100 000 keep-out boxes: depth ~log2, not 100 000.
+        let long = vec!["x > 0"; 100_000].join(" & ");
+        assert!(parse(&long).unwrap().depth() <= 20);
+        let long = vec!["y < 1"; 100_000].join(" | ");
+        assert!(parse(&long).unwrap().depth() <= 20);
+        // Short chains keep the grammar's left-nested shape.
+        assert_eq!(
+            parse("x > 0 & x > 1 & x > 2").unwrap(),
+            parse("(x > 0 & x > 1) & x > 2").unwrap()
+        );
+        // The balanced tree means the same: robustness is the min (max) over the atoms,
+        // compared with a hand-built left-nested chain, sample by sample.
+        let xs: Vec<f64> = (0..40).map(|k| ((k * 37) % 23) as f64 - 11.0).collect();
+        let trace = crate::stl::Trace::new(0.1, vec![("x".into(), xs)]).unwrap();
+        for (sep, build) in [
+            (" & ", Formula::And as fn(_, _) -> _),
+            (" | ", Formula::Or as fn(_, _) -> _),
+        ] {
+            let atoms: Vec<String> = (0..300).map(|k| format!("x > {}", k % 17 - 8)).collect();
+            let chain = parse(&atoms.join(sep)).unwrap();
+            let nested = atoms
+                .iter()
+                .map(|a| parse(a).unwrap())
+                .reduce(|l, r| build(Box::new(l), Box::new(r)))
+                .unwrap();
+            assert_ne!(chain, nested, "balanced, not left-nested");
+            assert_eq!(
+                crate::stl::robustness(&chain, &trace).unwrap(),
+                crate::stl::robustness(&nested, &trace).unwrap()
+            );
+        }
     }
 }
