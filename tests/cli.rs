@@ -278,6 +278,10 @@ fn bad_scenarios_are_input_errors_naming_the_key() {
             base.replace("x >= 0.20 & x <= 0.30", "x >= 0.20 & x <= 0.205"),
             "goal",
         ),
+        (
+            base.replace("x >= 0.20 & x <= 0.30", "x >= 1 & x <= 0"),
+            "the goal box is empty",
+        ),
         // A third bound is an error, not silently dropped.
         (
             base.replace("x = [-0.40, 0.40]", "x = [-0.40, 0.0, 0.40]"),

@@ -114,9 +114,16 @@ impl Schedule {
         let goal = &self.spec.goals[key.goal];
         let side = grid.cell();
         if stats.goal_cells_requested == stats.goal_cells_overruled {
-            let why = if stats.goal_cells_requested == 0 {
+            let why = if goal.regions.iter().all(|r| r.is_empty()) {
+                "the goal box is empty: no point satisfies its bounds (a lower bound above \
+                 an upper one, as in `x >= 1 & x <= 0`); check the bounds"
+                    .to_owned()
+            } else if stats.goal_cells_requested == 0 {
+                let (lo, hi) = (grid.origin(), grid.upper());
                 format!(
-                    "no cell of side {side} lies entirely inside the goal box; use a finer `workspace.cell` or a larger box"
+                    "no cell of side {side} lies entirely inside the goal box; use a finer \
+                     `workspace.cell` or a larger box, inside the workspace [{}, {}] x [{}, {}]",
+                    lo[0], hi[0], lo[1], hi[1]
                 )
             } else {
                 format!(
