@@ -72,13 +72,33 @@ pub enum CsvTraceError {
         /// The file.
         place: String,
     },
+    /// A `time` column with a single sample, which gives no period.
+    #[error(
+        "{place}: the `time` column has a single sample, which gives no period; add samples or pass --period SECONDS"
+    )]
+    OneSample {
+        /// The file.
+        place: String,
+    },
+    /// The `time` column does not increase from one sample to the next.
+    #[error(
+        "{place}: the `time` column does not increase ({previous} then {time}); sort the samples and drop repeated ones"
+    )]
+    NotIncreasing {
+        /// File and line of the offending sample.
+        place: String,
+        /// The time of the sample before.
+        previous: f64,
+        /// Its time.
+        time: f64,
+    },
     /// The period given is not a positive finite number.
     #[error("the period {period} is not a positive finite number of seconds")]
     BadPeriod {
         /// The period given.
         period: f64,
     },
-    /// The `time` column is not uniformly sampled (or not increasing).
+    /// The `time` column is not uniformly sampled.
     #[error(
         "{place}: the `time` column is not uniformly sampled: step {step} differs from the first step {first}; resample the trace to a fixed period"
     )]
@@ -204,7 +224,7 @@ pub fn parse_csv_trace(
                 (_, Some(g)) => g,
                 (Some(ft), None) => ft,
                 (None, None) => {
-                    return Err(CsvTraceError::NoPeriod { place: name.into() });
+                    return Err(CsvTraceError::OneSample { place: name.into() });
                 }
             }
         }
@@ -237,7 +257,14 @@ fn uniform_period(times: &[f64], lines: &[u64], name: &str) -> Result<Option<f64
     let mean = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
     for (k, w) in times.windows(2).enumerate() {
         let step = w[1] - w[0];
-        if step.is_nan() || step <= 0.0 || !close(step, first) {
+        if step.is_nan() || step <= 0.0 {
+            return Err(CsvTraceError::NotIncreasing {
+                place: format!("{name}:{}", lines[k + 1]),
+                previous: w[0],
+                time: w[1],
+            });
+        }
+        if !close(step, first) {
             return Err(CsvTraceError::NonUniform {
                 place: format!("{name}:{}", lines[k + 1]),
                 step,
@@ -273,6 +300,19 @@ mod tests {
         let e = parse_csv_trace(gap, "t.csv", None).unwrap_err();
         assert!(matches!(e, CsvTraceError::NonUniform { .. }), "{e}");
         assert!(e.to_string().contains("t.csv:4"), "{e}");
+        // Repeated or decreasing times, and a single sample, are named as such.
+        for bad in ["time,x\n0,0\n0,0\n0,0\n", "time,x\n0,0\n1,0\n0.5,0\n"] {
+            let e = parse_csv_trace(bad, "t.csv", None).unwrap_err();
+            assert!(matches!(e, CsvTraceError::NotIncreasing { .. }), "{e}");
+        }
+        let e = parse_csv_trace("time,x\n0,1\n", "t.csv", None).unwrap_err();
+        assert!(matches!(e, CsvTraceError::OneSample { .. }), "{e}");
+        assert_eq!(
+            parse_csv_trace("time,x\n0,1\n", "t", Some(0.5))
+                .unwrap()
+                .period,
+            0.5
+        );
     }
 
     #[test]
