@@ -282,6 +282,10 @@ fn bad_scenarios_are_input_errors_naming_the_key() {
             base.replace("x >= 0.20 & x <= 0.30", "x >= 1 & x <= 0"),
             "the goal box is empty",
         ),
+        (
+            base.replace("x = [-0.40, 0.40]", "x = [-1e308, 1e308]"),
+            "workspace.x",
+        ),
         // A third bound is an error, not silently dropped.
         (
             base.replace("x = [-0.40, 0.40]", "x = [-0.40, 0.0, 0.40]"),

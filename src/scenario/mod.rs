@@ -194,6 +194,15 @@ impl Scenario {
                     ),
                 ));
             }
+            if !(r[1] - r[0]).is_finite() {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "= [{:e}, {:e}] is wider than a float holds; give the workspace in metres",
+                        r[0], r[1]
+                    ),
+                ));
+            }
         }
         let (wx, wy) = (ws.x[1] - ws.x[0], ws.y[1] - ws.y[0]);
         let (cell, cells) = match (ws.cell, ws.cells) {
