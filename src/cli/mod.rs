@@ -112,7 +112,24 @@ pub fn error_text(err: &anyhow::Error) -> String {
             text.push_str(&c);
         }
     }
-    text
+    text.lines().map(shorten).collect::<Vec<_>>().join("\n")
+}
+
+/// Longest line of an error message; a parse error quotes its source line, which may be
+/// a megabyte of formula.
+const ERROR_LINE: usize = 400;
+
+/// `line` cut to its first and last [`ERROR_LINE`]/2 characters around a `[… n
+/// characters …]` marker when it is longer than [`ERROR_LINE`].
+fn shorten(line: &str) -> String {
+    let n = line.chars().count();
+    if n <= ERROR_LINE {
+        return line.to_owned();
+    }
+    let half = ERROR_LINE / 2;
+    let head: String = line.chars().take(half).collect();
+    let tail: String = line.chars().skip(n - half).collect();
+    format!("{head}[… {} characters …]{tail}", n - 2 * half)
 }
 
 /// Writes a file whole or not at all, with the path in the error.
@@ -188,5 +205,16 @@ mod tests {
         // A cause the message does not show is still appended.
         let e = anyhow::Error::new(io()).context("cannot write f.json");
         assert_eq!(error_text(&e), "cannot write f.json: disk full");
+    }
+
+    #[test]
+    fn long_lines_are_cut_in_the_middle() {
+        let long = format!("start{}end", "x".repeat(10_000));
+        let t = error_text(&anyhow::anyhow!("line 1\n{long}\nline 3"));
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!((lines[0], lines[2]), ("line 1", "line 3"));
+        assert!(lines[1].starts_with("start") && lines[1].ends_with("end"));
+        assert!(lines[1].contains("[… 9608 characters …]"), "{}", lines[1]);
+        assert!(lines[1].chars().count() < 450);
     }
 }

@@ -75,25 +75,33 @@ fn plan(path: &Path, bytes: &[u8]) -> std::io::Result<Plan> {
         Ok(m) if !m.is_file() => return Ok(Plan::Direct),
         // A link to a file: replace the file it points to, keep the link.
         Ok(_) => std::fs::canonicalize(path)?,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => path.to_path_buf(),
+        // Not there (or a file where one of its folders should be: reported below).
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+            ) =>
+        {
+            path.to_path_buf()
+        }
         Err(e) => return Err(e),
     };
     let dir = match target.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    std::fs::create_dir_all(&dir).map_err(|e| match e.kind() {
-        std::io::ErrorKind::AlreadyExists | std::io::ErrorKind::NotADirectory => {
-            std::io::Error::new(
-                e.kind(),
-                format!(
-                    "{} is not a folder (a file is in the way); choose another output path",
-                    dir.display()
-                ),
-            )
-        }
-        _ => e,
-    })?;
+    // A file where a folder of the path should be: name it (the OS says only "Not a
+    // directory" or "File exists").
+    if let Some(file) = dir.ancestors().find(|a| a.exists() && !a.is_dir()) {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::NotADirectory,
+            format!(
+                "{} is a file, not a folder; choose another output path",
+                file.display()
+            ),
+        ));
+    }
+    std::fs::create_dir_all(&dir)?;
     let name = target
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -145,8 +153,12 @@ mod tests {
         // A regular file where the second target's folder should be.
         std::fs::write(d.path().join("blocker"), b"").unwrap();
         let b = d.path().join("blocker/b.npy");
-        let (failed, _) = write_atomic_all(&[(&a, b"new"), (&b, b"two")]).unwrap_err();
+        let (failed, e) = write_atomic_all(&[(&a, b"new"), (&b, b"two")]).unwrap_err();
         assert_eq!(failed, b.as_path());
+        assert!(
+            e.to_string().contains("blocker is a file, not a folder"),
+            "{e}"
+        );
         assert_eq!(std::fs::read(&a).unwrap(), b"old");
         assert_eq!(names(d.path()), ["a.npy", "blocker"]);
         // A folder at a later target is found before the first rename.
