@@ -31,6 +31,17 @@ Exit codes:
   1  the check found a problem (formula outside the fragment, spec violated)
   2  usage or input error (malformed formula, unreadable or malformed file, unknown variable)";
 
+/// `simulate` and `replay` gate on safety: a goal not reached is reported, not an exit 1
+/// (an adversarial policy never reaches it, and the STL robustness printed says whether
+/// the whole specification held).
+const LOOP_EXIT_CODES: &str = "\
+Exit codes:
+  0  safe: no unsafe entry (points and segments), no barrier break, every recorded
+     command reproduced; a goal not reached is reported, not a failure
+  1  an unsafe entry, a barrier break or a command not reproduced (replay: a
+     counterexample that still violates)
+  2  usage or input error (malformed, mismatched or damaged file, unknown variable)";
+
 /// hclbf: STL specifications to harmonic control Lyapunov–barrier functions, safety filters,
 /// and the checks that prove or refute that the filtered loop is safe.
 #[derive(Debug, Parser)]
@@ -58,11 +69,11 @@ enum Command {
     #[command(after_help = EXIT_CODES)]
     Solve(solve::Args),
     /// Run the closed loop (policy, filter, schedule) from a start; check the trajectory.
-    #[command(after_help = EXIT_CODES)]
+    #[command(after_help = LOOP_EXIT_CODES)]
     Simulate(simulate::Args),
     /// Check a recorded trajectory against a scenario: unsafe entries, STL robustness,
     /// barrier condition per step.
-    #[command(after_help = EXIT_CODES)]
+    #[command(after_help = LOOP_EXIT_CODES)]
     Replay(replay::Args),
     /// Draw the field of one phase: heat map of V, descent arrows, goal and unsafe cells.
     #[command(after_help = EXIT_CODES)]
