@@ -185,30 +185,24 @@ fn solve_writes_json_and_npy() {
     assert_eq!(v["kinds"].as_array().unwrap().len(), 6400);
     assert_eq!(v["v"].as_array().unwrap().len(), 6400);
     assert!(v["representation"].as_str().unwrap().contains("log_w"));
-    let npy = d.path().join("f.npy");
-    let o = hclbf(&[
-        "solve",
-        TABLETOP,
-        "--format",
-        "npy",
-        "--out",
-        npy.to_str().unwrap(),
-    ]);
+    let npy = |out: &std::path::Path| {
+        hclbf(&[
+            "solve",
+            TABLETOP,
+            "--format",
+            "npy",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let o = npy(&d.path().join("f.npy"));
     assert_eq!(code(&o), 0, "{}", text(&o));
     for f in ["f.npy", "f.log_w.npy", "f.kinds.npy"] {
         let b = std::fs::read(d.path().join(f)).unwrap();
         assert_eq!(&b[..6], b"\x93NUMPY", "{f}");
     }
     // Only the last extension is replaced.
-    let dotted = d.path().join("run.v2.npy");
-    let o = hclbf(&[
-        "solve",
-        TABLETOP,
-        "--format",
-        "npy",
-        "--out",
-        dotted.to_str().unwrap(),
-    ]);
+    let o = npy(&d.path().join("run.v2.npy"));
     assert_eq!(code(&o), 0, "{}", text(&o));
     for f in ["run.v2.npy", "run.v2.log_w.npy", "run.v2.kinds.npy"] {
         assert!(d.path().join(f).is_file(), "{f}");
@@ -216,14 +210,7 @@ fn solve_writes_json_and_npy() {
     // The three arrays are one set: when one cannot be written, none is.
     std::fs::create_dir(d.path().join("g.log_w.npy")).unwrap();
     let g = d.path().join("g.npy");
-    let o = hclbf(&[
-        "solve",
-        TABLETOP,
-        "--format",
-        "npy",
-        "--out",
-        g.to_str().unwrap(),
-    ]);
+    let o = npy(&g);
     assert_eq!(code(&o), 2, "{}", text(&o));
     assert!(text(&o).contains("g.log_w.npy"), "{}", text(&o));
     assert!(!g.exists() && !d.path().join("g.kinds.npy").exists());
