@@ -391,22 +391,24 @@ fn certify_writes_replayable_counterexamples_once() {
     let before = listing(&repo_cx);
     let dir = tempfile::tempdir().unwrap();
     let (out, cx) = (dir.path().join("report"), dir.path().join("cx"));
-    let args = [
-        "certify",
-        FAILING,
-        "--cases",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-        "--counterexamples",
-        cx.to_str().unwrap(),
-    ];
-    let o = hclbf(&args);
+    let certify = |scenario: &str| {
+        hclbf(&[
+            "certify",
+            scenario,
+            "--cases",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+            "--counterexamples",
+            cx.to_str().unwrap(),
+        ])
+    };
+    let o = certify(FAILING);
     assert_eq!(code(&o), 1, "{}", text(&o));
     let files = listing(&cx);
     assert!(!files.is_empty(), "{}", text(&o));
     // A re-run finds the same cases under the same names: nothing piles up.
-    let o = hclbf(&args);
+    let o = certify(FAILING);
     assert_eq!(code(&o), 1);
     assert_eq!(listing(&cx), files);
     assert_eq!(
@@ -450,16 +452,7 @@ fn certify_writes_replayable_counterexamples_once() {
         "kind = \"barrier\"\ndt = 0.05",
     );
     let (_f, fixed) = scenario_file(&fixed);
-    let o = hclbf(&[
-        "certify",
-        &fixed,
-        "--cases",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-        "--counterexamples",
-        cx.to_str().unwrap(),
-    ]);
+    let o = certify(&fixed);
     assert_eq!(code(&o), 0, "{}", text(&o));
     assert!(!prover_cx.exists(), "{}", text(&o));
     assert!(listing(&out.join("counterexamples")).is_empty());

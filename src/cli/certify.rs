@@ -12,7 +12,9 @@ use hclbf::render::{Overlay, PictureOptions, Shade, draw_field};
 use hclbf::sim::SolvedPhases;
 use serde_json::json;
 
-use super::{Outcome, is_ours, load_problem, remove_stale, write_file, write_files};
+use super::{
+    Outcome, is_ours, load_problem, remove_if_ours, remove_stale, write_file, write_files,
+};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -561,15 +563,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let mut stale = remove_stale(&dir.join("counterexamples"), &copies, |p| {
         is_ours(p, "format", hclbf::sim::COUNTEREXAMPLE_FORMAT)
     })?;
-    let keep: &[&str] = if prover_cx.is_some() {
-        &["prover_counterexample.json"]
-    } else {
-        &[]
-    };
-    stale.extend(remove_stale(&dir, keep, |p| {
-        p.file_name() == Some("prover_counterexample.json".as_ref())
-            && is_ours(p, "kind", "prove-counterexample")
-    })?);
+    let pcx = dir.join("prover_counterexample.json");
+    if prover_cx.is_none() && remove_if_ours(&pcx, "kind", "prove-counterexample")? {
+        stale.push(pcx);
+    }
     for p in &stale {
         eprintln!(
             "removed {} (an earlier run's, not this verdict's)",

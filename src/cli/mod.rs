@@ -165,6 +165,18 @@ pub fn is_ours(path: &std::path::Path, key: &str, value: &str) -> bool {
         .is_some_and(|v| v[key] == value)
 }
 
+/// Removes `path` if an earlier run wrote it (`is_ours` with `key` = `value`); whether
+/// it did.
+pub fn remove_if_ours(path: &std::path::Path, key: &str, value: &str) -> anyhow::Result<bool> {
+    use anyhow::Context;
+    if !is_ours(path, key, value) {
+        return Ok(false);
+    }
+    std::fs::remove_file(path)
+        .with_context(|| format!("cannot remove the stale {}", path.display()))?;
+    Ok(true)
+}
+
 /// Removes the files in `dir` that an earlier run of the same command wrote (`ours`)
 /// and this run did not (`keep`, file names), so that a report folder never shows a
 /// counterexample the current verdict does not have. Returns the removed paths.

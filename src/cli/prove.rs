@@ -9,12 +9,10 @@ use hclbf::prove::{
     counterexample_json, max_dt, proof_overlay, prove_phases, report_json, solve_phases,
 };
 use hclbf::render::{PictureOptions, draw_field};
-use hclbf::scenario::FilterConfig;
+use hclbf::scenario::{FilterConfig, is_fixed_level};
 use serde_json::json;
 
-use anyhow::Context;
-
-use super::{Outcome, is_ours, load_problem, write_file};
+use super::{Outcome, load_problem, remove_if_ours, write_file};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum FilterArg {
@@ -110,11 +108,10 @@ fn parse_level(text: &str) -> anyhow::Result<Level> {
     if text.trim() == "auto" {
         return Ok(Level::Auto);
     }
-    // As for `[filter] level`: at or below 0 the certified set is empty or the goal alone.
     text.trim()
         .parse::<f64>()
         .ok()
-        .filter(|c| *c > 0.0 && *c < 1.0)
+        .filter(|&c| is_fixed_level(c))
         .map(Level::Fixed)
         .ok_or_else(|| {
             anyhow::anyhow!(
@@ -297,9 +294,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         match cx {
             Some(v) => write_file(path, serde_json::to_string_pretty(&v)?.as_bytes())?,
             // An earlier run's counterexample there would contradict this verdict.
-            None if is_ours(path, "kind", "prove-counterexample") => {
-                std::fs::remove_file(path)
-                    .with_context(|| format!("cannot remove the stale {}", path.display()))?;
+            None if remove_if_ours(path, "kind", "prove-counterexample")? => {
                 eprintln!(
                     "no counterexample: {} not written (an earlier run's file there was removed)",
                     path.display()

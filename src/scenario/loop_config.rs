@@ -242,9 +242,7 @@ pub fn filter_config(
         .u_max(raw.u_max.unwrap_or(loop_defaults::U_MAX))
         .rho(raw.rho.unwrap_or(filter_defaults::RHO));
     if let Some(c) = raw.level {
-        // A grid field's V lies in [0, 1]: below 0 the certified set {V ≤ c} is empty, at
-        // 0 it is the goal alone, and every claim about it would hold vacuously.
-        if !(c > 0.0 && c < 1.0) {
+        if !is_fixed_level(c) {
             return Err(ScenarioError::Invalid {
                 place: place.to_owned(),
                 key: "filter.level".into(),
@@ -267,6 +265,14 @@ pub fn filter_config(
         settings,
         level: raw.level.map_or(Level::Auto, Level::Fixed),
     })
+}
+
+/// Whether `c` may be a fixed barrier level: in (0, 1). A grid field's V lies in
+/// [0, 1], so at or below 0 the certified set {V ≤ c} is empty or the goal alone and
+/// every claim about it would hold vacuously (the scenario's `[filter] level` and
+/// `prove --level` both check this).
+pub fn is_fixed_level(c: f64) -> bool {
+    c > 0.0 && c < 1.0
 }
 
 /// Parses and validates `[policy]` (absent: the defaults, `goal`).

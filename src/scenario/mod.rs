@@ -9,7 +9,7 @@ mod loop_config;
 
 pub use loop_config::{
     FilterConfig, FilterKind, LearnedConfig, Level, PolicyConfig, PolicyKind, filter_config,
-    loop_defaults, policy_config,
+    is_fixed_level, loop_defaults, policy_config,
 };
 
 use serde::{Deserialize, Serialize};

@@ -416,8 +416,8 @@ impl Parser<'_> {
     /// A chain `a ∘ b ∘ c ∘ …` of an associative operator (`and`, `or`: min and max)
     /// as a balanced tree, so its depth grows with the logarithm of its length: a
     /// scenario may list thousands of keep-out boxes, far more than [`MAX_DEPTH`].
-    /// `ops[k]` is the token between operands `k` and `k + 1`. Chains of up to two
-    /// operators keep the left-nested shape of the grammar (`(a ∘ b) ∘ c`).
+    /// `ops[k]` is the token between operands `k` and `k + 1`. An odd count puts the
+    /// extra operand on the left, so `a ∘ b ∘ c` keeps the grammar's `(a ∘ b) ∘ c`.
     fn balanced(
         &self,
         mut operands: Vec<Node>,
@@ -425,20 +425,14 @@ impl Parser<'_> {
         build: fn(Box<Formula>, Box<Formula>) -> Formula,
     ) -> Result<Node, ParseError> {
         debug_assert_eq!(operands.len(), ops.len() + 1);
-        if operands.len() <= 3 {
-            let mut it = operands.into_iter();
-            let mut l = it.next().expect("one operand at least");
-            for (r, &op) in it.zip(ops) {
-                l = self.binary(l, r, op, build)?;
-            }
-            return Ok(l);
+        if operands.len() == 1 {
+            return Ok(operands.pop().expect("one operand"));
         }
-        let right = operands.split_off(operands.len() / 2);
-        let mid = ops[operands.len() - 1];
-        let (lops, rops) = (&ops[..operands.len() - 1], &ops[operands.len()..]);
-        let l = self.balanced(operands, lops, build)?;
-        let r = self.balanced(right, rops, build)?;
-        self.binary(l, r, mid, build)
+        let k = operands.len().div_ceil(2);
+        let right = operands.split_off(k);
+        let l = self.balanced(operands, &ops[..k - 1], build)?;
+        let r = self.balanced(right, &ops[k..], build)?;
+        self.binary(l, r, ops[k - 1], build)
     }
 
     fn unary(&mut self) -> Result<Node, ParseError> {
