@@ -5,13 +5,12 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use hclbf::learn::OnnxPolicy;
+use hclbf::policy::OnnxPolicy;
 use hclbf::policy::{ActorSpec, Policy};
 
 fn bench_force(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut actor =
-        hclbf::learn::file::load_actor(&root.join("policies/cube_sac.safetensors")).unwrap();
+    let mut actor = hclbf::io::load_actor(&root.join("policies/cube_sac.safetensors")).unwrap();
     c.bench_function("learned/safetensors_force", |b| {
         b.iter(|| actor.force(black_box([0.1, -0.2]), [0.05, 0.0], 0.0, [0.25, 0.25]))
     });

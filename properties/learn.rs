@@ -1,8 +1,9 @@
 //! Learning suite: the run-time MLP against a naive f64 evaluation, the actor file round
 //! trip, the policy's force bound, and the cube's integrator against its closed form.
 
-use hclbf::learn::{CubeConfig, CubeEnv, Dense, Mlp};
+use hclbf::policy::cube::{CubeConfig, CubeEnv};
 use hclbf::policy::{ActorSpec, LearnedPolicy, Policy};
+use hclbf::policy::{Dense, Mlp};
 use proptest::prelude::*;
 
 use crate::common;
@@ -119,7 +120,7 @@ proptest! {
 fn shipped() -> LearnedPolicy {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("policies/cube_sac.safetensors");
-    hclbf::learn::file::load_actor(&path).unwrap()
+    hclbf::io::load_actor(&path).unwrap()
 }
 
 #[test]

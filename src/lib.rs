@@ -2,27 +2,25 @@
 //! Lyapunov–Barrier Function on a grid, a safety filter around any policy, and the
 //! checks that prove or refute that the filtered loop is safe.
 //!
-//! See `docs/ARCHITECTURE.md` for the pipeline and the code map.
+//! This crate is the loop and its verification (scenarios, policies, the closed loop, the
+//! checks, the prover, certification); the kernels it stands on live in `hclbf-core` and
+//! are re-exported here under the same paths (`hclbf::stl`, `hclbf::filter`, …). It pulls
+//! no learning framework and no command-line parser: it is the crate to add to a project
+//! that gates its controller in CI. See `docs/ARCHITECTURE.md` for the layering.
 
-// The one exception, `solve/alloc.rs`, allows it for its mappings.
 #![deny(unsafe_code)]
+
+pub use hclbf_core::{compile, field, filter, grid, solve, stl};
 
 pub mod certify;
 pub mod check;
-pub mod compile;
-pub mod field;
-pub mod filter;
-pub mod grid;
 pub mod io;
-pub mod learn;
 pub mod policy;
 pub mod problem;
 pub mod prove;
 pub mod render;
 pub mod scenario;
 pub mod sim;
-pub mod solve;
-pub mod stl;
 
 pub use compile::{CompileError, CompiledSpec, PhaseKey, Schedule, compile_formula};
 pub use field::{Field, FieldError, stall_cells};

@@ -4,14 +4,14 @@
 
 use hclbf::Field;
 use hclbf::filter::{
-    BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, GridField, PaperFilter,
-    SafetyFilter, run_closed_loop,
+    BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, GridField, PaperFilter, SafetyFilter,
 };
 use hclbf::grid::{CellKind, Grid, Mask};
 use hclbf::policy::{
     Admittance, AlongGradient, GoalPolicy, Policy, RandomPolicy, TowardNearestUnsafe,
     unsafe_centres,
 };
+use hclbf::sim::run_field_loop;
 use hclbf::solve::{LaplaceSolver, default_solver};
 
 /// 24×24 unit cells, a wall with a gap, goal in the upper right.
@@ -24,7 +24,7 @@ fn field() -> Field {
     default_solver().solve(&m, None).unwrap().field
 }
 
-fn check_trace(f: &Field, trace: &[hclbf::filter::LoopStep], c: f64) {
+fn check_trace(f: &Field, trace: &[hclbf::sim::FieldLoopStep], c: f64) {
     for s in trace {
         assert!(s.out.command.iter().all(|x| x.is_finite()));
         for k in 0..=200 {
@@ -69,7 +69,7 @@ fn every_policy_stays_safe_through_barrier_and_clf_cbf() {
             Box::new(ClfCbfFilter::new(s, &gf).unwrap()),
         ];
         for filt in &mut filters {
-            let trace = run_closed_loop(&gf, filt.as_mut(), &mut pol, adm, p0, goal, 400);
+            let trace = run_field_loop(&gf, filt.as_mut(), &mut pol, adm, p0, goal, 400);
             check_trace(&f, &trace, c);
             assert_eq!(filt.stats().steps, 400);
             if pol.name().starts_with("adversarial") {
@@ -94,7 +94,7 @@ fn paper_filter_descends_with_small_steps_near_the_goal() {
     let mut pol = GoalPolicy::new(1.0, 0.2).unwrap();
     let adm = Admittance::new(1.0).unwrap();
     let p0 = [17.0, 17.0];
-    let trace = run_closed_loop(&gf, &mut filt, &mut pol, adm, p0, [21.0, 21.0], 2000);
+    let trace = run_field_loop(&gf, &mut filt, &mut pol, adm, p0, [21.0, 21.0], 2000);
     let end = trace.last().unwrap().out.next;
     // The decrease condition forces dV/dt ≤ −kα V along the flow; with small steps V
     // must fall well below its start value.
@@ -117,7 +117,7 @@ fn paper_filter_jumps_out_of_the_grid_far_from_the_goal() {
     let mut filt = PaperFilter::new(s);
     let mut pol = GoalPolicy::new(1.0, 0.2).unwrap();
     let adm = Admittance::new(1.0).unwrap();
-    let trace = run_closed_loop(&gf, &mut filt, &mut pol, adm, [3.0, 3.0], [21.0, 21.0], 3);
+    let trace = run_field_loop(&gf, &mut filt, &mut pol, adm, [3.0, 3.0], [21.0, 21.0], 3);
     assert_eq!(
         f.kind_at(trace[0].out.next),
         CellKind::Unsafe,
@@ -141,7 +141,7 @@ fn barrier_recovers_from_a_far_start() {
     let adm = Admittance::new(1.0).unwrap();
     let p0 = [3.0, 3.0];
     assert!(gf.value(p0) > c);
-    let trace = run_closed_loop(&gf, &mut filt, &mut pol, adm, p0, [21.0, 21.0], 1000);
+    let trace = run_field_loop(&gf, &mut filt, &mut pol, adm, p0, [21.0, 21.0], 1000);
     for st in &trace {
         for k in 0..=200 {
             let t = k as f64 / 200.0;

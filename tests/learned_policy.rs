@@ -1,20 +1,18 @@
 //! The SHIPPED learned policy (`policies/cube_sac.safetensors`, never retrained here):
 //! reach rate on random obstacle-free tasks, collisions on the shipped obstacle scenarios
-//! without a filter, no unsafe entry through `barrier` and `clf-cbf`; and a short training
-//! run that must be deterministic for its seed.
+//! without a filter, no unsafe entry through `barrier` and `clf-cbf`; ONNX actors against
+//! NumPy. (Training runs are tested in crates/train, `hclbf train-policy` in crates/cli.)
 
 use std::path::PathBuf;
 
 use hclbf::certify::{CertifyOptions, Verdict, certify};
 use hclbf::filter::{
     BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, GridField, SafetyFilter,
-    run_closed_loop,
 };
-use hclbf::learn::Actor;
-use hclbf::learn::rng::Rng;
-use hclbf::learn::{CubeConfig, CubeEnv, StepEnd, TrainConfig, train};
-use hclbf::policy::{Admittance, LearnedPolicy, Policy};
+use hclbf::policy::cube::{CubeConfig, CubeEnv, StepEnd};
+use hclbf::policy::{Actor, Admittance, LearnedPolicy, Policy, Rng};
 use hclbf::scenario::{FilterKind, PolicyKind};
+use hclbf::sim::run_field_loop;
 use hclbf::{CellKind, Field, Problem};
 
 fn root() -> PathBuf {
@@ -22,7 +20,7 @@ fn root() -> PathBuf {
 }
 
 fn shipped() -> LearnedPolicy {
-    hclbf::learn::file::load_actor(&root().join("policies/cube_sac.safetensors"))
+    hclbf::io::load_actor(&root().join("policies/cube_sac.safetensors"))
         .expect("the shipped actor loads")
 }
 
@@ -261,8 +259,7 @@ fn unfiltered_it_collides_and_filtered_it_never_enters_an_unsafe_cell() {
             ];
             for filt in &mut filters {
                 filtered += 1;
-                let trace =
-                    run_closed_loop(&gf, filt.as_mut(), &mut pol, adm, p0, case.goal, STEPS);
+                let trace = run_field_loop(&gf, filt.as_mut(), &mut pol, adm, p0, case.goal, STEPS);
                 for st in &trace {
                     assert!(
                         !step_is_unsafe(f, st.p, st.out.next),
@@ -294,33 +291,12 @@ fn unfiltered_it_collides_and_filtered_it_never_enters_an_unsafe_cell() {
     assert!(filtered >= 40, "only {filtered} filtered runs");
 }
 
-#[test]
-fn short_training_is_deterministic_for_its_seed() {
-    let cfg = TrainConfig {
-        steps: 300,
-        warmup: 100,
-        batch: 32,
-        hidden: 16,
-        eval_every: 150,
-        eval_episodes: 2,
-        seed: 7,
-        ..TrainConfig::default()
-    };
-    let mut calls = 0;
-    let a = train(&cfg, &mut |_, _| calls += 1).unwrap();
-    assert_eq!(calls, 300);
-    assert_eq!(a.curve.len(), 2);
-    let b = train(&cfg, &mut |_, _| {}).unwrap();
-    assert_eq!(a.actor, b.actor, "same seed, same weights");
-    let c = train(&TrainConfig { seed: 8, ..cfg }, &mut |_, _| {}).unwrap();
-    assert_ne!(a.actor, c.actor);
-    assert!(train(&TrainConfig { gamma: 1.0, ..cfg }, &mut |_, _| {}).is_err());
-}
-
+#[cfg(feature = "onnx")]
 fn onnx_fixture(name: &str) -> Vec<u8> {
     std::fs::read(root().join("tests/fixtures/onnx").join(name)).unwrap()
 }
 
+#[cfg(feature = "onnx")]
 const ONNX_SPEC: hclbf::policy::ActorSpec = hclbf::policy::ActorSpec {
     f_max: 2.0,
     pos_scale: 0.4,
@@ -328,9 +304,10 @@ const ONNX_SPEC: hclbf::policy::ActorSpec = hclbf::policy::ActorSpec {
     alpha: 0.5,
 };
 
+#[cfg(feature = "onnx")]
 #[test]
 fn onnx_actor_matches_numpy_and_wrong_sizes_are_errors() {
-    use hclbf::learn::{LearnError, OnnxPolicy};
+    use hclbf::policy::{ActorError, OnnxPolicy};
     let pol = OnnxPolicy::from_onnx(&onnx_fixture("actor.onnx"), ONNX_SPEC, "actor.onnx").unwrap();
     let flat =
         OnnxPolicy::from_onnx(&onnx_fixture("actor_unbatched.onnx"), ONNX_SPEC, "u").unwrap();
@@ -375,7 +352,7 @@ fn onnx_actor_matches_numpy_and_wrong_sizes_are_errors() {
         ("actor_out3.onnx", "output", 3),
     ] {
         match OnnxPolicy::from_onnx(&onnx_fixture(file), ONNX_SPEC, file) {
-            Err(LearnError::Layout {
+            Err(ActorError::Layout {
                 which: w,
                 expected,
                 found: f,
@@ -389,58 +366,13 @@ fn onnx_actor_matches_numpy_and_wrong_sizes_are_errors() {
     }
     assert!(matches!(
         OnnxPolicy::from_onnx(b"not onnx", ONNX_SPEC, "x.onnx"),
-        Err(LearnError::Onnx { .. })
+        Err(ActorError::Onnx { .. })
     ));
     let bad = hclbf::policy::ActorSpec {
         f_max: f64::NAN,
         ..ONNX_SPEC
     };
     assert!(OnnxPolicy::from_onnx(&onnx_fixture("actor.onnx"), bad, "a").is_err());
-}
-
-#[test]
-fn train_policy_cli_writes_actor_and_curve() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("a.safetensors");
-    let run = |args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_hclbf"))
-            .args(args)
-            .output()
-            .unwrap()
-    };
-    // 200 steps of seed 5, written to `to`.
-    let train = |to: &std::path::Path| {
-        run(&[
-            "train-policy",
-            "--steps",
-            "200",
-            "--seed",
-            "5",
-            "--out",
-            to.to_str().unwrap(),
-        ])
-    };
-    let o = train(&out);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let actor = hclbf::learn::file::load_actor(&out).unwrap();
-    assert_eq!(actor.spec().alpha, CubeConfig::default().alpha);
-    let csv = std::fs::read_to_string(dir.path().join("a_curve.csv")).unwrap();
-    assert!(csv.starts_with(hclbf::learn::curve::CURVE_HEADER), "{csv}");
-    assert_eq!(
-        csv.lines().count(),
-        2,
-        "one evaluation at the end of 200 steps: {csv}"
-    );
-    let png = std::fs::read(dir.path().join("a_curve.png")).unwrap();
-    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-    // Same seed, same bytes (sorted header, deterministic training).
-    let again = dir.path().join("b.safetensors");
-    let o = train(&again);
-    assert!(o.status.success());
-    assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&again).unwrap());
-    let bad = run(&["train-policy", "--steps", "10", "--out", "x.bin"]);
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&bad.stderr).contains(".safetensors"));
 }
 
 /// `hclbf certify` with the learned policy among the policies, on every shipped scenario

@@ -586,7 +586,7 @@ fn learned_policy_episodes_replay_with_the_actor_they_name() {
     let sc = load(Path::new("examples/tabletop.toml"));
     let mut pcfg = sc.problem.scenario.policy.clone();
     pcfg.kind = PolicyKind::Learned;
-    pcfg.learned.actor = Some(hclbf::learn::Actor::shipped());
+    pcfg.learned.actor = Some(hclbf::policy::Actor::shipped());
     let text = synthetic_episode_with(&sc, FilterKind::Barrier, [-0.30, -0.30], 40, &pcfg);
     let run = |text: &str, name: &str| {
         let f = parse_trajectory(text, name).unwrap();
@@ -607,7 +607,7 @@ fn learned_policy_episodes_replay_with_the_actor_they_name() {
 
     // The actor is matched by the hash of its bytes: another network is refused, not
     // replayed with the shipped one.
-    let hash = hclbf::learn::Actor::shipped().hash();
+    let hash = hclbf::policy::Actor::shipped().hash();
     assert!(text.contains(&hash));
     let e = run(&text.replace(&hash, "00000000deadbeef"), "x.json").unwrap_err();
     assert!(matches!(e, ReplayError::Settings { .. }), "{e}");

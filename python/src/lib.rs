@@ -10,9 +10,9 @@ use std::rc::Rc;
 
 use hclbf::compile::ConstraintKind;
 use hclbf::filter::{BarrierField, FilterSettings};
+use hclbf::io::attach_actor;
 use hclbf::io::text_hash;
-use hclbf::learn::ActorFormat;
-use hclbf::learn::file::attach_actor;
+use hclbf::policy::ActorFormat;
 use hclbf::scenario::{FilterKind, Level, PolicyConfig, PolicyKind, loop_defaults};
 use hclbf::sim::{ClosedLoop, Nominal, SimOptions, SolvedPhases, horizon};
 use hclbf::{Problem, Scenario as RustScenario};

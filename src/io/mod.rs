@@ -4,12 +4,14 @@
 //! kernels (`stl`, `compile`, `grid`, `solve`, `field`, `filter`, `render`) take and return
 //! in-memory values.
 
+mod actor;
 pub mod atomic;
 pub mod csv_trace;
 pub mod field_out;
 pub mod picture;
 pub mod trajectory;
 
+pub use actor::{attach_actor, load_actor, load_actor_file};
 pub use atomic::{write_atomic, write_atomic_all};
 pub use csv_trace::{CsvTrace, CsvTraceError, parse_csv_trace, read_csv_trace};
 pub use field_out::{field_json, json_f64, npy_f64, npy_kinds};
@@ -34,12 +36,10 @@ pub fn read_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
     // A learned policy's actor file is resolved relative to the scenario file.
     if scenario.policy.kind == crate::scenario::PolicyKind::Learned {
         let base = path.parent().unwrap_or(Path::new(""));
-        crate::learn::file::attach_actor(&mut scenario.policy, base).map_err(|e| {
-            ScenarioError::Invalid {
-                place,
-                key: "policy.path".into(),
-                message: format!("cannot be loaded: {e}"),
-            }
+        attach_actor(&mut scenario.policy, base).map_err(|e| ScenarioError::Invalid {
+            place,
+            key: "policy.path".into(),
+            message: format!("cannot be loaded: {e}"),
         })?;
     }
     Ok(scenario)

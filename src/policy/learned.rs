@@ -1,11 +1,11 @@
 //! A learned actor as a [`Policy`]: the MLP maps the observation (layout in
-//! [`crate::learn::env`]) to the pre-tanh mean action; the force is `f_max · tanh(mean)`.
+//! [`crate::policy::cube`]) to the pre-tanh mean action; the force is `f_max · tanh(mean)`.
 //! This is SAC's deterministic action (no sampling at run time).
 
 use std::collections::HashMap;
 
 use super::Policy;
-use crate::learn::{ACT_DIM, LearnError, Mlp, OBS_DIM};
+use super::{ACT_DIM, ActorError, Mlp, OBS_DIM};
 
 /// The `format` metadata value of an hclbf actor file.
 pub const ACTOR_FORMAT: &str = "hclbf-cube-actor-v1";
@@ -39,7 +39,7 @@ pub struct LearnedPolicy {
 
 impl LearnedPolicy {
     /// An actor with `OBS_DIM` inputs and `ACT_DIM` outputs; `place` names it in errors.
-    pub fn new(mlp: Mlp, spec: ActorSpec, place: &str) -> Result<LearnedPolicy, LearnError> {
+    pub fn new(mlp: Mlp, spec: ActorSpec, place: &str) -> Result<LearnedPolicy, ActorError> {
         check_layout(&mlp, place)?;
         Self::check_spec(&spec, place)?;
         Ok(LearnedPolicy {
@@ -49,7 +49,7 @@ impl LearnedPolicy {
         })
     }
     /// Checks that every scale of `spec` is finite and > 0.
-    pub fn check_spec(spec: &ActorSpec, place: &str) -> Result<(), LearnError> {
+    pub fn check_spec(spec: &ActorSpec, place: &str) -> Result<(), ActorError> {
         for (key, v) in [
             ("f_max", spec.f_max),
             ("pos_scale", spec.pos_scale),
@@ -57,7 +57,7 @@ impl LearnedPolicy {
             ("alpha", spec.alpha),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(LearnError::Metadata {
+                return Err(ActorError::Metadata {
                     place: place.to_owned(),
                     key,
                     message: format!("= {v} must be a finite number > 0"),
@@ -67,16 +67,16 @@ impl LearnedPolicy {
         Ok(())
     }
     /// Reads an hclbf actor file's bytes (see `docs/POLICY.md`).
-    pub fn from_safetensors(bytes: &[u8], place: &str) -> Result<LearnedPolicy, LearnError> {
+    pub fn from_safetensors(bytes: &[u8], place: &str) -> Result<LearnedPolicy, ActorError> {
         let (mlp, meta) = Mlp::from_safetensors(bytes, place)?;
-        let get = |key: &'static str| -> Result<f64, LearnError> {
-            let s = meta.get(key).ok_or_else(|| LearnError::Metadata {
+        let get = |key: &'static str| -> Result<f64, ActorError> {
+            let s = meta.get(key).ok_or_else(|| ActorError::Metadata {
                 place: place.to_owned(),
                 key,
                 message: "is missing; hclbf actor files carry the scales they were trained with"
                     .into(),
             })?;
-            s.parse::<f64>().map_err(|e| LearnError::Metadata {
+            s.parse::<f64>().map_err(|e| ActorError::Metadata {
                 place: place.to_owned(),
                 key,
                 message: format!("= {s:?} is not a number ({e})"),
@@ -85,7 +85,7 @@ impl LearnedPolicy {
         match meta.get("format").map(String::as_str) {
             Some(ACTOR_FORMAT) => {}
             other => {
-                return Err(LearnError::Metadata {
+                return Err(ActorError::Metadata {
                     place: place.to_owned(),
                     key: "format",
                     message: format!("= {other:?}, expected {ACTOR_FORMAT:?}"),
@@ -132,9 +132,9 @@ impl LearnedPolicy {
     }
 }
 
-fn check_layout(mlp: &Mlp, place: &str) -> Result<(), LearnError> {
+fn check_layout(mlp: &Mlp, place: &str) -> Result<(), ActorError> {
     if mlp.inputs() != OBS_DIM {
-        return Err(LearnError::Layout {
+        return Err(ActorError::Layout {
             place: place.to_owned(),
             which: "input",
             expected: OBS_DIM,
@@ -143,7 +143,7 @@ fn check_layout(mlp: &Mlp, place: &str) -> Result<(), LearnError> {
         });
     }
     if mlp.outputs() != ACT_DIM {
-        return Err(LearnError::Layout {
+        return Err(ActorError::Layout {
             place: place.to_owned(),
             which: "output",
             expected: ACT_DIM,
@@ -174,7 +174,7 @@ impl Policy for LearnedPolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::Dense;
+    use crate::policy::Dense;
 
     fn linear(inputs: usize, outputs: usize) -> Mlp {
         // Output k = observation k: a pure relative-goal pusher.
@@ -219,7 +219,7 @@ mod tests {
     fn wrong_sizes_and_metadata_are_errors() {
         assert!(matches!(
             LearnedPolicy::new(linear(3, 2), SPEC, "t"),
-            Err(LearnError::Layout {
+            Err(ActorError::Layout {
                 which: "input",
                 expected: 4,
                 found: 3,
@@ -228,7 +228,7 @@ mod tests {
         ));
         assert!(matches!(
             LearnedPolicy::new(linear(4, 3), SPEC, "t"),
-            Err(LearnError::Layout {
+            Err(ActorError::Layout {
                 which: "output",
                 expected: 2,
                 found: 3,
@@ -245,7 +245,7 @@ mod tests {
         let bytes = linear(4, 2).to_safetensors(meta).unwrap();
         let e = LearnedPolicy::from_safetensors(&bytes, "t").unwrap_err();
         assert!(
-            matches!(e, LearnError::Metadata { key: "f_max", .. }),
+            matches!(e, ActorError::Metadata { key: "f_max", .. }),
             "{e}"
         );
         let mut meta = LearnedPolicy::metadata(&SPEC);

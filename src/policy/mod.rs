@@ -7,18 +7,37 @@
 //! - [`TowardNearestUnsafe`], [`AlongGradient`]: adversaries (full force toward the
 //!   nearest unsafe cell centre, or along ∇V, the worst direction for a barrier);
 //! - [`RandomPolicy`]: bounded uniform forces from a seeded SplitMix64 stream;
-//! - [`FnPolicy`] and `Box<dyn Policy>`: the hook for learned policies.
+//! - [`FnPolicy`] and `Box<dyn Policy>`: the hook for learned policies;
+//! - [`LearnedPolicy`], [`OnnxPolicy`]: learned actors ([`Actor`], an MLP from a
+//!   safetensors file run by [`Mlp`], or an ONNX model with the `onnx` feature), trained for
+//!   the virtual cube of [`cube`].
 //!
 //! Invariant: no I/O in this module. Policies may return non-finite forces (a learned
 //! model can); the filters reject those to their documented fallback.
 
+mod actor;
+mod actor_error;
 mod adversarial;
 mod basic;
+pub mod cube;
 mod learned;
+mod mlp;
+#[cfg(feature = "onnx")]
+mod onnx;
+#[cfg(not(feature = "onnx"))]
+#[path = "onnx_absent.rs"]
+mod onnx;
+mod rng;
 
+pub use actor::{Actor, ActorFormat, InlineActor, SHIPPED_ACTOR, SHIPPED_ACTOR_PATH};
+pub use actor_error::ActorError;
 pub use adversarial::{AlongGradient, TowardNearestUnsafe, unsafe_centres};
 pub use basic::{FnPolicy, GoalPolicy, RandomPolicy};
+pub use cube::{ACT_DIM, OBS_DIM, POS_SCALE, VEL_SCALE, observe};
 pub use learned::{ACT_LAYOUT, ACTOR_FORMAT, ActorSpec, LearnedPolicy, OBS_LAYOUT};
+pub use mlp::{Dense, Mlp};
+pub use onnx::{ONNX_ACT_LAYOUT, OnnxPolicy};
+pub use rng::Rng;
 
 use thiserror::Error;
 
@@ -59,7 +78,7 @@ pub enum PolicyError {
     /// A learned policy was asked for but its actor file was never loaded (a scenario parsed
     /// from text with `[policy] path`; `io::read_scenario` loads it).
     #[error(
-        "the learned policy's actor `{0}` is not loaded; read the scenario with `hclbf::io::read_scenario` or call `hclbf::learn::file::attach_actor`"
+        "the learned policy's actor `{0}` is not loaded; read the scenario with `hclbf::io::read_scenario` or call `hclbf::io::attach_actor`"
     )]
     ActorNotLoaded(String),
 }

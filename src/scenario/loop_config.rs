@@ -7,8 +7,9 @@ use serde::{Deserialize, Serialize};
 
 use super::ScenarioError;
 use crate::filter::{FilterSettings, defaults as filter_defaults};
-use crate::learn::{Actor, ActorFormat, CubeConfig, POS_SCALE, VEL_SCALE};
 use crate::policy::ActorSpec;
+use crate::policy::cube::CubeConfig;
+use crate::policy::{Actor, ActorFormat, POS_SCALE, VEL_SCALE};
 
 /// Defaults of the closed-loop keys that the filter module does not own.
 pub mod loop_defaults {
@@ -144,7 +145,7 @@ pub struct LearnedConfig {
     /// velocity observation only means what it meant in training at that `α`.
     pub admittance: Option<f64>,
     /// The loaded actor: the shipped one is attached when the TOML is parsed, a file by
-    /// [`crate::learn::file::attach_actor`] (which `io::read_scenario` calls).
+    /// [`crate::io::attach_actor`] (which `io::read_scenario` calls).
     pub actor: Option<Actor>,
 }
 

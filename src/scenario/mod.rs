@@ -418,7 +418,7 @@ y = -0.3
             .unwrap();
         assert_eq!(s.policy.kind, PolicyKind::Learned);
         let actor = s.policy.learned.actor.as_ref().expect("the shipped actor");
-        assert_eq!(actor.source(), crate::learn::SHIPPED_ACTOR_PATH);
+        assert_eq!(actor.source(), crate::policy::SHIPPED_ACTOR_PATH);
         // Without `admittance` the learned policy runs at its training α, the others at
         // the default.
         assert_eq!(s.policy.alpha(PolicyKind::Learned), actor.spec().alpha);
@@ -437,7 +437,7 @@ y = -0.3
         )
         .unwrap();
         assert!(s.policy.learned.actor.is_none());
-        assert_eq!(s.policy.onnx_spec().pos_scale, crate::learn::POS_SCALE);
+        assert_eq!(s.policy.onnx_spec().pos_scale, crate::policy::POS_SCALE);
         let e = err(&format!(
             "{TABLETOP}\n[policy]\nkind = \"learned\"\npath = \"a.pt\"\n"
         ));

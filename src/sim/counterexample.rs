@@ -55,7 +55,7 @@ pub struct Counterexample {
     /// The learned actor of a `learned` run, inline, so the file replays with the network
     /// that produced it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub actor: Option<crate::learn::InlineActor>,
+    pub actor: Option<crate::policy::InlineActor>,
 }
 
 fn yes() -> bool {
@@ -83,7 +83,7 @@ pub enum CounterexampleError {
     Filter(#[from] crate::filter::FilterError),
     /// The inline actor cannot be decoded or built.
     #[error("inline actor: {0}")]
-    Actor(#[from] crate::learn::LearnError),
+    Actor(#[from] crate::policy::ActorError),
 }
 
 impl Counterexample {

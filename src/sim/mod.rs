@@ -4,10 +4,12 @@
 
 mod check;
 mod counterexample;
+mod field_loop;
 mod replay;
 
 pub use check::{TrajectoryChecker, Violation, ViolationKind, distance_to_unsafe};
 pub use counterexample::{COUNTEREXAMPLE_FORMAT, Counterexample, CounterexampleError, Expectation};
+pub use field_loop::{FieldLoopStep, run_field_loop};
 pub use replay::{
     COMMAND_TOLERANCE, CommandCheck, EpisodeReport, LoopCheck, ReplayError, Strictness, Tracking,
     UNIFORM_SPACING, command_matches, replay,

@@ -358,7 +358,7 @@ fn recorded_actor(
         .and_then(serde_json::Value::as_str);
     let candidates = [
         pcfg.learned.actor.clone(),
-        Some(crate::learn::Actor::shipped()),
+        Some(crate::policy::Actor::shipped()),
     ];
     let found = candidates
         .into_iter()
@@ -372,7 +372,7 @@ fn recorded_actor(
         None => Err(format!(
             "the learned actor with hash {} is neither the scenario's nor the shipped one ({}); replay it with the scenario's [policy] path set to that actor",
             hash.unwrap_or("?"),
-            crate::learn::SHIPPED_ACTOR_PATH
+            crate::policy::SHIPPED_ACTOR_PATH
         )),
     }
 }

@@ -1,12 +1,15 @@
-//! The closed loop `u = α F(p, v, t, goal)`, `ũ = filter(p, u, t)`, `p ← p + ũ Δt`, with
-//! the object's velocity taken as the applied command (rigid grasp, kinematic model).
+//! The closed loop on one field alone, `u = α F(p, v, t, goal)`, `ũ = filter(p, u, t)`,
+//! `p ← p + ũ Δt`, with the object's velocity taken as the applied command (rigid grasp,
+//! kinematic model): no scenario, no phases, no checker. The property suites and the
+//! learned-policy tests run filters on analytic and grid fields with it; the scenario-level
+//! loop is [`super::ClosedLoop`].
 
-use super::{BarrierField, FilterOutput, SafetyFilter};
+use crate::filter::{BarrierField, FilterOutput, SafetyFilter};
 use crate::policy::{Admittance, Policy};
 
-/// One step of a closed-loop run.
+/// One step of a run on a single field.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LoopStep {
+pub struct FieldLoopStep {
     /// Time at the start of the step (`k Δt`).
     pub t: f64,
     /// Position at the start of the step.
@@ -19,7 +22,7 @@ pub struct LoopStep {
 
 /// Run `steps` steps from `p0` toward `goal`. The next position is always the filter's
 /// `out.next` (the point it checked).
-pub fn run_closed_loop<F, S, P>(
+pub fn run_field_loop<F, S, P>(
     field: &F,
     filter: &mut S,
     policy: &mut P,
@@ -27,7 +30,7 @@ pub fn run_closed_loop<F, S, P>(
     p0: [f64; 2],
     goal: [f64; 2],
     steps: usize,
-) -> Vec<LoopStep>
+) -> Vec<FieldLoopStep>
 where
     F: BarrierField + ?Sized,
     S: SafetyFilter<F> + ?Sized,
@@ -41,7 +44,7 @@ where
         let t = k as f64 * dt;
         let nominal = admittance.nominal(policy, p, v, t, goal);
         let out = filter.filter(field, p, nominal, t);
-        trace.push(LoopStep { t, p, nominal, out });
+        trace.push(FieldLoopStep { t, p, nominal, out });
         p = out.next;
         v = out.command;
     }

@@ -21,7 +21,6 @@
 pub mod analytic;
 mod barrier;
 mod clf_cbf;
-mod closed_loop;
 mod error;
 mod field;
 mod grid_field;
@@ -33,7 +32,6 @@ mod settings;
 
 pub use barrier::BarrierFilter;
 pub use clf_cbf::{ClfCbfFilter, QP_BARRIER_TOL};
-pub use closed_loop::{LoopStep, run_closed_loop};
 pub use error::FilterError;
 pub use field::BarrierField;
 pub use grid_field::{GridField, SQUARE_INFLATION};

@@ -1,8 +1,14 @@
 //! The `hclbf` binary end to end: outputs, exit codes (0 ok, 1 problem, 2 input error), and
 //! error messages that name the place.
 
+mod prove;
+mod train_policy;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
+
+/// The repository root (this crate is `crates/cli`).
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 
 fn hclbf(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hclbf"))
@@ -124,7 +130,7 @@ fn help_documents_exit_codes() {
     assert_eq!(code(&o), 2, "missing arguments are usage errors");
 }
 
-const TABLETOP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/tabletop.toml");
+const TABLETOP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/tabletop.toml");
 
 fn scenario_file(body: &str) -> (tempfile::TempDir, String) {
     let (d, p) = trace_file("s.toml", body);
@@ -371,7 +377,7 @@ fn simulate_and_replay_agree_and_catch_unfiltered_entries() {
 
 const FAILING: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/examples/failing/paper_thin_wall.toml"
+    "/../../examples/failing/paper_thin_wall.toml"
 );
 
 fn listing(dir: &std::path::Path) -> Vec<String> {
@@ -387,7 +393,7 @@ fn listing(dir: &std::path::Path) -> Vec<String> {
 
 #[test]
 fn certify_writes_replayable_counterexamples_once() {
-    let repo_cx = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("counterexamples");
+    let repo_cx = std::path::Path::new(ROOT).join("counterexamples");
     let before = listing(&repo_cx);
     let dir = tempfile::tempdir().unwrap();
     let (out, cx) = (dir.path().join("report"), dir.path().join("cx"));
@@ -492,7 +498,7 @@ fn simulate_with_the_learned_policy() {
     // A wrong observation size is an input error naming the file and the layout.
     let in3 = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/onnx/actor_in3.onnx"
+        "/../../tests/fixtures/onnx/actor_in3.onnx"
     );
     let o = hclbf(&["simulate", TABLETOP, "--policy-path", in3]);
     assert_eq!(code(&o), 2, "{}", text(&o));
@@ -521,7 +527,7 @@ fn simulate_with_the_learned_policy() {
 fn scenario_learned_policy_path_is_relative_to_the_scenario() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::create_dir(dir.path().join("nets")).unwrap();
-    let fixtures = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/onnx/");
+    let fixtures = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/onnx/");
     for f in ["actor.onnx", "actor_out3.onnx"] {
         std::fs::copy(format!("{fixtures}{f}"), dir.path().join("nets").join(f)).unwrap();
     }
@@ -604,7 +610,7 @@ fn audit_self_check_runs_the_soundness_property() {
 
 #[test]
 fn replay_holds_a_robot_episode_to_what_the_recorder_writes() {
-    let root = env!("CARGO_MANIFEST_DIR");
+    let root = ROOT;
     let episode = format!("{root}/tests/robosuite/episodes/moving_obstacle-barrier-goal-0.json");
     let scenario = format!("{root}/examples/moving_obstacle.toml");
     let o = hclbf(&["replay", &episode, "--scenario", &scenario]);

@@ -3,9 +3,8 @@
 
 use candle_core::{DType, Device, Tensor, Var};
 
-use super::LearnError;
-use super::mlp::{Dense, Mlp};
-use super::rng::Rng;
+use super::TrainError;
+use hclbf::policy::{Dense, Mlp, Rng};
 
 /// One affine layer, `W` `[out, in]`.
 pub(crate) struct Linear {
@@ -20,7 +19,7 @@ pub(crate) struct Net {
 
 impl Net {
     /// Sizes `[in, hidden…, out]`.
-    pub fn new(sizes: &[usize], rng: &mut Rng) -> Result<Net, LearnError> {
+    pub fn new(sizes: &[usize], rng: &mut Rng) -> Result<Net, TrainError> {
         let mut layers = Vec::new();
         for s in sizes.windows(2) {
             let (i, o) = (s[0], s[1]);
@@ -56,7 +55,7 @@ impl Net {
             .collect()
     }
     /// A copy with its own variables (for target networks).
-    pub fn duplicate(&self) -> Result<Net, LearnError> {
+    pub fn duplicate(&self) -> Result<Net, TrainError> {
         let copy =
             |v: &Var| -> candle_core::Result<Var> { Var::from_tensor(&v.as_tensor().copy()?) };
         Ok(Net {
@@ -80,7 +79,7 @@ impl Net {
         Ok(())
     }
     /// The plain MLP of the first `rows` outputs of the last layer (all when `None`).
-    pub fn to_mlp(&self, rows: Option<usize>) -> Result<Mlp, LearnError> {
+    pub fn to_mlp(&self, rows: Option<usize>) -> Result<Mlp, TrainError> {
         let last = self.layers.len() - 1;
         let mut dense = Vec::new();
         for (k, l) in self.layers.iter().enumerate() {
@@ -99,6 +98,6 @@ impl Net {
                 bias: b.to_vec1()?,
             });
         }
-        Mlp::new(dense, "trained actor")
+        Ok(Mlp::new(dense, "trained actor")?)
     }
 }

@@ -12,8 +12,7 @@ use std::sync::Arc;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_hir::infer::Factoid;
 
-use super::{ACT_DIM, LearnError, OBS_DIM};
-use crate::policy::{ACT_LAYOUT, ActorSpec, OBS_LAYOUT, Policy};
+use super::{ACT_DIM, ACT_LAYOUT, ActorError, ActorSpec, OBS_DIM, OBS_LAYOUT, Policy};
 
 /// Layout of an ONNX actor's output, in words.
 pub const ONNX_ACT_LAYOUT: &str = "[a_x, a_y] in [-1, 1] after tanh; force = f_max * a";
@@ -28,8 +27,8 @@ pub struct OnnxPolicy {
     name: String,
 }
 
-fn onnx_err(place: &str) -> impl Fn(TractError) -> LearnError + '_ {
-    move |e| LearnError::Onnx {
+fn onnx_err(place: &str) -> impl Fn(TractError) -> ActorError + '_ {
+    move |e| ActorError::Onnx {
         place: place.to_owned(),
         message: format!("{e:#}"),
     }
@@ -46,12 +45,12 @@ fn declared_last(fact: &InferenceFact) -> Option<i64> {
 
 impl OnnxPolicy {
     /// Imports the ONNX bytes; `place` names the file in errors.
-    pub fn from_onnx(bytes: &[u8], spec: ActorSpec, place: &str) -> Result<OnnxPolicy, LearnError> {
+    pub fn from_onnx(bytes: &[u8], spec: ActorSpec, place: &str) -> Result<OnnxPolicy, ActorError> {
         crate::policy::LearnedPolicy::check_spec(&spec, place)?;
         let model = tract_onnx::onnx()
             .model_for_read(&mut std::io::Cursor::new(bytes))
             .map_err(onnx_err(place))?;
-        let layout = |which, expected, found: usize, layout| LearnError::Layout {
+        let layout = |which, expected, found: usize, layout| ActorError::Layout {
             place: place.to_owned(),
             which,
             expected,

@@ -90,7 +90,7 @@ pub fn use_learned(
     cfg.kind = PolicyKind::Learned;
     let base = match cli_path {
         Some(p) => {
-            if hclbf::learn::ActorFormat::from_name(&p.display().to_string()).is_none() {
+            if hclbf::policy::ActorFormat::from_name(&p.display().to_string()).is_none() {
                 anyhow::bail!(
                     "--policy-path {}: give an hclbf actor (`.safetensors`) or an ONNX actor (`.onnx`)",
                     p.display()
@@ -105,7 +105,7 @@ pub fn use_learned(
             .map(std::path::Path::to_path_buf)
             .unwrap_or_default(),
     };
-    hclbf::learn::file::attach_actor(cfg, &base)?;
+    hclbf::io::attach_actor(cfg, &base)?;
     Ok(())
 }
 

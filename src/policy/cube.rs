@@ -6,7 +6,7 @@
 //! `[(g_x − x_x)/POS_SCALE, (g_y − x_y)/POS_SCALE, v_x/VEL_SCALE, v_y/VEL_SCALE]`.
 //! Action (2 numbers in `[−1, 1]`): the force `F = f_max · a`.
 
-use super::rng::Rng;
+use super::{Mlp, Rng};
 
 /// Metres per unit of the relative-goal observation (the tabletop's half side).
 pub const POS_SCALE: f64 = 0.4;
@@ -193,6 +193,38 @@ impl CubeEnv {
             end,
         }
     }
+}
+
+/// The deterministic action `tanh(mean)` of a plain actor.
+pub fn act(actor: &Mlp, obs: &[f32; OBS_DIM]) -> [f32; ACT_DIM] {
+    let m = actor.forward(obs);
+    [m[0].tanh(), m[1].tanh()]
+}
+
+/// Success rate and mean return of the deterministic `actor` on `episodes` tasks drawn
+/// from `seed`.
+pub fn evaluate(actor: &Mlp, cube: CubeConfig, episodes: usize, seed: u64) -> (f64, f64) {
+    let mut rng = Rng::new(seed);
+    let mut env = CubeEnv::new(cube);
+    let (mut wins, mut total) = (0usize, 0.0);
+    for _ in 0..episodes {
+        let mut obs = env.reset(&mut rng);
+        loop {
+            let s = env.step(act(actor, &obs));
+            total += s.reward;
+            obs = s.obs;
+            match s.end {
+                StepEnd::Running => {}
+                StepEnd::Success => {
+                    wins += 1;
+                    break;
+                }
+                _ => break,
+            }
+        }
+    }
+    let n = episodes.max(1) as f64;
+    (wins as f64 / n, total / n)
 }
 
 #[cfg(test)]

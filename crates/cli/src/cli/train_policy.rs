@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use hclbf::io::png_bytes;
-use hclbf::learn::curve::{curve_csv, curve_picture};
-use hclbf::learn::{TrainConfig, train};
 use hclbf::policy::{ActorSpec, LearnedPolicy};
+use hclbf_train::curve::{curve_csv, curve_picture};
+use hclbf_train::{TrainConfig, train};
 
 use super::{Outcome, beside, write_files};
 
@@ -74,8 +74,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let secs = start.elapsed().as_secs_f64();
     let spec = ActorSpec {
         f_max: cfg.cube.f_max,
-        pos_scale: hclbf::learn::POS_SCALE,
-        vel_scale: hclbf::learn::VEL_SCALE,
+        pos_scale: hclbf::policy::POS_SCALE,
+        vel_scale: hclbf::policy::VEL_SCALE,
         alpha: cfg.cube.alpha,
     };
     let mut meta = LearnedPolicy::metadata(&spec);

@@ -9,11 +9,11 @@
 use candle_core::{D, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 
-use super::LearnError;
-use super::env::{ACT_DIM, CubeConfig, CubeEnv, OBS_DIM, StepEnd};
-use super::mlp::Mlp;
+use hclbf::policy::cube::{ACT_DIM, CubeConfig, CubeEnv, OBS_DIM, StepEnd, evaluate};
+use hclbf::policy::{Mlp, Rng};
+
+use super::TrainError;
 use super::net::Net;
-use super::rng::Rng;
 
 /// Training hyper-parameters (defaults in `Default`, documented in docs/POLICY.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,9 +91,9 @@ pub struct TrainOutput {
 const LOG_STD_MIN: f64 = -5.0;
 const LOG_STD_MAX: f64 = 2.0;
 
-fn check(cfg: &TrainConfig) -> Result<(), LearnError> {
+fn check(cfg: &TrainConfig) -> Result<(), TrainError> {
     let bad = |name, value: f64, requirement| {
-        Err(LearnError::InvalidConfig {
+        Err(TrainError::InvalidConfig {
             name,
             value,
             requirement,
@@ -209,38 +209,6 @@ fn stream(seed: u64, k: u64) -> Rng {
     Rng::new(seed ^ k.wrapping_mul(0xD1B5_4A32_D192_ED03))
 }
 
-/// The deterministic action `tanh(mean)` of a plain actor.
-pub fn act(actor: &Mlp, obs: &[f32; OBS_DIM]) -> [f32; ACT_DIM] {
-    let m = actor.forward(obs);
-    [m[0].tanh(), m[1].tanh()]
-}
-
-/// Success rate and mean return of the deterministic `actor` on `episodes` tasks drawn
-/// from `seed`.
-pub fn evaluate(actor: &Mlp, cube: CubeConfig, episodes: usize, seed: u64) -> (f64, f64) {
-    let mut rng = Rng::new(seed);
-    let mut env = CubeEnv::new(cube);
-    let (mut wins, mut total) = (0usize, 0.0);
-    for _ in 0..episodes {
-        let mut obs = env.reset(&mut rng);
-        loop {
-            let s = env.step(act(actor, &obs));
-            total += s.reward;
-            obs = s.obs;
-            match s.end {
-                StepEnd::Running => {}
-                StepEnd::Success => {
-                    wins += 1;
-                    break;
-                }
-                _ => break,
-            }
-        }
-    }
-    let n = episodes.max(1) as f64;
-    (wins as f64 / n, total / n)
-}
-
 /// Seed of the evaluation tasks of the learning curve (fixed, so curves of different runs
 /// are comparable).
 pub const EVAL_SEED: u64 = 0xE7A1;
@@ -250,7 +218,7 @@ pub const EVAL_SEED: u64 = 0xE7A1;
 pub fn train(
     cfg: &TrainConfig,
     progress: &mut dyn FnMut(usize, Option<&CurvePoint>),
-) -> Result<TrainOutput, LearnError> {
+) -> Result<TrainOutput, TrainError> {
     check(cfg)?;
     let mut init = stream(cfg.seed, 1);
     let mut explore = stream(cfg.seed, 2);
@@ -331,7 +299,7 @@ pub fn train(
             let loss = (l1 + l2)?;
             critic_loss = f64::from(loss.to_scalar::<f32>()?);
             if !critic_loss.is_finite() {
-                return Err(LearnError::Diverged {
+                return Err(TrainError::Diverged {
                     step,
                     what: "the critic loss",
                 });

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
-use super::LearnError;
+use super::ActorError;
 
 /// One affine layer: `y = W x + b`, `W` row-major `[out, in]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,15 +30,15 @@ pub struct Mlp {
 impl Mlp {
     /// Layers that chain (`layers[k].outputs == layers[k+1].inputs`, at least one layer,
     /// weight and bias lengths matching). `place` names the source in errors.
-    pub fn new(layers: Vec<Dense>, place: &str) -> Result<Mlp, LearnError> {
-        let bad = |name: String, expected: String, found: String| LearnError::BadTensor {
+    pub fn new(layers: Vec<Dense>, place: &str) -> Result<Mlp, ActorError> {
+        let bad = |name: String, expected: String, found: String| ActorError::BadTensor {
             place: place.to_owned(),
             name,
             expected,
             found,
         };
         if layers.is_empty() {
-            return Err(LearnError::MissingTensor {
+            return Err(ActorError::MissingTensor {
                 place: place.to_owned(),
                 name: "layers.0.weight".into(),
             });
@@ -82,7 +82,7 @@ impl Mlp {
                 .find(|(_, v)| v.iter().any(|x| !x.is_finite()))
                 .map(|(n, _)| format!("layers.{k}.{n}"))
             {
-                return Err(LearnError::NonFinite {
+                return Err(ActorError::NonFinite {
                     place: place.to_owned(),
                     name,
                 });
@@ -125,7 +125,7 @@ impl Mlp {
     /// little-endian, with `metadata`. Written here rather than by the safetensors crate
     /// so that the header's keys are sorted and the same actor always gives the same
     /// bytes (the crate's writer follows a `HashMap`'s per-process order).
-    pub fn to_safetensors(&self, metadata: HashMap<String, String>) -> Result<Vec<u8>, LearnError> {
+    pub fn to_safetensors(&self, metadata: HashMap<String, String>) -> Result<Vec<u8>, ActorError> {
         let mut tensors: Vec<(String, Vec<usize>, &[f32])> = Vec::new();
         for (k, l) in self.layers.iter().enumerate() {
             tensors.push((
@@ -154,7 +154,7 @@ impl Mlp {
             );
         }
         let mut text = serde_json::to_string(&serde_json::Value::Object(header))
-            .map_err(|e| LearnError::Tensor(e.to_string()))?
+            .map_err(|e| ActorError::Encode(e.to_string()))?
             .into_bytes();
         // The format allows trailing spaces in the header; 8-byte alignment of the data
         // lets readers map the tensors in place.
@@ -171,8 +171,8 @@ impl Mlp {
     pub fn from_safetensors(
         bytes: &[u8],
         place: &str,
-    ) -> Result<(Mlp, HashMap<String, String>), LearnError> {
-        let st_err = |e: safetensors::SafeTensorError| LearnError::Safetensors {
+    ) -> Result<(Mlp, HashMap<String, String>), ActorError> {
+        let st_err = |e: safetensors::SafeTensorError| ActorError::Safetensors {
             place: place.to_owned(),
             message: e.to_string(),
         };
@@ -185,17 +185,17 @@ impl Mlp {
                 Ok(w) => w,
                 Err(_) if k > 0 => break,
                 Err(_) => {
-                    return Err(LearnError::MissingTensor {
+                    return Err(ActorError::MissingTensor {
                         place: place.to_owned(),
                         name: wn,
                     });
                 }
             };
-            let b = st.tensor(&bn).map_err(|_| LearnError::MissingTensor {
+            let b = st.tensor(&bn).map_err(|_| ActorError::MissingTensor {
                 place: place.to_owned(),
                 name: bn.clone(),
             })?;
-            let shape_err = |name: &str, expected: &str, v: &TensorView| LearnError::BadTensor {
+            let shape_err = |name: &str, expected: &str, v: &TensorView| ActorError::BadTensor {
                 place: place.to_owned(),
                 name: name.to_owned(),
                 expected: expected.to_owned(),
@@ -282,20 +282,20 @@ mod tests {
         assert_eq!(meta2, meta);
         assert!(matches!(
             Mlp::from_safetensors(b"garbage", "g"),
-            Err(LearnError::Safetensors { .. })
+            Err(ActorError::Safetensors { .. })
         ));
         let mut bad = m.layers().to_vec();
         bad[1].inputs = 3;
         bad[1].weight = vec![0.0; 3];
         assert!(matches!(
             Mlp::new(bad, "b"),
-            Err(LearnError::BadTensor { .. })
+            Err(ActorError::BadTensor { .. })
         ));
         let mut nan = m.layers().to_vec();
         nan[0].bias[1] = f32::NAN;
         assert!(matches!(
             Mlp::new(nan, "n"),
-            Err(LearnError::NonFinite { .. })
+            Err(ActorError::NonFinite { .. })
         ));
     }
 }

@@ -1,8 +1,8 @@
-//! Errors of training and of loading actors.
+//! Errors of loading and running learned actors.
 
-/// Why an actor could not be loaded or a training run could not be done.
+/// Why an actor could not be loaded, checked or written.
 #[derive(Debug, thiserror::Error)]
-pub enum LearnError {
+pub enum ActorError {
     /// The bytes are not a safetensors file.
     #[error(
         "{place}: not a safetensors file ({message}); write it with `hclbf train-policy` or safetensors' `save_file`"
@@ -71,30 +71,9 @@ pub enum LearnError {
         /// The tensor or metadata key.
         name: String,
     },
-    /// A training parameter is outside its range.
-    #[error("training parameter `{name}` = {value} is invalid: it must be {requirement}")]
-    InvalidConfig {
-        /// The parameter.
-        name: &'static str,
-        /// The value.
-        value: f64,
-        /// The valid range.
-        requirement: &'static str,
-    },
-    /// The tensor library failed (shapes are fixed by the code, so this is a bug or an
-    /// out-of-memory condition).
-    #[error("tensor library: {0}")]
-    Tensor(String),
-    /// Training produced NaN or infinite losses or weights.
-    #[error(
-        "training diverged at step {step}: {what} is not finite; try a smaller learning rate or another seed"
-    )]
-    Diverged {
-        /// The environment step.
-        step: usize,
-        /// What went non-finite.
-        what: &'static str,
-    },
+    /// The actor file could not be encoded (a bug: the header is built by the code).
+    #[error("cannot encode the actor file: {0}")]
+    Encode(String),
     /// tract could not read, type or run the ONNX model.
     #[error(
         "{place}: ONNX import failed: {message}; export a plain MLP actor with opset ≥ 9 (docs/POLICY.md)"
@@ -105,6 +84,14 @@ pub enum LearnError {
         /// tract's message.
         message: String,
     },
+    /// An ONNX actor was given to a build of hclbf without the `onnx` feature.
+    #[error(
+        "{place}: this build of hclbf reads no ONNX actors; enable the `onnx` feature of the `hclbf` crate (the `hclbf` command has it) or export the actor as safetensors (docs/POLICY.md)"
+    )]
+    OnnxUnavailable {
+        /// The file.
+        place: String,
+    },
     /// A file could not be read.
     #[error("{path}: cannot read: {source}")]
     Io {
@@ -113,10 +100,4 @@ pub enum LearnError {
         /// The OS error.
         source: std::io::Error,
     },
-}
-
-impl From<candle_core::Error> for LearnError {
-    fn from(e: candle_core::Error) -> Self {
-        LearnError::Tensor(e.to_string())
-    }
 }

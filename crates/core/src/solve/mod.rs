@@ -15,8 +15,8 @@
 //!    decades per round). The stored log W then resolves W far below the `f64` range.
 //!
 //! ```
-//! use hclbf::{CellKind, Grid, LaplaceSolver, Mask, stall_cells};
-//! use hclbf::solve::default_solver;
+//! use hclbf_core::{CellKind, Grid, LaplaceSolver, Mask, stall_cells};
+//! use hclbf_core::solve::default_solver;
 //!
 //! // A 2 m × 1 m workspace in 5 cm cells, a wall, and a goal in the far corner.
 //! let grid = Grid::new([0.0, 0.0], 0.05, [40, 20]).unwrap();

@@ -8,9 +8,7 @@ use std::sync::Arc;
 use base64::Engine as _;
 use serde::{Deserialize, Serialize};
 
-use super::LearnError;
-use super::onnx::OnnxPolicy;
-use crate::policy::{ActorSpec, LearnedPolicy, Policy};
+use super::{ActorError, ActorSpec, LearnedPolicy, OnnxPolicy, Policy};
 
 /// The shipped actor, `policies/cube_sac.safetensors`, embedded when the crate is built.
 pub const SHIPPED_ACTOR: &[u8] = include_bytes!("../../policies/cube_sac.safetensors");
@@ -95,7 +93,7 @@ impl Actor {
         format: ActorFormat,
         onnx_spec: Option<ActorSpec>,
         source: &str,
-    ) -> Result<Actor, LearnError> {
+    ) -> Result<Actor, ActorError> {
         let (net, onnx_spec) = match (format, onnx_spec) {
             (ActorFormat::Safetensors, _) => (
                 Net::Mlp(LearnedPolicy::from_safetensors(&bytes, source)?),
@@ -106,7 +104,7 @@ impl Actor {
                 Some(spec),
             ),
             (ActorFormat::Onnx, None) => {
-                return Err(LearnError::Metadata {
+                return Err(ActorError::Metadata {
                     place: source.to_owned(),
                     key: "spec",
                     message:
@@ -198,10 +196,10 @@ pub struct InlineActor {
 
 impl InlineActor {
     /// Decodes and builds the actor.
-    pub fn actor(&self) -> Result<Actor, LearnError> {
+    pub fn actor(&self) -> Result<Actor, ActorError> {
         let bytes = base64::engine::general_purpose::STANDARD
             .decode(self.base64.as_bytes())
-            .map_err(|e| LearnError::Safetensors {
+            .map_err(|e| ActorError::Safetensors {
                 place: format!("inline actor from {}", self.source),
                 message: format!("not base64: {e}"),
             })?;
@@ -217,7 +215,10 @@ mod tests {
     fn shipped_actor_round_trips_inline() {
         let a = Actor::shipped();
         assert_eq!(a.format(), ActorFormat::Safetensors);
-        assert_eq!(a.spec().alpha, crate::learn::CubeConfig::default().alpha);
+        assert_eq!(
+            a.spec().alpha,
+            crate::policy::cube::CubeConfig::default().alpha
+        );
         let b = a.inline().actor().unwrap();
         assert_eq!(a, b);
         assert_eq!(a.hash(), b.hash());

@@ -1,7 +1,7 @@
 //! The learning curve as CSV text and as a picture (no I/O: the caller writes the bytes).
 
 use super::CurvePoint;
-use crate::render::Canvas;
+use hclbf::render::Canvas;
 
 /// CSV header of [`curve_csv`].
 pub const CURVE_HEADER: &str =

@@ -1,15 +1,13 @@
-//! Reading actor files (the only file access of the learning code).
+//! Reading actor files.
 
 use std::path::Path;
 
-use super::{Actor, ActorFormat, LearnError};
-use crate::policy::ActorSpec;
-use crate::policy::LearnedPolicy;
+use crate::policy::{Actor, ActorError, ActorFormat, ActorSpec, LearnedPolicy};
 
 /// Reads an hclbf actor (safetensors) from `path`.
-pub fn load_actor(path: &Path) -> Result<LearnedPolicy, LearnError> {
+pub fn load_actor(path: &Path) -> Result<LearnedPolicy, ActorError> {
     let place = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| LearnError::Io {
+    let bytes = std::fs::read(path).map_err(|source| ActorError::Io {
         path: place.clone(),
         source,
     })?;
@@ -19,14 +17,14 @@ pub fn load_actor(path: &Path) -> Result<LearnedPolicy, LearnError> {
 /// Reads an actor file: `.safetensors` (an hclbf actor, scales in its metadata) or `.onnx`
 /// (scales from `onnx_spec`, required for ONNX). Any other extension is an error naming the
 /// two accepted ones.
-pub fn load_actor_file(path: &Path, onnx_spec: Option<ActorSpec>) -> Result<Actor, LearnError> {
+pub fn load_actor_file(path: &Path, onnx_spec: Option<ActorSpec>) -> Result<Actor, ActorError> {
     let place = path.display().to_string();
-    let format = ActorFormat::from_name(&place).ok_or_else(|| LearnError::Metadata {
+    let format = ActorFormat::from_name(&place).ok_or_else(|| ActorError::Metadata {
         place: place.clone(),
         key: "extension",
         message: "is neither `.safetensors` (an hclbf actor) nor `.onnx`".into(),
     })?;
-    let bytes = std::fs::read(path).map_err(|source| LearnError::Io {
+    let bytes = std::fs::read(path).map_err(|source| ActorError::Io {
         path: place.clone(),
         source,
     })?;
@@ -39,7 +37,7 @@ pub fn load_actor_file(path: &Path, onnx_spec: Option<ActorSpec>) -> Result<Acto
 pub fn attach_actor(
     cfg: &mut crate::scenario::PolicyConfig,
     base: &Path,
-) -> Result<(), LearnError> {
+) -> Result<(), ActorError> {
     if cfg.learned.actor.is_some() {
         return Ok(());
     }
