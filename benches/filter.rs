@@ -33,6 +33,7 @@ fn bench_analytic(c: &mut Criterion) {
     let s = FilterSettings::builder()
         .level(0.9 * f.certified_level())
         .dt(0.01)
+        .u_max(1.0)
         .build()
         .unwrap();
     // p on the way to the obstacle, nominal pushing into it: the projection is active.

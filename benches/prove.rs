@@ -20,7 +20,14 @@ fn tabletop(cell: &str) -> (Problem, Vec<SolvedPhase>, Vec<SwitchCheck>, ProveSe
     let sc = Scenario::from_toml(&text, "tabletop").unwrap();
     let pr = Problem::new(sc, "tabletop").unwrap();
     let phases = solve_phases(&pr).unwrap();
-    let s = ProveSettings::new(FilterKind::Barrier, FilterSettings::default());
+    let s = ProveSettings::new(
+        FilterKind::Barrier,
+        FilterSettings::builder()
+            .dt(0.01)
+            .u_max(1.0)
+            .build()
+            .unwrap(),
+    );
     let sw = check_switches(&phases, &s).unwrap();
     (pr, phases, sw, s)
 }
@@ -51,7 +58,7 @@ fn bench(c: &mut Criterion) {
             cases.push((FilterKind::Paper, 0.01, true));
         }
         for (kind, dt, lemma) in cases {
-            let st = FilterSettings::builder().dt(dt).build().unwrap();
+            let st = FilterSettings::builder().dt(dt).u_max(1.0).build().unwrap();
             let s = ProveSettings {
                 filter: kind,
                 settings: st,

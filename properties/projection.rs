@@ -202,7 +202,7 @@ proptest! {
         } else {
             prop_assert!(matches!(project_halfspace(u, a, b), HalfspaceProjection::Projected(_)));
         }
-        let s = FilterSettings::builder().k_alpha(k).build().unwrap();
+        let s = FilterSettings::builder().k_alpha(k).dt(0.01).build().unwrap();
         let mut f = PaperFilter::new(s);
         let out = f.filter(&field, p, u, 0.0);
         let g = field.gradient(p);
@@ -251,6 +251,8 @@ proptest! {
                                     frac in 0.0..1.0f64, dir in 0.0..std::f64::consts::TAU) {
         let s = FilterSettings::builder()
             .level(field.certified_level() * 0.9)
+            .dt(0.01)
+            .u_max(1.0)
             .build()
             .unwrap();
         // A point inside the certified set: radius so that V = frac · c.
@@ -407,7 +409,7 @@ proptest! {
     fn paper_on_grid(f in small_grid_field(), fp in [-0.2..3.2f64, -0.2..3.2f64],
                      u in vec2(5.0), k in 0.1..5.0f64) {
         let gf = GridField::new(&f);
-        let s = FilterSettings::builder().k_alpha(k).build().unwrap();
+        let s = FilterSettings::builder().k_alpha(k).dt(0.01).build().unwrap();
         let mut pf = PaperFilter::new(s);
         let out = pf.filter(&gf, fp, u, 0.0);
         let (v, g) = (f.value(fp), f.gradient(fp));

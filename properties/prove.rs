@@ -181,7 +181,7 @@ proptest! {
         let gf = GridField::new(&f);
         let c_star = hclbf::filter::BarrierField::certified_level(&gf);
         let level = (c_star - 1e-6).min(0.9);
-        let st = FilterSettings::builder().dt(dt).level(level).build().unwrap();
+        let st = FilterSettings::builder().dt(dt).u_max(1.0).level(level).build().unwrap();
         let kind = kind_of(kind);
         let mut ps = ProveSettings::new(kind, st);
         ps.max_depth = 8;
@@ -239,7 +239,7 @@ proptest! {
         let Some(f) = field_of(&sc) else { return Ok(()) };
         let gf = GridField::new(&f);
         let level = (hclbf::filter::BarrierField::certified_level(&gf) - 1e-6).min(0.9);
-        let st = FilterSettings::builder().dt(dt).level(level).build().unwrap();
+        let st = FilterSettings::builder().dt(dt).u_max(1.0).level(level).build().unwrap();
         let mut filter = make_filter(FilterKind::Paper, st, &gf).unwrap();
         let g = f.grid();
         let deep: Vec<([f64; 2], [f64; 2])> = (0..g.len())

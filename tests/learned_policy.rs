@@ -230,7 +230,12 @@ fn unfiltered_it_collides_and_filtered_it_never_enters_an_unsafe_cell() {
         let f = &case.field;
         let gf = GridField::new(f);
         let c = 0.98 * gf.certified_level();
-        let s = FilterSettings::builder().level(c).dt(0.01).build().unwrap();
+        let s = FilterSettings::builder()
+            .level(c)
+            .dt(0.01)
+            .u_max(1.0)
+            .build()
+            .unwrap();
         let (mut case_collided, mut case_collided_anywhere) = (0, 0);
         for (n, &p0) in case.starts.iter().enumerate() {
             // Unfiltered: the same kinematic loop without a filter.

@@ -31,6 +31,7 @@ fn wall_field() -> Field {
 fn settings(kind: FilterKind, dt: f64, level: f64) -> ProveSettings {
     let st = FilterSettings::builder()
         .dt(dt)
+        .u_max(1.0)
         .level(level)
         .build()
         .unwrap();

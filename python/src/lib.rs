@@ -13,7 +13,7 @@ use hclbf::filter::{BarrierField, FilterSettings};
 use hclbf::io::attach_actor;
 use hclbf::io::text_hash;
 use hclbf::policy::ActorFormat;
-use hclbf::scenario::{FilterKind, Level, PolicyConfig, PolicyKind, loop_defaults};
+use hclbf::scenario::{FilterKind, Level, PolicyConfig, PolicyKind};
 use hclbf::sim::{ClosedLoop, Nominal, SimOptions, SolvedPhases, horizon};
 use hclbf::{Problem, Scenario as RustScenario};
 use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayMethods};
@@ -268,29 +268,12 @@ impl Scenario {
         let sc = &self.data.problem.scenario;
         let kind = match filter {
             None => sc.filter.kind,
-            Some("none") => FilterKind::None,
-            Some("paper") => FilterKind::Paper,
-            Some("barrier") => FilterKind::Barrier,
-            Some("clf-cbf") => FilterKind::ClfCbf,
-            Some(o) => {
-                return Err(PyValueError::new_err(format!(
-                    "filter `{o}` is not one of none, paper, barrier, clf-cbf"
-                )));
-            }
+            Some(name) => name.parse::<FilterKind>().map_err(|e| value_error(&e))?,
         };
         let mut pcfg: PolicyConfig = sc.policy.clone();
         pcfg.kind = match policy {
             None => pcfg.kind,
-            Some("goal") => PolicyKind::Goal,
-            Some("adversarial") => PolicyKind::Adversarial,
-            Some("adversarial-gradient") => PolicyKind::AdversarialGradient,
-            Some("random") => PolicyKind::Random,
-            Some("learned") => PolicyKind::Learned,
-            Some(o) => {
-                return Err(PyValueError::new_err(format!(
-                    "policy `{o}` is not one of goal, adversarial, adversarial-gradient, random, learned"
-                )));
-            }
+            Some(name) => name.parse::<PolicyKind>().map_err(|e| value_error(&e))?,
         };
         if let Some(p) = &policy_path {
             if pcfg.kind != PolicyKind::Learned && policy.is_some() {
@@ -450,16 +433,15 @@ impl Controller {
             .get()
             .expect("solved")
             .fields;
-        let levels: Vec<f64> = match o.filter {
-            FilterKind::None | FilterKind::Paper => Vec::new(),
-            _ => (0..phases.len())
-                .map(|i| match o.level {
-                    Level::Fixed(c) => c,
-                    Level::Auto => {
-                        lp.grid_field(i).certified_level() - loop_defaults::AUTO_LEVEL_GAP
-                    }
+        let levels: Vec<f64> = if o.filter.uses_level() {
+            (0..phases.len())
+                .map(|i| {
+                    o.level
+                        .for_certified_level(lp.grid_field(i).certified_level())
                 })
-                .collect(),
+                .collect()
+        } else {
+            Vec::new()
         };
         d.set_item("levels", levels)?;
         Ok(d)

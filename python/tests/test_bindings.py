@@ -71,7 +71,7 @@ def test_scenario_errors(tmp_path):
     with pytest.raises(ValueError) as e:
         hclbf.Scenario.load(str(bad))
     assert "bad.toml" in str(e.value)
-    with pytest.raises(ValueError, match="filter `fancy`"):
+    with pytest.raises(ValueError, match="filter kind `fancy`"):
         hclbf.Scenario.load(str(EXAMPLES / "tabletop.toml")).controller(filter="fancy")
 
 

@@ -20,6 +20,7 @@ mod actor_error;
 mod adversarial;
 mod basic;
 pub mod cube;
+mod kind;
 mod learned;
 mod mlp;
 #[cfg(feature = "onnx")]
@@ -34,6 +35,7 @@ pub use actor_error::ActorError;
 pub use adversarial::{AlongGradient, TowardNearestUnsafe, unsafe_centres};
 pub use basic::{FnPolicy, GoalPolicy, RandomPolicy};
 pub use cube::{ACT_DIM, OBS_DIM, POS_SCALE, VEL_SCALE, observe};
+pub use kind::PolicyKind;
 pub use learned::{ACT_LAYOUT, ACTOR_FORMAT, ActorSpec, LearnedPolicy, OBS_LAYOUT};
 pub use mlp::{Dense, Mlp};
 pub use onnx::{ONNX_ACT_LAYOUT, OnnxPolicy};

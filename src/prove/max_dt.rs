@@ -11,8 +11,7 @@
 //! proved Δt is a complete proof on its own.
 
 use super::{
-    DT_MAX, DT_MIN, FilterKind, ProveError, ProveSettings, SolvedPhase, SwitchCheck, Verdict,
-    prove_phases,
+    DT_MAX, DT_MIN, ProveError, ProveSettings, SolvedPhase, SwitchCheck, Verdict, prove_phases,
 };
 
 /// One prover run of the bisection.
@@ -73,7 +72,7 @@ pub fn max_dt(
     max_runs: usize,
 ) -> Result<MaxDt, ProveError> {
     let mut runs = Vec::new();
-    if s.use_check_lemma && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf) {
+    if s.use_check_lemma && s.filter.sampled_data() {
         let mut proved = true;
         for dt in [s.settings.dt(), DT_MAX] {
             let r = prove_phases(phases, switches, &with_dt(s, dt)?)?;

@@ -4,10 +4,7 @@
 use super::geometry::segment_violation;
 use super::{FilterKind, ProveError};
 use crate::field::Field;
-use crate::filter::{
-    BarrierField, BarrierFilter, ClfCbfFilter, FilterOutput, FilterSettings, GridField,
-    PaperFilter, SafetyFilter,
-};
+use crate::filter::{BarrierField, FilterOutput, FilterSettings, GridField, SafetyFilter};
 
 /// How the claim fails at a point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,12 +50,10 @@ pub fn make_filter<'a>(
         filter: kind.name(),
         error,
     };
-    Ok(match kind {
-        FilterKind::Paper => Box::new(PaperFilter::new(settings)),
-        FilterKind::Barrier => Box::new(BarrierFilter::new(settings, gf).map_err(err)?),
-        FilterKind::ClfCbf => Box::new(ClfCbfFilter::new(settings, gf).map_err(err)?),
-        FilterKind::None => return Err(ProveError::NoFilter),
-    })
+    kind.build(settings, gf)
+        .map_err(err)?
+        .map(|f| f as Box<dyn SafetyFilter<GridField<'a>> + 'a>)
+        .ok_or(ProveError::NoFilter)
 }
 
 /// Runs the filter at `(p, u)` and tests the claim: `None` when `p` is not certified

@@ -152,9 +152,11 @@ impl Ctx<'_> {
                     Bound::Undecided
                 }
             }
-            FilterKind::Barrier | FilterKind::ClfCbf => self.halvings(&b.p, cmd),
-            // Rejected by `validate`; never proved.
-            FilterKind::None => Bound::Undecided,
+            // A sampled-data filter's successor passed the check (or holds).
+            k if k.sampled_data() => self.halvings(&b.p, cmd),
+            // `none` is rejected by `validate`; a filter with neither the check nor an
+            // enclosure here is never proved by the box search.
+            _ => Bound::Undecided,
         }
     }
 
@@ -272,7 +274,10 @@ impl Ctx<'_> {
                     [Interval::new(-m, m); 2]
                 })
             }
-            FilterKind::None => None,
+            // No enclosure of this kind's command (`none`, or a filter registered without
+            // one): its boxes stay undecided. Sampled-data kinds are proved by the lemma
+            // (`prove_field`) without any enclosure of the command.
+            _ => None,
         }
     }
 
@@ -569,7 +574,7 @@ fn search_cell<'a>(
 /// `use_check_lemma` by the sampled-data lemma ([`super::lemma::prove_by_lemma`], every Δt
 /// at once), otherwise by the 4-D box search ([`box_search`]).
 pub fn prove_field(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveError> {
-    if s.use_check_lemma && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf) {
+    if s.use_check_lemma && s.filter.sampled_data() {
         super::lemma::prove_by_lemma(field, s)
     } else {
         box_search(field, s)

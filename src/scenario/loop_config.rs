@@ -6,17 +6,17 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::ScenarioError;
+pub use crate::filter::{FilterKind, Level};
 use crate::filter::{FilterSettings, defaults as filter_defaults};
 use crate::policy::ActorSpec;
+pub use crate::policy::PolicyKind;
 use crate::policy::cube::CubeConfig;
 use crate::policy::{Actor, ActorFormat, POS_SCALE, VEL_SCALE};
 
-/// Defaults of the closed-loop keys that the filter module does not own.
+/// Defaults of the `[policy]` keys; those of `[filter]` are `crate::filter::defaults` (one
+/// set for the library and the scenario), re-exported here.
 pub mod loop_defaults {
-    /// Control period (s): robosuite's 20 Hz, the paper's setting.
-    pub const DT: f64 = 0.05;
-    /// Velocity bound of `clf-cbf` (m/s per axis).
-    pub const U_MAX: f64 = 0.1;
+    pub use crate::filter::defaults::{AUTO_LEVEL_GAP, DT, U_MAX};
     /// Stiffness `K` of the goal policy `F = K (x_goal − x) − D v` (N/m).
     pub const K: f64 = 1.0;
     /// Damping `D` of the goal policy (N·s/m).
@@ -27,43 +27,6 @@ pub mod loop_defaults {
     pub const ADMITTANCE: f64 = 0.1;
     /// Seed of the random policy.
     pub const SEED: u64 = 0;
-    /// How far below the certified level `c*` the automatic barrier level sits.
-    pub const AUTO_LEVEL_GAP: f64 = 1e-6;
-}
-
-/// Which safety filter the loop runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum FilterKind {
-    /// No filter: the nominal command is applied (to show what the filter prevents).
-    None,
-    /// The paper's rule.
-    Paper,
-    /// The sampled-data barrier filter.
-    Barrier,
-    /// The CLF-CBF quadratic program.
-    ClfCbf,
-}
-
-impl FilterKind {
-    /// The name used in files and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            FilterKind::None => "none",
-            FilterKind::Paper => "paper",
-            FilterKind::Barrier => "barrier",
-            FilterKind::ClfCbf => "clf-cbf",
-        }
-    }
-}
-
-/// The barrier level `c`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub enum Level {
-    /// `c = c* − AUTO_LEVEL_GAP` for each phase's field.
-    Auto,
-    /// A fixed `c`, which must be below every phase's `c*`.
-    Fixed(f64),
 }
 
 /// The `[filter]` section.
@@ -77,36 +40,6 @@ pub struct FilterConfig {
     pub settings: FilterSettings,
     /// The barrier level.
     pub level: Level,
-}
-
-/// Which nominal policy drives the loop.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PolicyKind {
-    /// Spring-damper toward the current goal, blind to obstacles.
-    Goal,
-    /// Full force toward the nearest unsafe cell.
-    Adversarial,
-    /// Full force along ∇V: the worst direction for a barrier.
-    AdversarialGradient,
-    /// Bounded uniform random forces, seeded.
-    Random,
-    /// A learned actor (`[policy] path`, default the shipped `policies/cube_sac.safetensors`),
-    /// blind to obstacles.
-    Learned,
-}
-
-impl PolicyKind {
-    /// The name used in files and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            PolicyKind::Goal => "goal",
-            PolicyKind::Adversarial => "adversarial",
-            PolicyKind::AdversarialGradient => "adversarial-gradient",
-            PolicyKind::Random => "random",
-            PolicyKind::Learned => "learned",
-        }
-    }
 }
 
 /// The `[policy]` section.
@@ -239,8 +172,8 @@ pub fn filter_config(
     let mut b = FilterSettings::builder()
         .k_alpha(raw.k_alpha.unwrap_or(filter_defaults::K_ALPHA))
         .alpha(raw.alpha.unwrap_or(filter_defaults::ALPHA))
-        .dt(raw.dt.unwrap_or(loop_defaults::DT))
-        .u_max(raw.u_max.unwrap_or(loop_defaults::U_MAX))
+        .dt(raw.dt.unwrap_or(filter_defaults::DT))
+        .u_max(raw.u_max.unwrap_or(filter_defaults::U_MAX))
         .rho(raw.rho.unwrap_or(filter_defaults::RHO));
     if let Some(c) = raw.level {
         if !is_fixed_level(c) {

@@ -21,8 +21,7 @@ use serde::Serialize;
 
 use crate::compile::PhaseKey;
 use crate::filter::{
-    BarrierField, BarrierFilter, ClfCbfFilter, FilterError, FilterOutput, FilterSettings,
-    FilterStatus, GridField, PaperFilter, SafetyFilter,
+    BarrierField, FilterError, FilterOutput, FilterSettings, FilterStatus, GridField,
 };
 use crate::grid::CellKind;
 use crate::policy::{
@@ -30,7 +29,7 @@ use crate::policy::{
     unsafe_centres,
 };
 use crate::problem::{PhaseField, Problem, ProblemError};
-use crate::scenario::{FilterKind, Level, PolicyConfig, PolicyKind, loop_defaults};
+use crate::scenario::{FilterKind, Level, PolicyConfig, PolicyKind};
 
 /// Why a simulation could not run.
 #[derive(Debug, thiserror::Error)]
@@ -318,29 +317,27 @@ fn nearest_point(points: &[[f64; 2]], p: [f64; 2]) -> [f64; 2] {
         .unwrap_or(p)
 }
 
-/// A filter for any [`GridField`], whatever the lifetime of the field it reads (the three
+/// A filter for any [`GridField`], whatever the lifetime of the field it reads (the
 /// filters keep no reference to the field, so the closed loop can cache them per phase).
-type LoopFilter = Box<dyn for<'x> SafetyFilter<GridField<'x>>>;
+type LoopFilter = crate::filter::LoopFilter;
 
+/// The filter of `kind` for `field` (`None` unfiltered); a filter that uses a barrier level
+/// gets `level` for this field (automatic: `c*` of this phase minus the gap).
 fn build_filter(
     kind: FilterKind,
     settings: FilterSettings,
     level: Level,
     field: &GridField<'_>,
 ) -> Result<Option<LoopFilter>, FilterError> {
-    let with_level = |s: FilterSettings| -> Result<FilterSettings, FilterError> {
-        let c = match level {
-            Level::Fixed(c) => c,
-            Level::Auto => field.certified_level() - loop_defaults::AUTO_LEVEL_GAP,
-        };
-        s.to_builder().level(c).build()
+    let settings = if kind.uses_level() {
+        settings
+            .to_builder()
+            .level(level.for_certified_level(field.certified_level()))
+            .build()?
+    } else {
+        settings
     };
-    Ok(match kind {
-        FilterKind::None => None,
-        FilterKind::Paper => Some(Box::new(PaperFilter::new(settings))),
-        FilterKind::Barrier => Some(Box::new(BarrierFilter::new(with_level(settings)?, field)?)),
-        FilterKind::ClfCbf => Some(Box::new(ClfCbfFilter::new(with_level(settings)?, field)?)),
-    })
+    kind.build(settings, field)
 }
 
 /// The filter's answer for one `(p, u)`, as the loop records it.

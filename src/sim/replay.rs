@@ -21,7 +21,7 @@ use super::{
 use crate::filter::{BarrierField, FilterError, FilterSettings};
 use crate::io::{TrajectoryFile, text_hash};
 use crate::problem::Problem;
-use crate::scenario::{FilterKind, Level, PolicyKind, loop_defaults};
+use crate::scenario::{FilterKind, Level, PolicyKind};
 use crate::stl::{Trace, robustness, satisfied};
 
 /// Largest difference allowed between a recorded command and the recomputed one (m/s,
@@ -258,11 +258,9 @@ fn recorded_loop(
     let f = &file.filter;
     let kind = match f.get("kind").and_then(serde_json::Value::as_str) {
         None => sc.filter.kind,
-        Some("none") => FilterKind::None,
-        Some("paper") => FilterKind::Paper,
-        Some("barrier") => FilterKind::Barrier,
-        Some("clf-cbf") => FilterKind::ClfCbf,
-        Some(o) => return Err(bad("filter", format!("unknown kind `{o}`"))),
+        Some(name) => name
+            .parse::<FilterKind>()
+            .map_err(|e| bad("filter", e.to_string()))?,
     };
     let mut b = sc.filter.settings.to_builder();
     if let Some(x) = num(f, "k_alpha") {
@@ -301,14 +299,10 @@ fn recorded_loop(
         .map_err(|e: FilterError| bad("filter", e.to_string()))?;
     let p = &file.policy;
     let mut pcfg = sc.policy.clone();
-    match p.get("kind").and_then(serde_json::Value::as_str) {
-        None => {}
-        Some("goal") => pcfg.kind = PolicyKind::Goal,
-        Some("adversarial") => pcfg.kind = PolicyKind::Adversarial,
-        Some("adversarial-gradient") => pcfg.kind = PolicyKind::AdversarialGradient,
-        Some("random") => pcfg.kind = PolicyKind::Random,
-        Some("learned") => pcfg.kind = PolicyKind::Learned,
-        Some(o) => return Err(bad("policy", format!("unknown kind `{o}`"))),
+    if let Some(name) = p.get("kind").and_then(serde_json::Value::as_str) {
+        pcfg.kind = name
+            .parse::<PolicyKind>()
+            .map_err(|e| bad("policy", e.to_string()))?;
     }
     if let Some(x) = num(p, "k") {
         pcfg.k = x;
@@ -509,17 +503,10 @@ pub fn replay(
             source: Box::new(e),
         };
         let mut lp = ClosedLoop::new(problem, phases, &opts, nominal).map_err(loop_err)?;
-        let start_certified = match opts.filter {
-            FilterKind::Barrier | FilterKind::ClfCbf => {
-                let gf = lp.grid_field(lp.phase_at(times[0]));
-                let c = match opts.level {
-                    Level::Fixed(c) => c,
-                    Level::Auto => gf.certified_level() - loop_defaults::AUTO_LEVEL_GAP,
-                };
-                Some(gf.value(points[0]) <= c)
-            }
-            FilterKind::None | FilterKind::Paper => None,
-        };
+        let start_certified = opts.filter.uses_level().then(|| {
+            let gf = lp.grid_field(lp.phase_at(times[0]));
+            gf.value(points[0]) <= opts.level.for_certified_level(gf.certified_level())
+        });
         let mut cmd = CommandCheck {
             steps: 0,
             max_error: 0.0,

@@ -11,7 +11,40 @@ mod simulate;
 mod solve;
 mod train_policy;
 
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
+use hclbf::filter::FilterKind;
+use hclbf::policy::PolicyKind;
+
+/// `--filter`: the names of the filter registry (`hclbf::filter::FilterKind`), each with its
+/// summary in `--help`.
+pub fn filter_kind_parser() -> impl TypedValueParser<Value = FilterKind> {
+    PossibleValuesParser::new(FilterKind::ALL.iter().map(|k| {
+        PossibleValue::new(k.name()).help(
+            k.def()
+                .map_or("no filter: the nominal command is applied unchanged", |d| {
+                    d.summary()
+                }),
+        )
+    }))
+    .map(|s| {
+        s.parse::<FilterKind>()
+            .expect("clap passes only the registry's names")
+    })
+}
+
+/// `--policy`: the policy kinds, each with its summary in `--help`.
+pub fn policy_kind_parser() -> impl TypedValueParser<Value = PolicyKind> {
+    PossibleValuesParser::new(
+        PolicyKind::ALL
+            .iter()
+            .map(|k| PossibleValue::new(k.name()).help(k.summary())),
+    )
+    .map(|s| {
+        s.parse::<PolicyKind>()
+            .expect("clap passes only the policy kinds' names")
+    })
+}
 
 /// The process exit status of a command that ran to the end.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -14,29 +14,6 @@ use serde_json::json;
 
 use super::{Outcome, load_problem, remove_if_ours, write_file};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum FilterArg {
-    /// No filter: rejected (there is no claim to prove), accepted here only to say so.
-    None,
-    /// The paper's filter (no velocity bound, no sampled-data check).
-    Paper,
-    /// Barrier on {V ≤ c} with the sampled-data step.
-    Barrier,
-    /// CLF-CBF quadratic program with the sampled-data step.
-    ClfCbf,
-}
-
-impl From<FilterArg> for FilterKind {
-    fn from(a: FilterArg) -> FilterKind {
-        match a {
-            FilterArg::None => FilterKind::None,
-            FilterArg::Paper => FilterKind::Paper,
-            FilterArg::Barrier => FilterKind::Barrier,
-            FilterArg::ClfCbf => FilterKind::ClfCbf,
-        }
-    }
-}
-
 pub const PROVE_HELP: &str = "\
 Settings: the scenario's [filter] table (kind, dt, level incl. \"auto\", u_max, k_alpha,
 alpha, rho; absent keys take the scenario defaults), each overridden by its flag
@@ -54,8 +31,8 @@ pub struct Args {
     /// The scenario file (TOML).
     scenario: PathBuf,
     /// The filter to prove [default: the scenario's [filter] kind].
-    #[arg(long, value_enum)]
-    filter: Option<FilterArg>,
+    #[arg(long, value_parser = super::filter_kind_parser())]
+    filter: Option<FilterKind>,
     /// Control period Δt (s) [default: the scenario's].
     #[arg(long)]
     dt: Option<f64>,
@@ -123,7 +100,7 @@ fn parse_level(text: &str) -> anyhow::Result<Level> {
 
 /// The scenario's `[filter]`, each key overridden by its flag when given.
 fn settings(a: &Args, cfg: &FilterConfig) -> anyhow::Result<ProveSettings> {
-    let kind = a.filter.map_or(cfg.kind, FilterKind::from);
+    let kind = a.filter.unwrap_or(cfg.kind);
     let level = match &a.level {
         Some(t) => parse_level(t)?,
         None => cfg.level,

@@ -16,11 +16,11 @@ pub struct Args {
     /// The scenario file (TOML).
     scenario: PathBuf,
     /// The filter (default: the scenario's `[filter] kind`, else `barrier`).
-    #[arg(long, value_parser = ["none", "paper", "barrier", "clf-cbf"])]
-    filter: Option<String>,
+    #[arg(long, value_parser = super::filter_kind_parser())]
+    filter: Option<FilterKind>,
     /// The nominal policy (default: the scenario's `[policy] kind`, else `goal`).
-    #[arg(long, value_parser = ["goal", "adversarial", "adversarial-gradient", "random", "learned"])]
-    policy: Option<String>,
+    #[arg(long, value_parser = super::policy_kind_parser())]
+    policy: Option<PolicyKind>,
     /// The learned actor (`.safetensors` or `.onnx`, relative to the current directory;
     /// default: the scenario's `[policy] path`, else the shipped
     /// `policies/cube_sac.safetensors`). Implies `--policy learned`.
@@ -58,25 +58,6 @@ pub fn parse_point(s: &str) -> Result<[f64; 2], String> {
             .ok_or_else(|| format!("`{t}` is not a finite number"))
     };
     Ok([num(x)?, num(y)?])
-}
-
-pub fn filter_kind(name: &str) -> FilterKind {
-    match name {
-        "none" => FilterKind::None,
-        "paper" => FilterKind::Paper,
-        "clf-cbf" => FilterKind::ClfCbf,
-        _ => FilterKind::Barrier,
-    }
-}
-
-pub fn policy_kind(name: &str) -> PolicyKind {
-    match name {
-        "adversarial" => PolicyKind::Adversarial,
-        "adversarial-gradient" => PolicyKind::AdversarialGradient,
-        "random" => PolicyKind::Random,
-        "learned" => PolicyKind::Learned,
-        _ => PolicyKind::Goal,
-    }
 }
 
 /// Switches `cfg` to the learned policy and loads its actor: `cli_path` (relative to the
@@ -177,20 +158,20 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let problem = load_problem(&args.scenario)?;
     let text = std::fs::read_to_string(&args.scenario)?;
     let sc = &problem.scenario;
-    let kind = args.filter.as_deref().map_or(sc.filter.kind, filter_kind);
+    let kind = args.filter.unwrap_or(sc.filter.kind);
     let dt = args.dt.unwrap_or(sc.filter.settings.dt());
     let settings = with_dt(&sc.filter.settings, dt)?;
     let mut pcfg = sc.policy.clone();
-    if let (Some(p), Some(path)) = (&args.policy, &args.policy_path)
-        && p != "learned"
+    if let (Some(p), Some(path)) = (args.policy, &args.policy_path)
+        && p != PolicyKind::Learned
     {
         anyhow::bail!(
             "--policy-path {} is the learned policy's actor, but --policy is `{p}`; drop one",
             path.display()
         );
     }
-    if let Some(p) = &args.policy {
-        pcfg.kind = policy_kind(p);
+    if let Some(p) = args.policy {
+        pcfg.kind = p;
     }
     if pcfg.kind == PolicyKind::Learned || args.policy_path.is_some() {
         use_learned(&mut pcfg, args.policy_path.as_deref(), &args.scenario)?;

@@ -61,7 +61,35 @@ impl BarrierFilter {
     }
 }
 
-super::time_invariant_filter!(BarrierFilter, "barrier");
+super::time_invariant_filter!(BarrierFilter, BARRIER);
+
+/// The registry's definition of `barrier` ([`super::FilterKind::Barrier`]).
+pub(crate) struct BarrierDef;
+
+/// The one value of [`BarrierDef`].
+pub(crate) static BARRIER: BarrierDef = BarrierDef;
+
+impl super::FilterDef for BarrierDef {
+    fn name(&self) -> &'static str {
+        "barrier"
+    }
+    fn summary(&self) -> &'static str {
+        "∇Vᵀu ≤ α (c − V) on the certified set {V ≤ c}, closed-form projection, then the sampled-data step"
+    }
+    fn uses_level(&self) -> bool {
+        true
+    }
+    fn sampled_data(&self) -> bool {
+        true
+    }
+    fn build(
+        &self,
+        settings: FilterSettings,
+        field: &super::GridField<'_>,
+    ) -> Result<super::LoopFilter, FilterError> {
+        Ok(Box::new(BarrierFilter::new(settings, field)?))
+    }
+}
 
 #[cfg(test)]
 mod tests {

@@ -354,4 +354,32 @@ fn sign(x: f64) -> f64 {
     }
 }
 
-super::time_invariant_filter!(ClfCbfFilter, "clf-cbf");
+super::time_invariant_filter!(ClfCbfFilter, CLF_CBF);
+
+/// The registry's definition of `clf-cbf` ([`super::FilterKind::ClfCbf`]).
+pub(crate) struct ClfCbfDef;
+
+/// The one value of [`ClfCbfDef`].
+pub(crate) static CLF_CBF: ClfCbfDef = ClfCbfDef;
+
+impl super::FilterDef for ClfCbfDef {
+    fn name(&self) -> &'static str {
+        "clf-cbf"
+    }
+    fn summary(&self) -> &'static str {
+        "a QP (clarabel): the hard barrier, a soft Lyapunov decrease and the velocity bound u_max, then the sampled-data step"
+    }
+    fn uses_level(&self) -> bool {
+        true
+    }
+    fn sampled_data(&self) -> bool {
+        true
+    }
+    fn build(
+        &self,
+        settings: FilterSettings,
+        field: &super::GridField<'_>,
+    ) -> Result<super::LoopFilter, FilterError> {
+        Ok(Box::new(ClfCbfFilter::new(settings, field)?))
+    }
+}

@@ -25,6 +25,7 @@ mod error;
 mod field;
 mod grid_field;
 mod halfspace;
+mod kind;
 mod paper;
 mod sampled;
 pub mod segment;
@@ -36,6 +37,7 @@ pub use error::FilterError;
 pub use field::BarrierField;
 pub use grid_field::{GridField, SQUARE_INFLATION};
 pub use halfspace::{HalfspaceProjection, project_halfspace};
+pub use kind::{FilterDef, FilterKind, Level, LoopFilter, UnknownKind};
 pub use paper::PaperFilter;
 pub use sampled::{RECOVERY_SLACK, SampledStep, sampled_step, successor};
 pub use settings::{FilterSettings, FilterSettingsBuilder, defaults};
@@ -154,10 +156,10 @@ impl FilterStats {
 /// `SafetyFilter` for a filter struct with `settings` and `stats` fields and a
 /// time-invariant `step(field, p, u)`: the trait's `filter` is that step, counted.
 macro_rules! time_invariant_filter {
-    ($filter:ty, $name:literal) => {
+    ($filter:ty, $def:expr) => {
         impl<F: BarrierField + ?Sized> SafetyFilter<F> for $filter {
             fn name(&self) -> &'static str {
-                $name
+                super::FilterDef::name(&$def)
             }
             fn settings(&self) -> &FilterSettings {
                 &self.settings

@@ -54,4 +54,32 @@ impl PaperFilter {
     }
 }
 
-super::time_invariant_filter!(PaperFilter, "paper");
+super::time_invariant_filter!(PaperFilter, PAPER);
+
+/// The registry's definition of `paper` ([`super::FilterKind::Paper`]).
+pub(crate) struct PaperDef;
+
+/// The one value of [`PaperDef`].
+pub(crate) static PAPER: PaperDef = PaperDef;
+
+impl super::FilterDef for PaperDef {
+    fn name(&self) -> &'static str {
+        "paper"
+    }
+    fn summary(&self) -> &'static str {
+        "the paper's rule: ∇Vᵀu ≤ −kα V, closed-form projection, no velocity bound and no sampled-data check (kept as published)"
+    }
+    fn uses_level(&self) -> bool {
+        false
+    }
+    fn sampled_data(&self) -> bool {
+        false
+    }
+    fn build(
+        &self,
+        settings: FilterSettings,
+        _field: &super::GridField<'_>,
+    ) -> Result<super::LoopFilter, super::FilterError> {
+        Ok(Box::new(PaperFilter::new(settings)))
+    }
+}

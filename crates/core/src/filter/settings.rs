@@ -22,10 +22,11 @@ pub mod defaults {
     pub const K_ALPHA: f64 = 1.0;
     /// Gain of the barrier condition `∇Vᵀu ≤ α (c − V)`.
     pub const ALPHA: f64 = 1.0;
-    /// Control period in seconds (`p ← p + u Δt`).
-    pub const DT: f64 = 0.01;
-    /// Per-component velocity bound of the `clf-cbf` filter (world units per second).
-    pub const U_MAX: f64 = 1.0;
+    /// Control period in seconds (`p ← p + u Δt`): robosuite's 20 Hz, the paper's setting.
+    pub const DT: f64 = 0.05;
+    /// Per-component velocity bound of the `clf-cbf` filter (m/s): a tenth of the Panda's
+    /// task-space speed, the speed the robosuite episodes were recorded at.
+    pub const U_MAX: f64 = 0.1;
     /// Barrier level `c` (must be below the field's certified level `c*`).
     pub const LEVEL: f64 = 0.9;
     /// Weight of the Lyapunov slack in the `clf-cbf` objective.
@@ -37,6 +38,9 @@ pub mod defaults {
     /// that rounding in the evaluation of V (a few ulps) cannot carry a certified point
     /// into an unsafe square. See the theorem in `docs/FILTERS.md`.
     pub const MARGIN: f64 = 1e-9;
+    /// How far below the certified level `c*` the automatic barrier level sits
+    /// ([`super::Level::Auto`]).
+    pub const AUTO_LEVEL_GAP: f64 = 1e-6;
 }
 
 impl Default for FilterSettings {
