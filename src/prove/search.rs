@@ -247,6 +247,12 @@ impl Ctx<'_> {
 
     /// Enclosure of the command before the sampled-data step, for positions of one piece.
     fn command(&self, b: &UnknownBox, fb: &FieldBounds) -> Option<[Interval; 2]> {
+        self.unbounded_command(b, fb)
+            .map(|x| saturate_enclosure(x, self.s.settings.speed()))
+    }
+
+    /// Enclosure of the command before the speed bound.
+    fn unbounded_command(&self, b: &UnknownBox, fb: &FieldBounds) -> Option<[Interval; 2]> {
         let st = &self.s.settings;
         let u = b.u.intervals();
         let a = fb.gradient;
@@ -611,4 +617,22 @@ pub fn box_search(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveE
     let mut proof = merge(results, s.keep_unknown, BoxStats::add);
     proof.seconds = start.elapsed().as_secs_f64();
     Ok(proof)
+}
+
+/// Encloses `filter::saturate` over a box of commands: the box itself when no point of it
+/// exceeds the speed bound (`saturate` is then the identity); otherwise every saturated
+/// command `u · s`, `s ∈ [0, 1]`, lies in the hull of the box and 0, and each of its
+/// components is at most `speed` in magnitude.
+fn saturate_enclosure(x: [Interval; 2], speed: f64) -> [Interval; 2] {
+    let mag = |i: Interval| i.lo.abs().max(i.hi.abs());
+    // An upper bound of the largest norm over the box, rounded up.
+    let norm = mag(x[0]).hypot(mag(x[1])) * (1.0 + 4.0 * f64::EPSILON);
+    if norm <= speed {
+        return x;
+    }
+    let zero = Interval::point(0.0);
+    [
+        x[0].hull(zero).clamp(-speed, speed),
+        x[1].hull(zero).clamp(-speed, speed),
+    ]
 }

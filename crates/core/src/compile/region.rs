@@ -186,6 +186,44 @@ impl Region {
         })
     }
 
+    /// Whether the closed square `[lo, hi]` grown by `clearance` on every side (and by
+    /// [`SQUARE_SLACK`]·`side`) meets the box: the cell holds a point within `clearance`
+    /// (in the max norm, so within it in the Euclidean norm too) of the region. Used for
+    /// keep-out regions around a robot's body; `clearance = 0` is [`Region::meets_square`].
+    pub fn meets_square_within(
+        &self,
+        lo: [f64; 2],
+        hi: [f64; 2],
+        side: f64,
+        clearance: f64,
+    ) -> bool {
+        if clearance == 0.0 {
+            return self.meets_square(lo, hi, side);
+        }
+        let e = SQUARE_SLACK * side + clearance;
+        (0..2).all(|k| self.axes[k].meets_closed(lo[k] - e, hi[k] + e))
+    }
+
+    /// Whether the closed square `[lo, hi]` grown by `clearance` on every side (and by
+    /// [`SQUARE_SLACK`]·`side`) lies inside the region: every point of the cell keeps a
+    /// disc of radius `clearance` inside a keep-in region. `clearance = 0` is
+    /// [`Region::contains_square`].
+    pub fn contains_square_within(
+        &self,
+        lo: [f64; 2],
+        hi: [f64; 2],
+        side: f64,
+        clearance: f64,
+    ) -> bool {
+        if clearance == 0.0 {
+            return self.contains_square(lo, hi, side);
+        }
+        let e = SQUARE_SLACK * side + clearance;
+        (0..2).all(|k| {
+            self.axes[k].contains_closed(lo[k] - e, hi[k] + e) && !self.cut(k, lo[k] - e, hi[k] + e)
+        })
+    }
+
     /// Whether the closed square `[lo, hi]`, shrunk by [`SQUARE_SLACK`]·`side`, lies inside
     /// the region. Used for goals: a goal box whose edges fall on cell edges (up to the
     /// rounding of `origin + i·cell`) keeps its border cells. Goals carry no safety claim;
@@ -232,6 +270,30 @@ mod tests {
         assert!(r.axes[0].meets_closed(2.0, 3.0));
         r.restrict(0, CmpOp::Lt, 1.0);
         assert!(r.is_empty());
+    }
+
+    #[test]
+    fn clearance_grows_keep_out_and_shrinks_keep_in() {
+        let mut r = Region::everything();
+        r.restrict(0, CmpOp::Ge, 1.0);
+        r.restrict(0, CmpOp::Le, 2.0);
+        r.restrict(1, CmpOp::Ge, 0.0);
+        r.restrict(1, CmpOp::Le, 1.0);
+        // A cell 0.05 left of the box: met within 0.06, not within 0.04.
+        let (lo, hi) = ([0.85, 0.4], [0.95, 0.5]);
+        assert!(!r.meets_square(lo, hi, 0.1));
+        assert!(r.meets_square_within(lo, hi, 0.1, 0.06));
+        assert!(!r.meets_square_within(lo, hi, 0.1, 0.04));
+        // A cell inside, 0.05 from the left edge: kept in within 0.04, not within 0.06.
+        let (lo, hi) = ([1.05, 0.4], [1.15, 0.5]);
+        assert!(r.contains_square(lo, hi, 0.1));
+        assert!(r.contains_square_within(lo, hi, 0.1, 0.04));
+        assert!(!r.contains_square_within(lo, hi, 0.1, 0.06));
+        // Zero clearance is the plain test, bit for bit.
+        assert_eq!(
+            r.meets_square_within(lo, hi, 0.1, 0.0),
+            r.meets_square(lo, hi, 0.1)
+        );
     }
 
     #[test]

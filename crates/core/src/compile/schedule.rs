@@ -33,6 +33,16 @@ pub struct Schedule {
     pub spec: CompiledSpec,
     /// Seconds a constraint is in the field before its interval opens.
     pub lookahead: f64,
+    /// Metres by which every keep-out region grows and every keep-in region shrinks (a
+    /// robot's footprint plus its tracking bound), rounded outward to whole cells by the
+    /// mask: a cell is unsafe when it holds a point within this distance of a keep-out
+    /// region, or one closer than it to a keep-in region's boundary. 0: the point robot.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub clearance: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// Counts from building one mask, for the audit.
@@ -45,9 +55,20 @@ pub struct MaskStats {
 }
 
 impl Schedule {
-    /// A schedule; `lookahead` in seconds, finite and non-negative.
+    /// A schedule; `lookahead` in seconds, finite and non-negative; no clearance.
     pub fn new(spec: CompiledSpec, lookahead: f64) -> Schedule {
-        Schedule { spec, lookahead }
+        Schedule {
+            spec,
+            lookahead,
+            clearance: 0.0,
+        }
+    }
+
+    /// The same schedule with keep-out regions grown (keep-in shrunk) by `clearance`
+    /// metres (finite, ≥ 0).
+    pub fn with_clearance(mut self, clearance: f64) -> Schedule {
+        self.clearance = clearance;
+        self
     }
 
     /// The time range during which constraint `k` is in the field: `[a - lookahead, b]`.
@@ -160,8 +181,13 @@ impl Schedule {
                 .zip(&key.active)
                 .filter(|(_, on)| **on)
                 .any(|(c, _)| match c.kind {
-                    ConstraintKind::KeepOut => c.region.meets_square(lo, hi, side),
-                    ConstraintKind::KeepIn => !c.region.contains_square(lo, hi, side),
+                    ConstraintKind::KeepOut => {
+                        c.region.meets_square_within(lo, hi, side, self.clearance)
+                    }
+                    ConstraintKind::KeepIn => {
+                        !c.region
+                            .contains_square_within(lo, hi, side, self.clearance)
+                    }
                 });
             if unsafe_here {
                 if *kind == CellKind::Goal {

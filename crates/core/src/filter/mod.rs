@@ -74,6 +74,9 @@ pub struct FilterOutput {
     pub nominal_was_nonfinite: bool,
     /// How many times the sampled-data step halved the command (0 for `paper`).
     pub halvings: u32,
+    /// The filter's command exceeded the speed bound and was scaled onto it (before the
+    /// sampled-data step, which may halve it further).
+    pub saturated: bool,
 }
 
 /// The filter's decision.
@@ -81,7 +84,8 @@ pub struct FilterOutput {
 pub enum FilterStatus {
     /// The (finite) nominal satisfied the filter's constraints and was kept.
     Accepted,
-    /// The nominal was replaced by the solution of the filter's projection / QP.
+    /// The nominal was replaced by the solution of the filter's projection / QP, or scaled
+    /// onto the speed bound.
     Projected,
     /// No command satisfies the constraints (or they could not be evaluated);
     /// `fallback` says what was applied instead.
@@ -138,6 +142,8 @@ pub struct FilterStats {
     pub nonfinite_nominal: u64,
     /// Steps where the sampled-data check halved the command at least once.
     pub shrunk: u64,
+    /// Steps whose command was scaled onto the speed bound.
+    pub saturated: u64,
 }
 
 impl FilterStats {
@@ -150,6 +156,7 @@ impl FilterStats {
         }
         self.nonfinite_nominal += u64::from(out.nominal_was_nonfinite);
         self.shrunk += u64::from(out.halvings > 0);
+        self.saturated += u64::from(out.saturated);
     }
 }
 
@@ -202,6 +209,11 @@ pub(crate) fn checked_output<F: BarrierField + ?Sized>(
     status: FilterStatus,
     nonfinite: bool,
 ) -> FilterOutput {
+    let (cont, saturated) = saturate(cont, s.speed());
+    let status = match status {
+        FilterStatus::Accepted if saturated => FilterStatus::Projected,
+        other => other,
+    };
     let st = sampled_step(field, p, cont, s.dt(), s.level(), s.max_halvings());
     let status = if st.accepted {
         status
@@ -218,6 +230,7 @@ pub(crate) fn checked_output<F: BarrierField + ?Sized>(
         status,
         nominal_was_nonfinite: nonfinite,
         halvings: if st.accepted { st.halvings } else { 0 },
+        saturated: saturated && st.accepted,
     }
 }
 
@@ -237,6 +250,27 @@ fn check_level<F: BarrierField + ?Sized>(s: &FilterSettings, field: &F) -> Resul
     }
 }
 
+/// `u` within the speed bound: `u` itself, bit for bit, when `|u| ≤ speed` (always for
+/// `speed = ∞`), else `u` scaled toward 0 until `|u| ≤ speed` holds in floating point (the
+/// first scale is `speed / |u|`; a few ulps less if rounding left it above). The flag says
+/// whether it scaled. `u` must be finite (the filters sanitise it first).
+pub fn saturate(u: [f64; 2], speed: f64) -> ([f64; 2], bool) {
+    let n = u[0].hypot(u[1]);
+    if n <= speed {
+        return (u, false);
+    }
+    let mut s = speed / n;
+    loop {
+        let v = [u[0] * s, u[1] * s];
+        if v[0].hypot(v[1]) <= speed {
+            return (v, true);
+        }
+        // Each step lowers the scale by one ulp; the first scale is within a few ulps of
+        // one that passes, and a zero scale always passes.
+        s = s.next_down().max(0.0);
+    }
+}
+
 /// The output for a step where nothing can be evaluated: hold the position.
 fn hold(p: [f64; 2], u: [f64; 2], reason: Infeasibility, nonfinite: bool) -> FilterOutput {
     FilterOutput {
@@ -249,5 +283,6 @@ fn hold(p: [f64; 2], u: [f64; 2], reason: Infeasibility, nonfinite: bool) -> Fil
         },
         nominal_was_nonfinite: nonfinite,
         halvings: 0,
+        saturated: false,
     }
 }

@@ -1,5 +1,6 @@
 //! The paper's filter (Fawn & Scheutz, FMAS 2025): keep `u` if `∇V(p)ᵀu ≤ −kα V(p)`, else
-//! project onto that half-space in closed form. No velocity bound, no sampled-data check.
+//! project onto that half-space in closed form; then the speed bound (a robot's, `speed`, none
+//! by default). No sampled-data check.
 
 use super::{
     BarrierField, FilterOutput, FilterSettings, FilterStats, FilterStatus, HalfspaceProjection,
@@ -39,6 +40,12 @@ impl PaperFilter {
                 return hold(p, u, Infeasibility::EmptyHalfspace, nonfinite);
             }
         };
+        let (command, saturated) = super::saturate(command, self.settings.speed());
+        let status = if saturated {
+            FilterStatus::Projected
+        } else {
+            status
+        };
         let next = successor(p, command, self.settings.dt());
         if !finite2(next) {
             return hold(p, u, Infeasibility::EmptyHalfspace, nonfinite);
@@ -50,6 +57,7 @@ impl PaperFilter {
             status,
             nominal_was_nonfinite: nonfinite,
             halvings: 0,
+            saturated,
         }
     }
 }

@@ -10,6 +10,7 @@ pub struct FilterSettings {
     alpha: f64,
     dt: f64,
     u_max: f64,
+    speed: f64,
     level: f64,
     rho: f64,
     max_halvings: u32,
@@ -27,6 +28,9 @@ pub mod defaults {
     /// Per-component velocity bound of the `clf-cbf` filter (m/s): a tenth of the Panda's
     /// task-space speed, the speed the robosuite episodes were recorded at.
     pub const U_MAX: f64 = 0.1;
+    /// Speed bound `|ũ| ≤ speed` (Euclidean) that every filter's command respects: none by
+    /// default in the library; a scenario's `[robot] speed` sets it.
+    pub const SPEED: f64 = f64::INFINITY;
     /// Barrier level `c` (must be below the field's certified level `c*`).
     pub const LEVEL: f64 = 0.9;
     /// Weight of the Lyapunov slack in the `clf-cbf` objective.
@@ -50,6 +54,7 @@ impl Default for FilterSettings {
             alpha: defaults::ALPHA,
             dt: defaults::DT,
             u_max: defaults::U_MAX,
+            speed: defaults::SPEED,
             level: defaults::LEVEL,
             rho: defaults::RHO,
             max_halvings: defaults::MAX_HALVINGS,
@@ -83,6 +88,10 @@ impl FilterSettings {
     /// `u_max > 0`.
     pub fn u_max(&self) -> f64 {
         self.u_max
+    }
+    /// The speed bound `|ũ| ≤ speed` (> 0, may be ∞: no bound).
+    pub fn speed(&self) -> f64 {
+        self.speed
     }
     /// Barrier level `c`.
     pub fn level(&self) -> f64 {
@@ -129,6 +138,11 @@ impl FilterSettingsBuilder {
         self.s.u_max = v;
         self
     }
+    /// Speed bound `|ũ| ≤ speed` of every filter's command (> 0; ∞ for none).
+    pub fn speed(mut self, v: f64) -> Self {
+        self.s.speed = v;
+        self
+    }
     /// Barrier level `c` (finite; checked against the field's `c*` when a filter is built).
     pub fn level(mut self, v: f64) -> Self {
         self.s.level = v;
@@ -158,6 +172,13 @@ impl FilterSettingsBuilder {
         positive("dt", s.dt)?;
         positive("u_max", s.u_max)?;
         positive("rho", s.rho)?;
+        if s.speed.is_nan() || s.speed <= 0.0 {
+            return Err(FilterError::InvalidSetting {
+                name: "speed",
+                value: s.speed,
+                requirement: "a number > 0 (m/s; infinite for no bound)",
+            });
+        }
         if !s.level.is_finite() {
             return Err(FilterError::InvalidSetting {
                 name: "level",
@@ -215,6 +236,8 @@ mod tests {
             (FilterSettings::builder().dt(-1.0), "dt"),
             (FilterSettings::builder().u_max(f64::INFINITY), "u_max"),
             (FilterSettings::builder().rho(0.0), "rho"),
+            (FilterSettings::builder().speed(0.0), "speed"),
+            (FilterSettings::builder().speed(f64::NAN), "speed"),
             (FilterSettings::builder().level(f64::NAN), "level"),
             (FilterSettings::builder().max_halvings(0), "max_halvings"),
             (FilterSettings::builder().margin(0.0), "margin"),
