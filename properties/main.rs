@@ -14,4 +14,5 @@ mod goal_reaching;
 mod learn;
 mod projection;
 mod prove;
+mod robot;
 mod stl;
