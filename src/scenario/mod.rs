@@ -6,11 +6,13 @@
 //! in this module.
 
 mod loop_config;
+mod robot;
 
 pub use loop_config::{
     FilterConfig, FilterKind, LearnedConfig, Level, PolicyConfig, PolicyKind, filter_config,
     is_fixed_level, loop_defaults, policy_config,
 };
+pub use robot::{RobotModel, robot_defaults, robot_model};
 
 use serde::{Deserialize, Serialize};
 
