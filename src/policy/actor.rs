@@ -165,7 +165,7 @@ impl Actor {
     pub fn policy(&self) -> Box<dyn Policy> {
         match &self.net {
             Net::Mlp(p) => Box::new(p.clone()),
-            Net::Onnx(p) => Box::new(p.clone()),
+            Net::Onnx(p) => p.boxed(),
         }
     }
     /// The actor inline, for a self-contained counterexample file.

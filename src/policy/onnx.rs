@@ -98,6 +98,10 @@ impl OnnxPolicy {
             name: "learned-onnx".into(),
         })
     }
+    /// A fresh boxed copy, as a policy.
+    pub fn boxed(&self) -> Box<dyn Policy> {
+        Box::new(self.clone())
+    }
     /// The scales given at import.
     pub fn spec(&self) -> &ActorSpec {
         &self.spec

@@ -26,6 +26,10 @@ impl OnnxPolicy {
     pub fn spec(&self) -> &ActorSpec {
         match *self {}
     }
+    /// A fresh boxed copy, as a policy.
+    pub fn boxed(&self) -> Box<dyn Policy> {
+        match *self {}
+    }
     /// The action for one observation.
     pub fn action(&self, _obs: &[f32; OBS_DIM]) -> [f32; ACT_DIM] {
         match *self {}
