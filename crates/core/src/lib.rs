@@ -8,6 +8,7 @@
 
 // The one exception, `solve/alloc.rs`, allows it for its mappings.
 #![deny(unsafe_code)]
+#![warn(missing_docs)]
 
 pub mod compile;
 pub mod field;

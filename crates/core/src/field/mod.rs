@@ -30,12 +30,20 @@ use std::sync::OnceLock;
 pub enum FieldError {
     /// One log W value is needed per grid cell.
     #[error("{got} log-W values for a grid of {expected} cells: give one per cell")]
-    LengthMismatch { expected: usize, got: usize },
+    LengthMismatch {
+        /// Cells of the grid.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
     /// Goal cells carry log W = 0, unsafe cells −∞, free cells a value ≤ 0 or −∞.
     #[error("cell {idx} ({kind:?}) has log W = {value}, which its kind does not allow")]
     BadValue {
+        /// The cell.
         idx: usize,
+        /// Its kind.
         kind: CellKind,
+        /// The value given.
         value: f64,
     },
 }

@@ -31,9 +31,19 @@ pub fn stall_cells(field: &Field) -> Vec<usize> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Descent {
     /// A goal cell was reached after `steps` moves.
-    Goal { steps: usize, at: usize },
+    Goal {
+        /// Moves made.
+        steps: usize,
+        /// The goal cell reached.
+        at: usize,
+    },
     /// No neighbour has strictly larger log W at cell `at` (which is not a goal).
-    Stalled { steps: usize, at: usize },
+    Stalled {
+        /// Moves made.
+        steps: usize,
+        /// The cell where descent stopped.
+        at: usize,
+    },
 }
 
 /// Follow the face neighbour of largest stored log W from `start` (a goal neighbour if

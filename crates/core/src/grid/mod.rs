@@ -33,19 +33,38 @@ pub enum CellKind {
 pub enum GridError {
     /// An origin coordinate is NaN or infinite: give a finite lower corner.
     #[error("grid origin coordinate {axis} is {value}, not finite: give a finite lower corner")]
-    NonFiniteOrigin { axis: usize, value: f64 },
+    NonFiniteOrigin {
+        /// The axis.
+        axis: usize,
+        /// The coordinate given.
+        value: f64,
+    },
     /// The cell side must be finite and > 0.
     #[error("grid cell side is {cell}: it must be finite and > 0")]
-    BadCell { cell: f64 },
+    BadCell {
+        /// The side given.
+        cell: f64,
+    },
     /// Every axis needs at least one cell.
     #[error("grid axis {axis} has 0 cells: every axis needs at least one")]
-    EmptyAxis { axis: usize },
+    EmptyAxis {
+        /// The axis.
+        axis: usize,
+    },
     /// The product of the shape exceeds [`MAX_CELLS`]: use a coarser cell.
     #[error("grid has {cells} cells, more than MAX_CELLS = {max}: use a coarser cell")]
-    TooManyCells { cells: u128, max: usize },
+    TooManyCells {
+        /// Cells the shape asks for.
+        cells: u128,
+        /// The limit.
+        max: usize,
+    },
     /// The upper corner `origin + shape * cell` is not finite along this axis.
     #[error("grid extent along axis {axis} overflows f64: shrink the cell or the shape")]
-    ExtentOverflow { axis: usize },
+    ExtentOverflow {
+        /// The axis.
+        axis: usize,
+    },
 }
 
 /// Geometry of a D-dimensional grid of cubic cells (D = 2 by default).
@@ -219,10 +238,20 @@ impl Grid<2> {
 pub enum MaskError {
     /// The kinds vector must have one entry per grid cell.
     #[error("mask has {got} cell kinds but the grid has {expected} cells: give one per cell")]
-    LengthMismatch { expected: usize, got: usize },
+    LengthMismatch {
+        /// Cells of the grid.
+        expected: usize,
+        /// Kinds given.
+        got: usize,
+    },
     /// A cell index passed to the mask is not a cell of the grid.
     #[error("cell index {idx} is outside the grid of {len} cells")]
-    IndexOutOfRange { idx: usize, len: usize },
+    IndexOutOfRange {
+        /// The index given.
+        idx: usize,
+        /// Cells of the grid.
+        len: usize,
+    },
 }
 
 /// A grid and the kind of each cell: the boundary-value problem the solvers solve.

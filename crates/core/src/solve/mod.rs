@@ -111,8 +111,11 @@ pub enum SolveError {
          {relative_residual:e}): raise max_iterations or the tolerance"
     )]
     NotConverged {
+        /// The solver's name.
         solver: &'static str,
+        /// Iterations run.
         iterations: usize,
+        /// The relative residual reached.
         relative_residual: f64,
     },
     /// The warm-start field lives on a different grid: pass a field of the same grid.
