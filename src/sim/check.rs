@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::compile::{PhaseKey, Schedule};
+use crate::compile::{ConstraintKind, PhaseKey, Schedule};
 use crate::grid::{CellKind, Grid, Mask};
 
 /// What a trajectory did wrong.
@@ -20,6 +20,10 @@ pub enum ViolationKind {
     /// The segment between two consecutive samples meets an unsafe cell's closed square
     /// (or leaves the workspace).
     SegmentMeetsUnsafe,
+    /// The segment comes closer to an active keep-out box of the specification (or to the
+    /// boundary of an active keep-in box) than the robot's clearance: the body, or an arm
+    /// within the tracking bound of the commanded reference, would meet the region.
+    BodyMeetsRegion,
 }
 
 /// One violation.
@@ -35,8 +39,16 @@ pub struct Violation {
     pub p: [f64; 2],
     /// The segment end (equal to `p` for a point violation).
     pub q: [f64; 2],
-    /// The unsafe cell met (`None`: outside the workspace).
+    /// The unsafe cell met (`None`: outside the workspace, or a body violation).
     pub cell: Option<usize>,
+    /// For [`ViolationKind::BodyMeetsRegion`]: the constraint (index in the compiled
+    /// specification) whose box the body meets.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<usize>,
+    /// For [`ViolationKind::BodyMeetsRegion`]: the segment's distance to that box (to the
+    /// outside of a keep-in box).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distance: Option<f64>,
 }
 
 /// Checks trajectories against the specification's unsafe cells over time.
@@ -45,7 +57,15 @@ pub struct TrajectoryChecker {
     spec_schedule: Schedule,
     grid: Grid,
     masks: Vec<KeyMask>,
+    /// The robot's clearance (footprint plus tracking bound); 0: a point, no body check.
+    body: f64,
 }
+
+/// Tolerance of the body judge (m): a segment counts as meeting a region when its computed
+/// distance is below the clearance by more than this, so that rounding in the distance
+/// (a few ulps of coordinates of order 1) never flags a segment the filter kept exactly at
+/// the clearance, and an intrusion of any physical size is still caught.
+pub const BODY_TOLERANCE: f64 = 1e-9;
 
 /// The unsafe cells of one key, with their squares listed once (in cell order) for
 /// [`TrajectoryChecker::distance`], which is asked at every sample.
@@ -64,6 +84,7 @@ impl TrajectoryChecker {
             spec_schedule: Schedule::new(schedule.spec.clone(), 0.0),
             grid: grid.clone(),
             masks: Vec::new(),
+            body: 0.0,
         }
     }
 
@@ -75,7 +96,19 @@ impl TrajectoryChecker {
             spec_schedule: schedule.clone(),
             grid: grid.clone(),
             masks: Vec::new(),
+            body: 0.0,
         }
+    }
+
+    /// Also judges the robot's body: every segment must keep more than `clearance` metres
+    /// (the footprint radius plus the tracking bound) from every keep-out box active under
+    /// the specification at its start or end time, and from the outside of every active
+    /// keep-in box. The distances are exact Euclidean distances to the boxes of the
+    /// formula's text (no cells, no lookahead), computed here, so this judge shares no code
+    /// with compilation. `clearance = 0` (a point) adds nothing to the cell check.
+    pub fn with_body(mut self, clearance: f64) -> TrajectoryChecker {
+        self.body = clearance;
+        self
     }
 
     /// Whether `p` lies in a closed square that is unsafe at `t`, or outside the workspace.
@@ -125,6 +158,8 @@ impl TrajectoryChecker {
                     p,
                     q: p,
                     cell,
+                    region: None,
+                    distance: None,
                 });
             }
             if k + 1 < points.len().min(times.len()) {
@@ -140,11 +175,51 @@ impl TrajectoryChecker {
                         p,
                         q,
                         cell,
+                        region: None,
+                        distance: None,
+                    });
+                }
+                if self.body > 0.0
+                    && let Some((region, distance)) = self.body_hit(times[k], times[k + 1], p, q)
+                {
+                    out.push(Violation {
+                        step: k,
+                        t,
+                        kind: ViolationKind::BodyMeetsRegion,
+                        p,
+                        q,
+                        cell: None,
+                        region: Some(region),
+                        distance: Some(distance),
                     });
                 }
             }
         }
         out
+    }
+
+    /// The first constraint active at `t0` or `t1` whose box the segment `[p, q]` comes
+    /// within the body clearance of, with the distance.
+    fn body_hit(&self, t0: f64, t1: f64, p: [f64; 2], q: [f64; 2]) -> Option<(usize, f64)> {
+        let limit = self.body - BODY_TOLERANCE;
+        for (k, c) in self.spec_schedule.spec.constraints.iter().enumerate() {
+            let [a, b] = c.interval;
+            let active = |t: f64| a <= t && t <= b;
+            if !(active(t0) || active(t1)) {
+                continue;
+            }
+            let (lo, hi) = raw_box(&c.region);
+            let d = match c.kind {
+                ConstraintKind::KeepOut => segment_box_distance(p, q, lo, hi),
+                // Inside a box the distance to its outside is concave along a segment, so
+                // the ends are the closest points.
+                ConstraintKind::KeepIn => inner_distance(p, lo, hi).min(inner_distance(q, lo, hi)),
+            };
+            if d < limit {
+                return Some((k, d));
+            }
+        }
+        None
     }
 
     /// `Some(cell)` if `p` is in an unsafe cell's closed square at `t` (`Some(None)` outside
@@ -188,6 +263,66 @@ impl TrajectoryChecker {
         }
         None
     }
+}
+
+/// The closed box of a region's axis ranges: open ends taken as closed and `!=` lines
+/// ignored, a superset of the region, so the body judge errs toward a violation.
+fn raw_box(r: &crate::compile::Region) -> ([f64; 2], [f64; 2]) {
+    (
+        [r.axes[0].lo.value, r.axes[1].lo.value],
+        [r.axes[0].hi.value, r.axes[1].hi.value],
+    )
+}
+
+/// Euclidean distance from `p` to the closed box `[lo, hi]` (bounds may be infinite).
+fn point_box_distance(p: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> f64 {
+    let dx = (lo[0] - p[0]).max(p[0] - hi[0]).max(0.0);
+    let dy = (lo[1] - p[1]).max(p[1] - hi[1]).max(0.0);
+    dx.hypot(dy)
+}
+
+/// Euclidean distance from the closed segment `[p, q]` to the closed box `[lo, hi]`: 0 when
+/// they meet; otherwise the minimum is attained at an end of the segment or at a corner
+/// of the box (both are convex polygons), so it is the least of the ends' distances to the
+/// box and the finite corners' distances to the segment.
+fn segment_box_distance(p: [f64; 2], q: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> f64 {
+    if clip(p, q, lo, hi) {
+        return 0.0;
+    }
+    let mut d = point_box_distance(p, lo, hi).min(point_box_distance(q, lo, hi));
+    for c in [
+        [lo[0], lo[1]],
+        [hi[0], lo[1]],
+        [lo[0], hi[1]],
+        [hi[0], hi[1]],
+    ] {
+        if c[0].is_finite() && c[1].is_finite() {
+            d = d.min(point_segment_distance(c, p, q));
+        }
+    }
+    d
+}
+
+/// Euclidean distance from `c` to the closed segment `[p, q]`.
+fn point_segment_distance(c: [f64; 2], p: [f64; 2], q: [f64; 2]) -> f64 {
+    let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((c[0] - p[0]) * dx + (c[1] - p[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (x, y) = (p[0] + t * dx, p[1] + t * dy);
+    (c[0] - x).hypot(c[1] - y)
+}
+
+/// How far `p` is inside the box `[lo, hi]`: the distance to its outside (0 outside).
+fn inner_distance(p: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> f64 {
+    (p[0] - lo[0])
+        .min(hi[0] - p[0])
+        .min(p[1] - lo[1])
+        .min(hi[1] - p[1])
+        .max(0.0)
 }
 
 /// Whether the closed segment `[p, q]` meets the closed box `[lo, hi]` (Liang–Barsky).
@@ -302,6 +437,54 @@ mod tests {
                 brute_distance(&mask, p).to_bits()
             );
         }
+    }
+
+    /// The distance from a segment to a box, by dense sampling of the segment (each sample's
+    /// distance to the box in closed form).
+    fn sampled_distance(p: [f64; 2], q: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> f64 {
+        (0..=20_000)
+            .map(|k| {
+                let t = f64::from(k) / 20_000.0;
+                point_box_distance([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])], lo, hi)
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    proptest! {
+        /// The closed-form segment–box distance is the sampled minimum (from above, within
+        /// the sampling step) and never above it.
+        #[test]
+        fn segment_box_distance_matches_sampling(
+            p in (-3.0..3.0f64, -3.0..3.0f64),
+            q in (-3.0..3.0f64, -3.0..3.0f64),
+            lo in (-1.0..1.0f64, -1.0..1.0f64),
+            size in (0.01..1.0f64, 0.01..1.0f64),
+            half_plane in any::<bool>(),
+        ) {
+            let (p, q) = ([p.0, p.1], [q.0, q.1]);
+            let lo = [if half_plane { f64::NEG_INFINITY } else { lo.0 }, lo.1];
+            let hi = [lo[0].max(-1.0) + size.0, lo[1] + size.1];
+            let d = segment_box_distance(p, q, lo, hi);
+            let s = sampled_distance(p, q, lo, hi);
+            let step = (q[0] - p[0]).hypot(q[1] - p[1]) / 20_000.0;
+            prop_assert!(d <= s + 1e-12, "closed form {d} above sampled {s}");
+            prop_assert!(d >= s - step - 1e-12, "closed form {d} below sampled {s} by more than a step");
+        }
+    }
+
+    #[test]
+    fn body_judge_cases() {
+        let (lo, hi) = ([0.0, 0.0], [1.0, 1.0]);
+        // Passing the corner at distance sqrt(2)/2 · 0.2.
+        let d = segment_box_distance([1.2, 1.0], [1.0, 1.2], lo, hi);
+        assert!((d - 0.2 / 2f64.sqrt()).abs() < 1e-15, "{d}");
+        // Along an edge at 0.05, touching, crossing.
+        assert!((segment_box_distance([-0.05, -1.0], [-0.05, 2.0], lo, hi) - 0.05).abs() < 1e-15);
+        assert_eq!(segment_box_distance([-1.0, 0.0], [0.0, 0.0], lo, hi), 0.0);
+        assert_eq!(segment_box_distance([-1.0, 0.5], [2.0, 0.5], lo, hi), 0.0);
+        // Keep-in: the ends decide.
+        assert!((inner_distance([0.5, 0.9], lo, hi) - 0.1).abs() < 1e-15);
+        assert_eq!(inner_distance([1.5, 0.5], lo, hi), 0.0);
     }
 
     #[test]
