@@ -99,9 +99,9 @@ proptest! {
             prop_assert_eq!(v[1].to_bits(), c.u[1].to_bits());
         } else {
             prop_assert!(saturated);
-            for k in 0..2 {
-                prop_assert!(v[k].abs() <= c.u[k].abs());
-                prop_assert!(v[k] == 0.0 || v[k].signum() == c.u[k].signum());
+            for (vk, uk) in v.iter().zip(c.u) {
+                prop_assert!(vk.abs() <= uk.abs());
+                prop_assert!(*vk == 0.0 || vk.signum() == uk.signum());
             }
             // Proportional: the cross product vanishes up to rounding.
             let cross = v[0] * c.u[1] - v[1] * c.u[0];
