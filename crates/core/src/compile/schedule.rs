@@ -161,6 +161,50 @@ impl Schedule {
         Ok((mask, stats))
     }
 
+    /// Whether constraint `k` can appear over a point: a keep-out region whose interval
+    /// opens after `t = 0`. While it is announced (in the field, its interval not yet
+    /// open) the region is not yet forbidden, and a point inside it must leave.
+    pub fn appears(&self, k: usize) -> bool {
+        let c = &self.spec.constraints[k];
+        c.kind == ConstraintKind::KeepOut && c.interval[0] > 0.0
+    }
+
+    /// The escape mask of a phase (docs/FILTERS.md, "Regions that appear"): the cells the
+    /// phase makes unsafe only through keep-out regions that appear ([`Schedule::appears`])
+    /// are free, every cell the phase leaves free (or goal) is a goal, everything else is
+    /// unsafe. Its field leads a point engulfed by an appearing region out of it, around
+    /// the regions that stay. `None` when no appearing region is in the phase.
+    pub fn escape_mask(&self, grid: &Grid<2>, key: &PhaseKey) -> Option<Mask<2>> {
+        let appearing: Vec<bool> = key
+            .active
+            .iter()
+            .enumerate()
+            .map(|(k, &on)| on && self.appears(k))
+            .collect();
+        if !appearing.iter().any(|&a| a) {
+            return None;
+        }
+        let stay = PhaseKey {
+            active: key
+                .active
+                .iter()
+                .zip(&appearing)
+                .map(|(&on, &a)| on && !a)
+                .collect(),
+            goal: key.goal,
+        };
+        let (phase, _) = self.mask_unchecked(grid, key);
+        let (kept, _) = self.mask_unchecked(grid, &stay);
+        let kinds = (0..grid.len())
+            .map(|c| match (phase.kind(c), kept.kind(c)) {
+                (CellKind::Unsafe, CellKind::Unsafe) => CellKind::Unsafe,
+                (CellKind::Unsafe, _) => CellKind::Free,
+                _ => CellKind::Goal,
+            })
+            .collect();
+        Some(Mask::new(grid.clone(), kinds).expect("kinds has one entry per cell"))
+    }
+
     /// The mask of a phase without the check that a goal cell is left (for the soundness
     /// suite, which checks the unsafe cells of every mask).
     pub fn mask_unchecked(&self, grid: &Grid<2>, key: &PhaseKey) -> (Mask<2>, MaskStats) {
@@ -221,6 +265,41 @@ mod tests {
         assert_eq!(m.count(CellKind::Unsafe), 9 * 9);
         // The goal [0.5, inf) x [0.5, inf) holds whole cells 12..16 on each axis.
         assert_eq!(stats.goal_cells_requested, 16);
+    }
+
+    #[test]
+    fn escape_mask_frees_the_appearing_region_and_aims_at_the_rest() {
+        let f = parse(
+            "F[0,30](x >= 0.5) & G[4,12] !(x >= -0.5 & x <= 0 & y >= -0.5 & y <= 0) & G[0,30] !(x <= -0.75)",
+        )
+        .unwrap();
+        let s = Schedule::new(compile_formula(&f).unwrap(), 1.0);
+        let grid = Grid::new([-1.0, -1.0], 0.125, [16, 16]).unwrap();
+        assert!(s.appears(0) && !s.appears(1));
+        assert!(
+            s.escape_mask(&grid, &s.key_at(0.0, 0)).is_none(),
+            "not yet in the field"
+        );
+        let key = s.key_at(3.5, 0);
+        let e = s.escape_mask(&grid, &key).unwrap();
+        let (phase, _) = s.mask(&grid, &key, 3.5).unwrap();
+        for c in 0..grid.len() {
+            let want = match phase.kind(c) {
+                CellKind::Unsafe => {
+                    // Unsafe through the static wall x <= -0.75 where it meets the (closed,
+                    // slightly widened) cell; through the appearing box alone elsewhere.
+                    let (lo, _) = grid.cell_square(c);
+                    if lo[0] - 1e-9 <= -0.75 {
+                        CellKind::Unsafe
+                    } else {
+                        CellKind::Free
+                    }
+                }
+                _ => CellKind::Goal,
+            };
+            assert_eq!(e.kind(c), want, "cell {c}");
+        }
+        assert!(e.count(CellKind::Free) > 0);
     }
 
     #[test]
