@@ -207,7 +207,82 @@ impl Schedule {
 
     /// The mask of a phase without the check that a goal cell is left (for the soundness
     /// suite, which checks the unsafe cells of every mask).
+    ///
+    /// Each region is rasterised onto the index rectangle of cells it can touch (its
+    /// bounds, the clearance and one cell of rounding on every side), and only those cells
+    /// are tested, with the same per-cell predicates as [`Schedule::mask_by_predicate`]
+    /// (which tests every cell against every region): O(cells + covered cells) instead of
+    /// O(cells × regions), the same cells bit for bit (tested).
     pub fn mask_unchecked(&self, grid: &Grid<2>, key: &PhaseKey) -> (Mask<2>, MaskStats) {
+        let side = grid.cell();
+        let n = grid.len();
+        let goal = &self.spec.goals[key.goal];
+        let mut is_goal = vec![false; n];
+        let mut is_unsafe = vec![false; n];
+        for r in &goal.regions {
+            for idx in candidates(grid, r, 0.0) {
+                let (lo, hi) = grid.cell_square(idx);
+                if r.holds_square(lo, hi, side) {
+                    is_goal[idx] = true;
+                }
+            }
+        }
+        let active = self
+            .spec
+            .constraints
+            .iter()
+            .zip(&key.active)
+            .filter(|(_, on)| **on);
+        for (c, _) in active {
+            match c.kind {
+                ConstraintKind::KeepOut => {
+                    for idx in candidates(grid, &c.region, self.clearance) {
+                        let (lo, hi) = grid.cell_square(idx);
+                        if c.region.meets_square_within(lo, hi, side, self.clearance) {
+                            is_unsafe[idx] = true;
+                        }
+                    }
+                }
+                ConstraintKind::KeepIn => {
+                    // A cell outside the rectangle that can hold a grown cell is never
+                    // contained: unsafe without a test.
+                    let inside: Vec<usize> = candidates(grid, &c.region, 0.0).collect();
+                    let mut contained = vec![false; n];
+                    for &idx in &inside {
+                        let (lo, hi) = grid.cell_square(idx);
+                        contained[idx] =
+                            c.region
+                                .contains_square_within(lo, hi, side, self.clearance);
+                    }
+                    for (u, ok) in is_unsafe.iter_mut().zip(&contained) {
+                        *u |= !ok;
+                    }
+                }
+            }
+        }
+        let mut stats = MaskStats::default();
+        let kinds = is_goal
+            .iter()
+            .zip(&is_unsafe)
+            .map(|(&g, &u)| {
+                stats.goal_cells_requested += usize::from(g);
+                stats.goal_cells_overruled += usize::from(g && u);
+                if u {
+                    CellKind::Unsafe
+                } else if g {
+                    CellKind::Goal
+                } else {
+                    CellKind::Free
+                }
+            })
+            .collect();
+        let mask = Mask::new(grid.clone(), kinds).expect("kinds has one entry per cell");
+        (mask, stats)
+    }
+
+    /// The mask of [`Schedule::mask_unchecked`] by testing every cell against every
+    /// region: the reference the rasterised mask is tested against.
+    pub fn mask_by_predicate(&self, grid: &Grid<2>, key: &PhaseKey) -> (Mask<2>, MaskStats) {
         let side = grid.cell();
         let goal = &self.spec.goals[key.goal];
         let mut kinds = vec![CellKind::Free; grid.len()];
@@ -245,6 +320,38 @@ impl Schedule {
     }
 }
 
+/// The cells whose square can meet region `r` grown by `grow`: the index rectangle of its
+/// bounds, one cell wider on each side than the rounding of `origin + i·cell` can move a
+/// square (and the slack of the square tests), clamped to the grid. Unbounded sides reach
+/// the grid's edge.
+fn candidates(grid: &Grid<2>, r: &super::Region, grow: f64) -> impl Iterator<Item = usize> {
+    let [nx, ny] = grid.shape();
+    let (o, h) = (grid.origin(), grid.cell());
+    let range = |k: usize, n: usize| -> Option<(usize, usize)> {
+        let (a, b) = (r.axes[k].lo.value - grow, r.axes[k].hi.value + grow);
+        if a.is_nan() || b.is_nan() || a > b {
+            return None;
+        }
+        // Cell i spans [o + i h, o + (i + 1) h]; keep every i within one cell of [a, b].
+        let lo = ((a - o[k]) / h).floor() - 1.0;
+        let hi = ((b - o[k]) / h).floor() + 1.0;
+        if hi < 0.0 || lo > (n - 1) as f64 {
+            return None;
+        }
+        let lo = if lo <= 0.0 { 0 } else { lo as usize };
+        let hi = if hi >= (n - 1) as f64 {
+            n - 1
+        } else {
+            hi as usize
+        };
+        Some((lo, hi))
+    };
+    let rect = range(0, nx).zip(range(1, ny));
+    rect.into_iter().flat_map(move |((i0, i1), (j0, j1))| {
+        (j0..=j1).flat_map(move |j| (i0..=i1).map(move |i| j * nx + i))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -265,6 +372,75 @@ mod tests {
         assert_eq!(m.count(CellKind::Unsafe), 9 * 9);
         // The goal [0.5, inf) x [0.5, inf) holds whole cells 12..16 on each axis.
         assert_eq!(stats.goal_cells_requested, 16);
+    }
+
+    /// A box as STL text: random strict or non-strict bounds, one side sometimes left open
+    /// (a half-plane), sometimes a `!=` line through it.
+    fn arb_box() -> impl proptest::strategy::Strategy<Value = String> {
+        use proptest::prelude::*;
+        (
+            -1.2..1.2f64,
+            -1.2..1.2f64,
+            0.0..1.0f64,
+            0.0..1.0f64,
+            any::<[bool; 4]>(),
+            0u8..6,
+        )
+            .prop_map(|(x, y, w, h, strict, shape)| {
+                let op = |s: bool, ge: bool| match (s, ge) {
+                    (true, true) => ">",
+                    (false, true) => ">=",
+                    (true, false) => "<",
+                    (false, false) => "<=",
+                };
+                let mut atoms = vec![
+                    format!("x {} {x}", op(strict[0], true)),
+                    format!("y {} {y}", op(strict[1], true)),
+                ];
+                if shape != 0 {
+                    atoms.push(format!("x {} {}", op(strict[2], false), x + w));
+                }
+                if shape != 1 {
+                    atoms.push(format!("y {} {}", op(strict[3], false), y + h));
+                }
+                if shape == 5 {
+                    atoms.push(format!("x != {}", x + w / 2.0));
+                }
+                format!("({})", atoms.join(" & "))
+            })
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(1024))]
+
+        /// The rasterised mask is the per-cell predicate's, bit for bit: kinds and counts,
+        /// keep-out, keep-in and goals, with and without clearance.
+        #[test]
+        fn rasterised_mask_equals_the_predicate(
+            goal in arb_box(),
+            outs in proptest::collection::vec(arb_box(), 0..4),
+            keep_in in proptest::option::of(arb_box()),
+            clearance in proptest::prop_oneof![proptest::strategy::Just(0.0), 0.0..0.3f64],
+            origin in (-1.5..-0.5f64, -1.5..-0.5f64),
+            cell in 0.03..0.4f64,
+            shape in (1usize..40, 1usize..40),
+        ) {
+            let mut text = format!("F[0,10]{goal}");
+            for o in &outs {
+                text += &format!(" & G[0,10] !{o}");
+            }
+            if let Some(k) = &keep_in {
+                text += &format!(" & G[0,10] {k}");
+            }
+            let f = parse(&text).unwrap();
+            let s = Schedule::new(compile_formula(&f).unwrap(), 0.0).with_clearance(clearance);
+            let grid = Grid::new([origin.0, origin.1], cell, [shape.0, shape.1]).unwrap();
+            let key = s.key_at(1.0, 0);
+            let (a, sa) = s.mask_unchecked(&grid, &key);
+            let (b, sb) = s.mask_by_predicate(&grid, &key);
+            proptest::prop_assert_eq!(a.kinds(), b.kinds(), "{}", text);
+            proptest::prop_assert_eq!(sa, sb);
+        }
     }
 
     #[test]
