@@ -5,7 +5,6 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use hclbf::Problem;
 use hclbf::filter::analytic::{QuadraticField, Rect};
 use hclbf::filter::{
     BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, GridField, PaperFilter,
@@ -14,8 +13,9 @@ use hclbf::filter::{
 use hclbf::grid::{CellKind, Grid, Mask};
 use hclbf::io::read_scenario;
 use hclbf::scenario::FilterKind;
-use hclbf::sim::{Nominal, SimOptions, SolvedPhases, simulate};
+use hclbf::sim::{Nominal, SimOptions, simulate};
 use hclbf::solve::{LaplaceSolver, default_solver};
+use hclbf::{Problem, SolvedScenario};
 
 fn radial() -> QuadraticField {
     QuadraticField::radial(
@@ -104,9 +104,8 @@ fn bench_grid(c: &mut Criterion) {
 fn bench_closed_loop(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/tabletop.toml");
     let scenario = read_scenario(std::path::Path::new(path)).unwrap();
-    let problem = Problem::new(scenario, "tabletop").unwrap();
-    let phases = SolvedPhases::solve(&problem).unwrap();
-    let sc = &problem.scenario;
+    let solved = SolvedScenario::solve(Problem::new(scenario, "tabletop").unwrap()).unwrap();
+    let sc = &solved.problem().scenario;
     let start = sc.starts[0];
     const STEPS: usize = 400;
     let mut group = c.benchmark_group("closed_loop/tabletop");
@@ -128,8 +127,7 @@ fn bench_closed_loop(c: &mut Criterion) {
         group.bench_function(name, |b| {
             b.iter(|| {
                 let mut nominal = Nominal::from_config(&sc.policy).unwrap();
-                let sim =
-                    simulate(&problem, &phases, &opts, &mut nominal, black_box(start)).unwrap();
+                let sim = simulate(&solved, &opts, &mut nominal, black_box(start)).unwrap();
                 assert_eq!(sim.steps.len(), STEPS);
                 sim
             })

@@ -7,22 +7,20 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use hclbf::filter::FilterSettings;
 use hclbf::prove::{
-    FilterKind, Level, ProveSettings, SolvedPhase, SwitchCheck, Verdict, check_switches, max_dt,
-    prove_phases, solve_phases,
+    FilterKind, Level, ProveSettings, SwitchCheck, Verdict, check_switches, max_dt, prove_phases,
 };
-use hclbf::{Problem, Scenario};
+use hclbf::{Problem, Scenario, SolvedScenario};
 
 /// The tabletop scenario, its cell size replaced (0.01 → 80 × 80, 0.00625 → 128 × 128).
-fn tabletop(cell: &str) -> (Problem, Vec<SolvedPhase>, Vec<SwitchCheck>, ProveSettings) {
+fn tabletop(cell: &str) -> (SolvedScenario, Vec<SwitchCheck>, ProveSettings) {
     let text =
         std::fs::read_to_string("examples/tabletop.toml").expect("run from the package root");
     let text = text.replace("cell = 0.01", &format!("cell = {cell}"));
     let sc = Scenario::from_toml(&text, "tabletop").unwrap();
-    let pr = Problem::new(sc, "tabletop").unwrap();
-    let phases = solve_phases(&pr).unwrap();
+    let solved = SolvedScenario::solve(Problem::new(sc, "tabletop").unwrap()).unwrap();
     let s = ProveSettings::new(FilterKind::Barrier, FilterSettings::default());
-    let sw = check_switches(&phases, &s).unwrap();
-    (pr, phases, sw, s)
+    let sw = check_switches(&solved, &s).unwrap();
+    (solved, sw, s)
 }
 
 /// `hclbf prove --max-dt` with the scenario's own `[filter]` (level auto, u_max 0.1,
@@ -38,7 +36,8 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("prove");
     g.sample_size(10);
     for (name, cell) in [("tabletop80", "0.01"), ("tabletop128", "0.00625")] {
-        let (pr, phases, sw, base) = tabletop(cell);
+        let (solved, sw, base) = tabletop(cell);
+        let pr = solved.problem();
         // Default settings (level 0.9, u_max 1): barrier / clf-cbf by the lemma, the box
         // search for comparison (80 × 80 only), paper by the box search.
         let mut cases = vec![
@@ -59,7 +58,7 @@ fn bench(c: &mut Criterion) {
                 use_check_lemma: lemma,
                 ..base
             };
-            let r = prove_phases(&phases, &sw, &s).unwrap();
+            let r = prove_phases(&solved, &sw, &s).unwrap();
             // Decided: proved or refuted, never unknown (the benchmark's claim).
             assert_ne!(r.verdict, Verdict::Unknown, "{name} {}", kind.name());
             let method = if lemma || kind == FilterKind::Paper {
@@ -68,11 +67,11 @@ fn bench(c: &mut Criterion) {
                 "/box-search"
             };
             g.bench_function(format!("{name}/{}/dt{dt}{method}", kind.name()), |b| {
-                b.iter(|| prove_phases(black_box(&phases), &sw, &s).unwrap().verdict)
+                b.iter(|| prove_phases(black_box(&solved), &sw, &s).unwrap().verdict)
             });
         }
         g.bench_function(format!("{name}/phase_changes"), |b| {
-            b.iter(|| check_switches(black_box(&phases), &base).unwrap().len())
+            b.iter(|| check_switches(black_box(&solved), &base).unwrap().len())
         });
         // --max-dt with the scenario's own [filter]: barrier / clf-cbf are dt-independent
         // (two runs); paper is bracketed (a counterexample at 0.05, then halvings) with the
@@ -84,15 +83,15 @@ fn bench(c: &mut Criterion) {
             &[FilterKind::Barrier, FilterKind::ClfCbf]
         };
         for &kind in kinds {
-            let s = scenario_settings(&pr, kind);
-            let sw = check_switches(&phases, &s).unwrap();
-            let m = max_dt(&phases, &sw, &s, cap, 3, 8).unwrap();
+            let s = scenario_settings(pr, kind);
+            let sw = check_switches(&solved, &s).unwrap();
+            let m = max_dt(&solved, &sw, &s, cap, 3, 8).unwrap();
             if kind != FilterKind::Paper {
                 assert!(m.dt_independent && m.largest_proved.is_some(), "{m:?}");
             }
             g.bench_function(format!("{name}/max_dt/{}", kind.name()), |b| {
                 b.iter(|| {
-                    max_dt(black_box(&phases), &sw, &s, cap, 3, 8)
+                    max_dt(black_box(&solved), &sw, &s, cap, 3, 8)
                         .unwrap()
                         .largest_proved
                 })

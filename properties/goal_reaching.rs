@@ -41,11 +41,11 @@
 
 use std::collections::VecDeque;
 
-use hclbf::Field;
 use hclbf::grid::CellKind;
 use hclbf::grid::generate::random_rectangles;
 use hclbf::scenario::{FilterKind, PolicyKind, Scenario};
-use hclbf::sim::{COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, Simulation, SolvedPhases};
+use hclbf::sim::{COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, Simulation};
+use hclbf::{Field, SolvedScenario};
 use proptest::prelude::*;
 use proptest::test_runner::{TestError, TestRunner};
 
@@ -374,9 +374,11 @@ fn prepare(case: &Case) -> Result<Prepared, TestCaseError> {
         .map_err(|e| TestCaseError::fail(format!("generated scenario rejected: {e}")))?;
     let problem =
         hclbf::Problem::new(scenario, "case").map_err(|e| TestCaseError::reject(e.to_string()))?;
-    let phases = SolvedPhases::solve(&problem).map_err(|e| TestCaseError::reject(e.to_string()))?;
-    let key = problem.schedule.key_at(0.0, 0);
-    let field = phases.fields[phases.index(&key).expect("phase at t = 0")]
+    let solved =
+        SolvedScenario::solve(problem).map_err(|e| TestCaseError::reject(e.to_string()))?;
+    let field = solved
+        .field_at(0.0, 0)
+        .expect("phase at t = 0")
         .field
         .clone();
     let starts = connected_free_cells(field.kinds(), case.n);
@@ -584,9 +586,8 @@ fn committed_goal_misses_keep_their_classification() {
             .expect("classification recorded");
         let problem =
             hclbf::Problem::new(Scenario::from_toml(&cx.scenario, "cx").unwrap(), "cx").unwrap();
-        let phases = SolvedPhases::solve(&problem).unwrap();
-        let key = problem.schedule.key_at(0.0, 0);
-        let field = &phases.fields[phases.index(&key).unwrap()].field;
+        let solved = SolvedScenario::solve(problem).unwrap();
+        let field = &solved.field_at(0.0, 0).unwrap().field;
         let level =
             hclbf::filter::BarrierField::certified_level(&hclbf::filter::GridField::new(field))
                 - hclbf::scenario::loop_defaults::AUTO_LEVEL_GAP;

@@ -25,8 +25,8 @@ pub mod sim;
 pub use compile::{CompileError, CompiledSpec, PhaseKey, Schedule, compile_formula};
 pub use field::{Field, FieldError, stall_cells};
 pub use grid::{CellKind, Grid, GridError, Mask, MaskError, unreachable_free_cells};
-pub use problem::{FieldCache, PhaseField, Problem, ProblemError};
-pub use prove::{FilterKind, ProveError, ProveSettings, Verdict, prove_problem};
+pub use problem::{PhaseField, Problem, ProblemError, SolvedPhase, SolvedScenario};
+pub use prove::{FilterKind, ProveError, ProveSettings, Verdict, prove_scenario};
 pub use scenario::{Scenario, ScenarioError};
 pub use solve::{
     Direct, LaplaceSolver, Multigrid, Solution, SolveError, SolveSettings, SolveStats, Sor,

@@ -122,13 +122,19 @@ fn certify_write_replay(text: &str) -> Vec<PolicyKind> {
     let scenario = Scenario::from_toml(text, "case").unwrap();
     let name = scenario.name.clone();
     let problem = hclbf::Problem::new(scenario, "case").unwrap();
+    let solved = hclbf::SolvedScenario::solve(problem).unwrap();
     let cert = certify(
-        &problem,
+        &solved,
         &CertifyOptions { cases: 4, seed: 3 },
         &mut |_, _| {},
     )
     .unwrap();
-    let found = counterexamples(&cert, &problem.scenario, text, "the round-trip test");
+    let found = counterexamples(
+        &cert,
+        &solved.problem().scenario,
+        text,
+        "the round-trip test",
+    );
     assert!(!found.is_empty(), "the case has counterexamples");
     let dir = tempfile::tempdir().unwrap();
     for cx in &found {

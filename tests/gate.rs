@@ -7,9 +7,9 @@
 
 use std::path::{Path, PathBuf};
 
-use hclbf::Problem;
 use hclbf::certify::{CertifyOptions, Verdict, certify};
 use hclbf::io::read_scenario;
+use hclbf::{Problem, SolvedScenario};
 
 /// Shipped scenarios whose verdict is known not to be `certified`, with the reason. The
 /// entry must match the real verdict (a stale entry fails). User scenarios get no exceptions.
@@ -37,7 +37,8 @@ fn verdict(path: &Path) -> Verdict {
     let scenario = read_scenario(path).unwrap_or_else(|e| panic!("{e}"));
     let problem =
         Problem::new(scenario, &path.display().to_string()).unwrap_or_else(|e| panic!("{e}"));
-    certify(&problem, &OPTS, &mut |_, _| {})
+    let solved = SolvedScenario::solve(problem).unwrap_or_else(|e| panic!("{e}"));
+    certify(&solved, &OPTS, &mut |_, _| {})
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .verdict
 }

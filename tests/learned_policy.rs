@@ -13,7 +13,7 @@ use hclbf::policy::cube::{CubeConfig, CubeEnv, StepEnd};
 use hclbf::policy::{Actor, Admittance, LearnedPolicy, Policy, Rng};
 use hclbf::scenario::{FilterKind, PolicyKind};
 use hclbf::sim::run_field_loop;
-use hclbf::{CellKind, Field, Problem};
+use hclbf::{CellKind, Field, Problem, SolvedScenario};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -163,9 +163,9 @@ fn cases() -> Vec<Case> {
     ] {
         let path = root().join(format!("examples/{file}.toml"));
         let sc = hclbf::io::read_scenario(&path).unwrap();
-        let problem = Problem::new(sc, file).unwrap();
-        let key = problem.schedule.key_at(at, 0);
-        let field = problem.solve(&key, at, None).unwrap().field;
+        let solved = SolvedScenario::solve(Problem::new(sc, file).unwrap()).unwrap();
+        let problem = solved.problem();
+        let field = solved.field_at(at, 0).unwrap().field.clone();
         let g = field.grid();
         let goals: Vec<[f64; 2]> = (0..g.len())
             .filter(|&i| field.kinds()[i] == CellKind::Goal)
@@ -400,9 +400,9 @@ fn certify_with_the_learned_policy_is_certified() {
         );
         sc.policy.kind = PolicyKind::Learned;
         sc.policy.learned.actor = Some(Actor::shipped());
-        let problem = Problem::new(sc, &name).unwrap();
+        let solved = SolvedScenario::solve(Problem::new(sc, &name).unwrap()).unwrap();
         let cert = certify(
-            &problem,
+            &solved,
             &CertifyOptions { cases: 8, seed: 0 },
             &mut |_, _| {},
         )

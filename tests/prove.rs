@@ -2,10 +2,11 @@
 
 use hclbf::filter::FilterSettings;
 use hclbf::prove::{
-    FilterKind, ProveError, ProveSettings, SolvedPhase, SwitchVerdict, check_switch, prove_field,
-    replay,
+    FilterKind, ProveError, ProveSettings, SwitchVerdict, check_switch, prove_field, replay,
 };
-use hclbf::{CellKind, Direct, Field, Grid, LaplaceSolver, Mask};
+use hclbf::{
+    CellKind, Direct, Field, Grid, LaplaceSolver, Mask, Problem, Scenario, SolvedScenario,
+};
 
 fn solve(mask: &Mask) -> Field {
     Direct::default().solve(mask, None).unwrap().field
@@ -19,13 +20,41 @@ fn open_field() -> Field {
     solve(&m)
 }
 
-/// A 16 × 6 grid: goal on the right, a one-cell wall at column 8 with a gap in the top row.
-fn wall_field() -> Field {
+/// The mask of [`wall_field`]: a 16 × 6 grid, goal on the right, a one-cell wall at column
+/// 8 with a gap in the top row.
+fn wall_mask() -> Mask {
     let g = Grid::new([0.0, 0.0], 0.1, [16, 6]).unwrap();
     let mut m = Mask::filled(g, CellKind::Free);
     m.set_rect(14, 0, 16, 6, CellKind::Goal);
     m.set_rect(8, 0, 9, 5, CellKind::Unsafe);
-    solve(&m)
+    m
+}
+
+fn wall_field() -> Field {
+    solve(&wall_mask())
+}
+
+/// The wall as a scenario (the prover's Δt search runs on a solved scenario): its one
+/// phase has exactly the cells of [`wall_mask`] (checked here).
+fn wall_scenario() -> SolvedScenario {
+    let text = r#"
+name = "wall"
+[workspace]
+x = [0.0, 1.6]
+y = [0.0, 0.6]
+cell = 0.1
+[spec]
+formula = "F[0,10](x >= 1.4) & G[0,10] !(x >= 0.81 & x <= 0.89 & y <= 0.49)"
+"#;
+    let sc = Scenario::from_toml(text, "wall").unwrap();
+    let solved = SolvedScenario::solve(Problem::new(sc, "wall").unwrap()).unwrap();
+    let first = &solved.fields()[0].field;
+    assert_eq!(
+        first.kinds(),
+        wall_mask().kinds(),
+        "the wall scenario's cells"
+    );
+    solved
 }
 
 fn settings(kind: FilterKind, dt: f64, level: f64) -> ProveSettings {
@@ -106,17 +135,18 @@ fn lemma_clearance_follows_the_distance_of_the_certified_set_to_the_wall() {
 #[test]
 fn the_lemma_does_not_depend_on_the_period() {
     use hclbf::prove::{DT_MAX, max_dt};
-    let f = wall_field();
+    let wall = wall_scenario();
+    let f = &wall.fields()[0].field;
     let level =
-        hclbf::filter::BarrierField::certified_level(&hclbf::filter::GridField::new(&f)) - 1e-6;
+        hclbf::filter::BarrierField::certified_level(&hclbf::filter::GridField::new(f)) - 1e-6;
     let s = settings(FilterKind::Barrier, 0.05, level);
-    let m = max_dt(&[phase(f.clone())], &[], &s, 10.0, 4, 50).unwrap();
+    let m = max_dt(&wall, &[], &s, 10.0, 4, 50).unwrap();
     assert!(m.dt_independent);
     assert_eq!(m.largest_proved, Some(DT_MAX));
     assert!(m.runs.iter().all(|r| r.verdict == hclbf::Verdict::Proved));
     // The paper filter is bracketed and bisected instead: at Δt = 3 it crosses the wall.
     let s = settings(FilterKind::Paper, 3.0, level);
-    let m = max_dt(&[phase(f)], &[], &s, 3.0, 2, 50).unwrap();
+    let m = max_dt(&wall, &[], &s, 3.0, 2, 50).unwrap();
     assert!(!m.dt_independent);
     assert_eq!(m.runs[0].verdict, hclbf::Verdict::Counterexample);
     if let (Some(lo), Some(hi)) = (m.largest_proved, m.smallest_unproved) {
@@ -179,20 +209,6 @@ fn level_above_the_certified_level_is_an_error() {
     assert!(matches!(err, ProveError::Filter { .. }), "{err}");
 }
 
-fn phase(field: Field) -> SolvedPhase {
-    SolvedPhase {
-        goal: 0,
-        index: 0,
-        t0: 0.0,
-        t1: 1.0,
-        key: hclbf::PhaseKey {
-            active: vec![],
-            goal: 0,
-        },
-        field,
-    }
-}
-
 #[test]
 fn removing_an_obstacle_grows_the_certified_set_and_adding_one_shrinks_it() {
     // Maximum principle: with fewer W = 0 cells, W is larger everywhere, so {V ≤ c} grows.
@@ -202,17 +218,17 @@ fn removing_an_obstacle_grows_the_certified_set_and_adding_one_shrinks_it() {
     with.set_rect(8, 4, 9, 8, CellKind::Unsafe);
     let mut without = Mask::filled(g, CellKind::Free);
     without.set_rect(5, 5, 7, 7, CellKind::Goal);
-    let (a, b) = (phase(solve(&with)), phase(solve(&without)));
-    let removing = check_switch(&a, 0, &b, 1, 0.9, 0.9, 40);
+    let (a, b) = (solve(&with), solve(&without));
+    let removing = check_switch(&a, &b, 0.9, 0.9, 40);
     assert!(
-        matches!(removing.verdict, SwitchVerdict::Proved { .. }),
+        matches!(removing, SwitchVerdict::Proved { .. }),
         "{removing:?}"
     );
-    let adding = check_switch(&b, 1, &a, 0, 0.9, 0.9, 40);
-    match adding.verdict {
+    let adding = check_switch(&b, &a, 0.9, 0.9, 40);
+    match adding {
         SwitchVerdict::Counterexample { p, v_from, v_to } => {
             assert!(v_from <= 0.9 && v_to > 0.9);
-            assert_eq!((b.field.value(p), a.field.value(p)), (v_from, v_to));
+            assert_eq!((b.value(p), a.value(p)), (v_from, v_to));
         }
         v => panic!("expected a counterexample, got {v:?}"),
     }

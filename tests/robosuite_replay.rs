@@ -9,13 +9,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use hclbf::Problem;
 use hclbf::io::{TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory, text_hash};
 use hclbf::scenario::{FilterKind, PolicyConfig, PolicyKind};
 use hclbf::sim::{
-    COMMAND_TOLERANCE, ClosedLoop, EpisodeReport, Nominal, ReplayError, SimOptions, SolvedPhases,
-    Strictness, replay,
+    COMMAND_TOLERANCE, ClosedLoop, EpisodeReport, Nominal, ReplayError, SimOptions, Strictness,
+    replay,
 };
+use hclbf::{Problem, SolvedScenario};
 
 /// The committed episodes; `HCLBF_EPISODES=DIR` replays another folder (e.g. a fresh
 /// recording before it is committed).
@@ -25,22 +25,16 @@ const MIN_EPISODES: usize = 24;
 const MIN_SCENARIOS: usize = 3;
 
 struct Loaded {
-    problem: Problem,
+    solved: SolvedScenario,
     text: String,
-    phases: SolvedPhases,
 }
 
 fn load(path: &Path) -> Loaded {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let place = path.display().to_string();
     let scenario = hclbf::Scenario::from_toml(&text, &place).unwrap();
-    let problem = Problem::new(scenario, &place).unwrap();
-    let phases = SolvedPhases::solve(&problem).unwrap();
-    Loaded {
-        problem,
-        text,
-        phases,
-    }
+    let solved = SolvedScenario::solve(Problem::new(scenario, &place).unwrap()).unwrap();
+    Loaded { solved, text }
 }
 
 /// The scenario an episode was recorded with: its `scenario_path` (relative to the
@@ -78,15 +72,8 @@ fn recorded_episodes_replay_as_evidence() {
         let file = parse_trajectory(&text, &name).unwrap_or_else(|e| panic!("{e}"));
         let sp = scenario_path(&file);
         let sc = scenarios.entry(sp.clone()).or_insert_with(|| load(&sp));
-        let report = replay(
-            &sc.problem,
-            &sc.text,
-            &sc.phases,
-            &file,
-            &name,
-            Strictness::Episode,
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        let report = replay(&sc.solved, &sc.text, &file, &name, Strictness::Episode)
+            .unwrap_or_else(|e| panic!("{e}"));
         let policy = file
             .policy
             .get("kind")
@@ -291,7 +278,7 @@ fn recorded_episodes_replay_as_evidence() {
 /// A perfect robot: the closed loop of the scenario with the measured position equal to the
 /// target, written as an episode the way the recorder writes one.
 fn synthetic_episode(sc: &Loaded, kind: FilterKind, start: [f64; 2], steps: usize) -> String {
-    synthetic_episode_with(sc, kind, start, steps, &sc.problem.scenario.policy)
+    synthetic_episode_with(sc, kind, start, steps, &sc.solved.problem().scenario.policy)
 }
 
 /// [`synthetic_episode`] driven by the policy `pcfg` (recorded as the file's `policy`).
@@ -302,7 +289,7 @@ fn synthetic_episode_with(
     steps: usize,
     pcfg: &PolicyConfig,
 ) -> String {
-    let s = &sc.problem.scenario;
+    let s = &sc.solved.problem().scenario;
     let opts = SimOptions {
         filter: kind,
         settings: s.filter.settings,
@@ -312,7 +299,7 @@ fn synthetic_episode_with(
         stop_at_goal: false,
     };
     let nominal = Nominal::from_config(pcfg).unwrap();
-    let mut lp = ClosedLoop::new(&sc.problem, &sc.phases, &opts, nominal).unwrap();
+    let mut lp = ClosedLoop::new(&sc.solved, &opts, nominal).unwrap();
     let dt = s.filter.settings.dt();
     let mut p = start;
     let mut out = Vec::new();
@@ -359,15 +346,7 @@ fn corrupted_or_mismatched_episodes_are_named_errors() {
     let sc = load(Path::new("examples/tabletop.toml"));
     let text = synthetic_episode(&sc, FilterKind::Barrier, [-0.30, -0.30], 60);
     let ok = parse_trajectory(&text, "ok.json").unwrap();
-    let r = replay(
-        &sc.problem,
-        &sc.text,
-        &sc.phases,
-        &ok,
-        "ok.json",
-        Strictness::Episode,
-    )
-    .unwrap();
+    let r = replay(&sc.solved, &sc.text, &ok, "ok.json", Strictness::Episode).unwrap();
     let c = r.commands.as_ref().unwrap();
     assert_eq!((c.steps, c.mismatches), (60, 0));
     assert_eq!(c.max_error, 0.0, "same machine, same code: bit-identical");
@@ -380,9 +359,8 @@ fn corrupted_or_mismatched_episodes_are_named_errors() {
     let mut tampered = ok.clone();
     tampered.steps[7].u.as_mut().unwrap()[0] += 1e-6;
     let r = replay(
-        &sc.problem,
+        &sc.solved,
         &sc.text,
-        &sc.phases,
         &tampered,
         "t.json",
         Strictness::Episode,
@@ -395,15 +373,7 @@ fn corrupted_or_mismatched_episodes_are_named_errors() {
     // Wrong hash.
     let wrong = text.replace(&text_hash(&sc.text), "0123456789abcdef");
     let f = parse_trajectory(&wrong, "h.json").unwrap();
-    let e = replay(
-        &sc.problem,
-        &sc.text,
-        &sc.phases,
-        &f,
-        "h.json",
-        Strictness::Episode,
-    )
-    .unwrap_err();
+    let e = replay(&sc.solved, &sc.text, &f, "h.json", Strictness::Episode).unwrap_err();
     assert!(matches!(e, ReplayError::ScenarioHash { .. }), "{e}");
     assert!(e.to_string().contains("h.json"), "{e}");
 
@@ -411,15 +381,7 @@ fn corrupted_or_mismatched_episodes_are_named_errors() {
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v["steps"][3].as_object_mut().unwrap().remove("u_nominal");
     let f = parse_trajectory(&v.to_string(), "m.json").unwrap();
-    let e = replay(
-        &sc.problem,
-        &sc.text,
-        &sc.phases,
-        &f,
-        "m.json",
-        Strictness::Episode,
-    )
-    .unwrap_err();
+    let e = replay(&sc.solved, &sc.text, &f, "m.json", Strictness::Episode).unwrap_err();
     assert!(
         matches!(
             e,
@@ -432,17 +394,7 @@ fn corrupted_or_mismatched_episodes_are_named_errors() {
     );
     assert!(e.to_string().contains("step 3"), "{e}");
     // ... which a plain trajectory check tolerates.
-    assert!(
-        replay(
-            &sc.problem,
-            &sc.text,
-            &sc.phases,
-            &f,
-            "m.json",
-            Strictness::Trajectory
-        )
-        .is_ok()
-    );
+    assert!(replay(&sc.solved, &sc.text, &f, "m.json", Strictness::Trajectory).is_ok());
 
     // NaN (Python's json writes the bare token NaN, which is not JSON).
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -457,24 +409,15 @@ fn corrupted_or_mismatched_episodes_are_named_errors() {
     // Another scenario's episode.
     let other = text.replace("\"scenario\":\"tabletop\"", "\"scenario\":\"maze\"");
     let f = parse_trajectory(&other, "o.json").unwrap();
-    let e = replay(
-        &sc.problem,
-        &sc.text,
-        &sc.phases,
-        &f,
-        "o.json",
-        Strictness::Episode,
-    )
-    .unwrap_err();
+    let e = replay(&sc.solved, &sc.text, &f, "o.json", Strictness::Episode).unwrap_err();
     assert!(matches!(e, ReplayError::ScenarioName { .. }), "{e}");
 
     // A dropped sample breaks the uniform grid STL needs.
     let mut dropped = ok.clone();
     dropped.steps.remove(10);
     let e = replay(
-        &sc.problem,
+        &sc.solved,
         &sc.text,
-        &sc.phases,
         &dropped,
         "d.json",
         Strictness::Episode,
@@ -485,15 +428,7 @@ fn corrupted_or_mismatched_episodes_are_named_errors() {
     // A phase the scenario does not have.
     let mut bad = ok.clone();
     bad.steps[2].phase = Some(99);
-    let e = replay(
-        &sc.problem,
-        &sc.text,
-        &sc.phases,
-        &bad,
-        "p.json",
-        Strictness::Episode,
-    )
-    .unwrap_err();
+    let e = replay(&sc.solved, &sc.text, &bad, "p.json", Strictness::Episode).unwrap_err();
     assert!(matches!(e, ReplayError::Phase { phase: 99, .. }), "{e}");
 }
 
@@ -505,15 +440,7 @@ fn unfiltered_synthetic_episode_shows_the_entry_the_filter_prevents() {
     let steps = 400;
     let none = synthetic_episode(&sc, FilterKind::None, [-0.30, -0.30], steps);
     let f = parse_trajectory(&none, "none.json").unwrap();
-    let r = replay(
-        &sc.problem,
-        &sc.text,
-        &sc.phases,
-        &f,
-        "none.json",
-        Strictness::Episode,
-    )
-    .unwrap();
+    let r = replay(&sc.solved, &sc.text, &f, "none.json", Strictness::Episode).unwrap();
     assert!(
         !r.violations.is_empty(),
         "the blind policy meets the obstacle"
@@ -522,15 +449,7 @@ fn unfiltered_synthetic_episode_shows_the_entry_the_filter_prevents() {
     assert!(rho < 0.0, "and violates the formula: {rho}");
     let barrier = synthetic_episode(&sc, FilterKind::Barrier, [-0.30, -0.30], steps);
     let f = parse_trajectory(&barrier, "b.json").unwrap();
-    let r = replay(
-        &sc.problem,
-        &sc.text,
-        &sc.phases,
-        &f,
-        "b.json",
-        Strictness::Episode,
-    )
-    .unwrap();
+    let r = replay(&sc.solved, &sc.text, &f, "b.json", Strictness::Episode).unwrap();
     assert!(r.violations.is_empty(), "{:?}", r.violations.first());
     assert!(r.ok());
 }
@@ -560,7 +479,7 @@ fn certify_evidence_counts_this_scenarios_episodes() {
             "maze-paper-goal-0.json",
         ),
     ];
-    let ev = hclbf::certify::gather(&sc.problem, &sc.text, &sc.phases, "d", &files);
+    let ev = hclbf::certify::gather(&sc.solved, &sc.text, "d", &files);
     assert_eq!(ev.episodes(), 2);
     assert_eq!(ev.other_versions, 1);
     assert_eq!(
@@ -584,20 +503,13 @@ fn certify_evidence_counts_this_scenarios_episodes() {
 #[test]
 fn learned_policy_episodes_replay_with_the_actor_they_name() {
     let sc = load(Path::new("examples/tabletop.toml"));
-    let mut pcfg = sc.problem.scenario.policy.clone();
+    let mut pcfg = sc.solved.problem().scenario.policy.clone();
     pcfg.kind = PolicyKind::Learned;
     pcfg.learned.actor = Some(hclbf::policy::Actor::shipped());
     let text = synthetic_episode_with(&sc, FilterKind::Barrier, [-0.30, -0.30], 40, &pcfg);
     let run = |text: &str, name: &str| {
         let f = parse_trajectory(text, name).unwrap();
-        replay(
-            &sc.problem,
-            &sc.text,
-            &sc.phases,
-            &f,
-            name,
-            Strictness::Episode,
-        )
+        replay(&sc.solved, &sc.text, &f, name, Strictness::Episode)
     };
     let r = run(&text, "l.json").unwrap();
     assert_eq!(r.commands.as_ref().unwrap().mismatches, 0);

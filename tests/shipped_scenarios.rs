@@ -3,10 +3,10 @@
 //! specification's horizon except the documented cases below, which must really fail to
 //! reach (so the list cannot go stale) and are explained.
 
-use hclbf::Problem;
 use hclbf::io::read_scenario;
 use hclbf::scenario::FilterKind;
-use hclbf::sim::{Nominal, SimOptions, SolvedPhases, horizon, simulate};
+use hclbf::sim::{Nominal, SimOptions, horizon, simulate};
+use hclbf::{Problem, SolvedScenario};
 
 /// (scenario, filter, start, why it does not reach the goal).
 const KNOWN_NOT_REACHING: [(&str, FilterKind, [f64; 2], &str); 2] = [
@@ -48,7 +48,8 @@ fn shipped_scenarios_are_safe_and_reach_their_goals() {
     for path in paths {
         let scenario = read_scenario(&path).unwrap();
         let problem = Problem::new(scenario, &path.display().to_string()).unwrap();
-        let phases = SolvedPhases::solve(&problem).unwrap();
+        let solved = SolvedScenario::solve(problem).unwrap();
+        let problem = solved.problem();
         let sc = &problem.scenario;
         assert!(!sc.starts.is_empty(), "{}: no [[start]]", path.display());
         for filter in [FilterKind::Barrier, FilterKind::ClfCbf] {
@@ -59,11 +60,11 @@ fn shipped_scenarios_are_safe_and_reach_their_goals() {
                     settings: sc.filter.settings,
                     level: sc.filter.level,
                     admittance: sc.policy.admittance,
-                    steps: (horizon(&problem) / dt).ceil() as usize,
+                    steps: (horizon(problem) / dt).ceil() as usize,
                     stop_at_goal: true,
                 };
                 let mut nominal = Nominal::from_config(&sc.policy).unwrap();
-                let sim = simulate(&problem, &phases, &opts, &mut nominal, start).unwrap();
+                let sim = simulate(&solved, &opts, &mut nominal, start).unwrap();
                 runs += 1;
                 assert!(
                     sim.violations.is_empty(),

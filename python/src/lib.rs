@@ -1,11 +1,11 @@
-//! Python bindings of hclbf (`import hclbf`): load a scenario, solve the field of every
-//! phase, run the closed loop one control step at a time on measured positions (the step of
-//! `hclbf simulate`, [`hclbf::sim::ClosedLoop`]), the filter alone, V, and STL robustness.
+//! Python bindings of hclbf (`import hclbf`): load a scenario and solve the field of every
+//! phase (once, at load), run the closed loop one control step at a time on measured
+//! positions (the step of `hclbf simulate`, [`hclbf::sim::ClosedLoop`]), the filter alone, V,
+//! and STL robustness.
 //!
 //! Every error reaches Python as `ValueError` carrying the Rust message (with its causes);
 //! NaN or infinite inputs are refused before they reach the library, so no NaN comes back.
 
-use std::cell::OnceCell;
 use std::rc::Rc;
 
 use hclbf::compile::ConstraintKind;
@@ -14,8 +14,8 @@ use hclbf::io::attach_actor;
 use hclbf::io::text_hash;
 use hclbf::policy::ActorFormat;
 use hclbf::scenario::{FilterKind, Level, PolicyConfig, PolicyKind, loop_defaults};
-use hclbf::sim::{ClosedLoop, Nominal, SimOptions, SolvedPhases, horizon};
-use hclbf::{Problem, Scenario as RustScenario};
+use hclbf::sim::{ClosedLoop, Nominal, SimOptions, horizon};
+use hclbf::{Problem, Scenario as RustScenario, SolvedScenario};
 use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -66,22 +66,17 @@ fn finite_time(t: f64) -> PyResult<f64> {
     }
 }
 
-/// A loaded scenario, its problem (compiled schedule, grid) and, once asked for, the solved
-/// field of every phase.
+/// A loaded scenario: its problem (compiled schedule, grid) with the field of every phase,
+/// solved once at load (every controller of the scenario reads these fields).
 struct ScenarioData {
-    problem: Problem,
+    solved: SolvedScenario,
     path: String,
     hash: String,
-    phases: OnceCell<SolvedPhases>,
 }
 
 impl ScenarioData {
-    fn phases(&self) -> PyResult<&SolvedPhases> {
-        if let Some(p) = self.phases.get() {
-            return Ok(p);
-        }
-        let solved = SolvedPhases::solve(&self.problem).map_err(|e| value_error(&e))?;
-        Ok(self.phases.get_or_init(|| solved))
+    fn problem(&self) -> &Problem {
+        self.solved.problem()
     }
 }
 
@@ -118,7 +113,8 @@ fn region_dict<'py>(
 
 #[pymethods]
 impl Scenario {
-    /// Reads and compiles a scenario TOML file (`ValueError` on any problem).
+    /// Reads and compiles a scenario TOML file and solves the field of every phase
+    /// (`ValueError` on any problem).
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<Scenario> {
         let place = path.display().to_string();
@@ -133,12 +129,12 @@ impl Scenario {
             })?;
         }
         let problem = Problem::new(scenario, &place).map_err(|e| value_error(&e))?;
+        let solved = SolvedScenario::solve(problem).map_err(|e| value_error(&e))?;
         Ok(Scenario {
             data: Rc::new(ScenarioData {
-                problem,
+                solved,
                 path: place,
                 hash: text_hash(&text),
-                phases: OnceCell::new(),
             }),
         })
     }
@@ -146,7 +142,7 @@ impl Scenario {
     /// Scenario name.
     #[getter]
     fn name(&self) -> String {
-        self.data.problem.scenario.name.clone()
+        self.data.problem().scenario.name.clone()
     }
 
     /// FNV-1a 64 hex of the file text (the `scenario_hash` of trajectory files).
@@ -164,7 +160,7 @@ impl Scenario {
     /// `((x0, x1), (y0, y1))` in metres.
     #[getter]
     fn workspace(&self) -> ((f64, f64), (f64, f64)) {
-        let w = &self.data.problem.scenario.workspace;
+        let w = &self.data.problem().scenario.workspace;
         let hi = w.upper();
         ((w.origin[0], hi[0]), (w.origin[1], hi[1]))
     }
@@ -172,13 +168,13 @@ impl Scenario {
     /// Cell side in metres.
     #[getter]
     fn cell(&self) -> f64 {
-        self.data.problem.scenario.workspace.cell
+        self.data.problem().scenario.workspace.cell
     }
 
     /// The STL formula as written.
     #[getter]
     fn formula(&self) -> String {
-        self.data.problem.scenario.spec.formula.clone()
+        self.data.problem().scenario.spec.formula.clone()
     }
 
     /// The `[[start]]` points, shape (n, 2).
@@ -186,7 +182,7 @@ impl Scenario {
     fn starts<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let flat: Vec<f64> = self
             .data
-            .problem
+            .problem()
             .scenario
             .starts
             .iter()
@@ -202,16 +198,16 @@ impl Scenario {
     /// The time by which the specification is decided (what `hclbf simulate` runs for).
     #[getter]
     fn horizon(&self) -> f64 {
-        horizon(&self.data.problem)
+        horizon(self.data.problem())
     }
 
     /// The compiled regions: `{"kind": "keep-out" | "keep-in" | "goal", "box": [x0, x1, y0,
     /// y1], "interval": [a, b], "goal": index (goals only), "source": STL}`; boxes clipped
     /// to the workspace.
     fn regions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let w = &self.data.problem.scenario.workspace;
+        let w = &self.data.problem().scenario.workspace;
         let (lo, hi) = (w.origin, w.upper());
-        let spec = &self.data.problem.schedule.spec;
+        let spec = &self.data.problem().schedule.spec;
         let out = PyList::empty(py);
         for c in &spec.constraints {
             let kind = match c.kind {
@@ -241,8 +237,7 @@ impl Scenario {
         n: usize,
         seed: u64,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let phases = self.data.phases()?;
-        let pts = hclbf::certify::random_starts(phases, n, seed);
+        let pts = hclbf::certify::random_starts(&self.data.solved, n, seed);
         let m = pts.len();
         let flat: Vec<f64> = pts.into_iter().flatten().collect();
         Ok(PyArray1::from_vec(py, flat)
@@ -255,8 +250,7 @@ impl Scenario {
     /// the current directory, as `hclbf simulate --policy-path`; implies `policy="learned"`;
     /// default the scenario's `[policy] path`, else the shipped actor). Keyword overrides:
     /// filter `k_alpha`, `alpha`, `dt`, `u_max`, `level` (a number, or "auto"), `rho`;
-    /// policy `k`, `d`, `f_max`, `admittance`, `seed`. Solves the field of every phase
-    /// (once per scenario).
+    /// policy `k`, `d`, `f_max`, `admittance`, `seed`. Runs on the fields solved at load.
     #[pyo3(signature = (filter=None, policy=None, policy_path=None, **overrides))]
     fn controller(
         &self,
@@ -265,7 +259,7 @@ impl Scenario {
         policy_path: Option<std::path::PathBuf>,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Controller> {
-        let sc = &self.data.problem.scenario;
+        let sc = &self.data.problem().scenario;
         let kind = match filter {
             None => sc.filter.kind,
             Some("none") => FilterKind::None,
@@ -379,10 +373,8 @@ impl Scenario {
         // The learned policy runs at its training α unless `admittance` is given.
         let opts = SimOptions::stepper(kind, settings, level, pcfg.alpha(pcfg.kind));
         let nominal = Nominal::from_config(&pcfg).map_err(|e| value_error(&e))?;
-        self.data.phases()?;
         let cell = LoopCell::try_new(self.data.clone(), |d| {
-            let phases = d.phases.get().expect("solved above");
-            let mut lp = ClosedLoop::new(&d.problem, phases, &opts, nominal)?;
+            let mut lp = ClosedLoop::new(&d.solved, &opts, nominal)?;
             lp.build_filters()?;
             Ok::<_, hclbf::sim::SimError>(lp)
         })
@@ -393,7 +385,9 @@ impl Scenario {
     fn __repr__(&self) -> String {
         format!(
             "Scenario(name={:?}, path={:?}, hash={:?})",
-            self.data.problem.scenario.name, self.data.path, self.data.hash
+            self.data.problem().scenario.name,
+            self.data.path,
+            self.data.hash
         )
     }
 }
@@ -443,13 +437,7 @@ impl Controller {
             Level::Auto => d.set_item("level", "auto")?,
             Level::Fixed(c) => d.set_item("level", c)?,
         }
-        let phases = &self
-            .cell
-            .borrow_owner()
-            .phases
-            .get()
-            .expect("solved")
-            .fields;
+        let phases = self.cell.borrow_owner().solved.fields();
         let levels: Vec<f64> = match o.filter {
             FilterKind::None | FilterKind::Paper => Vec::new(),
             _ => (0..phases.len())

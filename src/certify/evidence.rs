@@ -7,8 +7,8 @@
 use serde::Serialize;
 
 use crate::io::{TrajectoryFile, text_hash};
-use crate::problem::Problem;
-use crate::sim::{SolvedPhases, Strictness, replay};
+use crate::problem::SolvedScenario;
+use crate::sim::{Strictness, replay};
 
 /// The episodes of one filter kind.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -67,15 +67,15 @@ impl Evidence {
     }
 }
 
-/// Summarises the episodes of `problem` (whose file text is `scenario_text`) among `files`:
-/// `(path, parsed file or the reading error)` for every file of `dir`.
+/// Summarises the episodes of the solved scenario (whose file text is `scenario_text`)
+/// among `files`: `(path, parsed file or the reading error)` for every file of `dir`.
 pub fn gather(
-    problem: &Problem,
+    solved: &SolvedScenario,
     scenario_text: &str,
-    phases: &SolvedPhases,
     dir: &str,
     files: &[(String, Result<TrajectoryFile, String>)],
 ) -> Evidence {
+    let problem = solved.problem();
     let hash = text_hash(scenario_text);
     let mut ev = Evidence {
         dir: dir.to_owned(),
@@ -106,14 +106,7 @@ pub fn gather(
             ev.other_versions += 1;
             continue;
         }
-        let r = match replay(
-            problem,
-            scenario_text,
-            phases,
-            file,
-            path,
-            Strictness::Episode,
-        ) {
+        let r = match replay(solved, scenario_text, file, path, Strictness::Episode) {
             Ok(r) => r,
             Err(e) => {
                 ev.rejected.push(e.to_string());

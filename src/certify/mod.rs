@@ -25,11 +25,10 @@ use crate::check::{FieldAudit, Severity, audit_fields};
 use crate::filter::{BarrierField, GridField};
 use crate::grid::CellKind;
 use crate::grid::generate::SplitMix64;
-use crate::problem::{Problem, ProblemError};
+use crate::problem::{Problem, SolvedScenario};
 use crate::scenario::{FilterKind, PolicyConfig, PolicyKind, loop_defaults};
 use crate::sim::{
-    Nominal, SimError, SimOptions, Simulation, SolvedPhases, TrajectoryChecker, horizon, simulate,
-    steps_for,
+    Nominal, SimError, SimOptions, Simulation, TrajectoryChecker, horizon, simulate, steps_for,
 };
 
 /// The verdict of a check or of the whole certification.
@@ -127,18 +126,9 @@ pub struct CertifyOptions {
 /// Why a certification could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum CertifyError {
-    /// The scenario's fields could not be solved.
-    #[error(transparent)]
-    Problem(Box<ProblemError>),
     /// A run could not be set up.
     #[error(transparent)]
     Sim(Box<SimError>),
-}
-
-impl From<ProblemError> for CertifyError {
-    fn from(e: ProblemError) -> Self {
-        CertifyError::Problem(Box::new(e))
-    }
 }
 
 impl From<SimError> for CertifyError {
@@ -149,8 +139,8 @@ impl From<SimError> for CertifyError {
 
 /// Random starts in the certified set `{V ≤ c}` of the first phase (free cells only), drawn
 /// from a seeded SplitMix64 stream; at most `n`, fewer if the set is small.
-pub fn random_starts(phases: &SolvedPhases, n: usize, seed: u64) -> Vec<[f64; 2]> {
-    let Some(pf) = phases.fields.first() else {
+pub fn random_starts(solved: &SolvedScenario, n: usize, seed: u64) -> Vec<[f64; 2]> {
+    let Some(pf) = solved.fields().first() else {
         return Vec::new();
     };
     let gf = GridField::new(&pf.field);
@@ -176,21 +166,22 @@ pub fn random_starts(phases: &SolvedPhases, n: usize, seed: u64) -> Vec<[f64; 2]
     out
 }
 
-/// Runs every check for `problem` with its `[filter]`; `progress` is called after each run
-/// with (done, total).
+/// Runs every check for the solved scenario with its `[filter]`, on its fields (the field
+/// audit, every run and the prover read the same solve of each phase, and nothing is solved
+/// again); `progress` is called after each run with (done, total).
 pub fn certify(
-    problem: &Problem,
+    solved: &SolvedScenario,
     opts: &CertifyOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Certification, CertifyError> {
+    let problem = solved.problem();
     let sc = &problem.scenario;
-    let field = audit_fields(problem)?;
-    let phases = SolvedPhases::solve(problem)?;
+    let field = audit_fields(solved);
     let dt = sc.filter.settings.dt();
     let steps = steps_for(horizon(problem), dt)?;
     let mut starts: Vec<([f64; 2], bool)> = sc.starts.iter().map(|&s| (s, true)).collect();
     starts.extend(
-        random_starts(&phases, opts.cases, opts.seed)
+        random_starts(solved, opts.cases, opts.seed)
             .into_iter()
             .map(|s| (s, false)),
     );
@@ -223,7 +214,7 @@ pub fn certify(
                 steps,
                 stop_at_goal,
             };
-            let sim = simulate(problem, &phases, &sim_opts, &mut nominal, start)?;
+            let sim = simulate(solved, &sim_opts, &mut nominal, start)?;
             let engulfed_at = engulfment(problem, &sim, dt)
                 .filter(|&k| sim.violations.first().is_none_or(|v| k <= v.step + 1));
             runs.push(Run {
@@ -333,7 +324,7 @@ pub fn certify(
             "{infeasible} infeasible steps of {steps_run} (safe fallbacks; safety is judged by the closed-loop check)"
         )],
     });
-    let (prover_check, prover) = prover::prover_check(problem)?;
+    let (prover_check, prover) = prover::prover_check(solved);
     checks.push(prover_check);
     let verdict = checks
         .iter()

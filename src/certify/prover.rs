@@ -18,11 +18,11 @@
 use serde::Serialize;
 use serde_json::Value;
 
-use super::{CertifyError, Check, Verdict};
-use crate::problem::Problem;
+use super::{Check, Verdict};
+use crate::problem::SolvedScenario;
 use crate::prove::{
-    self, FilterKind, Level, MaxDt, ProveError, ProveSettings, SolvedPhase, SwitchVerdict,
-    check_switches, counterexample_json, max_dt, prove_phases, solve_phases,
+    self, FilterKind, Level, MaxDt, ProveError, ProveSettings, SwitchVerdict, check_switches,
+    counterexample_json, max_dt, prove_phases,
 };
 
 /// Prover runs the `--max-dt` search may make inside a certification (keeps `certify`
@@ -149,33 +149,28 @@ fn level_text(level: Level) -> String {
     }
 }
 
-/// Runs the prover for `problem`'s `[filter]` at its Δt (clearance 0, default depth), then
-/// the largest-Δt search (at most [`MAX_DT_RUNS`] runs); returns the `prover` check and the
-/// summary. Only a scenario that cannot be solved is an error; anything the prover cannot
-/// take is an `inconclusive` check saying why.
-pub fn prover_check(problem: &Problem) -> Result<(Check, ProverSummary), CertifyError> {
+/// Runs the prover for the scenario's `[filter]` at its Δt (clearance 0, default depth) on
+/// its solved phases, then the largest-Δt search (at most [`MAX_DT_RUNS`] runs); returns the
+/// `prover` check and the summary. Anything the prover cannot take is an `inconclusive`
+/// check saying why.
+pub fn prover_check(solved: &SolvedScenario) -> (Check, ProverSummary) {
+    let problem = solved.problem();
     let cfg = &problem.scenario.filter;
     let (kind, dt, level) = (cfg.kind, cfg.settings.dt(), cfg.level);
     let mut s = ProveSettings::new(kind, cfg.settings);
     s.level = level;
     if let Err(e) = s.validate() {
-        return Ok(not_run(kind, dt, level, e.to_string()));
+        return not_run(kind, dt, level, e.to_string());
     }
-    let phases = match solve_phases(problem) {
-        Ok(p) => p,
-        Err(ProveError::Problem(e)) => return Err(CertifyError::Problem(e)),
-        Err(e) => return Ok(not_run(kind, dt, level, e.to_string())),
-    };
     let run = || -> Result<(prove::Report, Vec<prove::SwitchCheck>), ProveError> {
-        let switches = check_switches(&phases, &s)?;
-        let report = prove_phases(&phases, &switches, &s)?;
+        let switches = check_switches(solved, &s)?;
+        let report = prove_phases(solved, &switches, &s)?;
         Ok((report, switches))
     };
     let start = std::time::Instant::now();
     let (report, switches) = match run() {
         Ok(r) => r,
-        Err(ProveError::Problem(e)) => return Err(CertifyError::Problem(e)),
-        Err(e) => return Ok(not_run(kind, dt, level, e.to_string())),
+        Err(e) => return not_run(kind, dt, level, e.to_string()),
     };
     let g = problem.grid.upper();
     let o = problem.grid.origin();
@@ -186,26 +181,13 @@ pub fn prover_check(problem: &Problem) -> Result<(Check, ProverSummary), Certify
         seconds: start.elapsed().as_secs_f64(),
         ..report
     };
-    let best = max_dt(
-        &phases,
-        &switches,
-        &s,
-        cap,
-        MAX_DT_BISECT_STEPS,
-        MAX_DT_RUNS,
-    )
-    .ok();
-    Ok(summarise(
-        &problem.scenario.name,
-        &phases,
-        &report,
-        best.as_ref(),
-    ))
+    let best = max_dt(solved, &switches, &s, cap, MAX_DT_BISECT_STEPS, MAX_DT_RUNS).ok();
+    summarise(&problem.scenario.name, solved, &report, best.as_ref())
 }
 
 fn summarise(
     scenario: &str,
-    phases: &[SolvedPhase],
+    solved: &SolvedScenario,
     r: &prove::Report,
     best: Option<&MaxDt>,
 ) -> (Check, ProverSummary) {
@@ -236,18 +218,15 @@ fn summarise(
         .iter()
         .filter(|sw| matches!(sw.verdict, SwitchVerdict::Unknown { .. }))
         .count();
-    let cx_label = r.phases.iter().find_map(|pp| {
-        pp.proof
-            .counterexample
-            .as_ref()
-            .map(|_| phases[pp.phase].label())
+    // `r` was proved on `solved`, so every `pp.phase` is one of its phases.
+    let cx_phase = r.phases.iter().find_map(|pp| {
+        let cx = pp.proof.counterexample.as_ref()?;
+        Some((solved.phase(pp.phase)?, cx))
     });
-    let cx = r.phases.iter().find_map(|pp| {
-        pp.proof.counterexample.as_ref().map(|cx| {
-            let ph = &phases[pp.phase];
-            let sp = s.for_field(&ph.field).unwrap_or(*s);
-            counterexample_json(scenario, &sp, ph, cx)
-        })
+    let cx_label = cx_phase.map(|(ph, _)| ph.label());
+    let cx = cx_phase.map(|(ph, cx)| {
+        let sp = s.for_field(ph.field()).unwrap_or(*s);
+        counterexample_json(scenario, &sp, &ph, cx)
     });
     let method = if lemma {
         "sampled-data-lemma"

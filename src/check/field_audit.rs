@@ -1,12 +1,12 @@
-//! The field audit: every phase of the schedule solved and checked for what makes a field
-//! unusable or surprising (stall cells, free cells cut off from the goal, goal cells
-//! overruled by unsafe ones, starts that are not in a free cell).
+//! The field audit: every phase of the schedule, as solved in the [`SolvedScenario`], checked
+//! for what makes a field unusable or surprising (stall cells, free cells cut off from the
+//! goal, goal cells overruled by unsafe ones, starts that are not in a free cell).
 
 use serde::Serialize;
 
 use crate::field::stall_cells;
 use crate::grid::CellKind;
-use crate::problem::{Problem, ProblemError};
+use crate::problem::{Problem, SolvedScenario};
 
 /// How much a finding matters.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -56,9 +56,10 @@ pub struct PhaseReport {
     pub unreachable_free_cells: usize,
     /// Free cells whose W the solver could not resolve.
     pub unresolved_cells: usize,
-    /// Linear solver iterations.
+    /// Linear solver iterations of the one solve of the phase's key (cold for the first key,
+    /// else warm-started from the field solved before it; see [`SolvedScenario`]).
     pub iterations: usize,
-    /// Relative residual of the linear solve.
+    /// Relative residual of that linear solve.
     pub relative_residual: f64,
 }
 
@@ -82,93 +83,95 @@ impl FieldAudit {
     }
 }
 
-/// Solves and checks every phase of the problem's schedule, and checks its start points.
-pub fn audit_fields(problem: &Problem) -> Result<FieldAudit, ProblemError> {
+/// Checks the solved field of every phase of the schedule, and the start points. Solves
+/// nothing: a phase whose key recurs is reported for each of its stretches of time, from
+/// the one solve of its key.
+pub fn audit_fields(scenario: &SolvedScenario) -> FieldAudit {
+    let problem = scenario.problem();
     let spec = &problem.schedule.spec;
     let mut phases = Vec::new();
     let mut findings = Vec::new();
-    for goal in 0..spec.goals.len() {
-        for phase in problem.schedule.phases(goal) {
-            let solved = problem.solve(&phase.key, phase.t0, None)?;
-            let field = &solved.field;
-            let count = |k: CellKind| field.kinds().iter().filter(|&&c| c == k).count();
-            let stalls = stall_cells(field);
-            let when = format!(
-                "goal {goal}, t in [{}, {}]",
-                phase.t0,
-                if phase.t1.is_finite() {
-                    phase.t1.to_string()
-                } else {
-                    "inf".into()
-                }
-            );
-            let ms = solved.mask_stats;
-            if ms.goal_cells_overruled > 0 {
-                findings.push(Finding {
-                    severity: Severity::Warning,
-                    check: "goal-overruled",
-                    message: format!(
-                        "{when}: {} of {} goal cells are overruled by active unsafe regions (unsafe overrules goal)",
-                        ms.goal_cells_overruled, ms.goal_cells_requested
-                    ),
-                });
+    for phase in scenario.phases() {
+        let goal = phase.goal;
+        let solved = phase.solved;
+        let field = &solved.field;
+        let count = |k: CellKind| field.kinds().iter().filter(|&&c| c == k).count();
+        let stalls = stall_cells(field);
+        let when = format!(
+            "goal {goal}, t in [{}, {}]",
+            phase.t0,
+            if phase.t1.is_finite() {
+                phase.t1.to_string()
+            } else {
+                "inf".into()
             }
-            if !stalls.is_empty() {
-                findings.push(Finding {
-                    severity: Severity::Error,
-                    check: "stall-cells",
-                    message: format!(
-                        "{when}: {} free cells joined to the goal have no neighbour with smaller V as stored (first: cell {}); descent stalls there",
-                        stalls.len(),
-                        stalls[0]
-                    ),
-                });
-            }
-            let s = &solved.stats;
-            if !s.unresolved.is_empty() {
-                findings.push(Finding {
-                    severity: Severity::Error,
-                    check: "unresolved-cells",
-                    message: format!(
-                        "{when}: the solver could not resolve W in {} cells joined to the goal",
-                        s.unresolved.len()
-                    ),
-                });
-            }
-            if !s.unreachable.is_empty() {
-                findings.push(Finding {
-                    severity: Severity::Warning,
-                    check: "unreachable-free-cells",
-                    message: format!(
-                        "{when}: {} free cells have no free path to the goal (V = 1 there, no descent direction)",
-                        s.unreachable.len()
-                    ),
-                });
-            }
-            phases.push(PhaseReport {
-                goal,
-                t0: phase.t0,
-                t1: phase.t1,
-                active: spec
-                    .constraints
-                    .iter()
-                    .zip(&phase.key.active)
-                    .filter(|(_, on)| **on)
-                    .map(|(c, _)| c.source.clone())
-                    .collect(),
-                free_cells: count(CellKind::Free),
-                goal_cells: count(CellKind::Goal),
-                unsafe_cells: count(CellKind::Unsafe),
-                goal_cells_overruled: ms.goal_cells_overruled,
-                stall_cells: stalls,
-                unreachable_free_cells: s.unreachable.len(),
-                unresolved_cells: s.unresolved.len(),
-                iterations: s.iterations,
-                relative_residual: s.relative_residual,
+        );
+        let ms = solved.mask_stats;
+        if ms.goal_cells_overruled > 0 {
+            findings.push(Finding {
+                severity: Severity::Warning,
+                check: "goal-overruled",
+                message: format!(
+                    "{when}: {} of {} goal cells are overruled by active unsafe regions (unsafe overrules goal)",
+                    ms.goal_cells_overruled, ms.goal_cells_requested
+                ),
             });
-            if goal == 0 && phase.t0 == 0.0 {
-                check_starts(problem, field, &s.unreachable, &mut findings);
-            }
+        }
+        if !stalls.is_empty() {
+            findings.push(Finding {
+                severity: Severity::Error,
+                check: "stall-cells",
+                message: format!(
+                    "{when}: {} free cells joined to the goal have no neighbour with smaller V as stored (first: cell {}); descent stalls there",
+                    stalls.len(),
+                    stalls[0]
+                ),
+            });
+        }
+        let s = &solved.stats;
+        if !s.unresolved.is_empty() {
+            findings.push(Finding {
+                severity: Severity::Error,
+                check: "unresolved-cells",
+                message: format!(
+                    "{when}: the solver could not resolve W in {} cells joined to the goal",
+                    s.unresolved.len()
+                ),
+            });
+        }
+        if !s.unreachable.is_empty() {
+            findings.push(Finding {
+                severity: Severity::Warning,
+                check: "unreachable-free-cells",
+                message: format!(
+                    "{when}: {} free cells have no free path to the goal (V = 1 there, no descent direction)",
+                    s.unreachable.len()
+                ),
+            });
+        }
+        phases.push(PhaseReport {
+            goal,
+            t0: phase.t0,
+            t1: phase.t1,
+            active: spec
+                .constraints
+                .iter()
+                .zip(&solved.key.active)
+                .filter(|(_, on)| **on)
+                .map(|(c, _)| c.source.clone())
+                .collect(),
+            free_cells: count(CellKind::Free),
+            goal_cells: count(CellKind::Goal),
+            unsafe_cells: count(CellKind::Unsafe),
+            goal_cells_overruled: ms.goal_cells_overruled,
+            stall_cells: stalls,
+            unreachable_free_cells: s.unreachable.len(),
+            unresolved_cells: s.unresolved.len(),
+            iterations: s.iterations,
+            relative_residual: s.relative_residual,
+        });
+        if goal == 0 && phase.t0 == 0.0 {
+            check_starts(problem, field, &s.unreachable, &mut findings);
         }
     }
     for c in &spec.constraints {
@@ -181,12 +184,12 @@ pub fn audit_fields(problem: &Problem) -> Result<FieldAudit, ProblemError> {
         }
     }
     findings.sort_by_key(|f| std::cmp::Reverse(f.severity));
-    Ok(FieldAudit {
+    FieldAudit {
         stall_cells: phases.iter().map(|p| p.stall_cells.len()).sum(),
         unreachable_free_cells: phases.iter().map(|p| p.unreachable_free_cells).sum(),
         phases,
         findings,
-    })
+    }
 }
 
 fn check_starts(

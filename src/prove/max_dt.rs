@@ -11,9 +11,9 @@
 //! proved Δt is a complete proof on its own.
 
 use super::{
-    DT_MAX, DT_MIN, FilterKind, ProveError, ProveSettings, SolvedPhase, SwitchCheck, Verdict,
-    prove_phases,
+    DT_MAX, DT_MIN, FilterKind, ProveError, ProveSettings, SwitchCheck, Verdict, prove_phases,
 };
+use crate::problem::SolvedScenario;
 
 /// One prover run of the bisection.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -65,7 +65,7 @@ fn with_dt(s: &ProveSettings, dt: f64) -> Result<ProveSettings, ProveError> {
 /// times, not below `DT_MIN`), then `steps` bisection steps between the last proved and the
 /// first unproved period; at most `max_runs` prover runs in all (then `truncated`).
 pub fn max_dt(
-    phases: &[SolvedPhase],
+    solved: &SolvedScenario,
     switches: &[SwitchCheck],
     s: &ProveSettings,
     dt_cap: f64,
@@ -76,7 +76,7 @@ pub fn max_dt(
     if s.use_check_lemma && matches!(s.filter, FilterKind::Barrier | FilterKind::ClfCbf) {
         let mut proved = true;
         for dt in [s.settings.dt(), DT_MAX] {
-            let r = prove_phases(phases, switches, &with_dt(s, dt)?)?;
+            let r = prove_phases(solved, switches, &with_dt(s, dt)?)?;
             runs.push(DtRun {
                 dt,
                 verdict: r.verdict,
@@ -99,7 +99,7 @@ pub fn max_dt(
             truncated = true;
             return Ok(None);
         }
-        let r = prove_phases(phases, switches, &with_dt(s, dt)?)?;
+        let r = prove_phases(solved, switches, &with_dt(s, dt)?)?;
         runs.push(DtRun {
             dt,
             verdict: r.verdict,

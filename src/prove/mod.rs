@@ -37,10 +37,9 @@ pub use search::{BoxStats, FieldProof, Found, UnknownBox, box_search, prove_fiel
 
 use std::time::Instant;
 
-use crate::compile::PhaseKey;
 use crate::field::Field;
 use crate::filter::{BarrierField, FilterError, FilterSettings, GridField};
-use crate::problem::{FieldCache, Problem, ProblemError};
+use crate::problem::SolvedScenario;
 use crate::scenario::loop_defaults::AUTO_LEVEL_GAP;
 
 /// Which filter the proof is about: the scenario's own enum (one type for the scenario's
@@ -227,60 +226,6 @@ pub enum ProveError {
         /// Why.
         error: FilterError,
     },
-    /// The scenario could not be taken through the pipeline.
-    #[error(transparent)]
-    Problem(#[from] Box<ProblemError>),
-}
-
-/// One solved phase of a schedule.
-#[derive(Clone, Debug)]
-pub struct SolvedPhase {
-    /// Current goal.
-    pub goal: usize,
-    /// Position in that goal's phase list.
-    pub index: usize,
-    /// Start time (s).
-    pub t0: f64,
-    /// End time (s, may be ∞).
-    pub t1: f64,
-    /// The phase key.
-    pub key: PhaseKey,
-    /// Its field.
-    pub field: Field,
-}
-
-impl SolvedPhase {
-    /// `goal g, phase i, t in [t0, t1]`.
-    pub fn label(&self) -> String {
-        format!(
-            "goal {} phase {} (t in [{}, {}])",
-            self.goal, self.index, self.t0, self.t1
-        )
-    }
-}
-
-/// Solves every phase of every goal of `problem` (each distinct key once).
-pub fn solve_phases(problem: &Problem) -> Result<Vec<SolvedPhase>, ProveError> {
-    let mut cache = FieldCache::new();
-    let mut out = Vec::new();
-    for goal in 0..problem.schedule.spec.goals.len() {
-        for (index, ph) in problem.schedule.phases(goal).into_iter().enumerate() {
-            let field = cache
-                .get(problem, &ph.key, ph.t0)
-                .map_err(|e| ProveError::Problem(Box::new(e)))?
-                .field
-                .clone();
-            out.push(SolvedPhase {
-                goal,
-                index,
-                t0: ph.t0,
-                t1: ph.t1,
-                key: ph.key,
-                field,
-            });
-        }
-    }
-    Ok(out)
 }
 
 /// The overall verdict.
@@ -308,7 +253,7 @@ impl Verdict {
 /// The proof of one phase.
 #[derive(Clone, Debug)]
 pub struct PhaseProof {
-    /// Which phase (index into the solved phases).
+    /// Which phase (index into [`SolvedScenario::phases`]).
     pub phase: usize,
     /// The field's certified level `c*`.
     pub c_star: f64,
@@ -348,28 +293,35 @@ pub fn certified_level(field: &Field, s: &FilterSettings, label: &str) -> Result
     }
 }
 
-/// Phase-change checks of consecutive phases (independent of Δt and of the filter), each
-/// with the two phases' own levels (they differ with `Level::Auto`).
+/// Phase-change checks of consecutive phases of one goal (independent of Δt and of the
+/// filter), each with the two phases' own levels (they differ with `Level::Auto`).
 pub fn check_switches(
-    phases: &[SolvedPhase],
+    solved: &SolvedScenario,
     s: &ProveSettings,
 ) -> Result<Vec<SwitchCheck>, ProveError> {
+    let phases: Vec<_> = solved.phases().collect();
     let mut out = Vec::new();
-    for w in 0..phases.len().saturating_sub(1) {
-        let (a, b) = (&phases[w], &phases[w + 1]);
+    for (w, pair) in phases.windows(2).enumerate() {
+        let (a, b) = (&pair[0], &pair[1]);
         if a.goal != b.goal {
             continue;
         }
-        let ca = s.for_field(&a.field)?.settings.level();
-        let cb = s.for_field(&b.field)?.settings.level();
-        out.push(check_switch(a, w, b, w + 1, ca, cb, SWITCH_MAX_DEPTH));
+        let ca = s.for_field(a.field())?.settings.level();
+        let cb = s.for_field(b.field())?.settings.level();
+        out.push(SwitchCheck {
+            from: w,
+            to: w + 1,
+            t: a.t1,
+            verdict: check_switch(a.field(), b.field(), ca, cb, SWITCH_MAX_DEPTH),
+        });
     }
     Ok(out)
 }
 
-/// Proves the claim for already solved phases, with precomputed phase-change checks.
+/// Proves the claim for every phase of the solved scenario, with precomputed phase-change
+/// checks ([`check_switches`]).
 pub fn prove_phases(
-    phases: &[SolvedPhase],
+    solved: &SolvedScenario,
     switches: &[SwitchCheck],
     s: &ProveSettings,
 ) -> Result<Report, ProveError> {
@@ -377,10 +329,10 @@ pub fn prove_phases(
     let start = Instant::now();
     let mut out = Vec::new();
     let mut verdict = Verdict::Proved;
-    for (i, ph) in phases.iter().enumerate() {
-        let sp = s.for_field(&ph.field)?;
-        let c_star = certified_level(&ph.field, &sp.settings, &ph.label())?;
-        let proof = prove_field(&ph.field, &sp)?;
+    for (i, ph) in solved.phases().enumerate() {
+        let sp = s.for_field(ph.field())?;
+        let c_star = certified_level(ph.field(), &sp.settings, &ph.label())?;
+        let proof = prove_field(ph.field(), &sp)?;
         if proof.counterexample.is_some() {
             verdict = Verdict::Counterexample;
         } else if proof.unknown_count > 0 && verdict == Verdict::Proved {
@@ -414,10 +366,9 @@ pub fn prove_phases(
     })
 }
 
-/// Solves and proves every phase of `problem`.
-pub fn prove_problem(problem: &Problem, s: &ProveSettings) -> Result<Report, ProveError> {
+/// Proves every phase and phase change of the solved scenario.
+pub fn prove_scenario(solved: &SolvedScenario, s: &ProveSettings) -> Result<Report, ProveError> {
     s.validate()?;
-    let phases = solve_phases(problem)?;
-    let switches = check_switches(&phases, s)?;
-    prove_phases(&phases, &switches, s)
+    let switches = check_switches(solved, s)?;
+    prove_phases(solved, &switches, s)
 }

@@ -9,7 +9,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
-use super::SolvedPhase;
 use super::enclose::{Rect, field_bounds, field_pieces, is_outside_piece};
 use super::search::quarters;
 use crate::field::Field;
@@ -40,7 +39,7 @@ pub enum SwitchVerdict {
     },
 }
 
-/// One phase change (indices into the solved phases).
+/// One phase change (indices into [`crate::problem::SolvedScenario::phases`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SwitchCheck {
     /// The phase before.
@@ -138,21 +137,14 @@ fn search(
     }
 }
 
-/// Checks `{V_a ≤ c_a} ⊆ {V_b ≤ c_b}` by branch and bound over position boxes (depth
-/// limit `depth` splits per cell). Both phases are on the same grid (one scenario).
-pub fn check_switch(
-    a: &SolvedPhase,
-    ia: usize,
-    b: &SolvedPhase,
-    ib: usize,
-    c_a: f64,
-    c_b: f64,
-    depth: u32,
-) -> SwitchCheck {
+/// Checks `{V_a ≤ c_a} ⊆ {V_b ≤ c_b}` for the field `a` before a switch and `b` after it,
+/// by branch and bound over position boxes (depth limit `depth` splits per cell). Both
+/// fields are on the same grid (one scenario).
+pub fn check_switch(a: &Field, b: &Field, c_a: f64, c_b: f64, depth: u32) -> SwitchVerdict {
     let stop = AtomicBool::new(false);
-    let cells: Vec<Cell> = (0..a.field.grid().len())
+    let cells: Vec<Cell> = (0..a.grid().len())
         .into_par_iter()
-        .map(|i| search(&a.field, &b.field, i, (c_a, c_b), depth, &stop))
+        .map(|i| search(a, b, i, (c_a, c_b), depth, &stop))
         .collect();
     let (mut examined, mut boxes, mut area) = (0u64, 0u64, 0.0);
     let mut cx = None;
@@ -174,15 +166,9 @@ pub fn check_switch(
             }
         }
     }
-    let verdict = match cx {
+    match cx {
         Some(v) => v,
         None if boxes > 0 => SwitchVerdict::Unknown { boxes, area },
         None => SwitchVerdict::Proved { examined },
-    };
-    SwitchCheck {
-        from: ia,
-        to: ib,
-        t: a.t1,
-        verdict,
     }
 }

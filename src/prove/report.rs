@@ -3,8 +3,9 @@
 use serde_json::{Value, json};
 
 use super::search::{FieldProof, Found};
-use super::{Level, ProveSettings, Report, SolvedPhase, SwitchVerdict};
+use super::{Level, ProveSettings, Report, SwitchVerdict};
 use crate::io::json_f64;
+use crate::problem::{SolvedPhase, SolvedScenario};
 
 fn settings_json(s: &ProveSettings) -> Value {
     let st = &s.settings;
@@ -24,7 +25,7 @@ fn settings_json(s: &ProveSettings) -> Value {
 fn phase_json(ph: &SolvedPhase) -> Value {
     json!({
         "goal": ph.goal, "index": ph.index, "t0": json_f64(ph.t0), "t1": json_f64(ph.t1),
-        "active": ph.key.active,
+        "active": ph.key().active,
     })
 }
 
@@ -68,8 +69,9 @@ fn proof_json(p: &FieldProof) -> Value {
     })
 }
 
-/// The whole report as JSON.
-pub fn report_json(scenario: &str, phases: &[SolvedPhase], r: &Report) -> Value {
+/// The whole report as JSON (`r` proved on `solved`).
+pub fn report_json(scenario: &str, solved: &SolvedScenario, r: &Report) -> Value {
+    let phases: Vec<SolvedPhase> = solved.phases().collect();
     let per_phase: Vec<Value> = r
         .phases
         .iter()
@@ -83,7 +85,7 @@ pub fn report_json(scenario: &str, phases: &[SolvedPhase], r: &Report) -> Value 
                 "counterexample": pp.proof.counterexample.as_ref()
                     .map(|cx| counterexample_json(
                         scenario,
-                        &r.settings.for_field(&ph.field).unwrap_or(r.settings),
+                        &r.settings.for_field(ph.field()).unwrap_or(r.settings),
                         ph,
                         cx,
                     )),

@@ -5,8 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Nominal, SimError, SimOptions, Simulation, SolvedPhases, Violation, simulate};
-use crate::problem::Problem;
+use super::{Nominal, SimError, SimOptions, Simulation, Violation, simulate};
+use crate::problem::{Problem, SolvedScenario};
 use crate::scenario::{FilterKind, Level, PolicyKind, Scenario, ScenarioError};
 
 /// The format tag.
@@ -92,8 +92,9 @@ impl Counterexample {
         let scenario = Scenario::from_toml(&self.scenario, "counterexample")?;
         let problem = Problem::new(scenario, "counterexample")
             .map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
-        let phases =
-            SolvedPhases::solve(&problem).map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
+        let solved = SolvedScenario::solve(problem)
+            .map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
+        let problem = solved.problem();
         let settings = problem
             .scenario
             .filter
@@ -119,12 +120,6 @@ impl Counterexample {
             steps: self.steps,
             stop_at_goal: self.stop_at_goal,
         };
-        Ok(simulate(
-            &problem,
-            &phases,
-            &opts,
-            &mut nominal,
-            self.start,
-        )?)
+        Ok(simulate(&solved, &opts, &mut nominal, self.start)?)
     }
 }

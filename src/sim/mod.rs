@@ -29,15 +29,12 @@ use crate::policy::{
     Admittance, AlongGradient, GoalPolicy, Policy, PolicyError, RandomPolicy, TowardNearestUnsafe,
     unsafe_centres,
 };
-use crate::problem::{PhaseField, Problem, ProblemError};
+use crate::problem::{PhaseField, Problem, SolvedScenario};
 use crate::scenario::{FilterKind, Level, PolicyConfig, PolicyKind, loop_defaults};
 
 /// Why a simulation could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// A phase's field could not be solved.
-    #[error(transparent)]
-    Problem(Box<ProblemError>),
     /// A filter could not be built for a phase (e.g. its level is not below `c*`).
     #[error("phase {phase} (goal {goal}): {error}")]
     Filter {
@@ -79,42 +76,6 @@ pub fn steps_for(horizon: f64, dt: f64) -> Result<usize, SimError> {
         return Err(SimError::TooManySteps { steps });
     }
     Ok(steps.max(1.0) as usize)
-}
-
-impl From<ProblemError> for SimError {
-    fn from(e: ProblemError) -> Self {
-        SimError::Problem(Box::new(e))
-    }
-}
-
-/// Every phase of a problem, solved once.
-#[derive(Debug)]
-pub struct SolvedPhases {
-    /// The phases' fields, one per distinct key.
-    pub fields: Vec<PhaseField>,
-}
-
-impl SolvedPhases {
-    /// Solves every phase of every goal (warm-started in order).
-    pub fn solve(problem: &Problem) -> Result<SolvedPhases, ProblemError> {
-        let mut fields: Vec<PhaseField> = Vec::new();
-        for goal in 0..problem.schedule.spec.goals.len() {
-            for phase in problem.schedule.phases(goal) {
-                if fields.iter().any(|f| f.key == phase.key) {
-                    continue;
-                }
-                let warm = fields.last().map(|f| &f.field);
-                let solved = problem.solve(&phase.key, phase.t0, warm)?;
-                fields.push(solved);
-            }
-        }
-        Ok(SolvedPhases { fields })
-    }
-
-    /// Index of the field of `key`.
-    pub fn index(&self, key: &PhaseKey) -> Option<usize> {
-        self.fields.iter().position(|f| f.key == *key)
-    }
 }
 
 /// Where the nominal command comes from.
@@ -236,7 +197,7 @@ pub struct SimStep {
     pub status: String,
     /// Current goal index.
     pub goal: usize,
-    /// Index of the phase's field in [`SolvedPhases::fields`].
+    /// Index of the phase's field in [`SolvedScenario::fields`].
     pub phase: usize,
     /// Halvings of the sampled-data step.
     pub halvings: u32,
@@ -381,7 +342,7 @@ pub struct LoopStep {
 /// of each step.
 pub struct ClosedLoop<'a, N: BorrowMut<Nominal>> {
     problem: &'a Problem,
-    phases: &'a SolvedPhases,
+    solved: &'a SolvedScenario,
     opts: SimOptions,
     nominal: N,
     admittance: Admittance,
@@ -404,21 +365,21 @@ pub struct ClosedLoop<'a, N: BorrowMut<Nominal>> {
 impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     /// A loop at its first goal and the phase of `t = 0`.
     pub fn new(
-        problem: &'a Problem,
-        phases: &'a SolvedPhases,
+        solved: &'a SolvedScenario,
         opts: &SimOptions,
         nominal: N,
     ) -> Result<Self, SimError> {
+        let problem = solved.problem();
         let admittance = Admittance::new(opts.admittance)?;
-        let grid_fields: Vec<GridField> = phases
-            .fields
+        let grid_fields: Vec<GridField> = solved
+            .fields()
             .iter()
             .map(|f| GridField::new(&f.field))
             .collect();
         let n = grid_fields.len();
         Ok(ClosedLoop {
             problem,
-            phases,
+            solved,
             opts: *opts,
             nominal,
             admittance,
@@ -483,7 +444,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     pub fn observe(&mut self, p: [f64; 2], t: f64) {
         let spec = &self.problem.schedule.spec;
         if let Some(idx) = self.pending.take() {
-            let pf = &self.phases.fields[idx];
+            let pf = &self.solved.fields()[idx];
             let goal = self.goal;
             let [a, b] = spec.goals[goal].interval;
             if self.goals_reached[goal].is_none()
@@ -507,9 +468,9 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     /// Index of the field of the phase active at `t` for the current goal.
     pub fn phase_at(&self, t: f64) -> usize {
         let key = self.problem.schedule.key_at(t, self.goal);
-        self.phases
+        self.solved
             .index(&key)
-            .expect("SolvedPhases holds every key the schedule produces")
+            .expect("a SolvedScenario holds every key the schedule produces")
     }
 
     /// The field of phase `idx` as the filters read it.
@@ -527,7 +488,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             )
             .map_err(|error| SimError::Filter {
                 phase: idx,
-                goal: self.phases.fields[idx].key.goal,
+                goal: self.solved.fields()[idx].key.goal,
                 error,
             })?;
             self.filters[idx] = Some(f);
@@ -584,11 +545,11 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         }
         let key = self.key.clone();
         let idx = self
-            .phases
+            .solved
             .index(&key)
-            .expect("SolvedPhases holds every key the schedule produces");
+            .expect("a SolvedScenario holds every key the schedule produces");
         let spec = &self.problem.schedule.spec;
-        let pf = &self.phases.fields[idx];
+        let pf = &self.solved.fields()[idx];
         let gf = &self.grid_fields[idx];
         // `idx` fixes the key, hence the goal, so the points are the phase's to keep.
         let targets =
@@ -637,8 +598,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
 /// Runs the closed loop from `start`: [`ClosedLoop::step`] at `t_k = k Δt`, moving to the
 /// filter's checked successor, observed at `t_{k+1}`.
 pub fn simulate(
-    problem: &Problem,
-    phases: &SolvedPhases,
+    solved: &SolvedScenario,
     opts: &SimOptions,
     nominal: &mut Nominal,
     start: [f64; 2],
@@ -651,7 +611,8 @@ pub fn simulate(
             steps: opts.steps as f64,
         });
     }
-    let mut lp = ClosedLoop::new(problem, phases, opts, nominal)?;
+    let problem = solved.problem();
+    let mut lp = ClosedLoop::new(solved, opts, nominal)?;
     let dt = opts.settings.dt();
     let (mut p, mut v) = (start, [0.0, 0.0]);
     let mut steps = Vec::with_capacity(opts.steps);

@@ -15,12 +15,10 @@
 
 use serde::Serialize;
 
-use super::{
-    ClosedLoop, Nominal, SimError, SimOptions, SolvedPhases, TrajectoryChecker, Violation,
-};
+use super::{ClosedLoop, Nominal, SimError, SimOptions, TrajectoryChecker, Violation};
 use crate::filter::{BarrierField, FilterError, FilterSettings};
 use crate::io::{TrajectoryFile, text_hash};
-use crate::problem::Problem;
+use crate::problem::{Problem, SolvedScenario};
 use crate::scenario::{FilterKind, Level, PolicyKind, loop_defaults};
 use crate::stl::{Trace, robustness, satisfied};
 
@@ -381,16 +379,16 @@ fn sup(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).abs().max((a[1] - b[1]).abs())
 }
 
-/// Replays `file` (named `path` in messages) against `problem`, whose file text is
-/// `scenario_text`, with every phase solved in `phases`.
+/// Replays `file` (named `path` in messages) against the solved scenario, whose file text
+/// is `scenario_text`.
 pub fn replay(
-    problem: &Problem,
+    solved: &SolvedScenario,
     scenario_text: &str,
-    phases: &SolvedPhases,
     file: &TrajectoryFile,
     path: &str,
     strictness: Strictness,
 ) -> Result<EpisodeReport, ReplayError> {
+    let problem = solved.problem();
     let strict = strictness == Strictness::Episode;
     let missing = |place: String, key: &'static str| ReplayError::Missing {
         path: path.to_owned(),
@@ -508,7 +506,7 @@ pub fn replay(
             path: path.to_owned(),
             source: Box::new(e),
         };
-        let mut lp = ClosedLoop::new(problem, phases, &opts, nominal).map_err(loop_err)?;
+        let mut lp = ClosedLoop::new(solved, &opts, nominal).map_err(loop_err)?;
         let start_certified = match opts.filter {
             FilterKind::Barrier | FilterKind::ClfCbf => {
                 let gf = lp.grid_field(lp.phase_at(times[0]));
@@ -538,12 +536,12 @@ pub fn replay(
             let (Some(un), Some(u), Some(phase)) = (s.u_nominal, s.u, s.phase) else {
                 continue;
             };
-            if phase >= phases.fields.len() {
+            if phase >= solved.fields().len() {
                 return Err(ReplayError::Phase {
                     path: path.to_owned(),
                     step: k,
                     phase,
-                    count: phases.fields.len(),
+                    count: solved.fields().len(),
                 });
             }
             let again = lp.filter_in(phase, s.p, un, s.t).map_err(loop_err)?;

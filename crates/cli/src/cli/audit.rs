@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use hclbf::check::{PhaseReport, Severity, audit_fields};
 use hclbf::io::{json_f64, read_scenario};
 use hclbf::stl::{Audit, Diagnostic, FragmentClass, audit, parse_with_spans};
-use hclbf::{Problem, compile_formula};
+use hclbf::{Problem, SolvedScenario, compile_formula};
 use serde_json::json;
 
 use super::Outcome;
@@ -118,8 +118,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         if let Ok(spec) = &compiled {
             out["regions"] = json!(spec);
         }
-        let problem = Problem::new(scenario, &path.display().to_string())?;
-        let fields = audit_fields(&problem)?;
+        let solved = SolvedScenario::solve(Problem::new(scenario, &path.display().to_string())?)?;
+        let fields = audit_fields(&solved);
+        let problem = solved.problem();
         problem_found |= fields.has_errors();
         let spec = &problem.schedule.spec;
         text += &format!(

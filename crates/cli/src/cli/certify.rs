@@ -9,12 +9,12 @@ use hclbf::certify::{
 };
 use hclbf::io::{json_f64, png_bytes, text_hash};
 use hclbf::render::{Overlay, PictureOptions, Shade, draw_field};
-use hclbf::sim::SolvedPhases;
 use serde_json::json;
 
 use super::{
     Outcome, is_ours, load_problem, remove_if_ours, remove_stale, write_file, write_files,
 };
+use hclbf::SolvedScenario;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -264,6 +264,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         )?;
     }
     let text = std::fs::read_to_string(&args.scenario)?;
+    // The one solve of this command: the field audit, the runs, the prover, the robot
+    // evidence and the pictures all read these fields.
+    let solved = SolvedScenario::solve(problem)?;
+    let problem = solved.problem();
     let sc = &problem.scenario;
     let dir = args
         .out
@@ -282,7 +286,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         cases: args.cases,
         seed: args.seed,
     };
-    let cert = certify(&problem, &opts, &mut |done, total| {
+    let cert = certify(&solved, &opts, &mut |done, total| {
         if let Some(b) = &bar {
             b.set_length(total as u64);
             b.set_position(done as u64);
@@ -326,8 +330,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
 
     // Pictures: the field of the first phase, and every trajectory with the violations marked.
-    let phases = SolvedPhases::solve(&problem)?;
-    let first = &phases.fields[0].field;
+    let first = &solved.fields()[0].field;
     let opts = PictureOptions {
         size: 640,
         shade: Shade::LogW,
@@ -368,13 +371,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let evidence = match &evidence_dir {
         Some(d) => {
             let files = hclbf::io::read_trajectory_dir(d)?;
-            Some(gather(
-                &problem,
-                &text,
-                &phases,
-                &d.display().to_string(),
-                &files,
-            ))
+            Some(gather(&solved, &text, &d.display().to_string(), &files))
         }
         None => None,
     };

@@ -65,7 +65,10 @@ enum Command {
     /// also compile it and check the field of every phase.
     #[command(after_help = EXIT_CODES)]
     Audit(audit::Args),
-    /// Compile a scenario and solve the field of one phase; write it as JSON or NumPy.
+    /// Compile a scenario and solve its phases; write the field of one as JSON or NumPy.
+    ///
+    /// The field is the one the loop, the prover and `certify` use for that phase: every
+    /// phase is solved once, in schedule order, each new one warm-started from the one before.
     #[command(after_help = EXIT_CODES)]
     Solve(solve::Args),
     /// Run the closed loop (policy, filter, schedule) from a start; check the trajectory.
@@ -107,6 +110,11 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
 pub fn load_problem(path: &std::path::Path) -> anyhow::Result<hclbf::Problem> {
     let scenario = hclbf::io::read_scenario(path)?;
     Ok(hclbf::Problem::new(scenario, &path.display().to_string())?)
+}
+
+/// Reads a scenario file and solves every phase of it, once: the one solve a command makes.
+pub fn load_solved(path: &std::path::Path) -> anyhow::Result<hclbf::SolvedScenario> {
+    Ok(hclbf::SolvedScenario::solve(load_problem(path)?)?)
 }
 
 /// The error and its causes joined by `: `, each cause left out when the text so far

@@ -1,11 +1,13 @@
-//! `hclbf plot`: a picture of the field of one phase.
+//! `hclbf plot`: a picture of the field of one phase, as the solved scenario holds it (the
+//! field the loop and the prover read for that phase).
 
 use std::path::PathBuf;
 
+use hclbf::SolvedScenario;
 use hclbf::io::{png_bytes, svg_document};
 use hclbf::render::{Overlay, PictureOptions, Shade, draw_field};
 
-use super::solve::solve_phase;
+use super::solve::{check_phase_args, phase_at};
 use super::{Outcome, load_problem, write_file};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -53,7 +55,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         anyhow::bail!("--size {}: give 16 to 8192 pixels", args.size);
     }
     let problem = load_problem(&args.scenario)?;
-    let phase = solve_phase(&problem, args.at, args.goal)?;
+    check_phase_args(&problem, args.at, args.goal)?;
+    let solved = SolvedScenario::solve(problem)?;
+    let problem = solved.problem();
+    let phase = phase_at(&solved, args.at, args.goal)?;
     let overlay = Overlay {
         starts: problem.scenario.starts.clone(),
         ..Overlay::default()

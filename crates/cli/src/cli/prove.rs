@@ -3,10 +3,11 @@
 
 use std::path::PathBuf;
 
+use hclbf::SolvedScenario;
 use hclbf::io::{png_bytes, svg_document};
 use hclbf::prove::{
-    FilterKind, Level, MaxDt, ProveSettings, Report, SolvedPhase, Verdict, check_switches,
-    counterexample_json, max_dt, proof_overlay, prove_phases, report_json, solve_phases,
+    FilterKind, Level, MaxDt, ProveSettings, Report, Verdict, check_switches, counterexample_json,
+    max_dt, proof_overlay, prove_phases, report_json,
 };
 use hclbf::render::{PictureOptions, draw_field};
 use hclbf::scenario::{FilterConfig, is_fixed_level};
@@ -186,7 +187,8 @@ pub fn max_dt_lines(b: &MaxDt) -> Vec<String> {
     out
 }
 
-fn print_text(phases: &[SolvedPhase], r: &Report) {
+fn print_text(solved: &SolvedScenario, r: &Report) {
+    let phases: Vec<_> = solved.phases().collect();
     println!(
         "verdict: {} ({} filter, dt = {}, c = {}, E = {}, {:.2} s)",
         r.verdict.name(),
@@ -260,13 +262,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let problem = load_problem(&args.scenario)?;
     let s = settings(&args, &problem.scenario.filter)?;
     let place = args.scenario.display().to_string();
-    let phases = solve_phases(&problem)?;
+    let solved = SolvedScenario::solve(problem)?;
+    let problem = solved.problem();
+    let phases: Vec<_> = solved.phases().collect();
     for ph in &phases {
-        let sp = s.for_field(&ph.field)?;
-        hclbf::prove::certified_level(&ph.field, &sp.settings, &ph.label())?;
+        let sp = s.for_field(ph.field())?;
+        hclbf::prove::certified_level(ph.field(), &sp.settings, &ph.label())?;
     }
-    let switches = check_switches(&phases, &s)?;
-    let report = prove_phases(&phases, &switches, &s)?;
+    let switches = check_switches(&solved, &s)?;
+    let report = prove_phases(&solved, &switches, &s)?;
     let best = if args.max_dt {
         let g = problem.grid.upper();
         let o = problem.grid.origin();
@@ -274,7 +278,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         // Beyond four grid diagonals at full speed longer periods mean nothing new.
         let cap = 4.0 * diag / s.settings.u_max();
         Some(max_dt(
-            &phases,
+            &solved,
             &switches,
             &s,
             cap,
@@ -287,7 +291,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if let Some(path) = &args.counterexample {
         let cx = report.phases.iter().find_map(|pp| {
             pp.proof.counterexample.as_ref().map(|cx| {
-                let sp = s.for_field(&phases[pp.phase].field).unwrap_or(s);
+                let sp = s.for_field(phases[pp.phase].field()).unwrap_or(s);
                 counterexample_json(&place, &sp, &phases[pp.phase], cx)
             })
         });
@@ -312,7 +316,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             .or(report.phases.first());
         if let Some(pp) = pp {
             let canvas = draw_field(
-                &phases[pp.phase].field,
+                phases[pp.phase].field(),
                 &proof_overlay(&pp.proof),
                 &PictureOptions::default(),
             );
@@ -331,7 +335,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
     }
     if args.json {
-        let mut v = report_json(&place, &phases, &report);
+        let mut v = report_json(&place, &solved, &report);
         if let Some(b) = &best {
             v["max_dt"] = json!({
                 "largest_proved": b.largest_proved,
@@ -344,7 +348,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print_text(&phases, &report);
+        print_text(&solved, &report);
         if let Some(b) = &best {
             for line in max_dt_lines(b) {
                 println!("{line}");

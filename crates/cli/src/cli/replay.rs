@@ -10,12 +10,11 @@ use hclbf::filter::{BarrierField, GridField};
 use hclbf::io::{json_f64, read_trajectory};
 use hclbf::scenario::loop_defaults;
 use hclbf::sim::{
-    COMMAND_TOLERANCE, COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, SolvedPhases,
-    Strictness, replay,
+    COMMAND_TOLERANCE, COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, Strictness, replay,
 };
 use serde_json::json;
 
-use super::{Outcome, load_problem};
+use super::{Outcome, load_solved};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -153,10 +152,9 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
                 .with_context(|| format!("{path}: `scenario` missing; pass --scenario FILE"))?,
         ),
     };
-    let problem = load_problem(&scenario)?;
-    let phases = hclbf::prove::solve_phases(&problem)?;
-    let ph = phases
-        .iter()
+    let solved = load_solved(&scenario)?;
+    let ph = solved
+        .phases()
         .find(|ph| ph.goal == goal && ph.index == index)
         .with_context(|| {
             format!(
@@ -164,7 +162,7 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
                 scenario.display()
             )
         })?;
-    let found = hclbf::prove::replay(&ph.field, filter, settings, clearance, p, u)?;
+    let found = hclbf::prove::replay(ph.field(), filter, settings, clearance, p, u)?;
     let recorded = v.get("violation").and_then(serde_json::Value::as_str);
     let now = found
         .as_ref()
@@ -235,9 +233,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         );
     };
     let traj = read_trajectory(&args.trajectory)?;
-    let problem = load_problem(scenario)?;
+    let solved = load_solved(scenario)?;
+    let problem = solved.problem();
     let text = std::fs::read_to_string(scenario)?;
-    let phases = SolvedPhases::solve(&problem)?;
     // Unsafe entries, STL robustness, and (where the file records them) the filter and the
     // loop recomputed and the tracking error: a wrong scenario hash or malformed settings
     // are input errors. A robot episode (it names its recorder) is held to what the
@@ -249,9 +247,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         Strictness::Episode
     };
     let report = replay(
-        &problem,
+        &solved,
         &text,
-        &phases,
         &traj,
         &args.trajectory.display().to_string(),
         strictness,
@@ -263,8 +260,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
 
     // Barrier condition per step: with c = c* − gap of the phase's field, a step that starts
     // in {V <= c} must end in it.
-    let grid_fields: Vec<GridField> = phases
-        .fields
+    let grid_fields: Vec<GridField> = solved
+        .fields()
         .iter()
         .map(|f| GridField::new(&f.field))
         .collect();
@@ -274,7 +271,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let mut inside_steps = 0usize;
     for k in 0..points.len() - 1 {
         let key = problem.schedule.key_at(times[k], goal);
-        let Some(idx) = phases.index(&key) else {
+        let Some(idx) = solved.index(&key) else {
             continue;
         };
         let gf = &grid_fields[idx];
@@ -288,7 +285,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             }
         }
         let [a, b] = spec.goals[goal].interval;
-        let f = &phases.fields[idx].field;
+        let f = &solved.fields()[idx].field;
         if f.kind_at(points[k + 1]) == CellKind::Goal
             && a <= times[k + 1]
             && times[k + 1] <= b

@@ -3,10 +3,11 @@
 use std::path::PathBuf;
 
 use hclbf::Problem;
+use hclbf::SolvedScenario;
 use hclbf::filter::FilterSettings;
 use hclbf::io::{TRAJECTORY_FORMAT, TrajectoryFile, TrajectoryStep, text_hash};
 use hclbf::scenario::{FilterKind, Level, PolicyKind};
-use hclbf::sim::{Nominal, SimOptions, Simulation, SolvedPhases, horizon, simulate, steps_for};
+use hclbf::sim::{Nominal, SimOptions, Simulation, horizon, simulate, steps_for};
 use serde_json::json;
 
 use super::{Outcome, load_problem, write_file};
@@ -210,7 +211,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         Some(n) => n,
         None => steps_for(horizon(&problem), dt)?,
     };
-    let phases = SolvedPhases::solve(&problem)?;
+    // Solved after the arguments are checked, so a usage error costs no solve.
+    let solved = SolvedScenario::solve(problem)?;
+    let problem = solved.problem();
+    let sc = &problem.scenario;
     let opts = SimOptions {
         filter: kind,
         settings,
@@ -220,7 +224,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         stop_at_goal: !args.no_stop,
     };
     let mut nominal = Nominal::from_config(&pcfg)?;
-    let sim = simulate(&problem, &phases, &opts, &mut nominal, start)?;
+    let sim = simulate(&solved, &opts, &mut nominal, start)?;
     let s = &sim.summary;
     println!(
         "scenario:  {} from ({}, {}), filter {}, policy {}, dt {} s",
@@ -257,7 +261,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     if let Some(out) = &args.out {
         let file = trajectory_file(
-            &problem,
+            problem,
             &text,
             filter_json(kind, &settings, sc.filter.level),
             json!(pcfg),

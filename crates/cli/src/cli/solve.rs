@@ -1,9 +1,11 @@
-//! `hclbf solve`: the field of one phase of a scenario.
+//! `hclbf solve`: the field of one phase of a scenario, as the solved scenario holds it (every
+//! phase solved in schedule order, warm-started: the field the loop, the prover and `certify`
+//! read for that phase, not a separate cold solve).
 
 use std::path::PathBuf;
 
 use hclbf::io::{field_json, npy_f64, npy_kinds};
-use hclbf::{CellKind, PhaseField, Problem, stall_cells};
+use hclbf::{CellKind, PhaseField, Problem, SolvedScenario, stall_cells};
 use serde_json::json;
 
 use super::{Outcome, beside, load_problem, write_file, write_files};
@@ -36,8 +38,8 @@ pub struct Args {
     format: Format,
 }
 
-/// Solves the phase at (`at`, `goal`), validating both.
-pub fn solve_phase(problem: &Problem, at: f64, goal: usize) -> anyhow::Result<PhaseField> {
+/// Checks `--at` and `--goal` against the problem, before anything is solved.
+pub fn check_phase_args(problem: &Problem, at: f64, goal: usize) -> anyhow::Result<()> {
     if !(at.is_finite() && at >= 0.0) {
         anyhow::bail!("--at {at}: give a time in seconds, finite and >= 0");
     }
@@ -45,8 +47,15 @@ pub fn solve_phase(problem: &Problem, at: f64, goal: usize) -> anyhow::Result<Ph
     if goal >= goals {
         anyhow::bail!("--goal {goal}: the specification has {goals} goal(s), numbered from 0");
     }
-    let key = problem.schedule.key_at(at, goal);
-    Ok(problem.solve(&key, at, None)?)
+    Ok(())
+}
+
+/// The field of the phase at (`at`, `goal`) of the solved scenario: the field the loop, the
+/// prover and `certify` use for that phase (`check_phase_args` checked both).
+pub fn phase_at(solved: &SolvedScenario, at: f64, goal: usize) -> anyhow::Result<&PhaseField> {
+    solved.field_at(at, goal).ok_or_else(|| {
+        anyhow::anyhow!("--at {at} --goal {goal}: no phase of the schedule is active then")
+    })
 }
 
 /// The phase description used in JSON outputs.
@@ -65,7 +74,10 @@ pub fn phase_json(problem: &Problem, phase: &PhaseField, at: f64) -> serde_json:
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let problem = load_problem(&args.scenario)?;
-    let phase = solve_phase(&problem, args.at, args.goal)?;
+    check_phase_args(&problem, args.at, args.goal)?;
+    let solved = SolvedScenario::solve(problem)?;
+    let problem = solved.problem();
+    let phase = phase_at(&solved, args.at, args.goal)?;
     let field = &phase.field;
     let stalls = stall_cells(field);
     let s = &phase.stats;
@@ -86,7 +98,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 let doc = field_json(
                     field,
                     &problem.scenario.name,
-                    phase_json(&problem, &phase, args.at),
+                    phase_json(problem, phase, args.at),
                     solver.clone(),
                 );
                 write_file(out, serde_json::to_string(&doc)?.as_bytes())?;

@@ -1,13 +1,15 @@
-//! A scenario taken through the pipeline: parsed formula, compiled schedule, grid, and the
-//! solved field of any phase (solved once per phase key, warm-started from the last one).
+//! A scenario taken through the pipeline: parsed formula, compiled schedule, grid
+//! ([`Problem`]); and the same with every phase of its schedule solved once
+//! ([`SolvedScenario`], the only place a phase is solved).
 
-use std::collections::HashMap;
+mod solved;
+
+pub use solved::{PhaseField, SolvedPhase, SolvedScenario};
 
 use crate::compile::{CompileError, MaskStats, PhaseKey, Schedule, compile_formula};
-use crate::field::Field;
 use crate::grid::{Grid, GridError, Mask};
 use crate::scenario::Scenario;
-use crate::solve::{LaplaceSolver, Multigrid, SolveError, SolveStats};
+use crate::solve::SolveError;
 use crate::stl::{Audit, Formula, FragmentClass, ParseError, audit, parse_with_spans};
 
 /// Why a scenario could not be taken through the pipeline.
@@ -74,19 +76,6 @@ pub struct Problem {
     pub grid: Grid,
 }
 
-/// A solved phase.
-#[derive(Clone, Debug)]
-pub struct PhaseField {
-    /// The phase.
-    pub key: PhaseKey,
-    /// The field.
-    pub field: Field,
-    /// How the solve went.
-    pub stats: SolveStats,
-    /// Goal-cell counts of the mask.
-    pub mask_stats: MaskStats,
-}
-
 impl Problem {
     /// Parses and compiles a scenario; `place` names it in messages.
     pub fn new(scenario: Scenario, place: &str) -> Result<Problem, ProblemError> {
@@ -128,64 +117,5 @@ impl Problem {
                 place: self.place.clone(),
                 error,
             })
-    }
-
-    /// Solves phase `key` with the default solver, warm-started from `warm` if given.
-    pub fn solve(
-        &self,
-        key: &PhaseKey,
-        t: f64,
-        warm: Option<&Field>,
-    ) -> Result<PhaseField, ProblemError> {
-        let (mask, mask_stats) = self.mask(key, t)?;
-        let solution =
-            Multigrid::default()
-                .solve(&mask, warm)
-                .map_err(|error| ProblemError::Solve {
-                    place: self.place.clone(),
-                    t,
-                    error,
-                })?;
-        Ok(PhaseField {
-            key: key.clone(),
-            field: solution.field,
-            stats: solution.stats,
-            mask_stats,
-        })
-    }
-}
-
-/// Solved fields by phase key, each solved once; a new phase is warm-started from the
-/// field solved last.
-#[derive(Debug, Default)]
-pub struct FieldCache {
-    fields: HashMap<PhaseKey, PhaseField>,
-    last: Option<PhaseKey>,
-}
-
-impl FieldCache {
-    /// An empty cache.
-    pub fn new() -> FieldCache {
-        FieldCache::default()
-    }
-
-    /// The field of phase `key`, solving it on first use.
-    pub fn get(
-        &mut self,
-        problem: &Problem,
-        key: &PhaseKey,
-        t: f64,
-    ) -> Result<&PhaseField, ProblemError> {
-        if !self.fields.contains_key(key) {
-            let warm = self
-                .last
-                .as_ref()
-                .and_then(|k| self.fields.get(k))
-                .map(|p| &p.field);
-            let solved = problem.solve(key, t, warm)?;
-            self.fields.insert(key.clone(), solved);
-        }
-        self.last = Some(key.clone());
-        Ok(&self.fields[key])
     }
 }

@@ -1,0 +1,270 @@
+//! A scenario with every phase of its schedule solved exactly once: the one value the field
+//! audit, the closed loop, the prover, certification, the pictures and the replays read, so
+//! that they all see the same field for the same phase and no command solves a phase twice.
+//!
+//! Order and warm starts are fixed: for every goal in order, for every phase of that goal's
+//! schedule, a key not solved yet is solved, warm-started from the field solved last (the
+//! first cold). A warm start changes the last bits of a field (the solve stops at a
+//! tolerance, not at the exact solution), so this order is part of every result: closed-loop
+//! runs, counterexample files and replays are bit for bit those of this order.
+
+use std::cell::Cell;
+
+use super::{Problem, ProblemError};
+use crate::compile::{MaskStats, PhaseKey};
+use crate::field::Field;
+use crate::solve::{LaplaceSolver, Multigrid, SolveStats};
+
+thread_local! {
+    /// Phase solves made on this thread, over every [`SolvedScenario`]: a thread-wide count,
+    /// so a test can tell that a command solved nothing beyond the scenario it was given.
+    static SOLVES_ON_THIS_THREAD: Cell<usize> = const { Cell::new(0) };
+}
+
+/// The solved field of one phase key.
+#[derive(Clone, Debug)]
+pub struct PhaseField {
+    /// The phase.
+    pub key: PhaseKey,
+    /// The field.
+    pub field: Field,
+    /// How the solve went.
+    pub stats: SolveStats,
+    /// Goal-cell counts of the mask.
+    pub mask_stats: MaskStats,
+}
+
+/// One phase of the schedule (a stretch of time for one goal), where its field is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Entry {
+    goal: usize,
+    index: usize,
+    t0: f64,
+    t1: f64,
+    slot: usize,
+}
+
+/// One phase of the schedule as a view into a [`SolvedScenario`]: a stretch of time for one
+/// goal and the field it reads (shared with every other phase of the same key).
+#[derive(Clone, Copy, Debug)]
+pub struct SolvedPhase<'a> {
+    /// Current goal.
+    pub goal: usize,
+    /// Position in that goal's phase list ([`crate::compile::Schedule::phases`]).
+    pub index: usize,
+    /// Start time (s).
+    pub t0: f64,
+    /// End time (s, may be ∞).
+    pub t1: f64,
+    /// Index of its field in [`SolvedScenario::fields`] (the loop's `SimStep::phase`).
+    pub slot: usize,
+    /// Its solved field.
+    pub solved: &'a PhaseField,
+}
+
+impl<'a> SolvedPhase<'a> {
+    /// The phase key.
+    pub fn key(&self) -> &'a PhaseKey {
+        &self.solved.key
+    }
+
+    /// The field.
+    pub fn field(&self) -> &'a Field {
+        &self.solved.field
+    }
+
+    /// `goal g phase i (t in [t0, t1])`.
+    pub fn label(&self) -> String {
+        format!(
+            "goal {} phase {} (t in [{}, {}])",
+            self.goal, self.index, self.t0, self.t1
+        )
+    }
+}
+
+/// A [`Problem`] with every phase of its schedule solved exactly once (see the module
+/// documentation for the order and the warm starts). Immutable: what was solved is what
+/// every reader sees.
+#[derive(Debug)]
+pub struct SolvedScenario {
+    problem: Problem,
+    /// One per distinct key, in the order solved.
+    fields: Vec<PhaseField>,
+    /// The schedule's phases, goal by goal, each pointing at its field.
+    phases: Vec<Entry>,
+    solves: usize,
+}
+
+/// Solves phase `key` with the default solver, warm-started from `warm` if given. Private
+/// to this module: [`SolvedScenario::solve`] is the only caller, so nothing else solves.
+fn solve_phase(
+    problem: &Problem,
+    key: &PhaseKey,
+    t: f64,
+    warm: Option<&Field>,
+) -> Result<PhaseField, ProblemError> {
+    SOLVES_ON_THIS_THREAD.with(|n| n.set(n.get() + 1));
+    let (mask, mask_stats) = problem.mask(key, t)?;
+    let solution =
+        Multigrid::default()
+            .solve(&mask, warm)
+            .map_err(|error| ProblemError::Solve {
+                place: problem.place.clone(),
+                t,
+                error,
+            })?;
+    Ok(PhaseField {
+        key: key.clone(),
+        field: solution.field,
+        stats: solution.stats,
+        mask_stats,
+    })
+}
+
+impl SolvedScenario {
+    /// Solves every phase of every goal of `problem`: each distinct key once, in schedule
+    /// order, warm-started from the field solved last.
+    pub fn solve(problem: Problem) -> Result<SolvedScenario, ProblemError> {
+        let mut fields: Vec<PhaseField> = Vec::new();
+        let mut phases = Vec::new();
+        let mut solves = 0;
+        for goal in 0..problem.schedule.spec.goals.len() {
+            for (index, ph) in problem.schedule.phases(goal).into_iter().enumerate() {
+                let slot = match fields.iter().position(|f| f.key == ph.key) {
+                    Some(slot) => slot,
+                    None => {
+                        // From the field solved last, not the one used last: a repeated key
+                        // does not change the start of the next solve.
+                        let warm = fields.last().map(|f| &f.field);
+                        let solved = solve_phase(&problem, &ph.key, ph.t0, warm)?;
+                        solves += 1;
+                        fields.push(solved);
+                        fields.len() - 1
+                    }
+                };
+                phases.push(Entry {
+                    goal,
+                    index,
+                    t0: ph.t0,
+                    t1: ph.t1,
+                    slot,
+                });
+            }
+        }
+        Ok(SolvedScenario {
+            problem,
+            fields,
+            phases,
+            solves,
+        })
+    }
+
+    /// The problem (scenario, formula, schedule, grid).
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// The solved fields, one per distinct phase key, in the order solved (the loop's
+    /// phase index is a position here).
+    pub fn fields(&self) -> &[PhaseField] {
+        &self.fields
+    }
+
+    /// Index in [`SolvedScenario::fields`] of the field of `key`.
+    pub fn index(&self, key: &PhaseKey) -> Option<usize> {
+        self.fields.iter().position(|f| f.key == *key)
+    }
+
+    /// The field of the phase active at `t` with goal `goal` current (clamped to the last
+    /// goal); `None` only for a time before 0 whose key no phase has.
+    pub fn field_at(&self, t: f64, goal: usize) -> Option<&PhaseField> {
+        let key = self.problem.schedule.key_at(t, goal);
+        self.index(&key).map(|i| &self.fields[i])
+    }
+
+    /// The schedule's phases, goal by goal and in time order within a goal (a key that
+    /// recurs appears once per stretch of time, sharing its field).
+    pub fn phases(&self) -> impl ExactSizeIterator<Item = SolvedPhase<'_>> + '_ {
+        self.phases.iter().map(|e| self.view(e))
+    }
+
+    /// Phase `i` of [`SolvedScenario::phases`].
+    pub fn phase(&self, i: usize) -> Option<SolvedPhase<'_>> {
+        self.phases.get(i).map(|e| self.view(e))
+    }
+
+    fn view(&self, e: &Entry) -> SolvedPhase<'_> {
+        SolvedPhase {
+            goal: e.goal,
+            index: e.index,
+            t0: e.t0,
+            t1: e.t1,
+            slot: e.slot,
+            solved: &self.fields[e.slot],
+        }
+    }
+
+    /// How many phase solves building this scenario took: one per distinct key.
+    pub fn solves(&self) -> usize {
+        self.solves
+    }
+
+    /// Phase solves made so far by the calling thread, over every [`SolvedScenario`] it
+    /// built. A command given a `SolvedScenario` that leaves this count unchanged solved
+    /// nothing on its own (the tests pin that for certify, prove, simulate and audit).
+    pub fn solves_on_this_thread() -> usize {
+        SOLVES_ON_THIS_THREAD.with(Cell::get)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    /// A keep-out box in the field over [1.5, 12] on the way to the goal, another over
+    /// [0, 30]: the phases of goal 0 are A, B, A, C (A recurs after B).
+    const RECURRING: &str = r#"
+name = "recurring"
+[workspace]
+x = [-0.40, 0.40]
+y = [-0.40, 0.40]
+cell = 0.04
+[spec]
+lookahead = 2.5
+formula = """
+F[0,30](x >= 0.25 & x <= 0.35 & y >= -0.05 & y <= 0.05)
+& G[4,12] !(x >= -0.05 & x <= 0.10 & y >= -0.20 & y <= 0.20)
+& G[0,30] !(x >= -0.25 & x <= -0.15 & y >= 0.15 & y <= 0.35)
+"""
+"#;
+
+    #[test]
+    fn every_key_solved_once_in_schedule_order_warm_from_the_last_solved() {
+        let sc = Scenario::from_toml(RECURRING, "recurring").unwrap();
+        let problem = Problem::new(sc, "recurring").unwrap();
+        let keys: Vec<PhaseKey> = problem
+            .schedule
+            .phases(0)
+            .into_iter()
+            .map(|p| p.key)
+            .collect();
+        assert_eq!(keys.len(), 4);
+        assert_eq!(keys[0], keys[2]);
+        let before = SolvedScenario::solves_on_this_thread();
+        let solved = SolvedScenario::solve(problem).unwrap();
+        assert_eq!(solved.solves(), 3);
+        assert_eq!(SolvedScenario::solves_on_this_thread() - before, 3);
+        let order: Vec<&PhaseKey> = solved.fields().iter().map(|f| &f.key).collect();
+        assert_eq!(order, [&keys[0], &keys[1], &keys[3]]);
+        let slots: Vec<usize> = solved.phases().map(|p| p.slot).collect();
+        assert_eq!(slots, [0, 1, 0, 2]);
+        // The third field is warm-started from the second (solved last), not from the
+        // first (used last): solved again that way it comes out bit for bit the same.
+        let pb = solved.problem();
+        let again = solve_phase(pb, &keys[3], 30.0, Some(&solved.fields()[1].field)).unwrap();
+        assert_eq!(again.field.log_w(), solved.fields()[2].field.log_w());
+        let first = solve_phase(pb, &keys[0], 0.0, None).unwrap();
+        assert_eq!(first.field.log_w(), solved.fields()[0].field.log_w());
+    }
+}
