@@ -8,8 +8,12 @@
 use std::path::{Path, PathBuf};
 
 use hclbf::certify::{CertifyOptions, Verdict, certify};
+use hclbf::check::audit_fields;
 use hclbf::io::read_scenario;
-use hclbf::{Problem, SolvedScenario};
+use hclbf::prove::{ProveSettings, prove_scenario};
+use hclbf::scenario::{PolicyConfig, PolicyKind};
+use hclbf::sim::{Nominal, SimOptions, horizon, simulate, steps_for};
+use hclbf::{PhaseKey, Problem, SolvedScenario};
 
 /// Shipped scenarios whose verdict is known not to be `certified`, with the reason. The
 /// entry must match the real verdict (a stale entry fails). User scenarios get no exceptions.
@@ -87,6 +91,98 @@ fn scenarios_meant_to_fail_do_fail() {
             Verdict::Counterexample,
             "{}",
             path.display()
+        );
+    }
+}
+
+/// The distinct phase keys of a schedule and its phase count, from the schedule itself.
+fn keys_and_phases(problem: &Problem) -> (usize, usize) {
+    let mut keys: Vec<PhaseKey> = Vec::new();
+    let mut phases = 0;
+    for goal in 0..problem.schedule.spec.goals.len() {
+        for ph in problem.schedule.phases(goal) {
+            phases += 1;
+            if !keys.contains(&ph.key) {
+                keys.push(ph.key);
+            }
+        }
+    }
+    (keys.len(), phases)
+}
+
+#[test]
+fn each_distinct_phase_is_solved_once_and_no_check_solves_again() {
+    // moving_obstacle: one goal, phases A B A C (a key recurs); several_goals: two goals.
+    for (name, goals, recurs) in [("moving_obstacle", 1, true), ("several_goals", 2, false)] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/{name}.toml"));
+        let problem = Problem::new(read_scenario(&path).unwrap(), name).unwrap();
+        let (keys, phases) = keys_and_phases(&problem);
+        assert_eq!(problem.schedule.spec.goals.len(), goals, "{name}");
+        assert_eq!(
+            phases > keys,
+            recurs,
+            "{name}: {phases} phases, {keys} keys"
+        );
+        let before = SolvedScenario::solves_on_this_thread();
+        let solved = SolvedScenario::solve(problem).unwrap();
+        assert_eq!(solved.solves(), keys, "{name}");
+        assert_eq!(solved.fields().len(), keys, "{name}");
+        assert_eq!(solved.phases().len(), phases, "{name}");
+        let after = SolvedScenario::solves_on_this_thread();
+        assert_eq!(after - before, keys, "{name}");
+        // Every solve of this thread counts, whatever SolvedScenario it builds: a command
+        // that solved a phase again (a cold audit, the prover's own cache) fails here.
+        let solved_nothing = |what: &str| {
+            assert_eq!(
+                SolvedScenario::solves_on_this_thread(),
+                after,
+                "{name}: {what} solved a phase outside the SolvedScenario it was given"
+            );
+        };
+        let cert = certify(
+            &solved,
+            &CertifyOptions { cases: 2, seed: 0 },
+            &mut |_, _| {},
+        )
+        .unwrap();
+        solved_nothing("certify");
+        assert_eq!(
+            cert.field.phases.len(),
+            phases,
+            "{name}: audit of every phase"
+        );
+        assert_ne!(
+            cert.prover.verdict, "not-run",
+            "{name}: {:?}",
+            cert.prover.reason
+        );
+        let audit = audit_fields(&solved);
+        solved_nothing("audit");
+        assert_eq!(audit, cert.field, "{name}: the same fields, the same audit");
+        let sc = &solved.problem().scenario;
+        let mut s = ProveSettings::new(sc.filter.kind, sc.filter.settings);
+        s.level = sc.filter.level;
+        prove_scenario(&solved, &s).unwrap();
+        solved_nothing("prove");
+        // The first run of certify: the first start, the goal policy.
+        let cfg = PolicyConfig {
+            kind: PolicyKind::Goal,
+            ..sc.policy.clone()
+        };
+        let opts = SimOptions {
+            filter: sc.filter.kind,
+            settings: sc.filter.settings,
+            level: sc.filter.level,
+            admittance: cfg.alpha(PolicyKind::Goal),
+            steps: steps_for(horizon(solved.problem()), sc.filter.settings.dt()).unwrap(),
+            stop_at_goal: true,
+        };
+        let mut nominal = Nominal::from_config(&cfg).unwrap();
+        let sim = simulate(&solved, &opts, &mut nominal, sc.starts[0]).unwrap();
+        solved_nothing("simulate");
+        assert_eq!(
+            sim, cert.runs[0].sim,
+            "{name}: the first certify run, again"
         );
     }
 }
