@@ -10,9 +10,8 @@
 //! is "the largest Δt of the sequence that was proved", with every run reported; each
 //! proved Δt is a complete proof on its own.
 
-use super::{
-    DT_MAX, DT_MIN, ProveError, ProveSettings, SolvedPhase, SwitchCheck, Verdict, prove_phases,
-};
+use super::{DT_MAX, DT_MIN, ProveError, ProveSettings, SwitchCheck, Verdict, prove_phases};
+use crate::problem::SolvedScenario;
 
 /// One prover run of the bisection.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,7 +63,7 @@ fn with_dt(s: &ProveSettings, dt: f64) -> Result<ProveSettings, ProveError> {
 /// times, not below `DT_MIN`), then `steps` bisection steps between the last proved and the
 /// first unproved period; at most `max_runs` prover runs in all (then `truncated`).
 pub fn max_dt(
-    phases: &[SolvedPhase],
+    solved: &SolvedScenario,
     switches: &[SwitchCheck],
     s: &ProveSettings,
     dt_cap: f64,
@@ -75,7 +74,7 @@ pub fn max_dt(
     if s.use_check_lemma && s.filter.sampled_data() {
         let mut proved = true;
         for dt in [s.settings.dt(), DT_MAX] {
-            let r = prove_phases(phases, switches, &with_dt(s, dt)?)?;
+            let r = prove_phases(solved, switches, &with_dt(s, dt)?)?;
             runs.push(DtRun {
                 dt,
                 verdict: r.verdict,
@@ -98,7 +97,7 @@ pub fn max_dt(
             truncated = true;
             return Ok(None);
         }
-        let r = prove_phases(phases, switches, &with_dt(s, dt)?)?;
+        let r = prove_phases(solved, switches, &with_dt(s, dt)?)?;
         runs.push(DtRun {
             dt,
             verdict: r.verdict,
