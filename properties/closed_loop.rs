@@ -14,7 +14,7 @@
 //! specification's own masks), not the filters' geometry. A failure is shrunk by proptest
 //! and then written as a replayable counterexample file under `counterexamples/`.
 
-use hclbf::scenario::{FilterKind, PolicyKind, Scenario};
+use hclbf::scenario::{FilterKind, PolicyKind, RobotModel, Scenario};
 use hclbf::sim::{COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, TrajectoryChecker};
 use proptest::prelude::*;
 use proptest::test_runner::{TestError, TestRunner};
@@ -30,6 +30,7 @@ struct Case {
     dt: f64,
     start: [f64; 2],
     steps: usize,
+    robot: RobotModel,
 }
 
 fn arb_box(n: u32) -> impl Strategy<Value = (u32, u32, u32, u32)> {
@@ -54,8 +55,13 @@ fn arb_case() -> impl Strategy<Value = Case> {
             prop_oneof![Just(0.05), Just(0.2), 0.01..0.3f64],
             (0.02..0.98f64, 0.02..0.98f64),
             prop_oneof![Just(0.05), Just(0.5), 0.01..2.0f64],
+            (
+                prop_oneof![Just(0.0), 0.0..0.05f64],
+                prop_oneof![Just(0.1), 0.02..2.0f64],
+                prop_oneof![Just(0.005), 0.0..0.02f64],
+            ),
         )
-            .prop_map(|(n, goal, obstacles, filter, policy, seed, dt, start, admittance)| {
+            .prop_map(|(n, goal, obstacles, filter, policy, seed, dt, start, admittance, robot)| {
                 let h = 1.0 / f64::from(n);
                 let b = |(i0, j0, i1, j1): (u32, u32, u32, u32)| {
                     format!(
@@ -72,7 +78,8 @@ fn arb_case() -> impl Strategy<Value = Case> {
                     formula += &format!(" & G[{a},{}] !({})", a + w, b(*o));
                 }
                 let toml = format!(
-                    "name = \"random\"\n[workspace]\nx = [0.0, 1.0]\ny = [0.0, 1.0]\ncells = [{n}, {n}]\n[spec]\nlookahead = 1.0\nformula = \"{formula}\"\n[filter]\nu_max = 0.5\n[policy]\nf_max = 1.0\nadmittance = {admittance}\n"
+                    "name = \"random\"\n[workspace]\nx = [0.0, 1.0]\ny = [0.0, 1.0]\ncells = [{n}, {n}]\n[spec]\nlookahead = 1.0\nformula = \"{formula}\"\n[filter]\nu_max = 0.5\n[policy]\nf_max = 1.0\nadmittance = {admittance}\n[robot]\nradius = {}\nspeed = {}\ntracking = {}\n",
+                    robot.0, robot.1, robot.2
                 );
                 Case {
                     toml,
@@ -82,6 +89,11 @@ fn arb_case() -> impl Strategy<Value = Case> {
                     dt,
                     start: [start.0, start.1],
                     steps: 80,
+                    robot: RobotModel {
+                        radius: robot.0,
+                        speed: robot.1,
+                        tracking: robot.2,
+                    },
                 }
             })
     })
@@ -102,6 +114,7 @@ fn counterexample(case: &Case, expect: Expectation, description: &str) -> Counte
         violation: None,
         stop_at_goal: true,
         actor: None,
+        robot: Some(case.robot),
     }
 }
 

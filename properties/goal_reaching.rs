@@ -43,7 +43,7 @@ use std::collections::VecDeque;
 
 use hclbf::grid::CellKind;
 use hclbf::grid::generate::random_rectangles;
-use hclbf::scenario::{FilterKind, PolicyKind, Scenario};
+use hclbf::scenario::{FilterKind, PolicyKind, RobotModel, Scenario};
 use hclbf::sim::{COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, Simulation};
 use hclbf::{Field, SolvedScenario};
 use proptest::prelude::*;
@@ -370,7 +370,10 @@ struct Prepared {
 
 fn prepare(case: &Case) -> Result<Prepared, TestCaseError> {
     let toml = scenario_toml(case, case.k_alpha);
+    // The goal-reaching bound is about the paper's rule and the QP, not a robot: the ideal
+    // point (no speed bound, no clearance), which the counterexample records too.
     let scenario = Scenario::from_toml(&toml, "case")
+        .and_then(|s| s.with_robot(RobotModel::IDEAL_POINT, "case"))
         .map_err(|e| TestCaseError::fail(format!("generated scenario rejected: {e}")))?;
     let problem =
         hclbf::Problem::new(scenario, "case").map_err(|e| TestCaseError::reject(e.to_string()))?;
@@ -413,6 +416,7 @@ fn prepare(case: &Case) -> Result<Prepared, TestCaseError> {
         violation: None,
         stop_at_goal: true,
         actor: None,
+        robot: Some(RobotModel::IDEAL_POINT),
     };
     Ok(Prepared {
         cx,

@@ -15,16 +15,6 @@ use hclbf::scenario::{PolicyConfig, PolicyKind};
 use hclbf::sim::{Nominal, SimOptions, horizon, simulate, steps_for};
 use hclbf::{PhaseKey, Problem, SolvedScenario};
 
-/// Shipped scenarios whose verdict is known not to be `certified`, with the reason. The
-/// entry must match the real verdict (a stale entry fails). User scenarios get no exceptions.
-const KNOWN: [(&str, Verdict, &str); 1] = [(
-    "moving_obstacle",
-    Verdict::Inconclusive,
-    "random and adversarial policies from random certified starts are inside the box's area \
-     when it enters the field (assumption C3: a region appearing over the point); no unsafe \
-     entry is found, but the claim does not cover those runs",
-)];
-
 const OPTS: CertifyOptions = CertifyOptions { cases: 8, seed: 0 };
 
 fn scenarios(dir: &Path) -> Vec<PathBuf> {
@@ -58,23 +48,15 @@ fn shipped_scenarios_are_certified() {
     let user: Vec<PathBuf> = std::env::var("HCLBF_GATE_DIR")
         .map(|d| scenarios(Path::new(&d)))
         .unwrap_or_default();
-    let shipped = paths.len();
-    for (k, path) in paths.into_iter().chain(user).enumerate() {
+    // No exceptions, for the shipped scenarios as for a user's: every one is certified.
+    for path in paths.into_iter().chain(user) {
         let name = path.file_stem().unwrap().to_str().unwrap().to_owned();
         let v = verdict(&path);
-        let known = if k < shipped {
-            KNOWN.iter().find(|(n, _, _)| *n == name)
-        } else {
-            None
-        };
-        match known {
-            Some((_, want, why)) if v == *want => eprintln!("{name}: {v:?} as documented ({why})"),
-            Some((_, want, _)) => failures.push(format!("{name}: {v:?}, documented as {want:?}: update KNOWN")),
-            None if v == Verdict::Certified => {}
-            None => failures.push(format!(
+        if v != Verdict::Certified {
+            failures.push(format!(
                 "{name}: {v:?}; see the report: cargo run --release -- certify {} (reports/{name}/report.md)",
                 path.display()
-            )),
+            ));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

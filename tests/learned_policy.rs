@@ -383,9 +383,9 @@ fn onnx_actor_matches_numpy_and_wrong_sizes_are_errors() {
 /// `hclbf certify` with the learned policy among the policies, on every shipped scenario
 /// (all filter with `barrier` or `clf-cbf`), in the scenario's own loop (its `dt`, every
 /// phase, the learned policy at its training admittance): no learned run enters an unsafe
-/// square, and the verdict is `certified` — except `moving_obstacle`, whose verdict is
-/// `inconclusive` without the learned policy too (tests/gate.rs: a region appears over
-/// random and adversarial runs) and must stay exactly that.
+/// square, and the verdict is `certified` on every one (the robot model's speed bound slows
+/// the learned policy, so on `moving_obstacle` the box appears over some of its runs, which
+/// leave it before it opens).
 #[test]
 fn certify_with_the_learned_policy_is_certified() {
     let dir = root().join("examples");
@@ -452,32 +452,13 @@ fn certify_with_the_learned_policy_is_certified() {
             "{name}: {:?}",
             safety.figures
         );
-        if name == "moving_obstacle" {
-            let not_certified: Vec<&str> = cert
-                .checks
-                .iter()
-                .filter(|c| c.verdict != Verdict::Certified)
-                .map(|c| c.name)
-                .collect();
-            assert_eq!(cert.verdict, Verdict::Inconclusive, "{name}");
-            assert!(
-                not_certified.contains(&"phase-changes"),
-                "{not_certified:?}"
-            );
-            assert!(
-                !cert
-                    .runs
-                    .iter()
-                    .any(|r| r.kind == PolicyKind::Learned && r.engulfed_at.is_some()),
-                "{name}: a region appeared over a learned run"
-            );
-        } else {
-            assert_eq!(
-                cert.verdict,
-                Verdict::Certified,
-                "{name}: {:?}",
-                cert.checks
-            );
-        }
+        // Every scenario, moving_obstacle included: a learned run over which the box
+        // appears leaves it before it opens (docs/FILTERS.md, "Regions that appear").
+        assert_eq!(
+            cert.verdict,
+            Verdict::Certified,
+            "{name}: {:?}",
+            cert.checks
+        );
     }
 }

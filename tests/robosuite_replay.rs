@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use hclbf::io::{TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory, text_hash};
+use hclbf::scenario::RobotModel;
 use hclbf::scenario::{FilterKind, PolicyConfig, PolicyKind};
 use hclbf::sim::{
     COMMAND_TOLERANCE, ClosedLoop, EpisodeReport, Nominal, ReplayError, SimOptions, Strictness,
@@ -29,12 +30,24 @@ struct Loaded {
     text: String,
 }
 
-fn load(path: &Path) -> Loaded {
+/// The scenario at `path`, solved for the robot model `robot` (the committed episodes were
+/// recorded before robot models existed: `RobotModel::IDEAL_POINT`, as `hclbf replay` uses
+/// for a file that records none).
+fn load_for(path: &Path, robot: RobotModel) -> Loaded {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let place = path.display().to_string();
-    let scenario = hclbf::Scenario::from_toml(&text, &place).unwrap();
+    let scenario = hclbf::Scenario::from_toml(&text, &place)
+        .unwrap()
+        .with_robot(robot, &place)
+        .unwrap();
     let solved = SolvedScenario::solve(Problem::new(scenario, &place).unwrap()).unwrap();
     Loaded { solved, text }
+}
+
+/// The scenario at `path` for the synthetic episodes of these tests (the ideal point, the
+/// model of the committed episodes they are compared with).
+fn load(path: &Path) -> Loaded {
+    load_for(path, RobotModel::IDEAL_POINT)
 }
 
 /// The scenario an episode was recorded with: its `scenario_path` (relative to the
@@ -60,7 +73,7 @@ fn recorded_episodes_replay_as_evidence() {
         .filter(|p| p.extension().is_some_and(|x| x == "json"))
         .collect();
     paths.sort();
-    let mut scenarios: BTreeMap<PathBuf, Loaded> = BTreeMap::new();
+    let mut scenarios: BTreeMap<(PathBuf, String), Loaded> = BTreeMap::new();
     // (scenario, filter, policy) -> reports
     let mut by_group: BTreeMap<(String, String, String), Vec<(String, EpisodeReport)>> =
         BTreeMap::new();
@@ -71,7 +84,10 @@ fn recorded_episodes_replay_as_evidence() {
         let text = std::fs::read_to_string(path).unwrap();
         let file = parse_trajectory(&text, &name).unwrap_or_else(|e| panic!("{e}"));
         let sp = scenario_path(&file);
-        let sc = scenarios.entry(sp.clone()).or_insert_with(|| load(&sp));
+        let robot = file.robot.unwrap_or(RobotModel::IDEAL_POINT);
+        let sc = scenarios
+            .entry((sp.clone(), format!("{robot:?}")))
+            .or_insert_with(|| load_for(&sp, robot));
         let report = replay(&sc.solved, &sc.text, &file, &name, Strictness::Episode)
             .unwrap_or_else(|e| panic!("{e}"));
         let policy = file

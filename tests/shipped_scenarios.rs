@@ -9,29 +9,15 @@ use hclbf::sim::{Nominal, SimOptions, horizon, simulate};
 use hclbf::{Problem, SolvedScenario};
 
 /// (scenario, filter, start, why it does not reach the goal).
-const KNOWN_NOT_REACHING: [(&str, FilterKind, [f64; 2], &str); 2] = [
-    (
-        "several_goals",
-        FilterKind::ClfCbf,
-        [-0.30, -0.30],
-        "saddle point: the start, the obstacle and goal A lie on the workspace's diagonal of \
+const KNOWN_NOT_REACHING: [(&str, FilterKind, [f64; 2], &str); 1] = [(
+    "several_goals",
+    FilterKind::ClfCbf,
+    [-0.30, -0.30],
+    "saddle point: the start, the obstacle and goal A lie on the workspace's diagonal of \
          symmetry; the loop ends at (-0.155, -0.155) in front of the obstacle with the hard \
          barrier and the velocity bound incompatible (BoxDescent fallback), the QP having no \
          sideways component to offer",
-    ),
-    (
-        "maze",
-        FilterKind::Barrier,
-        [0.10, 0.08],
-        "the start is four walls from the goal: W = e^-83 there, so V rounds to 1 and \
-         |grad V| ~ 1e-35; outside the certified set the barrier condition grad V . u <= \
-         alpha (c - V) then asks for ~1e29 m/s, and 60 halvings of the sampled-data step \
-         cannot bring that to a usable step, so the loop holds at the start (clf-cbf, whose \
-         command is bounded first, reaches the goal). Scale-free recovery conditions (log W, \
-         a speed cap) reach this goal but slow the tabletop and narrow-passage runs; measured \
-         and not adopted (docs/FILTERS.md, \"The recovery barrier's scale\")",
-    ),
-];
+)];
 
 #[test]
 fn shipped_scenarios_are_safe_and_reach_their_goals() {

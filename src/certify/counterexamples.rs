@@ -10,7 +10,9 @@ use crate::sim::{COUNTEREXAMPLE_FORMAT, Counterexample, Expectation};
 /// The runs that refute safety: an unsafe entry not explained by a region appearing over
 /// the point (that is the `phase-changes` check's finding, not a counterexample).
 pub(super) fn is_counterexample(r: &Run) -> bool {
-    !r.sim.violations.is_empty() && r.engulfed_at.is_none()
+    // No excuse: a region that appeared over the point is escaped before it opens
+    // (docs/FILTERS.md, "Regions that appear"), or the run is unsafe.
+    !r.sim.violations.is_empty()
 }
 
 /// One replayable file per policy with an unsafe run: its first such run. `scenario_text`
@@ -53,6 +55,7 @@ pub fn counterexamples(
             violation: run.sim.violations.first().cloned(),
             stop_at_goal: run.stop_at_goal,
             actor,
+            robot: Some(scenario.robot),
         });
     }
     out

@@ -7,7 +7,8 @@
 use serde::Serialize;
 
 use crate::io::{TrajectoryFile, text_hash};
-use crate::problem::SolvedScenario;
+use crate::problem::{Problem, SolvedScenario};
+use crate::scenario::RobotModel;
 use crate::sim::{Strictness, replay};
 
 /// The episodes of one filter kind.
@@ -77,6 +78,7 @@ pub fn gather(
 ) -> Evidence {
     let problem = solved.problem();
     let hash = text_hash(scenario_text);
+    let mut others: Vec<(RobotModel, SolvedScenario)> = Vec::new();
     let mut ev = Evidence {
         dir: dir.to_owned(),
         filters: Vec::new(),
@@ -106,7 +108,43 @@ pub fn gather(
             ev.other_versions += 1;
             continue;
         }
-        let r = match replay(solved, scenario_text, file, path, Strictness::Episode) {
+        // An episode replays with the robot model it was recorded with (the committed
+        // episodes predate robot models: the ideal point), which may need the scenario
+        // solved once more for that model.
+        let model = file.robot.unwrap_or(RobotModel::IDEAL_POINT);
+        let solved_for_model = if model == problem.scenario.robot {
+            solved
+        } else {
+            match others.iter().position(|(m, _)| *m == model) {
+                Some(i) => &others[i].1,
+                None => {
+                    let re = problem
+                        .scenario
+                        .clone()
+                        .with_robot(model, path)
+                        .map_err(|e| e.to_string())
+                        .and_then(|sc| Problem::new(sc, &problem.place).map_err(|e| e.to_string()))
+                        .and_then(|p| SolvedScenario::solve(p).map_err(|e| e.to_string()));
+                    match re {
+                        Ok(s) => {
+                            others.push((model, s));
+                            &others.last().expect("just pushed").1
+                        }
+                        Err(e) => {
+                            ev.rejected.push(format!("{path}: {e}"));
+                            continue;
+                        }
+                    }
+                }
+            }
+        };
+        let r = match replay(
+            solved_for_model,
+            scenario_text,
+            file,
+            path,
+            Strictness::Episode,
+        ) {
             Ok(r) => r,
             Err(e) => {
                 ev.rejected.push(e.to_string());

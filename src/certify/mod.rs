@@ -279,11 +279,15 @@ pub fn certify(
             format!("minimum distance to an unsafe square: {min_dist:.4} m"),
         ],
     });
+    let engulfed_unsafe = runs
+        .iter()
+        .filter(|r| r.engulfed_at.is_some() && !r.sim.violations.is_empty())
+        .count();
     checks.push(Check {
         name: "phase-changes",
-        verdict: Verdict::certified_if(engulfed == 0, Verdict::Inconclusive),
+        verdict: Verdict::certified_if(engulfed_unsafe == 0, Verdict::Counterexample),
         figures: vec![format!(
-            "{engulfed} runs where a region appeared in the field over the point (assumption C3 of docs/FILTERS.md; raise `spec.lookahead` or keep the robot clear of announced regions)"
+            "{engulfed} runs where a region appeared in the field over the point, {engulfed_unsafe} of them still inside it (or within the robot's clearance of it) when it opened (docs/FILTERS.md, \"Regions that appear\"; the audit gives the lookahead each region needs)"
         )],
     });
     let goal_runs: Vec<&Run> = runs.iter().filter(|r| r.policy == "goal").collect();

@@ -21,8 +21,8 @@ use serde_json::Value;
 use super::{Check, Verdict};
 use crate::problem::SolvedScenario;
 use crate::prove::{
-    self, FilterKind, Level, MaxDt, ProveError, ProveSettings, SwitchVerdict, check_switches,
-    counterexample_json, max_dt, prove_phases,
+    self, FilterKind, Level, MaxDt, ProveError, ProveSettings, SwitchSafety, SwitchVerdict,
+    check_switches, counterexample_json, max_dt, prove_phases,
 };
 
 /// Prover runs the `--max-dt` search may make inside a certification (keeps `certify`
@@ -208,16 +208,18 @@ fn summarise(
             .sum::<u64>();
     let unknown_boxes: u64 = r.phases.iter().map(|pp| pp.proof.unknown_count).sum();
     let unknown_measure: f64 = r.phases.iter().map(|pp| pp.proof.stats.unknown).sum();
+    // Safety at a switch decides; invariance failures are states that recover.
     let sw_cx = r
         .switches
         .iter()
-        .filter(|sw| matches!(sw.verdict, SwitchVerdict::Counterexample { .. }))
+        .filter(|sw| matches!(sw.safety, SwitchSafety::Engulfed { .. }))
         .count();
-    let sw_unknown = r
+    let sw_leave = r
         .switches
         .iter()
-        .filter(|sw| matches!(sw.verdict, SwitchVerdict::Unknown { .. }))
+        .filter(|sw| !matches!(sw.verdict, SwitchVerdict::Proved { .. }))
         .count();
+    let sw_unknown = 0;
     // `r` was proved on `solved`, so every `pp.phase` is one of its phases.
     let cx_phase = r.phases.iter().find_map(|pp| {
         let cx = pp.proof.counterexample.as_ref()?;
@@ -226,22 +228,22 @@ fn summarise(
     let cx_label = cx_phase.map(|(ph, _)| ph.label());
     let cx = cx_phase.map(|(ph, cx)| {
         let sp = s.for_field(ph.field()).unwrap_or(*s);
-        counterexample_json(scenario, &sp, &ph, cx)
+        counterexample_json(scenario, &sp, &ph, cx, &solved.problem().scenario.robot)
     });
     let method = if lemma {
         "sampled-data-lemma"
     } else {
         "box-search"
     };
-    let verdict = if cx.is_some() {
+    let verdict = if cx.is_some() || sw_cx > 0 {
         Verdict::Counterexample
-    } else if sw_cx > 0 || sw_unknown > 0 || unknown_boxes > 0 {
+    } else if sw_unknown > 0 || unknown_boxes > 0 {
         Verdict::Inconclusive
     } else {
         Verdict::Certified
     };
     let word = if cx.is_none() && sw_cx > 0 {
-        "counterexample at a phase change only"
+        "counterexample at a phase change (a certified state engulfed)"
     } else {
         r.verdict.name()
     };
@@ -271,10 +273,10 @@ fn summarise(
         ));
     }
     figures.push(format!(
-        "{} phase change(s): {} with a point certified before and not after, {} undecided",
+        "{} phase and goal change(s): {} that can put a certified state in an unsafe cell, {} after which some certified states recover outside the new certified set (safe)",
         r.switches.len(),
         sw_cx,
-        sw_unknown
+        sw_leave
     ));
     let max_dt = best.map(MaxDtSummary::from);
     figures.push(match &max_dt {

@@ -3,7 +3,9 @@
 //! shared by the property suite and `hclbf audit --self-check`.
 
 mod field_audit;
+mod lookahead;
 pub mod soundness;
 
 pub use field_audit::{FieldAudit, Finding, PhaseReport, Severity, audit_fields};
+pub use lookahead::{Lookahead, MAX_ESCAPE_STEPS, lookahead_findings};
 pub use soundness::{SelfCheckReport, SelfCheckSettings, self_check};

@@ -98,6 +98,10 @@ pub struct TrajectoryFile {
     /// Policy settings (free-form, for the record).
     #[serde(default)]
     pub policy: serde_json::Value,
+    /// The robot model the run was made with; absent in files written before robot models
+    /// existed, which replay with `RobotModel::IDEAL_POINT` (the loop they were made with).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<crate::scenario::RobotModel>,
     /// The samples; the last one is the final position.
     pub steps: Vec<TrajectoryStep>,
     /// Summary as the writer saw it (for the record).

@@ -98,7 +98,10 @@ impl Problem {
             place: place.clone(),
             error,
         })?;
-        let schedule = Schedule::new(spec, scenario.spec.lookahead);
+        // Keep-out regions grow by the robot's footprint and tracking bound (docs/FILTERS.md,
+        // "The robot").
+        let schedule =
+            Schedule::new(spec, scenario.spec.lookahead).with_clearance(scenario.robot.clearance());
         Ok(Problem {
             scenario,
             place,

@@ -93,6 +93,9 @@ pub struct SolvedScenario {
     /// The schedule's phases, goal by goal, each pointing at its field.
     phases: Vec<Entry>,
     solves: usize,
+    /// Per field (same index), the escape from its appearing regions (docs/FILTERS.md,
+    /// "Regions that appear").
+    escapes: Vec<Option<Escape>>,
 }
 
 /// Solves phase `key` with the default solver, warm-started from `warm` if given. Private
@@ -121,6 +124,72 @@ fn solve_phase(
     })
 }
 
+/// The escape from the regions of a phase that appear (docs/FILTERS.md, "Regions that
+/// appear"): which cells they alone make unsafe, where they can be left, and the field the
+/// escape is filtered on (the phase without them: the regions that stay are its unsafe
+/// cells, the appearing ones free space).
+#[derive(Clone, Debug)]
+pub struct Escape {
+    /// `Schedule::escape_mask`: free where only appearing regions make the phase unsafe,
+    /// goal where the phase is free, unsafe where a region stays.
+    pub mask: crate::grid::Mask,
+    /// Centres of the goal cells of `mask` next to one of its free cells: the ways out.
+    pub exits: Vec<[f64; 2]>,
+    field: EscapeField,
+}
+
+#[derive(Clone, Debug)]
+enum EscapeField {
+    /// The field of another phase whose key is this phase's without the appearing regions.
+    Phase(usize),
+    /// That key's field, solved for the escape (cold).
+    Own(Box<Field>),
+}
+
+/// The escape of phase `key` (`None` without appearing regions with cells of their own);
+/// `fields` are the phases solved so far, whose field is reused when one has the key the
+/// escape needs.
+fn solve_escape(
+    problem: &Problem,
+    key: &PhaseKey,
+    t: f64,
+    fields: &[PhaseField],
+) -> Result<Option<Escape>, ProblemError> {
+    let schedule = &problem.schedule;
+    let Some(mask) = schedule.escape_mask(&problem.grid, key) else {
+        return Ok(None);
+    };
+    use crate::grid::CellKind;
+    if mask.count(CellKind::Free) == 0 {
+        return Ok(None);
+    }
+    let grid = &problem.grid;
+    let exits = (0..grid.len())
+        .filter(|&c| {
+            mask.kind(c) == CellKind::Goal
+                && grid.neighbors(c).any(|n| mask.kind(n) == CellKind::Free)
+        })
+        .map(|c| {
+            let (lo, hi) = grid.cell_square(c);
+            [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])]
+        })
+        .collect();
+    let stay = PhaseKey {
+        active: key
+            .active
+            .iter()
+            .enumerate()
+            .map(|(k, &on)| on && !schedule.appears(k))
+            .collect(),
+        goal: key.goal,
+    };
+    let field = match fields.iter().position(|f| f.key == stay) {
+        Some(i) => EscapeField::Phase(i),
+        None => EscapeField::Own(Box::new(solve_phase(problem, &stay, t, None)?.field)),
+    };
+    Ok(Some(Escape { mask, exits, field }))
+}
+
 impl SolvedScenario {
     /// Solves every phase of every goal of `problem`: each distinct key once, in schedule
     /// order, warm-started from the field solved last.
@@ -128,6 +197,7 @@ impl SolvedScenario {
         let mut fields: Vec<PhaseField> = Vec::new();
         let mut phases = Vec::new();
         let mut solves = 0;
+        let mut first_t0 = Vec::new();
         for goal in 0..problem.schedule.spec.goals.len() {
             for (index, ph) in problem.schedule.phases(goal).into_iter().enumerate() {
                 let slot = match fields.iter().position(|f| f.key == ph.key) {
@@ -138,6 +208,7 @@ impl SolvedScenario {
                         let warm = fields.last().map(|f| &f.field);
                         let solved = solve_phase(&problem, &ph.key, ph.t0, warm)?;
                         solves += 1;
+                        first_t0.push(ph.t0);
                         fields.push(solved);
                         fields.len() - 1
                     }
@@ -151,11 +222,41 @@ impl SolvedScenario {
                 });
             }
         }
+        // After every phase, so that a key the escape needs is solved once, with the
+        // phases, and the phases' order and warm starts are untouched; a key no phase has
+        // is solved cold.
+        let mut escapes = Vec::with_capacity(fields.len());
+        for (f, &t0) in fields.iter().zip(&first_t0) {
+            let e = solve_escape(&problem, &f.key, t0, &fields)?;
+            solves += usize::from(matches!(
+                e,
+                Some(Escape {
+                    field: EscapeField::Own(_),
+                    ..
+                })
+            ));
+            escapes.push(e);
+        }
         Ok(SolvedScenario {
             problem,
             fields,
             phases,
             solves,
+            escapes,
+        })
+    }
+
+    /// The escape of field `slot`'s appearing regions; `None` when none is in its phase.
+    pub fn escape(&self, slot: usize) -> Option<&Escape> {
+        self.escapes.get(slot).and_then(Option::as_ref)
+    }
+
+    /// The field the escape of field `slot` is filtered on (its phase without the regions
+    /// that appear).
+    pub fn escape_field(&self, slot: usize) -> Option<&Field> {
+        self.escape(slot).map(|e| match &e.field {
+            EscapeField::Phase(i) => &self.fields[*i].field,
+            EscapeField::Own(f) => f.as_ref(),
         })
     }
 
@@ -204,7 +305,9 @@ impl SolvedScenario {
         }
     }
 
-    /// How many phase solves building this scenario took: one per distinct key.
+    /// How many phase solves building this scenario took: one per distinct key, plus one
+    /// for the field of an escape whose key (a phase without its appearing regions) no
+    /// phase has.
     pub fn solves(&self) -> usize {
         self.solves
     }

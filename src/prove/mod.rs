@@ -29,7 +29,9 @@ mod search;
 
 pub use lemma::prove_by_lemma;
 pub use max_dt::{DtRun, MaxDt, max_dt};
-pub use phase::{SwitchCheck, SwitchVerdict, check_switch};
+pub use phase::{
+    SwitchCause, SwitchCheck, SwitchSafety, SwitchVerdict, check_switch, check_switch_safety,
+};
 pub use picture::proof_overlay;
 pub use point::{Violation, check_point, make_filter, replay};
 pub use report::{counterexample_json, report_json};
@@ -272,7 +274,7 @@ pub struct Report {
     pub settings: ProveSettings,
     /// Per phase.
     pub phases: Vec<PhaseProof>,
-    /// Per phase change (consecutive phases of one goal).
+    /// Per phase change (consecutive phases of one goal, and goal changes).
     pub switches: Vec<SwitchCheck>,
     /// Wall-clock seconds.
     pub seconds: f64,
@@ -300,19 +302,56 @@ pub fn check_switches(
     s: &ProveSettings,
 ) -> Result<Vec<SwitchCheck>, ProveError> {
     let phases: Vec<_> = solved.phases().collect();
-    let mut out = Vec::new();
+    // (from, to, t, cause): consecutive phases of one goal, and the phases of goal g and
+    // goal g + 1 over the same stretch of time (the goal may change at any time of it).
+    // Which constraints are active does not depend on the goal, so every goal's phases cut
+    // time at the same instants: stretches either coincide or are disjoint. Comparing the
+    // end points would pair `[0, 40]` with `(40, inf)`, which never hold at once.
+    let mut pairs: Vec<(usize, usize, f64, SwitchCause)> = Vec::new();
     for (w, pair) in phases.windows(2).enumerate() {
-        let (a, b) = (&pair[0], &pair[1]);
-        if a.goal != b.goal {
-            continue;
+        if pair[0].goal == pair[1].goal {
+            pairs.push((w, w + 1, pair[0].t1, SwitchCause::Time));
         }
-        let ca = s.for_field(a.field())?.settings.level();
-        let cb = s.for_field(b.field())?.settings.level();
+    }
+    for (i, a) in phases.iter().enumerate() {
+        for (j, b) in phases.iter().enumerate() {
+            if b.goal == a.goal + 1 && a.t0 == b.t0 && a.t1 == b.t1 {
+                pairs.push((i, j, a.t0, SwitchCause::Goal));
+            }
+        }
+    }
+    // A pair of fields is checked once, whichever phases share them.
+    let mut done: Vec<((usize, usize), SwitchSafety, SwitchVerdict)> = Vec::new();
+    let mut out = Vec::new();
+    for (from, to, t, cause) in pairs {
+        let (a, b) = (&phases[from], &phases[to]);
+        let (safety, verdict) = match done.iter().find(|(k, _, _)| *k == (a.slot, b.slot)) {
+            Some(&(_, sf, v)) => (sf, v),
+            None => {
+                let ca = s.for_field(a.field())?.settings.level();
+                let cb = s.for_field(b.field())?.settings.level();
+                let sf = check_switch_safety(
+                    a.field(),
+                    b.field(),
+                    solved.escape(b.slot).map(|e| &e.mask),
+                    ca,
+                );
+                let v = if a.slot == b.slot {
+                    SwitchVerdict::Proved { examined: 0 }
+                } else {
+                    check_switch(a.field(), b.field(), ca, cb, SWITCH_MAX_DEPTH)
+                };
+                done.push(((a.slot, b.slot), sf, v));
+                (sf, v)
+            }
+        };
         out.push(SwitchCheck {
-            from: w,
-            to: w + 1,
-            t: a.t1,
-            verdict: check_switch(a.field(), b.field(), ca, cb, SWITCH_MAX_DEPTH),
+            from,
+            to,
+            t,
+            cause,
+            safety,
+            verdict,
         });
     }
     Ok(out)
@@ -348,13 +387,11 @@ pub fn prove_phases(
             break;
         }
     }
+    // Safety decides the verdict; a certified state that leaves the certified set at a
+    // switch recovers there (reported with each switch, not a failure of the claim).
     for sw in switches {
-        match sw.verdict {
-            SwitchVerdict::Counterexample { .. } => verdict = Verdict::Counterexample,
-            SwitchVerdict::Unknown { .. } if verdict == Verdict::Proved => {
-                verdict = Verdict::Unknown
-            }
-            _ => {}
+        if matches!(sw.safety, SwitchSafety::Engulfed { .. }) {
+            verdict = Verdict::Counterexample;
         }
     }
     Ok(Report {

@@ -1,9 +1,18 @@
-//! Phase changes: the certified set of a phase must lie inside the certified set of the
-//! phase that follows. Every state the loop is in when the switch happens is the successor
-//! of a step of the old phase, hence (by that phase's claim) in the old certified set; the
-//! containment makes it certified for the new phase's filter. It is sufficient, not
-//! necessary (only the reachable part of the old set matters), and independent of Δt and
-//! of the filter.
+//! Phase changes (a time switch of one goal's schedule, or the switch to the next goal).
+//! Two claims are checked, both independent of Δt and of the filter:
+//!
+//! - **safety** ([`check_switch_safety`]): no point certified before the switch lies in a
+//!   square the new phase makes unsafe, except where the new phase's escape field covers it
+//!   (a region that appears, which the loop leaves before it opens: docs/FILTERS.md,
+//!   "Regions that appear"). Every other state is outside the new unsafe squares, where the
+//!   sampled-data step keeps every step clear of them (in recovery mode if need be), so the
+//!   switch cannot make the loop unsafe. Exact, cell by cell: the minimum of `V_from` over a
+//!   new unsafe cell's square against `c_from`.
+//! - **invariance** ([`check_switch`]): the certified set of a phase lies inside the
+//!   certified set of the phase that follows, so a certified state stays certified. It is
+//!   sufficient, not necessary (only the reachable part of the old set matters). When it
+//!   fails (a region leaves and the automatic level falls, or the goal changes), the states
+//!   outside the new set recover; that is reported, and it is not a safety failure.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -12,6 +21,7 @@ use rayon::prelude::*;
 use super::enclose::{Rect, field_bounds, field_pieces, is_outside_piece};
 use super::search::quarters;
 use crate::field::Field;
+use crate::grid::CellKind;
 
 /// Result of one phase-change check.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -39,6 +49,38 @@ pub enum SwitchVerdict {
     },
 }
 
+/// Whether a phase change can put a certified state in a new unsafe square.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SwitchSafety {
+    /// No certified state before the switch lies in a new unsafe square the escape does not
+    /// cover.
+    Safe {
+        /// Cells unsafe after the switch and not before.
+        new_unsafe: usize,
+        /// Of those, cells of appearing regions, covered by the escape field.
+        escaped: usize,
+    },
+    /// A certified state before the switch lies in a square the new phase makes unsafe and
+    /// no escape covers (an engulfment).
+    Engulfed {
+        /// The cell.
+        cell: usize,
+        /// Its centre.
+        p: [f64; 2],
+        /// The least `V_from` over its square (≤ `c_from`).
+        v_from: f64,
+    },
+}
+
+/// What changes at a phase change.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SwitchCause {
+    /// Time: a constraint's window opens or closes.
+    Time,
+    /// The goal: the current one is reached (or its deadline passed), the next takes over.
+    Goal,
+}
+
 /// One phase change (indices into [`crate::problem::SolvedScenario::phases`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SwitchCheck {
@@ -46,10 +88,50 @@ pub struct SwitchCheck {
     pub from: usize,
     /// The phase after.
     pub to: usize,
-    /// The switch time.
+    /// The switch time (for a goal change: the earliest time it can happen).
     pub t: f64,
-    /// The finding.
+    /// Time or goal.
+    pub cause: SwitchCause,
+    /// The safety claim.
+    pub safety: SwitchSafety,
+    /// The invariance claim.
     pub verdict: SwitchVerdict,
+}
+
+/// Checks the safety of a switch from field `from` (level `c_from`) to field `to`, whose
+/// escape mask is `escape_to`: every cell unsafe in `to` and not in `from` is either an
+/// escape cell or has `V_from > c_from` on its whole closed square (`Field::min_on_cell`,
+/// the exact minimum of the bilinear interpolant over the square).
+pub fn check_switch_safety(
+    from: &Field,
+    to: &Field,
+    escape_to: Option<&crate::grid::Mask>,
+    c_from: f64,
+) -> SwitchSafety {
+    let (mut new_unsafe, mut escaped) = (0, 0);
+    for idx in 0..to.grid().len() {
+        if to.kinds()[idx] != CellKind::Unsafe || from.kinds()[idx] == CellKind::Unsafe {
+            continue;
+        }
+        new_unsafe += 1;
+        if escape_to.is_some_and(|e| e.kind(idx) == CellKind::Free) {
+            escaped += 1;
+            continue;
+        }
+        let v = from.min_on_cell(idx);
+        if v.is_nan() || v <= c_from {
+            let (lo, hi) = to.grid().cell_square(idx);
+            return SwitchSafety::Engulfed {
+                cell: idx,
+                p: [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])],
+                v_from: v,
+            };
+        }
+    }
+    SwitchSafety::Safe {
+        new_unsafe,
+        escaped,
+    }
 }
 
 /// Boxes bounded per cell before the rest of the cell is left undecided.

@@ -3,15 +3,17 @@
 use serde_json::{Value, json};
 
 use super::search::{FieldProof, Found};
-use super::{Level, ProveSettings, Report, SwitchVerdict};
+use super::{Level, ProveSettings, Report, SwitchCause, SwitchSafety, SwitchVerdict};
 use crate::io::json_f64;
 use crate::problem::{SolvedPhase, SolvedScenario};
+use crate::scenario::RobotModel;
 
 fn settings_json(s: &ProveSettings) -> Value {
     let st = &s.settings;
     json!({
         "filter": s.filter.name(),
         "k_alpha": st.k_alpha(), "alpha": st.alpha(), "dt": st.dt(), "u_max": st.u_max(),
+        "speed": json_f64(st.speed()),
         "level": match s.level {
             Level::Auto => json!("auto"),
             Level::Fixed(c) => json!(c),
@@ -38,10 +40,12 @@ pub fn counterexample_json(
     s: &ProveSettings,
     ph: &SolvedPhase,
     cx: &Found,
+    robot: &RobotModel,
 ) -> Value {
     json!({
         "kind": "prove-counterexample",
         "scenario": scenario,
+        "robot": robot,
         "settings": settings_json(s),
         "level_used": s.settings.level(),
         "phase": phase_json(ph),
@@ -88,6 +92,7 @@ pub fn report_json(scenario: &str, solved: &SolvedScenario, r: &Report) -> Value
                         &r.settings.for_field(ph.field()).unwrap_or(r.settings),
                         ph,
                         cx,
+                        &solved.problem().scenario.robot,
                     )),
             })
         })
@@ -97,13 +102,35 @@ pub fn report_json(scenario: &str, solved: &SolvedScenario, r: &Report) -> Value
         .iter()
         .map(|sw| {
             let v = match sw.verdict {
-                SwitchVerdict::Proved { examined } => json!({"verdict": "proved", "boxes_examined": examined}),
+                SwitchVerdict::Proved { examined } => {
+                    json!({"verdict": "proved", "boxes_examined": examined})
+                }
                 SwitchVerdict::Counterexample { p, v_from, v_to } => json!({
                     "verdict": "counterexample", "p": p, "v_before": v_from, "v_after": v_to,
                 }),
-                SwitchVerdict::Unknown { boxes, area } => json!({"verdict": "unknown", "boxes": boxes, "area": area}),
+                SwitchVerdict::Unknown { boxes, area } => {
+                    json!({"verdict": "unknown", "boxes": boxes, "area": area})
+                }
             };
-            json!({"from": phase_json(&phases[sw.from]), "to": phase_json(&phases[sw.to]), "t": json_f64(sw.t), "check": v})
+            let safety = match sw.safety {
+                SwitchSafety::Safe {
+                    new_unsafe,
+                    escaped,
+                } => json!({
+                    "verdict": "safe", "new_unsafe_cells": new_unsafe, "escaped_cells": escaped,
+                }),
+                SwitchSafety::Engulfed { cell, p, v_from } => json!({
+                    "verdict": "engulfed", "cell": cell, "p": p, "v_before": v_from,
+                }),
+            };
+            let cause = match sw.cause {
+                SwitchCause::Time => "time",
+                SwitchCause::Goal => "goal",
+            };
+            json!({
+                "from": phase_json(&phases[sw.from]), "to": phase_json(&phases[sw.to]),
+                "t": json_f64(sw.t), "cause": cause, "safety": safety, "check": v,
+            })
         })
         .collect();
     json!({

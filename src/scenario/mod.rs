@@ -42,6 +42,8 @@ pub struct Scenario {
     pub filter: FilterConfig,
     /// The `[policy]` section, validated (defaults where absent).
     pub policy: PolicyConfig,
+    /// The `[robot]` section: the robot the certificate is about (defaults where absent).
+    pub robot: RobotModel,
 }
 
 /// The workspace: a rectangle of world coordinates cut into square cells.
@@ -107,6 +109,7 @@ struct RawScenario {
     start: Vec<RawStart>,
     filter: Option<toml::Table>,
     policy: Option<toml::Table>,
+    robot: Option<toml::Table>,
 }
 
 #[derive(Deserialize)]
@@ -296,6 +299,15 @@ impl Scenario {
             }
             starts.push([s.x, s.y]);
         }
+        let robot = robot_model(raw.robot.as_ref(), place)?;
+        let mut filter = filter_config(raw.filter.as_ref(), place)?;
+        // Every filter's command respects the robot's speed bound.
+        filter.settings = filter
+            .settings
+            .to_builder()
+            .speed(robot.speed)
+            .build()
+            .map_err(|e| invalid("robot.speed", format!("is invalid: {e}")))?;
         Ok(Scenario {
             name: raw.name,
             workspace: Workspace {
@@ -308,9 +320,32 @@ impl Scenario {
                 lookahead,
             },
             starts,
-            filter: filter_config(raw.filter.as_ref(), place)?,
+            filter,
             policy: policy_config(raw.policy.as_ref(), place)?,
+            robot,
         })
+    }
+}
+
+impl Scenario {
+    /// The scenario with another robot model: its clearance for compilation and its speed
+    /// bound in the filter settings. Replays use it to run a recorded file with the model it
+    /// was recorded with.
+    pub fn with_robot(mut self, robot: RobotModel, place: &str) -> Result<Scenario, ScenarioError> {
+        robot.check(place)?;
+        self.robot = robot;
+        self.filter.settings = self
+            .filter
+            .settings
+            .to_builder()
+            .speed(robot.speed)
+            .build()
+            .map_err(|e| ScenarioError::Invalid {
+                place: place.to_owned(),
+                key: "robot.speed".into(),
+                message: format!("is invalid: {e}"),
+            })?;
+        Ok(self)
     }
 }
 

@@ -23,7 +23,8 @@ pub mod robot_defaults {
 }
 
 /// The robot model of a scenario.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RobotModel {
     /// Radius (m) of the disc around the tracked point that must stay out of every keep-out
     /// region (and inside every keep-in region).
@@ -46,6 +47,16 @@ impl Default for RobotModel {
 }
 
 impl RobotModel {
+    /// The ideal point: no body, no speed bound, exact tracking, and no escape from regions
+    /// that appear. The loop every file recorded before robot models existed was made with;
+    /// the replay of a file that records no robot model uses it (a scenario's `[robot]`
+    /// cannot say it: its speed must be finite).
+    pub const IDEAL_POINT: RobotModel = RobotModel {
+        radius: 0.0,
+        speed: f64::INFINITY,
+        tracking: 0.0,
+    };
+
     /// How far (m) the commanded reference must keep from every keep-out region: the body's
     /// radius plus the tracking bound. Compilation grows keep-out regions (and shrinks
     /// keep-in ones) by it, rounded outward to whole cells.
@@ -95,29 +106,51 @@ pub fn robot_model(table: Option<&toml::Table>, place: &str) -> Result<RobotMode
         speed: raw.speed.unwrap_or(robot_defaults::SPEED),
         tracking: raw.tracking.unwrap_or(robot_defaults::TRACKING),
     };
-    let bad = |key: &str, message: String| ScenarioError::Invalid {
-        place: place.to_owned(),
-        key: key.into(),
-        message,
-    };
-    for (key, v) in [("robot.radius", m.radius), ("robot.tracking", m.tracking)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(bad(
-                key,
-                format!("= {v} must be a finite number of metres >= 0"),
-            ));
-        }
-    }
-    if !(m.speed.is_finite() && m.speed > 0.0) {
-        return Err(bad(
-            "robot.speed",
-            format!(
+    if m.speed.is_infinite() {
+        return Err(ScenarioError::Invalid {
+            place: place.to_owned(),
+            key: "robot.speed".into(),
+            message: format!(
                 "= {} must be a finite speed > 0 (m/s): every filter's command is bounded by it",
                 m.speed
             ),
-        ));
+        });
     }
+    m.check(place)?;
     Ok(m)
+}
+
+impl RobotModel {
+    /// Checks the ranges: radius and tracking finite and ≥ 0, speed > 0 (∞ only for
+    /// [`RobotModel::IDEAL_POINT`]); `place` names the file in the error.
+    pub fn check(&self, place: &str) -> Result<(), ScenarioError> {
+        let bad = |key: &str, message: String| ScenarioError::Invalid {
+            place: place.to_owned(),
+            key: key.into(),
+            message,
+        };
+        for (key, v) in [
+            ("robot.radius", self.radius),
+            ("robot.tracking", self.tracking),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(
+                    key,
+                    format!("= {v} must be a finite number of metres >= 0"),
+                ));
+            }
+        }
+        if self.speed.is_nan() || self.speed <= 0.0 {
+            return Err(bad(
+                "robot.speed",
+                format!(
+                    "= {} must be a finite speed > 0 (m/s): every filter's command is bounded by it",
+                    self.speed
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Nominal, SimError, SimOptions, Simulation, Violation, simulate};
 use crate::problem::{Problem, SolvedScenario};
-use crate::scenario::{FilterKind, Level, PolicyKind, Scenario, ScenarioError};
+use crate::scenario::{FilterKind, Level, PolicyKind, RobotModel, Scenario, ScenarioError};
 
 /// The format tag.
 pub const COUNTEREXAMPLE_FORMAT: &str = "hclbf-counterexample/1";
@@ -56,6 +56,10 @@ pub struct Counterexample {
     /// that produced it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actor: Option<crate::policy::InlineActor>,
+    /// The robot model the run was made with; absent in files written before robot models
+    /// existed, which replay with [`RobotModel::IDEAL_POINT`] (the loop they were made with).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<RobotModel>,
 }
 
 fn yes() -> bool {
@@ -89,7 +93,10 @@ pub enum CounterexampleError {
 impl Counterexample {
     /// Runs the case and returns the simulation.
     pub fn replay(&self) -> Result<Simulation, CounterexampleError> {
-        let scenario = Scenario::from_toml(&self.scenario, "counterexample")?;
+        let scenario = Scenario::from_toml(&self.scenario, "counterexample")?.with_robot(
+            self.robot.unwrap_or(RobotModel::IDEAL_POINT),
+            "counterexample",
+        )?;
         let problem = Problem::new(scenario, "counterexample")
             .map_err(|e| CounterexampleError::Problem(Box::new(e)))?;
         let solved = SolvedScenario::solve(problem)

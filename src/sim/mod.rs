@@ -345,6 +345,10 @@ pub struct ClosedLoop<'a, N: BorrowMut<Nominal>> {
     admittance: Admittance,
     grid_fields: Vec<GridField<'a>>,
     filters: Vec<Option<Option<LoopFilter>>>,
+    /// Per phase, the escape field of its appearing regions and the filter on it.
+    escape_fields: Vec<Option<GridField<'a>>>,
+    escape_filters: Vec<Option<Option<LoopFilter>>>,
+    escape_on: bool,
     nearest: Vec<Option<Option<TowardNearestUnsafe>>>,
     /// The goal points of each phase (its field and its goal's boxes fix them), computed
     /// when the loop first enters the phase: a pass over every cell, too slow per step.
@@ -374,6 +378,9 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             .map(|f| GridField::new(&f.field))
             .collect();
         let n = grid_fields.len();
+        let escape_fields = (0..n)
+            .map(|i| solved.escape_field(i).map(GridField::new))
+            .collect();
         Ok(ClosedLoop {
             problem,
             solved,
@@ -382,6 +389,11 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             admittance,
             grid_fields,
             filters: (0..n).map(|_| None).collect(),
+            escape_fields,
+            escape_filters: (0..n).map(|_| None).collect(),
+            // The ideal point is the loop of files recorded before robot models and the
+            // escape existed; their replays run it as it was.
+            escape_on: problem.scenario.robot != crate::scenario::RobotModel::IDEAL_POINT,
             nearest: (0..n).map(|_| None).collect(),
             targets: vec![None; n],
             goals_reached: vec![None; problem.schedule.spec.goals.len()],
@@ -499,8 +511,73 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         (0..self.grid_fields.len()).try_for_each(|idx| self.filter_of(idx))
     }
 
-    /// The filter alone on `(p, u)` in the field of phase `idx` (the command unchanged when
-    /// unfiltered).
+    /// Whether `p` lies in a cell of phase `idx` that only an appearing region makes unsafe,
+    /// where the loop escapes instead of filtering the nominal.
+    pub fn escaping(&self, idx: usize, p: [f64; 2]) -> bool {
+        self.escape_on
+            && self.opts.filter != FilterKind::None
+            && self.solved.escape(idx).is_some_and(|e| {
+                e.mask
+                    .grid()
+                    .cell_of(p)
+                    .is_some_and(|c| e.mask.kind(c) == CellKind::Free)
+            })
+    }
+
+    /// The command of the escape (docs/FILTERS.md, "Regions that appear"): straight toward
+    /// the nearest way out at the robot's speed bound (the filter's `u_max` for the ideal
+    /// point), through the loop's filter on the phase without its appearing regions (whose
+    /// unsafe cells are the regions that stay). The nominal is not consulted: the region is
+    /// about to be forbidden.
+    fn escape_in(&mut self, idx: usize, p: [f64; 2], t: f64) -> Result<Filtered, SimError> {
+        if self.escape_filters[idx].is_none() {
+            let eg = self.escape_fields[idx]
+                .as_ref()
+                .expect("escaping checked it");
+            let f = build_filter(self.opts.filter, self.opts.settings, Level::Auto, eg).map_err(
+                |error| SimError::Filter {
+                    phase: idx,
+                    goal: self.solved.fields()[idx].key.goal,
+                    error,
+                },
+            )?;
+            self.escape_filters[idx] = Some(f);
+        }
+        let eg = self.escape_fields[idx]
+            .as_ref()
+            .expect("escaping checked it");
+        let s = &self.opts.settings;
+        let speed = if s.speed().is_finite() {
+            s.speed()
+        } else {
+            s.u_max()
+        };
+        let exits = &self.solved.escape(idx).expect("escaping checked it").exits;
+        let d = nearest_point(exits, p);
+        let (dx, dy) = (d[0] - p[0], d[1] - p[1]);
+        let n = dx.hypot(dy);
+        let u = if n > 0.0 && n.is_finite() {
+            [speed * (dx / n), speed * (dy / n)]
+        } else {
+            [0.0, 0.0]
+        };
+        let f = self.escape_filters[idx]
+            .as_mut()
+            .expect("built above")
+            .as_mut()
+            .expect("escaping is never unfiltered");
+        let out = f.filter(eg, p, u, t);
+        Ok(Filtered {
+            command: out.command,
+            next: out.next,
+            intervened: true,
+            status: format!("escaping, {}", status_text(&out)),
+            halvings: out.halvings,
+        })
+    }
+
+    /// The loop's filter on `(p, u)` in phase `idx`: the phase's filter (the command
+    /// unchanged when unfiltered), or the escape where an appearing region covers `p`.
     pub fn filter_in(
         &mut self,
         idx: usize,
@@ -508,6 +585,9 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         u: [f64; 2],
         t: f64,
     ) -> Result<Filtered, SimError> {
+        if self.escaping(idx, p) {
+            return self.escape_in(idx, p, t);
+        }
         self.filter_of(idx)?;
         let gf = &self.grid_fields[idx];
         Ok(match self.filters[idx].as_mut().expect("built above") {
@@ -628,7 +708,10 @@ pub fn simulate(
     let times: Vec<f64> = (0..=steps.len()).map(|k| k as f64 * dt).collect();
     let mut points: Vec<[f64; 2]> = steps.iter().map(|s| s.p).collect();
     points.push(p);
-    let mut checker = TrajectoryChecker::new(&problem.schedule, &problem.grid);
+    // The run is the filter's reference: its tube (footprint plus tracking bound) must keep
+    // clear of the regions (docs/FILTERS.md, "The robot").
+    let mut checker = TrajectoryChecker::new(&problem.schedule, &problem.grid)
+        .with_body(problem.scenario.robot.clearance());
     let violations = checker.check(&times, &points);
     let min_distance_to_unsafe = times
         .iter()

@@ -387,6 +387,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         "formula": problem.formula.to_string(),
         "fragment": problem.audit.class,
         "filter": super::simulate::filter_json(cert.filter, &sc.filter.settings, sc.filter.level),
+        "robot": sc.robot,
         "policy": policy_json(&sc.policy),
         "cases": args.cases,
         "seed": args.seed,
@@ -418,6 +419,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let mut md = String::new();
     let _ = writeln!(md, "# Certification report: `{}`\n", sc.name);
     let _ = writeln!(md, "**Verdict: {verdict_word}**\n");
+    let _ = writeln!(
+        md,
+        "Robot: {}. The certificate is about this body (docs/FILTERS.md, \"The robot\").\n",
+        sc.robot.describe()
+    );
     let _ = writeln!(
         md,
         "Scenario `{}` (hash `{}`), filter `{}`, {} random starts (seed {}).\n",
@@ -579,6 +585,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         (&dir.join("report.md"), md.as_bytes()),
     ])?;
     println!("verdict:   {verdict_word} ({})", sc.name);
+    println!("robot:     {}", sc.robot.describe());
     for c in &cert.checks {
         println!(
             "  {:<20} {:<14} {}",

@@ -145,9 +145,17 @@ pub fn load_problem(path: &std::path::Path) -> anyhow::Result<hclbf::Problem> {
     Ok(hclbf::Problem::new(scenario, &path.display().to_string())?)
 }
 
-/// Reads a scenario file and solves every phase of it, once: the one solve a command makes.
-pub fn load_solved(path: &std::path::Path) -> anyhow::Result<hclbf::SolvedScenario> {
-    Ok(hclbf::SolvedScenario::solve(load_problem(path)?)?)
+/// Reads a scenario file and solves every phase of it, once, for the robot model a
+/// recorded file was made with (replays): the one solve a command makes.
+pub fn load_solved_for(
+    path: &std::path::Path,
+    robot: hclbf::scenario::RobotModel,
+) -> anyhow::Result<hclbf::SolvedScenario> {
+    let place = path.display().to_string();
+    let scenario = hclbf::io::read_scenario(path)?.with_robot(robot, &place)?;
+    Ok(hclbf::SolvedScenario::solve(hclbf::Problem::new(
+        scenario, &place,
+    )?)?)
 }
 
 /// The error and its causes joined by `: `, each cause left out when the text so far

@@ -216,13 +216,56 @@ fn print_text(solved: &SolvedScenario, r: &Report) {
         }
     }
     for sw in &r.switches {
+        let when = match sw.cause {
+            hclbf::prove::SwitchCause::Time => format!(
+                "phase change {} -> {} at t = {}",
+                phases[sw.from].label(),
+                phases[sw.to].label(),
+                sw.t
+            ),
+            hclbf::prove::SwitchCause::Goal => format!(
+                "goal change {} -> {} (the goal reached at any time of the stretch)",
+                phases[sw.from].label(),
+                phases[sw.to].label()
+            ),
+        };
         println!(
-            "  phase change {} -> {} at t = {}: {:?}",
-            phases[sw.from].label(),
-            phases[sw.to].label(),
-            sw.t,
-            sw.verdict
+            "  {when}: {}; {}",
+            switch_safety_text(&sw.safety),
+            switch_invariance_text(&sw.verdict),
         );
+    }
+}
+
+/// The safety claim of a switch, in words.
+pub fn switch_safety_text(s: &hclbf::prove::SwitchSafety) -> String {
+    match *s {
+        hclbf::prove::SwitchSafety::Safe {
+            new_unsafe,
+            escaped,
+        } => format!(
+            "safe ({new_unsafe} cells become unsafe, {escaped} of them of appearing regions, escaped)"
+        ),
+        hclbf::prove::SwitchSafety::Engulfed { p, v_from, .. } => format!(
+            "UNSAFE: the certified point ({:.4}, {:.4}) (V = {v_from:.6} before) is in a cell the new phase makes unsafe, with no escape",
+            p[0], p[1]
+        ),
+    }
+}
+
+/// The invariance claim of a switch, in words.
+pub fn switch_invariance_text(v: &hclbf::prove::SwitchVerdict) -> String {
+    match *v {
+        hclbf::prove::SwitchVerdict::Proved { examined } => {
+            format!("the certified set stays certified ({examined} boxes)")
+        }
+        hclbf::prove::SwitchVerdict::Counterexample { p, v_from, v_to } => format!(
+            "certified points leave the certified set, e.g. ({:.4}, {:.4}): V {v_from:.6} before, {v_to:.6} after (they recover; safe)",
+            p[0], p[1]
+        ),
+        hclbf::prove::SwitchVerdict::Unknown { boxes, .. } => {
+            format!("invariance undecided in {boxes} boxes")
+        }
     }
 }
 
@@ -269,7 +312,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         let cx = report.phases.iter().find_map(|pp| {
             pp.proof.counterexample.as_ref().map(|cx| {
                 let sp = s.for_field(phases[pp.phase].field()).unwrap_or(s);
-                counterexample_json(&place, &sp, &phases[pp.phase], cx)
+                counterexample_json(
+                    &place,
+                    &sp,
+                    &phases[pp.phase],
+                    cx,
+                    &solved.problem().scenario.robot,
+                )
             })
         });
         match cx {

@@ -14,7 +14,7 @@ use hclbf::sim::{
 };
 use serde_json::json;
 
-use super::{Outcome, load_solved};
+use super::{Outcome, load_solved_for};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -133,6 +133,14 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
         .u_max(num("u_max", st)?)
         .rho(num("rho", st)?)
         .margin(num("filter_margin", st)?)
+        // The speed bound (a file written before robot models: none).
+        .speed(match st.get("speed") {
+            None => f64::INFINITY,
+            Some(serde_json::Value::String(s)) if s == "inf" => f64::INFINITY,
+            Some(v) => v
+                .as_f64()
+                .with_context(|| format!("{path}: `settings.speed` is not a number"))?,
+        })
         .max_halvings(u32::try_from(halvings).context("`settings.max_halvings` too large")?)
         .level(num("level_used", &v)?)
         .build()
@@ -152,7 +160,13 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
                 .with_context(|| format!("{path}: `scenario` missing; pass --scenario FILE"))?,
         ),
     };
-    let solved = load_solved(&scenario)?;
+    // The prover's robot model (a file written before robot models: the ideal point).
+    let robot: hclbf::scenario::RobotModel = match v.get("robot") {
+        None => hclbf::scenario::RobotModel::IDEAL_POINT,
+        Some(r) => serde_json::from_value(r.clone())
+            .with_context(|| format!("{path}: `robot` is not a robot model"))?,
+    };
+    let solved = load_solved_for(&scenario, robot)?;
     let ph = solved
         .phases()
         .find(|ph| ph.goal == goal && ph.index == index)
@@ -233,7 +247,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         );
     };
     let traj = read_trajectory(&args.trajectory)?;
-    let solved = load_solved(scenario)?;
+    // The run is replayed with the robot model it was made with (a file written before
+    // robot models existed: the ideal point).
+    let robot = traj
+        .robot
+        .unwrap_or(hclbf::scenario::RobotModel::IDEAL_POINT);
+    let solved = load_solved_for(scenario, robot)?;
     let problem = solved.problem();
     let text = std::fs::read_to_string(scenario)?;
     // Unsafe entries, STL robustness, and (where the file records them) the filter and the

@@ -150,6 +150,7 @@ pub fn trajectory_file(
         recorder: serde_json::Value::Null,
         filter,
         policy,
+        robot: Some(problem.scenario.robot),
         steps,
         summary: json!({ "summary": sim.summary, "violations": sim.violations }),
     }
