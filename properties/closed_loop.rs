@@ -5,10 +5,13 @@
 //! phase changes, obstacles appearing included.
 //!
 //! Assumptions checked here, not assumed away: the start is outside every square unsafe in
-//! the filter's field at t = 0 (lookahead included); `lookahead ≥ dt` (so a region is in the field one step before it is forbidden);
-//! no region appears in the field *over* the current point (an engulfment is not an entry;
-//! such cases are rejected and the regression `counterexamples/appearing_on_start.json` shows
-//! the engulfment itself).
+//! the filter's field at t = 0 (lookahead included); every region that appears has the
+//! lookahead its escape needs (`hclbf::sim::lookaheads`, the audit's check: a scenario
+//! without it is refused by `audit` and `certify`, so it is rejected here). A region that
+//! appears in the field over the point is *not* excused: the loop must leave it before it
+//! opens (docs/FILTERS.md, "Regions that appear"). For the ideal point (no robot model, the
+//! legacy loop without escape) such cases are still rejected, and the regression
+//! `counterexamples/appearing_on_start.json` shows the engulfment itself.
 //!
 //! The reference is the independent `TrajectoryChecker` (slab clipping against the
 //! specification's own masks), not the filters' geometry. A failure is shrunk by proptest
@@ -99,6 +102,76 @@ fn arb_case() -> impl Strategy<Value = Case> {
     })
 }
 
+/// A box that appears over the start: it enters the field 0.5 s after t = 0 and opens
+/// `lookahead` later, with the start inside its footprint, so the loop must escape it
+/// (found missing by hand: `clf-cbf`'s soft descent turned the escape toward the goal and
+/// through the box, examples/appear_and_leave.toml from (-0.4, 0)).
+fn arb_engulfing_case() -> impl Strategy<Value = Case> {
+    (20u32..=28).prop_flat_map(|n| {
+        (
+            Just(n),
+            arb_box(n),
+            (n / 3..n / 2, n / 3..n / 2, 3u32..8, 3u32..8),
+            (0.0..1.0f64, 0.0..1.0f64),
+            1.5..4.0f64,
+            prop_oneof![Just(FilterKind::Barrier), Just(FilterKind::ClfCbf)],
+            prop_oneof![
+                Just(PolicyKind::Goal),
+                Just(PolicyKind::Adversarial),
+                Just(PolicyKind::AdversarialGradient),
+                Just(PolicyKind::Random),
+            ],
+            any::<u64>(),
+            prop_oneof![Just(0.05), 0.02..0.2f64],
+            (0.0..0.03f64, 0.1..0.5f64, 0.0..0.01f64),
+        )
+            .prop_map(
+                |(n, goal, (i, j, w, hgt), (fx, fy), lookahead, filter, policy, seed, dt, robot)| {
+                    let h = 1.0 / f64::from(n);
+                    let b = |(i0, j0, i1, j1): (u32, u32, u32, u32)| {
+                        format!(
+                            "x >= {} & x <= {} & y >= {} & y <= {}",
+                            f64::from(i0) * h,
+                            f64::from(i1) * h,
+                            f64::from(j0) * h,
+                            f64::from(j1) * h
+                        )
+                    };
+                    let opens = 0.5 + lookahead;
+                    let boxed = (i, j, i + w, j + hgt);
+                    let formula = format!(
+                        "F[0,30]({}) & G[{opens},{}] !({})",
+                        b(goal),
+                        opens + 3.0,
+                        b(boxed)
+                    );
+                    let toml = format!(
+                        "name = \"engulfing\"\n[workspace]\nx = [0.0, 1.0]\ny = [0.0, 1.0]\ncells = [{n}, {n}]\n[spec]\nlookahead = {lookahead}\nformula = \"{formula}\"\n[filter]\nu_max = 0.5\n[policy]\nf_max = 1.0\n[robot]\nradius = {}\nspeed = {}\ntracking = {}\n",
+                        robot.0, robot.1, robot.2
+                    );
+                    let start = [
+                        (f64::from(i) + fx * f64::from(w)) * h,
+                        (f64::from(j) + fy * f64::from(hgt)) * h,
+                    ];
+                    Case {
+                        toml,
+                        filter,
+                        policy,
+                        seed,
+                        dt,
+                        start,
+                        steps: ((opens + 2.0) / dt).ceil() as usize,
+                        robot: RobotModel {
+                            radius: robot.0,
+                            speed: robot.1,
+                            tracking: robot.2,
+                        },
+                    }
+                },
+            )
+    })
+}
+
 fn counterexample(case: &Case, expect: Expectation, description: &str) -> Counterexample {
     Counterexample {
         format: COUNTEREXAMPLE_FORMAT.into(),
@@ -139,6 +212,21 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
             "start in an unsafe square of the field",
         ));
     }
+    let escape_on = case.robot != RobotModel::IDEAL_POINT;
+    if escape_on {
+        let solved = match hclbf::SolvedScenario::solve(problem) {
+            Ok(s) => s,
+            Err(e) => return Err(TestCaseError::reject(e.to_string())),
+        };
+        if hclbf::sim::lookaheads(&solved)
+            .iter()
+            .any(|l| l.has < l.needs)
+        {
+            return Err(TestCaseError::reject(
+                "a region's lookahead is shorter than its escape needs (refused by the audit)",
+            ));
+        }
+    }
     let cx = counterexample(case, Expectation::Violation, "");
     let sim = match cx.replay() {
         Ok(s) => s,
@@ -150,7 +238,7 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
     points.push(sim.final_point);
     for (k, &q) in points.iter().enumerate().skip(1) {
         let (t0, t1) = ((k - 1) as f64 * dt, k as f64 * dt);
-        if field_checker.point_unsafe(t1, q) && !field_checker.point_unsafe(t0, q) {
+        if !escape_on && field_checker.point_unsafe(t1, q) && !field_checker.point_unsafe(t0, q) {
             return Err(TestCaseError::reject(
                 "a region appeared in the field over the point",
             ));
@@ -173,10 +261,23 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
 
 #[test]
 fn no_unsafe_entry_in_closed_loop() {
-    let mut cfg = config("counterexamples/proptest/closed_loop.txt", 48);
+    run_suite(arb_case(), "counterexamples/proptest/closed_loop.txt", 48);
+}
+
+#[test]
+fn regions_that_appear_over_the_robot_are_left_before_they_open() {
+    run_suite(
+        arb_engulfing_case(),
+        "counterexamples/proptest/closed_loop_engulfing.txt",
+        32,
+    );
+}
+
+fn run_suite(strategy: impl Strategy<Value = Case>, persisted: &'static str, cases: u32) {
+    let mut cfg = config(persisted, cases);
     cfg.max_global_rejects = 10_000;
     let mut runner = TestRunner::new(cfg);
-    match runner.run(&arb_case(), |case| check(&case)) {
+    match runner.run(&strategy, |case| check(&case)) {
         Ok(()) => {}
         Err(TestError::Fail(why, case)) => {
             let mut cx = counterexample(

@@ -6,9 +6,10 @@
 //! `hclbf certify`"):
 //! - a counterexample in a phase (a concrete certified `p` and nominal `u` whose filtered
 //!   step leaves the certified set or meets an unsafe square) → `counterexample`;
-//! - a phase-change counterexample only (a point certified before a switch and not after:
-//!   the switch breaks invariance, not safety — the filter then recovers; the same
-//!   situation as the `phase-changes` check, assumption C3) → `inconclusive`;
+//! - a phase or goal change that can put a certified state in a cell the new phase makes
+//!   unsafe (not an escape cell), or a region that appears with a lookahead shorter than
+//!   the escape needs → `counterexample`; certified states that leave the certified set
+//!   at a switch recover there (reported, not a failure);
 //! - `unknown` (boxes undecided at the depth limit) → `inconclusive`: the for-all claim is
 //!   not established, and nothing unsafe was found;
 //! - a scenario the prover cannot take (filter `none`, a fixed level above `c*`, a setting
@@ -220,6 +221,7 @@ fn summarise(
         .filter(|sw| !matches!(sw.verdict, SwitchVerdict::Proved { .. }))
         .count();
     let sw_unknown = 0;
+    let late: Vec<_> = r.lookaheads.iter().filter(|l| l.has < l.needs).collect();
     // `r` was proved on `solved`, so every `pp.phase` is one of its phases.
     let cx_phase = r.phases.iter().find_map(|pp| {
         let cx = pp.proof.counterexample.as_ref()?;
@@ -235,7 +237,7 @@ fn summarise(
     } else {
         "box-search"
     };
-    let verdict = if cx.is_some() || sw_cx > 0 {
+    let verdict = if cx.is_some() || sw_cx > 0 || !late.is_empty() {
         Verdict::Counterexample
     } else if sw_unknown > 0 || unknown_boxes > 0 {
         Verdict::Inconclusive
@@ -244,6 +246,8 @@ fn summarise(
     };
     let word = if cx.is_none() && sw_cx > 0 {
         "counterexample at a phase change (a certified state engulfed)"
+    } else if cx.is_none() && !late.is_empty() {
+        "counterexample at a phase change (a region appears before the robot can leave it)"
     } else {
         r.verdict.name()
     };
@@ -278,6 +282,44 @@ fn summarise(
         sw_cx,
         sw_leave
     ));
+    // What each claim covers (docs/PROVE.md, "What the claims cover"): safety from every
+    // free cell (the step check, recovery included); invariance from the certified set.
+    let mut coverage: Vec<String> = Vec::new();
+    for pp in &r.phases {
+        let Some(ph) = solved.phase(pp.phase) else {
+            continue;
+        };
+        let f = ph.field();
+        let (mut free, mut inside) = (0usize, 0usize);
+        for (k, v) in f.kinds().iter().zip(f.values()) {
+            if *k == crate::grid::CellKind::Free {
+                free += 1;
+                if *v <= pp.level {
+                    inside += 1;
+                }
+            }
+        }
+        let pct = if free == 0 {
+            100.0
+        } else {
+            100.0 * inside as f64 / free as f64
+        };
+        coverage.push(format!("{} {pct:.1} %", ph.label()));
+    }
+    figures.push(format!(
+        "claims cover: no unsafe entry from every free cell (100 %, recovery included); staying in the certified set from the free cells whose centre lies in it: {}",
+        coverage.join(", ")
+    ));
+    for l in &r.lookaheads {
+        let source = &solved.problem().schedule.spec.constraints[l.constraint].source;
+        figures.push(format!(
+            "`{source}` (opens at t = {}): lookahead {:.3} s, the escape needs {:.3} s{}",
+            l.opens,
+            l.has,
+            l.needs,
+            if l.has < l.needs { ": too short" } else { "" }
+        ));
+    }
     let max_dt = best.map(MaxDtSummary::from);
     figures.push(match &max_dt {
         Some(m) => match (m.largest_proved, m.dt_independent) {

@@ -7,5 +7,5 @@ mod lookahead;
 pub mod soundness;
 
 pub use field_audit::{FieldAudit, Finding, PhaseReport, Severity, audit_fields};
-pub use lookahead::{Lookahead, MAX_ESCAPE_STEPS, lookahead_findings};
+pub use lookahead::lookahead_findings;
 pub use soundness::{SelfCheckReport, SelfCheckSettings, self_check};

@@ -39,6 +39,19 @@ pub enum ProblemError {
         /// What cannot be compiled, and the fix.
         error: CompileError,
     },
+    /// `spec.lookahead` is longer than the specification's horizon: it would announce
+    /// regions before the task begins, and usually means a unit or typing mistake.
+    #[error(
+        "{place}: `spec.lookahead` = {lookahead} s is longer than the specification's horizon ({horizon} s, the latest interval end); use at most {horizon}"
+    )]
+    Lookahead {
+        /// The scenario file.
+        place: String,
+        /// The lookahead asked for (s).
+        lookahead: f64,
+        /// The latest interval end of the formula (s).
+        horizon: f64,
+    },
     /// The workspace does not make a valid grid.
     #[error("{place}: the workspace is not a valid grid: {error}")]
     Grid {
@@ -93,6 +106,19 @@ impl Problem {
             place: place.clone(),
             error,
         })?;
+        let horizon = spec
+            .goals
+            .iter()
+            .map(|g| g.interval[1])
+            .chain(spec.constraints.iter().map(|c| c.interval[1]))
+            .fold(0.0, f64::max);
+        if scenario.spec.lookahead > horizon {
+            return Err(ProblemError::Lookahead {
+                place,
+                lookahead: scenario.spec.lookahead,
+                horizon,
+            });
+        }
         let ws = &scenario.workspace;
         let grid = Grid::new(ws.origin, ws.cell, ws.cells).map_err(|error| ProblemError::Grid {
             place: place.clone(),

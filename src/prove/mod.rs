@@ -276,6 +276,9 @@ pub struct Report {
     pub phases: Vec<PhaseProof>,
     /// Per phase change (consecutive phases of one goal, and goal changes).
     pub switches: Vec<SwitchCheck>,
+    /// Per region that appears: the lookahead it has and the one the robot needs to leave
+    /// it. A switch that lets a certified state escape is safe only when it has enough.
+    pub lookaheads: Vec<crate::sim::Lookahead>,
     /// Wall-clock seconds.
     pub seconds: f64,
 }
@@ -394,11 +397,24 @@ pub fn prove_phases(
             verdict = Verdict::Counterexample;
         }
     }
+    // An escaped cell is safe only if the escape ends before the region opens.
+    let lookaheads = if switches
+        .iter()
+        .any(|sw| matches!(sw.safety, SwitchSafety::Safe { escaped, .. } if escaped > 0))
+    {
+        crate::sim::lookaheads(solved)
+    } else {
+        Vec::new()
+    };
+    if lookaheads.iter().any(|l| l.has < l.needs) {
+        verdict = Verdict::Counterexample;
+    }
     Ok(Report {
         verdict,
         settings: *s,
         phases: out,
         switches: switches.to_vec(),
+        lookaheads,
         seconds: start.elapsed().as_secs_f64(),
     })
 }

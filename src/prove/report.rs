@@ -76,6 +76,7 @@ fn proof_json(p: &FieldProof) -> Value {
 /// The whole report as JSON (`r` proved on `solved`).
 pub fn report_json(scenario: &str, solved: &SolvedScenario, r: &Report) -> Value {
     let phases: Vec<SolvedPhase> = solved.phases().collect();
+    let solved_source = |k: usize| solved.problem().schedule.spec.constraints[k].source.clone();
     let per_phase: Vec<Value> = r
         .phases
         .iter()
@@ -140,5 +141,16 @@ pub fn report_json(scenario: &str, solved: &SolvedScenario, r: &Report) -> Value
         "seconds": r.seconds,
         "phases": per_phase,
         "phase_changes": switches,
+        "lookaheads": r.lookaheads.iter().map(|l| json!({
+            "constraint": l.constraint,
+            "source": solved_source(l.constraint),
+            "opens": json_f64(l.opens),
+            "has": json_f64(l.has),
+            "needs": json_f64(l.needs),
+            "geometric": json_f64(l.geometric),
+            "modified_steps": l.modified_steps,
+            "proved": l.proved,
+            "enough": l.has >= l.needs,
+        })).collect::<Vec<_>>(),
     })
 }

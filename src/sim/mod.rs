@@ -4,11 +4,13 @@
 
 mod check;
 mod counterexample;
+mod escape;
 mod field_loop;
 mod replay;
 
 pub use check::{TrajectoryChecker, Violation, ViolationKind, distance_to_unsafe};
 pub use counterexample::{COUNTEREXAMPLE_FORMAT, Counterexample, CounterexampleError, Expectation};
+pub use escape::{Lookahead, MAX_ESCAPE_STEPS, lookaheads};
 pub use field_loop::{FieldLoopStep, run_field_loop};
 pub use replay::{
     COMMAND_TOLERANCE, CommandCheck, EpisodeReport, LoopCheck, ReplayError, Strictness, Tracking,
@@ -278,6 +280,19 @@ fn nearest_point(points: &[[f64; 2]], p: [f64; 2]) -> [f64; 2] {
         .unwrap_or(p)
 }
 
+/// The escape command before the filter: `speed` straight toward the nearest of `exits`
+/// (0 at an exit or with none).
+pub(crate) fn straight_escape(exits: &[[f64; 2]], p: [f64; 2], speed: f64) -> [f64; 2] {
+    let d = nearest_point(exits, p);
+    let (dx, dy) = (d[0] - p[0], d[1] - p[1]);
+    let n = dx.hypot(dy);
+    if n > 0.0 && n.is_finite() {
+        [speed * (dx / n), speed * (dy / n)]
+    } else {
+        [0.0, 0.0]
+    }
+}
+
 /// A filter for any [`GridField`], whatever the lifetime of the field it reads (the
 /// filters keep no reference to the field, so the closed loop can cache them per phase).
 type LoopFilter = crate::filter::LoopFilter;
@@ -526,21 +541,23 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
 
     /// The command of the escape (docs/FILTERS.md, "Regions that appear"): straight toward
     /// the nearest way out at the robot's speed bound (the filter's `u_max` for the ideal
-    /// point), through the loop's filter on the phase without its appearing regions (whose
-    /// unsafe cells are the regions that stay). The nominal is not consulted: the region is
+    /// point), through the `barrier` filter (whatever the loop's filter) on the phase without
+    /// its appearing regions (whose unsafe cells are the regions that stay). The nominal is not consulted: the region is
     /// about to be forbidden.
     fn escape_in(&mut self, idx: usize, p: [f64; 2], t: f64) -> Result<Filtered, SimError> {
         if self.escape_filters[idx].is_none() {
             let eg = self.escape_fields[idx]
                 .as_ref()
                 .expect("escaping checked it");
-            let f = build_filter(self.opts.filter, self.opts.settings, Level::Auto, eg).map_err(
-                |error| SimError::Filter {
+            // Always `barrier`: the escape needs the regions that stay kept out and nothing
+            // else. `clf-cbf`'s soft descent toward the goal would turn the escape toward
+            // the goal, and through the region, instead of the nearest way out.
+            let f = build_filter(FilterKind::Barrier, self.opts.settings, Level::Auto, eg)
+                .map_err(|error| SimError::Filter {
                     phase: idx,
                     goal: self.solved.fields()[idx].key.goal,
                     error,
-                },
-            )?;
+                })?;
             self.escape_filters[idx] = Some(f);
         }
         let eg = self.escape_fields[idx]
@@ -553,14 +570,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             s.u_max()
         };
         let exits = &self.solved.escape(idx).expect("escaping checked it").exits;
-        let d = nearest_point(exits, p);
-        let (dx, dy) = (d[0] - p[0], d[1] - p[1]);
-        let n = dx.hypot(dy);
-        let u = if n > 0.0 && n.is_finite() {
-            [speed * (dx / n), speed * (dy / n)]
-        } else {
-            [0.0, 0.0]
-        };
+        let u = straight_escape(exits, p, speed);
         let f = self.escape_filters[idx]
             .as_mut()
             .expect("built above")

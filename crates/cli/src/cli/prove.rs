@@ -235,6 +235,21 @@ fn print_text(solved: &SolvedScenario, r: &Report) {
             switch_invariance_text(&sw.verdict),
         );
     }
+    let schedule = &solved.problem().schedule;
+    for l in &r.lookaheads {
+        println!(
+            "  region `{}` (opens at t = {}): lookahead {:.3} s, the escape needs {:.3} s{}",
+            schedule.spec.constraints[l.constraint].source,
+            l.opens,
+            l.has,
+            l.needs,
+            if l.has < l.needs {
+                ": TOO SHORT, a state it covers can still be inside when it opens (raise `spec.lookahead`)"
+            } else {
+                ""
+            }
+        );
+    }
 }
 
 /// The safety claim of a switch, in words.

@@ -624,3 +624,99 @@ fn replay_holds_a_robot_episode_to_what_the_recorder_writes() {
     assert_eq!(code(&o), 2, "{}", text(&o));
     assert!(text(&o).contains("step 3: `u` is missing"), "{}", text(&o));
 }
+
+#[test]
+fn bad_robot_tables_are_input_errors_naming_the_key_and_the_fix() {
+    let base = std::fs::read_to_string(TABLETOP).unwrap();
+    let cases = [
+        ("radius = -0.1", "robot.radius"),
+        ("speed = 0", "robot.speed"),
+        ("speed = nan", "robot.speed"),
+        ("tracking = inf", "robot.tracking"),
+        ("colour = 2", "unknown field `colour`"),
+        // A footprint that swallows the goal: the message names the robot's clearance.
+        ("radius = 0.5", "robot's clearance of 0.505 m"),
+    ];
+    for (line, needle) in cases {
+        let (d, s) = scenario_file(&format!("{base}\n[robot]\n{line}\n"));
+        let out = d.path().join("f.json");
+        for args in [
+            vec!["solve", s.as_str(), "--out", out.to_str().unwrap()],
+            vec!["simulate", s.as_str(), "--out", out.to_str().unwrap()],
+            vec!["audit", s.as_str()],
+        ] {
+            let o = hclbf(&args);
+            assert_eq!(code(&o), 2, "{args:?} {line}: {}", text(&o));
+            assert!(text(&o).contains(needle), "{args:?} {line}: {}", text(&o));
+            assert!(!out.exists(), "{args:?} {line}: wrote {}", out.display());
+        }
+    }
+    // A lookahead longer than the horizon (30 s here).
+    let (_d, s) = scenario_file(&base.replace("[spec]", "[spec]\nlookahead = 100"));
+    let o = hclbf(&["solve", &s]);
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    assert!(
+        text(&o).contains("`spec.lookahead` = 100 s"),
+        "{}",
+        text(&o)
+    );
+    assert!(text(&o).contains("use at most 30"), "{}", text(&o));
+}
+
+/// A region that appears with too short a lookahead is refused by audit, certify and prove
+/// with the region, the lookahead it has and the one it needs; with enough, all three pass.
+#[test]
+fn too_short_a_lookahead_is_refused_with_the_numbers() {
+    let late = format!("{ROOT}/examples/failing/appear_too_late.toml");
+    let enough = format!("{ROOT}/examples/appear_and_leave.toml");
+    let region = "always[5,10] not ((x >= -0.1 and x <= 0.1) and (y >= -0.2 and y <= 0.2))";
+    let d = tempfile::tempdir().unwrap();
+    let (rep, cx) = (d.path().join("rep"), d.path().join("cx"));
+    let (rep, cx) = (rep.to_str().unwrap(), cx.to_str().unwrap());
+    let o = hclbf(&["audit", &late]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("error: [lookahead]") && t.contains(region),
+        "{t}"
+    );
+    assert!(t.contains("in the field 1.000 s before"), "{t}");
+    assert!(t.contains("needs 1.250 s"), "{t}");
+    assert!(
+        t.contains("raise `spec.lookahead` to at least 1.250"),
+        "{t}"
+    );
+    let o = hclbf(&["prove", &late]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    assert!(
+        text(&o).contains("lookahead 1.000 s, the escape needs 1.250 s: TOO SHORT"),
+        "{}",
+        text(&o)
+    );
+    let o = hclbf(&[
+        "certify",
+        &late,
+        "--cases",
+        "4",
+        "--out",
+        rep,
+        "--counterexamples",
+        cx,
+    ]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("lookahead 1.000 s, the escape needs 1.250 s: too short"),
+        "{t}"
+    );
+    let md = std::fs::read_to_string(d.path().join("rep/report.md")).unwrap();
+    assert!(
+        md.contains("raise `spec.lookahead` to at least 1.250"),
+        "{md}"
+    );
+    for cmd in ["audit", "prove"] {
+        let o = hclbf(&[cmd, &enough]);
+        assert_eq!(code(&o), 0, "{cmd}: {}", text(&o));
+        assert!(text(&o).contains("needs 1.250 s"), "{cmd}: {}", text(&o));
+    }
+}

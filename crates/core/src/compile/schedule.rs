@@ -146,6 +146,11 @@ impl Schedule {
                      `workspace.cell` or a larger box, inside the workspace [{}, {}] x [{}, {}]",
                     lo[0], hi[0], lo[1], hi[1]
                 )
+            } else if self.clearance > 0.0 {
+                format!(
+                    "all {} goal cells are overruled by active unsafe regions, grown by the robot's clearance of {} m (`robot.radius` + `robot.tracking`; unsafe overrules goal); make the robot's footprint or tracking bound smaller, or move the goal or the obstacle",
+                    stats.goal_cells_requested, self.clearance
+                )
             } else {
                 format!(
                     "all {} goal cells are overruled by active unsafe regions (unsafe overrules goal); move the goal or the obstacle",
