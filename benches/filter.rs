@@ -54,6 +54,17 @@ fn bench_analytic(c: &mut Criterion) {
     c.bench_function("analytic/clf_cbf/qp", |b| {
         b.iter(|| clf.filter(&f, black_box(p), black_box(u), 0.0))
     });
+    // The robot's speed bound (docs/FILTERS.md, "The robot"), below the projected
+    // command's speed, so the saturation is active on every call.
+    let sb = s.to_builder().speed(0.5).build().unwrap();
+    let mut paper = PaperFilter::new(sb);
+    c.bench_function("analytic/paper/projected+speed", |b| {
+        b.iter(|| paper.filter(&f, black_box(p), black_box(u), 0.0))
+    });
+    let mut barrier = BarrierFilter::new(sb, &f).unwrap();
+    c.bench_function("analytic/barrier/projected+speed", |b| {
+        b.iter(|| barrier.filter(&f, black_box(p), black_box(u), 0.0))
+    });
 }
 
 fn bench_grid(c: &mut Criterion) {
@@ -84,6 +95,11 @@ fn bench_grid(c: &mut Criterion) {
     let mut barrier = BarrierFilter::new(s, &gf).unwrap();
     c.bench_function("grid/barrier", |b| {
         b.iter(|| barrier.filter(&gf, black_box(p), black_box(u), 0.0))
+    });
+    let sb = s.to_builder().speed(1.0).build().unwrap();
+    let mut barrier_speed = BarrierFilter::new(sb, &gf).unwrap();
+    c.bench_function("grid/barrier+speed", |b| {
+        b.iter(|| barrier_speed.filter(&gf, black_box(p), black_box(u), 0.0))
     });
     let mut clf = ClfCbfFilter::new(s, &gf).unwrap();
     c.bench_function("grid/clf_cbf", |b| {
