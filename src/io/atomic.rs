@@ -12,6 +12,71 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     write_atomic_all(&[(path, bytes)]).map_err(|(_, e)| e)
 }
 
+/// Checks, before any work, that a file can later be written at `path` by
+/// [`write_atomic`]: not a folder, no file where one of its folders should be, and the
+/// nearest existing folder on the way takes a new entry (probed with an empty folder that
+/// is removed at once, so nothing is left behind). A device (`/dev/null`) passes.
+pub fn check_writable_file(path: &Path) -> std::io::Result<()> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => Err(std::io::Error::new(
+            std::io::ErrorKind::IsADirectory,
+            "a folder is in the way; remove it or choose another output name",
+        )),
+        Ok(m) if !m.is_file() => Ok(()),
+        _ => probe(&folder_of(path)),
+    }
+}
+
+/// Checks, before any work, that `dir` is a folder files can later be written into (an
+/// existing folder, or one [`write_atomic`] can create): see [`check_writable_file`].
+pub fn check_writable_dir(dir: &Path) -> std::io::Result<()> {
+    probe(dir)
+}
+
+/// The folder a file `path` is written into (`.` for a bare name).
+fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Whether `dir` exists as a folder or can be created: its nearest existing ancestor must
+/// be a folder that takes a new entry.
+fn probe(dir: &Path) -> std::io::Result<()> {
+    let existing = dir
+        .ancestors()
+        .map(|a| {
+            if a.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                a
+            }
+        })
+        .find(|a| std::fs::symlink_metadata(a).is_ok())
+        .unwrap_or(Path::new("."));
+    if !existing.is_dir() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::NotADirectory,
+            format!(
+                "{} is a file, not a folder; choose another output path",
+                existing.display()
+            ),
+        ));
+    }
+    let test = existing.join(format!(".hclbf-probe-{}", std::process::id()));
+    std::fs::create_dir(&test).map_err(|e| {
+        std::io::Error::new(
+            e.kind(),
+            format!(
+                "cannot create anything in {} ({e}); choose a folder you can write",
+                existing.display()
+            ),
+        )
+    })?;
+    std::fs::remove_dir(&test)
+}
+
 /// How one target of a set is written.
 enum Plan {
     /// A synced temporary, renamed over `target` on commit.

@@ -19,7 +19,7 @@ pub struct CsvTrace {
 #[derive(Debug, thiserror::Error)]
 pub enum CsvTraceError {
     /// The file could not be opened or read.
-    #[error("cannot read {path}")]
+    #[error("cannot read {path}: {source}")]
     Io {
         /// The file.
         path: String,
@@ -125,12 +125,15 @@ pub enum CsvTraceError {
 }
 
 /// Reads a CSV trace from a file. `period` overrides the need for a `time` column; when both
-/// are present they must agree.
+/// are present they must agree. At most [`super::MAX_TRACE_BYTES`] are read.
 pub fn read_csv_trace(path: &Path, period: Option<f64>) -> Result<CsvTrace, CsvTraceError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CsvTraceError::Io {
-        path: path.display().to_string(),
-        source,
-    })?;
+    let text =
+        super::read_text_limited(path, super::MAX_TRACE_BYTES, "CSV trace").map_err(|source| {
+            CsvTraceError::Io {
+                path: path.display().to_string(),
+                source,
+            }
+        })?;
     parse_csv_trace(&text, &path.display().to_string(), period)
 }
 

@@ -8,13 +8,18 @@ mod actor;
 pub mod atomic;
 pub mod csv_trace;
 pub mod field_out;
+pub mod limits;
 pub mod picture;
 pub mod trajectory;
 
 pub use actor::{attach_actor, load_actor, load_actor_file};
-pub use atomic::{write_atomic, write_atomic_all};
+pub use atomic::{check_writable_dir, check_writable_file, write_atomic, write_atomic_all};
 pub use csv_trace::{CsvTrace, CsvTraceError, parse_csv_trace, read_csv_trace};
 pub use field_out::{field_json, json_f64, npy_f64, npy_kinds};
+pub use limits::{
+    MAX_ACTOR_BYTES, MAX_SCENARIO_BYTES, MAX_TRACE_BYTES, MAX_TRAJECTORY_BYTES, read_limited,
+    read_text_limited,
+};
 pub use picture::{png_bytes, svg_document};
 pub use trajectory::{
     TRAJECTORY_FORMAT, TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory,
@@ -25,13 +30,19 @@ use std::path::Path;
 
 use crate::scenario::{Scenario, ScenarioError};
 
-/// Reads and validates a scenario file.
+/// The text of a scenario file, at most [`MAX_SCENARIO_BYTES`] (its hash names the
+/// scenario in trajectory, counterexample and report files).
+pub fn read_scenario_text(path: &Path) -> Result<String, ScenarioError> {
+    read_text_limited(path, MAX_SCENARIO_BYTES, "scenario").map_err(|e| ScenarioError::Toml {
+        place: path.display().to_string(),
+        message: format!("cannot read the file: {e}"),
+    })
+}
+
+/// Reads and validates a scenario file (at most [`MAX_SCENARIO_BYTES`]).
 pub fn read_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
     let place = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Toml {
-        place: place.clone(),
-        message: format!("cannot read the file: {e}"),
-    })?;
+    let text = read_scenario_text(path)?;
     let mut scenario = Scenario::from_toml(&text, &place)?;
     // A learned policy's actor file is resolved relative to the scenario file.
     if scenario.policy.kind == crate::scenario::PolicyKind::Learned {

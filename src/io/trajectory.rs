@@ -113,7 +113,7 @@ pub struct TrajectoryFile {
 #[derive(Debug, thiserror::Error)]
 pub enum TrajectoryError {
     /// The file could not be read.
-    #[error("cannot read {path}")]
+    #[error("cannot read {path}: {source}")]
     Io {
         /// The file.
         path: String,
@@ -161,13 +161,15 @@ pub fn text_hash(text: &str) -> String {
 }
 
 /// Reads and validates a trajectory file: at least two samples, finite, strictly increasing
-/// times.
+/// times. At most [`super::MAX_TRAJECTORY_BYTES`] are read.
 pub fn read_trajectory(path: &std::path::Path) -> Result<TrajectoryFile, TrajectoryError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| TrajectoryError::Io {
-        path: name.clone(),
-        source,
-    })?;
+    let text = super::read_text_limited(path, super::MAX_TRAJECTORY_BYTES, "trajectory").map_err(
+        |source| TrajectoryError::Io {
+            path: name.clone(),
+            source,
+        },
+    )?;
     parse_trajectory(&text, &name)
 }
 

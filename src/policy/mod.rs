@@ -77,12 +77,26 @@ pub enum PolicyError {
     /// An adversary toward unsafe cells was given no unsafe cell.
     #[error("TowardNearestUnsafe needs at least one target: the field has no unsafe cell")]
     NoTargets,
-    /// A learned policy was asked for but its actor file was never loaded (a scenario parsed
-    /// from text with `[policy] path`; `io::read_scenario` loads it).
-    #[error(
-        "the learned policy's actor `{0}` is not loaded; read the scenario with `hclbf::io::read_scenario` or call `hclbf::io::attach_actor`"
-    )]
+    /// A learned policy was asked for but its actor was never loaded: a scenario parsed
+    /// from text with `[policy] path` (in Rust, `hclbf::io::read_scenario` or
+    /// `hclbf::io::attach_actor` loads it), or a counterexample file of a learned run
+    /// without its inline `actor`. The message speaks to a command-line user.
+    #[error("{}", actor_not_loaded(.0))]
     ActorNotLoaded(String),
+}
+
+fn actor_not_loaded(path: &str) -> String {
+    if path.is_empty() {
+        "the learned policy has no actor: give the scenario's `[policy] path` (or \
+         `--policy-path FILE`); a counterexample file of a learned run must carry its inline \
+         `actor` (re-run `hclbf certify` to write it again)"
+            .to_owned()
+    } else {
+        format!(
+            "the learned policy's actor `{path}` was not loaded; check that the file exists \
+             beside the scenario, or pass `--policy-path FILE`"
+        )
+    }
 }
 
 pub(crate) fn check(

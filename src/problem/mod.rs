@@ -8,7 +8,7 @@ pub use solved::{PhaseField, SolvedPhase, SolvedScenario};
 
 use crate::compile::{CompileError, MaskStats, PhaseKey, Schedule, compile_formula};
 use crate::grid::{Grid, GridError, Mask};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, short_number};
 use crate::solve::SolveError;
 use crate::stl::{Audit, Formula, FragmentClass, ParseError, audit, parse_with_spans};
 
@@ -57,6 +57,20 @@ pub enum ProblemError {
         /// The solver's error.
         error: SolveError,
     },
+    /// A start point (a `[[start]]` or `--start`) lies outside the workspace or, at t = 0,
+    /// inside a region the specification forbids: every run from it would be unsafe at
+    /// its first sample.
+    #[error("{place}: {name} = ({}, {}) {why}", short_number(p[0]), short_number(p[1]))]
+    Start {
+        /// The scenario file.
+        place: String,
+        /// The start as the user named it: `start[k]` or `--start`.
+        name: String,
+        /// The point.
+        p: [f64; 2],
+        /// Where it lies and the fix.
+        why: String,
+    },
 }
 
 /// A scenario with everything derived from it that does not depend on time.
@@ -102,14 +116,69 @@ impl Problem {
         // "The robot").
         let schedule =
             Schedule::new(spec, scenario.spec.lookahead).with_clearance(scenario.robot.clearance());
-        Ok(Problem {
+        let problem = Problem {
             scenario,
             place,
             formula,
             audit,
             schedule,
             grid,
-        })
+        };
+        for (k, &p) in problem.scenario.starts.iter().enumerate() {
+            problem.check_start(p, &format!("start[{k}]"))?;
+        }
+        Ok(problem)
+    }
+
+    /// Checks a start point: strictly inside the workspace, and at t = 0 in no closed square
+    /// of a cell the specification makes unsafe (the specification's own cells: no
+    /// lookahead, no robot clearance, as the trajectory checker judges the first sample).
+    /// `name` is how the user wrote it (`start[0]`, `--start`).
+    pub fn check_start(&self, p: [f64; 2], name: &str) -> Result<(), ProblemError> {
+        let err = |why: String| ProblemError::Start {
+            place: self.place.clone(),
+            name: name.to_owned(),
+            p,
+            why,
+        };
+        let (lo, hi) = (self.grid.origin(), self.grid.upper());
+        let inside = |k: usize| p[k].is_finite() && lo[k] < p[k] && p[k] < hi[k];
+        if !(inside(0) && inside(1)) {
+            return Err(err(format!(
+                "lies outside the workspace [{}, {}] x [{}, {}] (or on its border); give a start inside it",
+                short_number(lo[0]),
+                short_number(hi[0]),
+                short_number(lo[1]),
+                short_number(hi[1])
+            )));
+        }
+        let spec = Schedule::new(self.schedule.spec.clone(), 0.0);
+        let (mask, _) = spec.mask_unchecked(&self.grid, &spec.key_at(0.0, 0));
+        // The cells whose closed squares hold p (one, or two to four on a cell border),
+        // among the cell containing p and its neighbours.
+        let around = |k: usize| {
+            let i = ((p[k] - lo[k]) / self.grid.cell()).floor() as usize;
+            i.saturating_sub(1)..=(i + 1).min(self.grid.shape()[k] - 1)
+        };
+        for i in around(0) {
+            for j in around(1) {
+                let Some(idx) = self.grid.index2(i, j) else {
+                    continue;
+                };
+                let (a, b) = self.grid.cell_square(idx);
+                let holds = (0..2).all(|k| a[k] <= p[k] && p[k] <= b[k]);
+                if holds && mask.kind(idx) == crate::grid::CellKind::Unsafe {
+                    return Err(err(format!(
+                        "lies in the cell [{}, {}] x [{}, {}], which the specification makes unsafe at t = 0 (an obstacle, or outside a keep-in box); move the start into a free cell",
+                        short_number(a[0]),
+                        short_number(b[0]),
+                        short_number(a[1]),
+                        short_number(b[1])
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The mask of phase `key` (`t` is only used in messages).

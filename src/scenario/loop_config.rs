@@ -181,9 +181,12 @@ pub fn filter_config(
                 place: place.to_owned(),
                 key: "filter.level".into(),
                 message: format!(
-                    "= {c}: the barrier level must lie in (0, 1) (V is in [0, 1], so at or \
-                     below 0 the certified set {{V <= c}} is empty or the goal alone and every \
-                     check of it vacuous); omit the key for the automatic level c* - 1e-6"
+                    "= {}: the barrier level must lie in (0, 1), at least {MIN_LEVEL:e} (V is \
+                     in [0, 1], so at or below 0 the certified set {{V <= c}} is empty or the \
+                     goal alone and every check of it vacuous; below {MIN_LEVEL:e} it is a hair \
+                     around the goal and the prover's boxes shrink without bound); omit the \
+                     key for the automatic level c* - 1e-6",
+                    super::short_number(c)
                 ),
             });
         }
@@ -201,12 +204,18 @@ pub fn filter_config(
     })
 }
 
-/// Whether `c` may be a fixed barrier level: in (0, 1). A grid field's V lies in
-/// [0, 1], so at or below 0 the certified set {V ≤ c} is empty or the goal alone and
-/// every claim about it would hold vacuously (the scenario's `[filter] level` and
+/// The smallest fixed barrier level. Below it the certified set {V ≤ c} is a hair around
+/// the goal, and the work of proving it grows without bound as c shrinks (`prove` at
+/// c = 1e-300 examined 9 million boxes); 1e-6 already lies far inside the first cell
+/// around the goal.
+pub const MIN_LEVEL: f64 = 1e-6;
+
+/// Whether `c` may be a fixed barrier level: in [[`MIN_LEVEL`], 1). A grid field's V
+/// lies in [0, 1], so at or below 0 the certified set {V ≤ c} is empty or the goal alone
+/// and every claim about it would hold vacuously (the scenario's `[filter] level` and
 /// `prove --level` both check this).
 pub fn is_fixed_level(c: f64) -> bool {
-    c > 0.0 && c < 1.0
+    (MIN_LEVEL..1.0).contains(&c)
 }
 
 /// Parses and validates `[policy]` (absent: the defaults, `goal`).

@@ -9,8 +9,8 @@ mod loop_config;
 mod robot;
 
 pub use loop_config::{
-    FilterConfig, FilterKind, LearnedConfig, Level, PolicyConfig, PolicyKind, filter_config,
-    is_fixed_level, loop_defaults, policy_config,
+    FilterConfig, FilterKind, LearnedConfig, Level, MIN_LEVEL, PolicyConfig, PolicyKind,
+    filter_config, is_fixed_level, loop_defaults, policy_config,
 };
 pub use robot::{RobotModel, robot_defaults, robot_model};
 
@@ -19,6 +19,42 @@ use serde::{Deserialize, Serialize};
 /// The most cells a workspace may have. 2048² cells keep a solve under a few seconds and the
 /// field's storage (a few f64 per cell) under a few hundred MB.
 pub const MAX_CELLS: usize = 2048 * 2048;
+
+/// The longest scenario `name`. The name becomes a folder (`reports/<name>/`) and a prefix
+/// of counterexample file names, so it is checked before it is used as one: 1 to
+/// [`MAX_NAME_CHARS`] ASCII letters, digits, `_`, `-` and `.`, the first a letter, a digit
+/// or `_` (no separators, no `.`, `..` or hidden names).
+pub const MAX_NAME_CHARS: usize = 64;
+
+/// The most `[[start]]` points a scenario may have: `certify` runs every policy from each.
+pub const MAX_STARTS: usize = 1000;
+
+/// Whether `name` may name a scenario (see [`MAX_NAME_CHARS`]).
+pub fn is_valid_name(name: &str) -> bool {
+    let mut chars = name.chars();
+    name.len() <= MAX_NAME_CHARS
+        && chars
+            .next()
+            .is_some_and(|c| c.is_ascii_alphanumeric() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+}
+
+/// A number in a message: rounded to 12 significant digits (`0.3`, not
+/// `0.30000000000000004`), as Rust writes it when that is short (`0.05`, `-0.3`, `30`), in
+/// scientific notation when that is shorter (`1e-300`, not a 300-digit decimal).
+pub fn short_number(x: f64) -> String {
+    let x: f64 = if x.is_finite() {
+        format!("{x:.11e}").parse().unwrap_or(x)
+    } else {
+        x
+    };
+    let plain = x.to_string();
+    if plain.len() <= 12 {
+        return plain;
+    }
+    let sci = format!("{x:e}");
+    if sci.len() < plain.len() { sci } else { plain }
+}
 
 /// Default lookahead (seconds): a keep-out region is in the field this long before its
 /// interval opens, so the filter can steer clear of it in time.
@@ -174,17 +210,20 @@ impl Scenario {
             key: key.to_owned(),
             message,
         };
-        if raw.name.trim().is_empty()
-            || !raw
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
-        {
+        if !is_valid_name(&raw.name) {
+            let shown: String = raw.name.chars().take(MAX_NAME_CHARS).collect();
+            let more = if raw.name.chars().count() > MAX_NAME_CHARS {
+                "…"
+            } else {
+                ""
+            };
             return Err(invalid(
                 "name",
                 format!(
-                    "= {:?}: use letters, digits, `-`, `_` or `.` (it names the report folder)",
-                    raw.name
+                    "= \"{}{more}\": give 1 to {MAX_NAME_CHARS} letters, digits, `_`, `-` or `.`, \
+                     starting with a letter, a digit or `_` (it names the report folder \
+                     `reports/<name>/`, so no `/`, `.` or `..`)",
+                    shown.escape_default()
                 ),
             ));
         }
@@ -287,6 +326,15 @@ impl Scenario {
             return Err(invalid(
                 "spec.formula",
                 "is empty; write the STL specification".into(),
+            ));
+        }
+        if raw.start.len() > MAX_STARTS {
+            return Err(invalid(
+                "start",
+                format!(
+                    "has {} points, more than the limit of {MAX_STARTS} (each is a run per policy in `certify`); keep fewer and let `certify --cases N` draw random ones",
+                    raw.start.len()
+                ),
             ));
         }
         let mut starts = Vec::with_capacity(raw.start.len());
@@ -392,6 +440,39 @@ y = -0.3
 
     fn err(text: &str) -> String {
         Scenario::from_toml(text, "s.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(short_number(1e-300), "1e-300");
+        assert_eq!(short_number(0.1 + 0.2), "0.3");
+        assert_eq!(short_number(-0.3), "-0.3");
+        assert_eq!(short_number(30.0), "30");
+        assert_eq!(short_number(5e-324), "5e-324");
+        assert_eq!(short_number(1.5e300), "1.5e300");
+        assert_eq!(short_number(f64::INFINITY), "inf");
+    }
+
+    #[test]
+    fn names_are_file_names_of_a_documented_set() {
+        for ok in [
+            "tabletop",
+            "a",
+            "v1.2",
+            "_x",
+            "A-b_c.9",
+            &"a".repeat(MAX_NAME_CHARS),
+        ] {
+            assert!(is_valid_name(ok), "{ok}");
+        }
+        let long = "a".repeat(MAX_NAME_CHARS + 1);
+        for bad in [
+            "", ".", "..", ".hidden", "-x", "a/b", "a\\b", "a b", "é", &long,
+        ] {
+            assert!(!is_valid_name(bad), "{bad}");
+            let e = err(&TABLETOP.replace("\"tabletop\"", &format!("{bad:?}")));
+            assert!(e.contains("`name`"), "{e}");
+        }
     }
 
     #[test]

@@ -53,14 +53,25 @@ pub enum SimError {
     /// The run would take more than [`MAX_STEPS`] control steps (a horizon far beyond
     /// the period, or a step count asked for): use a larger `dt` or fewer steps.
     #[error(
-        "the run would take {steps:.3e} control steps, more than the limit of {MAX_STEPS}: \
+        "the run would take {} control steps, more than the limit of {MAX_STEPS}: \
          use a larger dt (`[filter] dt`, `--dt`), a shorter specification horizon, or \
-         fewer `--steps`"
+         fewer `--steps`",
+        steps_text(*steps)
     )]
     TooManySteps {
         /// The steps asked for (`horizon / dt` rounded up, or the given count).
         steps: f64,
     },
+}
+
+/// A step count in a message: `1.2e7`, or "more than 1e308" when the ratio overflowed
+/// (`dt = 5e-324`), never `inf`.
+fn steps_text(steps: f64) -> String {
+    if steps.is_finite() {
+        crate::scenario::short_number(steps)
+    } else {
+        "more than 1e308 (the horizon over dt overflows)".to_owned()
+    }
 }
 
 /// Most control steps one run may take: 10⁶ steps hold ~110 MB of records and run in

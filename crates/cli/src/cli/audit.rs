@@ -29,11 +29,11 @@ pub struct Args {
     #[arg(long, conflicts_with_all = ["scenario", "formula"])]
     self_check: bool,
     /// Cases per property for --self-check [default: 256, the property suite's count].
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_u32_positive, allow_negative_numbers = true)]
     cases: Option<u32>,
     /// Seed of --self-check's case generator; the same seed draws the same cases
     /// [default: 0].
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_seed, allow_negative_numbers = true)]
     seed: Option<u64>,
 }
 

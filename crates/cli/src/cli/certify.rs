@@ -12,7 +12,8 @@ use hclbf::render::{Overlay, PictureOptions, Shade, draw_field};
 use serde_json::json;
 
 use super::{
-    Outcome, is_ours, load_problem, remove_if_ours, remove_stale, write_file, write_files,
+    Outcome, check_out_dir, is_ours, load_problem, remove_if_ours, remove_stale, write_file,
+    write_files,
 };
 use hclbf::SolvedScenario;
 
@@ -20,11 +21,12 @@ use hclbf::SolvedScenario;
 pub struct Args {
     /// The scenario file (TOML).
     scenario: PathBuf,
-    /// Random starts in the certified set, in addition to the scenario's `[[start]]`s.
-    #[arg(long, default_value_t = 16)]
+    /// Random starts in the certified set, in addition to the scenario's `[[start]]`s
+    /// (0 to 10000).
+    #[arg(long, default_value_t = 16, value_parser = super::parse_cases, allow_negative_numbers = true)]
     cases: usize,
     /// Seed of the random starts and of the random policy.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::parse_seed, allow_negative_numbers = true)]
     seed: u64,
     /// Report folder (default `reports/<scenario name>/`).
     #[arg(long)]
@@ -263,16 +265,61 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             &args.scenario,
         )?;
     }
-    let text = std::fs::read_to_string(&args.scenario)?;
+    let text = hclbf::io::read_scenario_text(&args.scenario)?;
+    // Every place this command writes to or reads from is checked before any work and any
+    // write: a bad `--out` must not cost a certification nor leave counterexample files.
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("reports").join(&problem.scenario.name));
+    check_out_dir(
+        &dir,
+        if args.out.is_some() {
+            "--out"
+        } else {
+            "the report folder"
+        },
+    )?;
+    let cx_dir = args
+        .counterexamples
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("counterexamples"));
+    check_out_dir(
+        &cx_dir,
+        if args.counterexamples.is_some() {
+            "--counterexamples"
+        } else {
+            "the counterexample folder (--counterexamples)"
+        },
+    )?;
+    // Robot evidence: the recorded episodes of this scenario, read up front (replayed
+    // after the solve). A folder given must exist.
+    if let Some(d) = &args.evidence
+        && !d.is_dir()
+    {
+        anyhow::bail!(
+            "--evidence {}: {}; give the folder of recorded episodes (`{DEFAULT_EVIDENCE}`)",
+            d.display(),
+            if d.exists() {
+                "is a file, not a folder"
+            } else {
+                "no such folder"
+            }
+        );
+    }
+    let evidence_dir = args.evidence.clone().or_else(|| {
+        let d = PathBuf::from(DEFAULT_EVIDENCE);
+        d.is_dir().then_some(d)
+    });
+    let evidence_files = match &evidence_dir {
+        Some(d) => Some((d, hclbf::io::read_trajectory_dir(d)?)),
+        None => None,
+    };
     // The one solve of this command: the field audit, the runs, the prover, the robot
     // evidence and the pictures all read these fields.
     let solved = SolvedScenario::solve(problem)?;
     let problem = solved.problem();
     let sc = &problem.scenario;
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("reports").join(&sc.name));
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new(0);
         b.set_style(
@@ -300,10 +347,6 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     // `--counterexamples` (default `counterexamples/`, where `cargo test --test
     // counterexamples` and `hclbf replay` find them), with a copy in the report folder.
     let origin = format!("`hclbf certify {}`", args.scenario.display());
-    let cx_dir = args
-        .counterexamples
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("counterexamples"));
     let mut cx_files = Vec::new();
     for cx in counterexamples(&cert, sc, &text, &origin) {
         let name = counterexample_file_name(&sc.name, &cx);
@@ -364,17 +407,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let traj_png = png_bytes(&draw_field(first, &traj, &opts));
 
     // Robot evidence: the recorded episodes of this scenario, replayed.
-    let evidence_dir = args.evidence.clone().or_else(|| {
-        let d = PathBuf::from(DEFAULT_EVIDENCE);
-        d.is_dir().then_some(d)
-    });
-    let evidence = match &evidence_dir {
-        Some(d) => {
-            let files = hclbf::io::read_trajectory_dir(d)?;
-            Some(gather(&solved, &text, &d.display().to_string(), &files))
-        }
-        None => None,
-    };
+    let evidence = evidence_files
+        .as_ref()
+        .map(|(d, files)| gather(&solved, &text, &d.display().to_string(), files));
 
     let verdict_word = match cert.verdict {
         Verdict::Certified => "certified",

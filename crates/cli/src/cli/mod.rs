@@ -46,6 +46,71 @@ pub fn policy_kind_parser() -> impl TypedValueParser<Value = PolicyKind> {
     })
 }
 
+/// A whole number in `[min, max]`, for the value parsers below: a negative or too large
+/// value is refused with the range (the options that take one set
+/// `allow_negative_numbers`, so `--seed -1` reaches this check instead of clap's
+/// "unexpected argument").
+fn whole_in(s: &str, min: u64, max: u64) -> Result<u64, String> {
+    let t = s.trim();
+    let range = if max == u64::MAX {
+        format!("a whole number, {min} or more")
+    } else {
+        format!("a whole number from {min} to {max}")
+    };
+    match t.parse::<i128>() {
+        Ok(n) if n < i128::from(min) => Err(format!("{t} is below {min}; give {range}")),
+        Ok(n) if n > i128::from(max) => Err(format!("{t} is above {max}; give {range}")),
+        Ok(n) => Ok(n as u64),
+        Err(_) => Err(format!("`{t}` is not a whole number; give {range}")),
+    }
+}
+
+/// A seed: any whole number from 0 to 2^64 − 1.
+pub fn parse_seed(s: &str) -> Result<u64, String> {
+    whole_in(s, 0, u64::MAX)
+}
+
+/// A count of at least one (`--steps`, `--max-runs`): zero would run nothing and report
+/// success.
+pub fn parse_positive(s: &str) -> Result<usize, String> {
+    whole_in(s, 1, usize::MAX as u64).map(|n| n as usize)
+}
+
+/// A count or index of zero or more (`--goal`, `--bisect-steps`).
+pub fn parse_index(s: &str) -> Result<usize, String> {
+    whole_in(s, 0, usize::MAX as u64).map(|n| n as usize)
+}
+
+/// A whole number of zero or more that fits 32 bits (`prove --max-depth`,
+/// `--bisect-steps`).
+pub fn parse_u32(s: &str) -> Result<u32, String> {
+    whole_in(s, 0, u64::from(u32::MAX)).map(|n| n as u32)
+}
+
+/// `audit --self-check --cases`: at least one case per property.
+pub fn parse_u32_positive(s: &str) -> Result<u32, String> {
+    whole_in(s, 1, u64::from(u32::MAX)).map(|n| n as u32)
+}
+
+/// `plot --size`: 16 to 8192 pixels.
+pub fn parse_picture_size(s: &str) -> Result<usize, String> {
+    whole_in(s, 16, 8192).map(|n| n as usize)
+}
+
+/// The largest `--cases` of `certify`: each case is one closed-loop run per policy.
+pub const MAX_CASES: usize = 10_000;
+
+/// `certify --cases`: from 0 (the scenario's starts only) to [`MAX_CASES`].
+pub fn parse_cases(s: &str) -> Result<usize, String> {
+    whole_in(s, 0, MAX_CASES as u64).map(|n| n as usize)
+}
+
+/// A number in a message: as written when that is short (`0.05`, `30`), else in
+/// scientific notation (`1e-300`, not 300 digits).
+pub fn short(x: f64) -> String {
+    hclbf::scenario::short_number(x)
+}
+
 /// The process exit status of a command that ran to the end.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Outcome {
@@ -192,6 +257,19 @@ fn shorten(line: &str) -> String {
     format!("{head}[… {} characters …]{tail}", n - 2 * half)
 }
 
+/// Checks before any work that the file `path` given with `flag` can be written (see
+/// `hclbf::io::check_writable_file`), so that a bad output path costs no solve and leaves
+/// no other output behind.
+pub fn check_out_file(path: &std::path::Path, flag: &str) -> anyhow::Result<()> {
+    hclbf::io::check_writable_file(path)
+        .map_err(|e| anyhow::anyhow!("{flag} {}: {e}", path.display()))
+}
+
+/// [`check_out_file`] for an output folder.
+pub fn check_out_dir(dir: &std::path::Path, flag: &str) -> anyhow::Result<()> {
+    hclbf::io::check_writable_dir(dir).map_err(|e| anyhow::anyhow!("{flag} {}: {e}", dir.display()))
+}
+
 /// Writes a file whole or not at all, with the path in the error.
 pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
     write_files(&[(path, bytes)])
@@ -208,7 +286,7 @@ pub fn write_files(files: &[(&std::path::Path, &[u8])]) -> anyhow::Result<()> {
 /// Whether `path` is a JSON file whose `key` is `value` (a file this tool wrote: only
 /// such files are removed as stale).
 pub fn is_ours(path: &std::path::Path, key: &str, value: &str) -> bool {
-    std::fs::read_to_string(path)
+    hclbf::io::read_text_limited(path, hclbf::io::MAX_TRAJECTORY_BYTES, "JSON")
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .is_some_and(|v| v[key] == value)

@@ -26,16 +26,16 @@ pub struct Args {
     #[arg(long)]
     out: PathBuf,
     /// The time (seconds) whose phase to draw.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     at: f64,
     /// Which goal is current (0 = the first by deadline).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::parse_index, allow_negative_numbers = true)]
     goal: usize,
     /// Heat-map quantity.
     #[arg(long, value_enum, default_value_t = ShadeArg::Value)]
     shade: ShadeArg,
     /// Longest side of the picture in pixels.
-    #[arg(long, default_value_t = 800)]
+    #[arg(long, default_value_t = 800, value_parser = super::parse_picture_size, allow_negative_numbers = true)]
     size: usize,
 }
 
@@ -54,6 +54,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if !(16..=8192).contains(&args.size) {
         anyhow::bail!("--size {}: give 16 to 8192 pixels", args.size);
     }
+    super::check_out_file(&args.out, "--out")?;
     let problem = load_problem(&args.scenario)?;
     check_phase_args(&problem, args.at, args.goal)?;
     let solved = SolvedScenario::solve(problem)?;

@@ -35,27 +35,27 @@ pub struct Args {
     #[arg(long, value_parser = super::filter_kind_parser())]
     filter: Option<FilterKind>,
     /// Control period Δt (s) [default: the scenario's].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     dt: Option<f64>,
     /// Clearance E (world units) the step must keep from unsafe squares.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     margin: f64,
     /// The certified level c, a number (≤ c* − 1e-9 in every phase) or `auto`
     /// (c* − 1e-6 per phase) [default: the scenario's].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     level: Option<String>,
     /// Bound of the nominal command per component (and the clf-cbf velocity bound)
     /// [default: the scenario's].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     u_max: Option<f64>,
     /// Gain kα of the paper's decrease condition [default: the scenario's].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     k_alpha: Option<f64>,
     /// Gain α of the barrier condition [default: the scenario's].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     alpha: Option<f64>,
     /// Splits allowed below each initial (p, u) box.
-    #[arg(long, default_value_t = hclbf::prove::MAX_DEPTH)]
+    #[arg(long, default_value_t = hclbf::prove::MAX_DEPTH, value_parser = super::parse_u32, allow_negative_numbers = true)]
     max_depth: u32,
     /// barrier/clf-cbf: do not use the sampled-data lemma; run the box search at this Δt
     /// (interval bounds of the clearance; much slower at long periods).
@@ -69,10 +69,10 @@ pub struct Args {
     #[arg(long)]
     max_dt: bool,
     /// Bisection steps of --max-dt after bracketing.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 6, value_parser = super::parse_u32, allow_negative_numbers = true)]
     bisect_steps: u32,
-    /// Prover runs --max-dt may make in all (bracketing and bisection).
-    #[arg(long, default_value_t = 40)]
+    /// Prover runs --max-dt may make in all (bracketing and bisection), at least 1.
+    #[arg(long, default_value_t = 40, value_parser = super::parse_positive, allow_negative_numbers = true)]
     max_runs: usize,
     /// Write the counterexample (if any) as JSON here.
     #[arg(long)]
@@ -93,8 +93,12 @@ fn parse_level(text: &str) -> anyhow::Result<Level> {
         .map(Level::Fixed)
         .ok_or_else(|| {
             anyhow::anyhow!(
-                "--level {text}: expected a number in (0, 1) or `auto` (at or below 0 the \
-                 certified set {{V <= c}} is empty or the goal alone, and a proof about it vacuous)"
+                "--level {}: expected a number in (0, 1), at least {:e}, or `auto` (at or below 0 \
+                 the certified set {{V <= c}} is empty or the goal alone, and a proof about it \
+                 vacuous; below {:e} the proof's work grows without bound)",
+                super::shorten(text.trim()),
+                hclbf::scenario::MIN_LEVEL,
+                hclbf::scenario::MIN_LEVEL
             )
         })
 }
@@ -134,7 +138,7 @@ fn settings(a: &Args, cfg: &FilterConfig) -> anyhow::Result<ProveSettings> {
 fn level_text(s: &ProveSettings) -> String {
     match s.level {
         Level::Auto => "auto (c* - 1e-6 per phase)".to_owned(),
-        Level::Fixed(c) => c.to_string(),
+        Level::Fixed(c) => super::short(c),
     }
 }
 
@@ -277,6 +281,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 "--picture {}: the picture must end in .png or .svg",
                 p.display()
             );
+        }
+    }
+    for (path, flag) in [
+        (&args.counterexample, "--counterexample"),
+        (&args.picture, "--picture"),
+    ] {
+        if let Some(p) = path {
+            super::check_out_file(p, flag)?;
         }
     }
     let problem = load_problem(&args.scenario)?;

@@ -226,8 +226,12 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    let raw = std::fs::read_to_string(&args.trajectory)
-        .with_context(|| format!("cannot read {}", args.trajectory.display()))?;
+    let raw = hclbf::io::read_text_limited(
+        &args.trajectory,
+        hclbf::io::MAX_TRAJECTORY_BYTES,
+        "trajectory, episode or counterexample",
+    )
+    .with_context(|| format!("cannot read {}", args.trajectory.display()))?;
     let format = serde_json::from_str::<serde_json::Value>(&raw)
         .ok()
         .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_owned));
@@ -254,7 +258,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         .unwrap_or(hclbf::scenario::RobotModel::IDEAL_POINT);
     let solved = load_solved_for(scenario, robot)?;
     let problem = solved.problem();
-    let text = std::fs::read_to_string(scenario)?;
+    let text = hclbf::io::read_scenario_text(scenario)?;
     // Unsafe entries, STL robustness, and (where the file records them) the filter and the
     // loop recomputed and the tracking error: a wrong scenario hash or malformed settings
     // are input errors. A robot episode (it names its recorder) is held to what the

@@ -20,7 +20,7 @@ pub struct Args {
     #[arg(long)]
     trace: PathBuf,
     /// Sample period in seconds, for traces without a `time` column.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     period: Option<f64>,
     /// Print every time index, not only t = 0.
     #[arg(long)]

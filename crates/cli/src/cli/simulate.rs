@@ -28,16 +28,16 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     policy_path: Option<PathBuf>,
     /// Start point `X,Y` (default: the scenario's first `[[start]]`).
-    #[arg(long, value_parser = parse_point)]
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
     start: Option<[f64; 2]>,
-    /// Number of control steps (default: the specification's horizon / dt).
-    #[arg(long)]
+    /// Number of control steps, at least 1 (default: the specification's horizon / dt).
+    #[arg(long, value_parser = super::parse_positive, allow_negative_numbers = true)]
     steps: Option<usize>,
     /// Control period in seconds (default: the scenario's `[filter] dt`).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     dt: Option<f64>,
     /// Seed of the random policy (default: the scenario's `[policy] seed`).
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_seed, allow_negative_numbers = true)]
     seed: Option<u64>,
     /// Keep running after every goal is reached.
     #[arg(long)]
@@ -157,8 +157,11 @@ pub fn trajectory_file(
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    if let Some(out) = &args.out {
+        super::check_out_file(out, "--out")?;
+    }
     let problem = load_problem(&args.scenario)?;
-    let text = std::fs::read_to_string(&args.scenario)?;
+    let text = hclbf::io::read_scenario_text(&args.scenario)?;
     let sc = &problem.scenario;
     let kind = args.filter.unwrap_or(sc.filter.kind);
     let dt = args.dt.unwrap_or(sc.filter.settings.dt());
@@ -182,7 +185,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         pcfg.seed = seed;
     }
     let start = match (args.start, sc.starts.first()) {
-        (Some(s), _) => s,
+        (Some(s), _) => {
+            problem.check_start(s, "--start")?;
+            s
+        }
         (None, Some(s)) => *s,
         (None, None) => anyhow::bail!(
             "{}: the scenario has no [[start]]; pass --start X,Y",
@@ -191,7 +197,17 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     };
     let steps = match args.steps {
         Some(n) => n,
-        None => steps_for(horizon(&problem), dt)?,
+        None => {
+            let h = horizon(&problem);
+            steps_for(h, dt).map_err(|e| {
+                anyhow::anyhow!(
+                    "{}: dt = {} s over the specification's horizon of {} s: {e}",
+                    args.scenario.display(),
+                    super::short(dt),
+                    super::short(h)
+                )
+            })?
+        }
     };
     // Solved after the arguments are checked, so a usage error costs no solve.
     let solved = SolvedScenario::solve(problem)?;

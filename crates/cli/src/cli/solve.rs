@@ -25,10 +25,10 @@ pub struct Args {
     /// The scenario file (TOML).
     scenario: PathBuf,
     /// The time (seconds) whose phase to solve.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     at: f64,
     /// Which goal is current (0 = the first by deadline).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::parse_index, allow_negative_numbers = true)]
     goal: usize,
     /// Write the field here (written whole or not at all).
     #[arg(long)]
@@ -73,6 +73,9 @@ pub fn phase_json(problem: &Problem, phase: &PhaseField, at: f64) -> serde_json:
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    if let Some(out) = &args.out {
+        super::check_out_file(out, "--out")?;
+    }
     let problem = load_problem(&args.scenario)?;
     check_phase_args(&problem, args.at, args.goal)?;
     let solved = SolvedScenario::solve(problem)?;

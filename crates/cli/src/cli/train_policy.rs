@@ -15,10 +15,10 @@ use super::{Outcome, beside, write_files};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Environment steps (each followed by one gradient step after the warm-up).
-    #[arg(long, default_value_t = TrainConfig::default().steps)]
+    #[arg(long, default_value_t = TrainConfig::default().steps, value_parser = super::parse_positive, allow_negative_numbers = true)]
     steps: usize,
     /// Seed of every random stream (same seed, same weights).
-    #[arg(long, default_value_t = TrainConfig::default().seed)]
+    #[arg(long, default_value_t = TrainConfig::default().seed, value_parser = super::parse_seed, allow_negative_numbers = true)]
     seed: u64,
     /// Actor file to write (`.safetensors`); the curve goes to `<stem>_curve.csv` and
     /// `<stem>_curve.png` beside it.
@@ -33,6 +33,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             args.out.display()
         );
     }
+    super::check_out_file(&args.out, "--out")?;
     let warmup = TrainConfig::default().warmup.min(args.steps / 4);
     let cfg = TrainConfig {
         steps: args.steps,

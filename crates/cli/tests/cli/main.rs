@@ -1,6 +1,8 @@
 //! The `hclbf` binary end to end: outputs, exit codes (0 ok, 1 problem, 2 input error), and
 //! error messages that name the place.
 
+mod bad_input;
+mod fuzz;
 mod prove;
 mod train_policy;
 
@@ -171,12 +173,18 @@ fn audit_scenario_reports_phases_and_findings() {
         assert!(v.get(key).is_some(), "missing {key}: {v}");
     }
     assert_eq!(v["stall_cells"], 0);
-    // A start inside an obstacle is an error finding, exit 1.
+    // A start inside an obstacle at t = 0 is an input error, exit 2, as in every command
+    // (bad_input.rs).
     let body = std::fs::read_to_string(TABLETOP).unwrap() + "\n[[start]]\nx = 0.0\ny = 0.0\n";
     let (_d, s) = scenario_file(&body);
     let o = hclbf(&["audit", &s]);
-    assert_eq!(code(&o), 1, "{}", text(&o));
-    assert!(text(&o).contains("start-unsafe"), "{}", text(&o));
+    assert_eq!(code(&o), 2, "{}", text(&o));
+    let name = format!("start[{}] = (0, 0)", body.matches("[[start]]").count() - 1);
+    assert!(
+        text(&o).contains(&name) && text(&o).contains("unsafe at t = 0"),
+        "{}",
+        text(&o)
+    );
 }
 
 #[test]

@@ -139,6 +139,18 @@ impl Schedule {
                 "the goal box is empty: no point satisfies its bounds (a lower bound above \
                  an upper one, as in `x >= 1 & x <= 0`); check the bounds"
                     .to_owned()
+            } else if stats.goal_cells_requested == 0
+                && !goal
+                    .regions
+                    .iter()
+                    .any(|r| r.meets_square(grid.origin(), grid.upper(), 0.0))
+            {
+                let (lo, hi) = (grid.origin(), grid.upper());
+                format!(
+                    "the goal box lies outside the workspace [{}, {}] x [{}, {}]; move the goal \
+                     box inside it or widen `workspace.x` / `workspace.y`",
+                    lo[0], hi[0], lo[1], hi[1]
+                )
             } else if stats.goal_cells_requested == 0 {
                 let (lo, hi) = (grid.origin(), grid.upper());
                 format!(
