@@ -364,6 +364,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         // Name the scenario by the path it was read from, so `hclbf replay` finds it.
         let mut v = v.clone();
         v["scenario"] = json!(args.scenario.display().to_string());
+        // Its hash, so a replay against another scenario is refused.
+        v["scenario_hash"] = json!(text_hash(&text));
         let body = serde_json::to_string_pretty(&v)?;
         // Beside the report, not in its `counterexamples/` (which mirrors the replayable
         // closed-loop files of `--counterexamples`): it is one filter step, not a run.

@@ -334,7 +334,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             })
         });
         match cx {
-            Some(v) => write_file(path, serde_json::to_string_pretty(&v)?.as_bytes())?,
+            Some(mut v) => {
+                // The scenario's hash, so a replay against another scenario is refused.
+                let text = hclbf::io::read_scenario_text(&args.scenario)?;
+                v["scenario_hash"] = json!(hclbf::io::text_hash(&text));
+                write_file(path, serde_json::to_string_pretty(&v)?.as_bytes())?
+            }
             // An earlier run's counterexample there would contradict this verdict.
             None if remove_if_ours(path, "kind", "prove-counterexample")? => {
                 eprintln!(

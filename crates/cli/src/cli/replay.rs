@@ -35,6 +35,18 @@ fn replay_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
     let path = args.trajectory.display();
     let cx: Counterexample = serde_json::from_str(text)
         .with_context(|| format!("{path}: not a valid {COUNTEREXAMPLE_FORMAT} file"))?;
+    // The scenario is inline: `--scenario` would be ignored, so it is accepted only when it
+    // is that scenario.
+    if let Some(s) = &args.scenario {
+        let given = hclbf::io::text_hash(&hclbf::io::read_scenario_text(s)?);
+        let inline = hclbf::io::text_hash(&cx.scenario);
+        if given != inline {
+            anyhow::bail!(
+                "{path}: the counterexample carries its scenario inline (hash {inline}), and --scenario {} is another one (hash {given}); drop --scenario",
+                s.display()
+            );
+        }
+    }
     let sim = cx
         .replay()
         .with_context(|| format!("{path}: cannot replay"))?;
@@ -160,6 +172,20 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
                 .with_context(|| format!("{path}: `scenario` missing; pass --scenario FILE"))?,
         ),
     };
+    // The scenario the file was made with (its hash; files written before it was recorded
+    // have none): a replay on another scenario would judge another field.
+    if let Some(recorded) = v.get("scenario_hash") {
+        let recorded = recorded
+            .as_str()
+            .with_context(|| format!("{path}: `scenario_hash` is not a string"))?;
+        let now = hclbf::io::text_hash(&hclbf::io::read_scenario_text(&scenario)?);
+        if now != recorded {
+            anyhow::bail!(
+                "{path}: made with a scenario of hash {recorded}, but {} has hash {now} (another scenario, or the file changed since); replay with the scenario it was made with",
+                scenario.display()
+            );
+        }
+    }
     // The prover's robot model (a file written before robot models: the ideal point).
     let robot: hclbf::scenario::RobotModel = match v.get("robot") {
         None => hclbf::scenario::RobotModel::IDEAL_POINT,

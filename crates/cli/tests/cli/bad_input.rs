@@ -456,3 +456,31 @@ fn messages_speak_to_a_command_line_user() {
     refused(&o, &["learned policy", "actor"], "learned");
     assert!(!text(&o).contains("hclbf::"), "{}", text(&o));
 }
+
+#[test]
+fn files_that_do_not_belong_together_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let pcx = d.path().join("pcx.json");
+    let pcx = pcx.to_str().unwrap();
+    let o = hclbf(&["prove", FAILING, "--counterexample", pcx]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    // Its own scenario: the violation is reproduced.
+    let o = hclbf(&["replay", pcx]);
+    assert_eq!(code(&o), 1, "{}", text(&o));
+    // Another scenario said "the step is now safe", exit 0.
+    refused(
+        &hclbf(&["replay", pcx, "--scenario", TABLETOP]),
+        &["made with a scenario of hash", "tabletop.toml has hash"],
+        "prover counterexample",
+    );
+    // A closed-loop counterexample carries its scenario: --scenario was silently ignored.
+    let cx = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../counterexamples/goal_paper_unsafe.json"
+    );
+    refused(
+        &hclbf(&["replay", cx, "--scenario", TABLETOP]),
+        &["carries its scenario inline", "drop --scenario"],
+        "counterexample",
+    );
+}
