@@ -127,7 +127,9 @@ const EXIT_CODES: &str = "\
 Exit codes:
   0  ok: the check passed
   1  the check found a problem (formula outside the fragment, spec violated)
-  2  usage or input error (malformed formula, unreadable or malformed file, unknown variable)";
+  2  usage or input error (malformed formula, unreadable or malformed file, unknown variable,
+     a file over its size limit, a start outside the workspace or in an obstacle, an
+     output place that cannot be written), before any work or write";
 
 /// `simulate` and `replay` gate on safety: a goal not reached is reported, not an exit 1
 /// (an adversarial policy never reaches it, and the STL robustness printed says whether
@@ -138,7 +140,8 @@ Exit codes:
      command reproduced; a goal not reached is reported, not a failure
   1  an unsafe entry, a barrier break or a command not reproduced (replay: a
      counterexample that still violates)
-  2  usage or input error (malformed, mismatched or damaged file, unknown variable)";
+  2  usage or input error (malformed, mismatched or damaged file, unknown variable, a
+     file over its size limit, a start outside the workspace or in an obstacle)";
 
 /// hclbf: STL specifications to harmonic control Lyapunov–barrier functions, safety filters,
 /// and the checks that prove or refute that the filtered loop is safe.
