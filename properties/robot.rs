@@ -110,6 +110,29 @@ proptest! {
         }
     }
 
+    /// The same claims where the squared-norm shortcut of `saturate` cannot decide and
+    /// `hypot` must: commands within 1e-13 of the bound, and magnitudes where the squares
+    /// under- or overflow (speed and command near 1e-200 or 1e200).
+    #[test]
+    fn saturation_at_the_bound_and_at_extreme_magnitudes(
+        theta in 0.0..std::f64::consts::TAU,
+        delta in prop_oneof![-1e-13..1e-13f64, Just(0.0), -1e-3..1e-3f64],
+        speed in prop_oneof![1e-6..10.0f64, 1e-200..1e-190f64, 1e190..1e200f64, Just(1e-140), Just(1e140)],
+    ) {
+        let u = [speed * (1.0 + delta) * theta.cos(), speed * (1.0 + delta) * theta.sin()];
+        let (v, saturated) = saturate(u, speed);
+        prop_assert!(v.iter().all(|x| x.is_finite()));
+        prop_assert!(v[0].hypot(v[1]) <= speed, "{v:?} exceeds {speed}");
+        if u[0].hypot(u[1]) <= speed {
+            prop_assert!(!saturated);
+            prop_assert_eq!(v[0].to_bits(), u[0].to_bits());
+            prop_assert_eq!(v[1].to_bits(), u[1].to_bits());
+        } else {
+            prop_assert!(saturated);
+            prop_assert!(v[0].hypot(v[1]) >= speed * (1.0 - 1e-12));
+        }
+    }
+
     /// Every filter's command respects the speed bound, at any position and for any
     /// nominal; `barrier` and `clf-cbf` keep the sampled-data guarantee with it (from a
     /// certified start the successor stays in {V ≤ c} and the step misses the unsafe box,

@@ -251,23 +251,62 @@ fn check_level<F: BarrierField + ?Sized>(s: &FilterSettings, field: &F) -> Resul
 }
 
 /// `u` within the speed bound: `u` itself, bit for bit, when `|u| ≤ speed` (always for
-/// `speed = ∞`), else `u` scaled toward 0 until `|u| ≤ speed` holds in floating point (the
-/// first scale is `speed / |u|`; a few ulps less if rounding left it above). The flag says
-/// whether it scaled. `u` must be finite (the filters sanitise it first).
+/// `speed = ∞`), else `u` scaled toward 0 until `|u| ≤ speed` holds in floating point. The
+/// flag says whether it scaled. `u` must be finite (the filters sanitise it first).
+///
+/// The scale is `speed / |u|` lowered by `SATURATION_SHORTFALL` (2e-14 relative, 2e-15 m/s
+/// at 0.1 m/s): then the squared norm proves `|v| ≤ speed` without `hypot` (see
+/// `surely_within`), which keeps the step near the cost of the projection alone. Where that
+/// test cannot decide (extreme magnitudes), `hypot` decides, and the scale is lowered an ulp
+/// at a time until it passes (a zero scale always does).
 pub fn saturate(u: [f64; 2], speed: f64) -> ([f64; 2], bool) {
-    let n = u[0].hypot(u[1]);
-    if n <= speed {
+    if speed == f64::INFINITY {
         return (u, false);
     }
-    let mut s = speed / n;
+    let n2 = u[0] * u[0] + u[1] * u[1];
+    let n = match compare_norm(n2, speed) {
+        Some(std::cmp::Ordering::Less) => return (u, false),
+        Some(std::cmp::Ordering::Greater) => n2.sqrt(),
+        // Within 1e-14 of the bound, or extreme magnitudes: `hypot` decides.
+        _ => {
+            let n = u[0].hypot(u[1]);
+            if n <= speed {
+                return (u, false);
+            }
+            n
+        }
+    };
+    let mut s = (speed / n) * (1.0 - SATURATION_SHORTFALL);
     loop {
         let v = [u[0] * s, u[1] * s];
-        if v[0].hypot(v[1]) <= speed {
+        let v2 = v[0] * v[0] + v[1] * v[1];
+        if compare_norm(v2, speed) == Some(std::cmp::Ordering::Less) || v[0].hypot(v[1]) <= speed {
             return (v, true);
         }
-        // Each step lowers the scale by one ulp; the first scale is within a few ulps of
-        // one that passes, and a zero scale always passes.
         s = s.next_down().max(0.0);
+    }
+}
+
+/// How far below the bound a saturated command's scale is put (relative).
+const SATURATION_SHORTFALL: f64 = 2e-14;
+
+/// `|u|` against `speed` from the computed `n2 = u₀² + u₁²`, where that decides it for the
+/// exact norm and for `hypot` alike: `Less` when `n2 ≤ speed² (1 − 1e-14)`, `Greater` when
+/// `n2 ≥ speed² (1 + 1e-14)`, `None` in between or where a square may under- or overflow
+/// (`speed` outside [1e-140, 1e140], `n2` not finite). Why it is sound: `n2` errs by at most
+/// 2.3e-16 relative and `speed²` by 1.2e-16, so `Less` leaves `|u| < speed (1 − 4e-15)` and
+/// `Greater` `|u| > speed (1 + 4e-15)`, more than `hypot`'s one ulp either way.
+fn compare_norm(n2: f64, speed: f64) -> Option<std::cmp::Ordering> {
+    if !(1e-140..=1e140).contains(&speed) || !n2.is_finite() {
+        return None;
+    }
+    let lim2 = speed * speed;
+    if n2 <= lim2 * (1.0 - 1e-14) {
+        Some(std::cmp::Ordering::Less)
+    } else if n2 >= lim2 * (1.0 + 1e-14) {
+        Some(std::cmp::Ordering::Greater)
+    } else {
+        None
     }
 }
 
