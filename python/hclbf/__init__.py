@@ -5,5 +5,7 @@ All errors are ``ValueError`` carrying the Rust message. See ``python/README.md`
 """
 
 from ._hclbf import Controller, Scenario, __version__, robustness
+from ._status import Status
+from .episode import EpisodeWriter, write_episode
 
-__all__ = ["Scenario", "Controller", "robustness", "__version__"]
+__all__ = ["Scenario", "Controller", "Status", "EpisodeWriter", "write_episode", "robustness", "__version__"]

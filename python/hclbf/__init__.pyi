@@ -9,7 +9,15 @@ ArrayLike2 = Union[npt.NDArray[np.float64], Sequence[float]]
 FilterName = Literal["none", "paper", "barrier", "clf-cbf"]
 __version__: str  # the package version, as in pyproject.toml
 
-PolicyName = Literal["goal", "adversarial", "adversarial-gradient", "random", "learned"]
+PolicyName = Literal["goal", "adversarial", "adversarial-gradient", "random", "learned", "external"]
+
+from ._status import Status as Status
+from .episode import EpisodeWriter as EpisodeWriter, write_episode as write_episode
+
+class Robot(TypedDict):
+    radius: float  # m, the body around the tracked point
+    speed: float  # m/s, the bound on every command
+    tracking: float  # m, the bound on |arm - reference|
 
 class Region(TypedDict, total=False):
     kind: Literal["keep-out", "keep-in", "goal"]
@@ -18,17 +26,21 @@ class Region(TypedDict, total=False):
     goal: int  # goals only: index of the F conjunct
     source: str  # the conjunct as printed STL
 
-class StepResult(TypedDict):
-    nominal: npt.NDArray[np.float64]  # (2,) policy velocity after admittance
+class FilterResult(TypedDict):
+    nominal: npt.NDArray[np.float64]  # (2,) the nominal velocity (policy after admittance, or yours)
     command: npt.NDArray[np.float64]  # (2,) the filter's command
     next: npt.NDArray[np.float64]  # (2,) p + command * dt, as the filter checked it
-    goal_point: npt.NDArray[np.float64]  # (2,) the goal point the policy steered to
-    status: str
+    status: Status
+    status_text: str  # the filter's words (infeasibility and fallback, escape)
     intervened: bool
     halvings: int
+    saturated: bool  # the command was scaled onto the robot's speed bound
     v: float  # V(p) in the active phase
     phase: int
     goal: int
+
+class StepResult(FilterResult):
+    goal_point: npt.NDArray[np.float64]  # (2,) the goal point the scenario's policies steer to
     done: bool
 
 class FilterSettings(TypedDict):
@@ -70,6 +82,8 @@ class Scenario:
     def starts(self) -> npt.NDArray[np.float64]: ...
     @property
     def horizon(self) -> float: ...
+    @property
+    def robot(self) -> Robot: ...
     def regions(self) -> list[Region]: ...
     def random_starts(self, n: int, seed: int) -> npt.NDArray[np.float64]: ...
     def controller(
@@ -87,11 +101,19 @@ class Controller:
     def goal(self) -> int: ...
     @property
     def done(self) -> bool: ...
+    @property
+    def robot(self) -> Robot: ...
     def filter_settings(self) -> FilterSettings: ...
     def policy_settings(self) -> PolicySettings: ...
-    def step(self, p: ArrayLike2, t: float, v: Optional[ArrayLike2] = None) -> StepResult: ...
+    def step(
+        self,
+        p: ArrayLike2,
+        t: float,
+        v: Optional[ArrayLike2] = None,
+        nominal: Optional[ArrayLike2] = None,  # required for policy="external", refused otherwise
+    ) -> StepResult: ...
     def observe(self, p: ArrayLike2, t: float) -> bool: ...
-    def filter(self, p: ArrayLike2, u: ArrayLike2, t: float) -> tuple[npt.NDArray[np.float64], str]: ...
+    def filter(self, p: ArrayLike2, u: ArrayLike2, t: float) -> FilterResult: ...
     def value(self, p: ArrayLike2, t: float) -> float: ...
     def reset(self) -> None: ...
 

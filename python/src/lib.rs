@@ -66,6 +66,61 @@ fn finite_time(t: f64) -> PyResult<f64> {
     }
 }
 
+fn robot_dict<'py>(
+    py: Python<'py>,
+    r: &hclbf::scenario::RobotModel,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("radius", r.radius)?;
+    d.set_item("speed", r.speed)?;
+    d.set_item("tracking", r.tracking)?;
+    Ok(d)
+}
+
+/// The `hclbf.Status` member for a status text of the loop (`accepted`, `projected`,
+/// `infeasible: ...`, `escaping, ...`, `unfiltered`).
+fn status_member<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    let kind = if text.starts_with("escaping") {
+        "escaping"
+    } else if text.starts_with("infeasible") {
+        "infeasible"
+    } else if text.starts_with("projected") {
+        "projected"
+    } else if text.starts_with("unfiltered") {
+        "unfiltered"
+    } else {
+        "accepted"
+    };
+    py.import("hclbf._status")?
+        .getattr("Status")?
+        .call1((kind,))
+}
+
+/// The record of one filtered command, as `step` and `filter` return it.
+#[allow(clippy::too_many_arguments)]
+fn filtered_dict<'py>(
+    py: Python<'py>,
+    nominal: [f64; 2],
+    f: &hclbf::sim::Filtered,
+    v: f64,
+    phase: usize,
+    goal: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("nominal", PyArray1::from_slice(py, &nominal))?;
+    d.set_item("command", PyArray1::from_slice(py, &f.command))?;
+    d.set_item("next", PyArray1::from_slice(py, &f.next))?;
+    d.set_item("status", status_member(py, &f.status)?)?;
+    d.set_item("status_text", &f.status)?;
+    d.set_item("intervened", f.intervened)?;
+    d.set_item("halvings", f.halvings)?;
+    d.set_item("saturated", f.saturated)?;
+    d.set_item("v", v)?;
+    d.set_item("phase", phase)?;
+    d.set_item("goal", goal)?;
+    Ok(d)
+}
+
 /// A loaded scenario: its problem (compiled schedule, grid) with the field of every phase,
 /// solved once at load (every controller of the scenario reads these fields).
 struct ScenarioData {
@@ -195,6 +250,14 @@ impl Scenario {
             .expect("n x 2 elements")
     }
 
+    /// The robot model the fields were compiled for: `{"radius", "speed", "tracking"}` (m,
+    /// m/s, m), the scenario's `[robot]` table or the defaults (docs/FILTERS.md, "The
+    /// robot"); episodes record it as `robot`.
+    #[getter]
+    fn robot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        robot_dict(py, &self.data.problem().scenario.robot)
+    }
+
     /// The time by which the specification is decided (what `hclbf simulate` runs for).
     #[getter]
     fn horizon(&self) -> f64 {
@@ -245,7 +308,9 @@ impl Scenario {
             .expect("m x 2 elements"))
     }
 
-    /// A closed-loop controller: `filter` and `policy` default to the scenario's own;
+    /// A closed-loop controller: `filter` and `policy` default to the scenario's own
+    /// (`policy="external"`: your own policy, whose nominal you pass to `step` at every
+    /// step);
     /// `policy_path` is the learned policy's actor (`.safetensors` or `.onnx`, relative to
     /// the current directory, as `hclbf simulate --policy-path`; implies `policy="learned"`;
     /// default the scenario's `[policy] path`, else the shipped actor). Keyword overrides:
@@ -401,6 +466,13 @@ impl Controller {
         self.cell.borrow_dependent().options().settings.dt()
     }
 
+    /// The robot model the loop runs with (the scenario's): `{"radius", "speed",
+    /// "tracking"}`.
+    #[getter]
+    fn robot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        robot_dict(py, &self.cell.borrow_owner().problem().scenario.robot)
+    }
+
     /// `{"kind", "k_alpha", "alpha", "dt", "u_max", "rho", "level", "levels"}`: `level` is
     /// the configured one ("auto" or a number), `levels` the number each phase's filter
     /// uses (`c* − gap` per phase for "auto"; empty for `paper` and `none`, which have no
@@ -458,19 +530,25 @@ impl Controller {
         Ok(d)
     }
 
-    /// One closed-loop step at the measured position `p` and time `t`; `v` is the velocity
-    /// the policy sees (default: the command of the previous step, as `hclbf simulate`).
-    /// Returns `{"nominal", "command", "next", "goal_point", "status", "intervened", "halvings",
-    /// "v", "phase", "goal", "done"}`; `next` is the successor the filter checked
-    /// (`p + command dt`: the position target to send), `goal_point` the goal point the policy
-    /// steered to.
-    #[pyo3(signature = (p, t, v=None))]
+    /// One closed-loop step at position `p` and time `t`: the position the filter runs on
+    /// (on a robot, the reference loop of docs/FILTERS.md "The robot": `p` is the previous
+    /// step's `next`, not the measured position). `v` is the velocity the scenario's policy
+    /// sees (default: the command of the previous step, as `hclbf simulate`). `nominal` is
+    /// the command of your own policy, required for a controller made with
+    /// `policy="external"` and refused otherwise. Returns `{"nominal", "command", "next",
+    /// "goal_point", "status", "status_text", "intervened", "halvings", "saturated", "v",
+    /// "phase", "goal", "done"}`: `next` is the successor the filter checked (`p + command
+    /// dt`: the position target to send), `status` a `hclbf.Status`, `status_text` the
+    /// filter's words, `saturated` whether the command was scaled onto the robot's speed
+    /// bound, `goal_point` the goal point the scenario's policies steer to.
+    #[pyo3(signature = (p, t, v=None, nominal=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         p: PyArrayLike1<'py, f64, AllowTypeChange>,
         t: f64,
         v: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
+        nominal: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let p = point_arg("p", &p)?;
         let t = finite_time(t)?;
@@ -478,25 +556,56 @@ impl Controller {
             Some(v) => Some(point_arg("v", v)?),
             None => None,
         };
+        let nominal = match &nominal {
+            Some(u) => Some(point_arg("nominal", u)?),
+            None => None,
+        };
+        let external = self.policy.kind == PolicyKind::External;
+        match (external, nominal.is_some()) {
+            (true, false) => {
+                return Err(PyValueError::new_err(
+                    "this controller's policy is `external`: pass your policy's command, step(p, t, nominal=u)",
+                ));
+            }
+            (false, true) => {
+                return Err(PyValueError::new_err(format!(
+                    "this controller runs the scenario's `{}` policy; to filter your own nominal make the controller with policy=\"external\" (sc.controller(policy=\"external\")), so that episodes record it as such",
+                    self.policy.kind.name()
+                )));
+            }
+            _ => {}
+        }
         let s = self
             .cell
             .with_dependent_mut(|_, lp| {
-                let v = v.unwrap_or_else(|| lp.last_command());
-                lp.step(p, v, t).map(|s| (s, lp.done()))
+                let s = match nominal {
+                    Some(u) => lp.step_external(p, u, t),
+                    None => {
+                        let v = v.unwrap_or_else(|| lp.last_command());
+                        lp.step(p, v, t)
+                    }
+                };
+                s.map(|s| (s, lp.done()))
             })
             .map_err(|e| value_error(&e))?;
         let (s, done) = s;
-        let d = PyDict::new(py);
-        d.set_item("nominal", PyArray1::from_slice(py, &s.step.u_nominal))?;
-        d.set_item("command", PyArray1::from_slice(py, &s.step.u))?;
-        d.set_item("next", PyArray1::from_slice(py, &s.next))?;
+        let f = hclbf::sim::Filtered {
+            command: s.step.u,
+            next: s.next,
+            intervened: s.step.intervened,
+            status: s.step.status.clone(),
+            halvings: s.step.halvings,
+            saturated: s.saturated,
+        };
+        let d = filtered_dict(
+            py,
+            s.step.u_nominal,
+            &f,
+            s.step.v,
+            s.step.phase,
+            s.step.goal,
+        )?;
         d.set_item("goal_point", PyArray1::from_slice(py, &s.target))?;
-        d.set_item("status", &s.step.status)?;
-        d.set_item("intervened", s.step.intervened)?;
-        d.set_item("halvings", s.step.halvings)?;
-        d.set_item("v", s.step.v)?;
-        d.set_item("phase", s.step.phase)?;
-        d.set_item("goal", s.step.goal)?;
         d.set_item("done", done)?;
         Ok(d)
     }
@@ -513,25 +622,30 @@ impl Controller {
     }
 
     /// The filter alone on the nominal velocity `u` at `p`, in the phase active at `t` for
-    /// the current goal: `(command, status)`.
+    /// the current goal, without goal bookkeeping (a query: the loop does not advance; use
+    /// `step(p, t, nominal=u)` in a loop). Returns what `step` returns but `goal_point` and
+    /// `done`: `{"nominal", "command", "next", "status", "status_text", "intervened",
+    /// "halvings", "saturated", "v", "phase", "goal"}`.
     fn filter<'py>(
         &mut self,
         py: Python<'py>,
         p: PyArrayLike1<'py, f64, AllowTypeChange>,
         u: PyArrayLike1<'py, f64, AllowTypeChange>,
         t: f64,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, String)> {
+    ) -> PyResult<Bound<'py, PyDict>> {
         let p = point_arg("p", &p)?;
         let u = point_arg("u", &u)?;
         let t = finite_time(t)?;
-        let f = self
+        let (f, idx, value, goal) = self
             .cell
             .with_dependent_mut(|_, lp| {
                 let idx = lp.phase_at(t);
+                let value = lp.grid_field(idx).value(p);
                 lp.filter_in(idx, p, u, t)
+                    .map(|f| (f, idx, value, lp.goal()))
             })
             .map_err(|e| value_error(&e))?;
-        Ok((PyArray1::from_slice(py, &f.command), f.status))
+        filtered_dict(py, u, &f, value, idx, goal)
     }
 
     /// V at `p` in the phase active at `t` for the current goal (1 outside the grid).

@@ -149,7 +149,8 @@ def check_step_equals_simulate(tmp_path, scenario, filt, policy, policy_path=Non
         assert out["nominal"].tolist() == s["u_nominal"], f"step {k}"
         assert out["command"].tolist() == s["u"], f"step {k}"
         assert out["v"] == s["v"], f"step {k}"
-        assert out["status"] == s["status"], f"step {k}"
+        assert out["status_text"] == s["status"], f"step {k}"
+        assert out["status"] == s["status"].split(":")[0].split(",")[0], f"step {k}"
         assert out["intervened"] == s["intervened"], f"step {k}"
         p = out["next"]
     assert p.tolist() == steps[-1]["p"]
@@ -226,16 +227,20 @@ def test_filter_never_returns_nan(tabletop):
     (x0, x1), (y0, y1) = tabletop.workspace
     for kind in ["barrier", "paper", "clf-cbf"]:
         ctl = tabletop.controller(filter=kind)
-        # Only clf-cbf bounds the command (docs/FILTERS.md); paper and barrier may exceed u_max.
+        # clf-cbf bounds each axis by u_max; every filter bounds the speed by the robot's.
         u_max = ctl.filter_settings()["u_max"] if kind == "clf-cbf" else math.inf
+        speed = ctl.robot["speed"]
         for _ in range(300):
             # Positions inside, on the edge of and outside the workspace; huge commands.
             p = rng.uniform([x0 - 0.2, y0 - 0.2], [x1 + 0.2, y1 + 0.2])
             u = rng.normal(0.0, 1.0, 2) * 10.0 ** rng.uniform(-6, 6)
-            cmd, status = ctl.filter(p, u, rng.uniform(0, 30))
+            out = ctl.filter(p, u, rng.uniform(0, 30))
+            cmd, status = out["command"], out["status"]
             assert np.all(np.isfinite(cmd)), (kind, p, u, status)
             assert np.all(np.abs(cmd) <= u_max * (1 + 1e-9)), (kind, p, u, cmd, status)
-            assert isinstance(status, str) and status
+            assert math.hypot(*cmd) <= speed, (kind, p, u, cmd, status)
+            assert isinstance(status, hclbf.Status) and out["status_text"]
+            assert isinstance(out["saturated"], bool)
             assert math.isfinite(ctl.value(p, 0.0))
 
 

@@ -50,6 +50,18 @@ pub struct TrajectoryStep {
     /// Robot episodes: halvings of the sampled-data step.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub halvings: Option<u32>,
+    /// Robot episodes on the reference loop (docs/FILTERS.md, "The robot", R1): the
+    /// reference the filter ran on at this step (`q₀` the start, `qₖ₊₁` the successor the
+    /// filter checked at step k, which is also `target_k`), while `p` is the measured
+    /// position. Absent: the filter ran on `p`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q: Option<[f64; 2]>,
+    /// Robot episodes: the largest distance (m, workspace units) between the measured
+    /// position and the reference path (`qₖ` to `qₖ₊₁` at uniform speed) over the physics
+    /// sub-steps of `[t_k, t_{k+1}]`, both ends included: what the arm did between two
+    /// samples (momentum overshoot included), checked against the robot model's `tracking`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deviation: Option<f64>,
 }
 
 impl TrajectoryStep {
@@ -69,6 +81,8 @@ impl TrajectoryStep {
             goal: None,
             v_policy: None,
             halvings: None,
+            q: None,
+            deviation: None,
         }
     }
 }
@@ -226,19 +240,26 @@ pub fn parse_trajectory(text: &str, name: &str) -> Result<TrajectoryFile, Trajec
     }
     for (k, s) in file.steps.iter().enumerate() {
         if !(s.t.is_finite() && s.p[0].is_finite() && s.p[1].is_finite()) {
-            return Err(bad(k, format!("t = {}, p = {:?} is not finite", s.t, s.p)));
+            return Err(bad(
+                k,
+                format!("t = {}, p = ({}, {}) is not finite", s.t, s.p[0], s.p[1]),
+            ));
         }
         let optional = [
             ("u_nominal", s.u_nominal),
             ("u", s.u),
             ("target", s.target),
             ("v_policy", s.v_policy),
+            ("q", s.q),
         ];
         for (key, value) in optional {
             if let Some(v) = value
                 && !(v[0].is_finite() && v[1].is_finite())
             {
-                return Err(bad(k, format!("{key} = {v:?} is not finite")));
+                return Err(bad(
+                    k,
+                    format!("{key} = ({}, {}) is not finite", v[0], v[1]),
+                ));
             }
         }
         for (key, value) in [("v", s.v), ("z", s.z)] {
@@ -247,6 +268,14 @@ pub fn parse_trajectory(text: &str, name: &str) -> Result<TrajectoryFile, Trajec
             {
                 return Err(bad(k, format!("{key} = {v} is not finite")));
             }
+        }
+        if let Some(d) = s.deviation
+            && !(d.is_finite() && d >= 0.0)
+        {
+            return Err(bad(
+                k,
+                format!("deviation = {d} is not a finite distance >= 0"),
+            ));
         }
         if k > 0 && s.t <= file.steps[k - 1].t {
             return Err(bad(

@@ -22,6 +22,11 @@ pub enum PolicyKind {
     /// A learned actor (`[policy] path`, default the shipped `policies/cube_sac.safetensors`),
     /// blind to obstacles.
     Learned,
+    /// The user's own policy, outside this library: its nominal command is given at every
+    /// step (the Python bindings' `step(p, t, nominal=u)`, `ClosedLoop::step_external`).
+    /// Nothing here can recompute it, so `hclbf replay` checks the filter and the loop on
+    /// the recorded nominals, not the policy.
+    External,
 }
 
 impl PolicyKind {
@@ -32,6 +37,7 @@ impl PolicyKind {
         PolicyKind::AdversarialGradient,
         PolicyKind::Random,
         PolicyKind::Learned,
+        PolicyKind::External,
     ];
 
     /// The name used in files and on the command line.
@@ -42,6 +48,7 @@ impl PolicyKind {
             PolicyKind::AdversarialGradient => "adversarial-gradient",
             PolicyKind::Random => "random",
             PolicyKind::Learned => "learned",
+            PolicyKind::External => "external",
         }
     }
 
@@ -53,7 +60,16 @@ impl PolicyKind {
             PolicyKind::AdversarialGradient => "full force along the gradient of V",
             PolicyKind::Random => "bounded uniform random forces, seeded",
             PolicyKind::Learned => "the learned actor (SAC), blind to obstacles",
+            PolicyKind::External => {
+                "your own policy: its nominal command is given at every step (Python bindings); replay checks the filter and the loop, not the policy"
+            }
         }
+    }
+
+    /// Whether this library can compute the policy's force (every kind but `external`,
+    /// whose nominal comes from the caller at every step).
+    pub fn is_internal(self) -> bool {
+        self != PolicyKind::External
     }
 
     /// Every kind's name.
@@ -111,7 +127,7 @@ mod tests {
         let e = "sac".parse::<PolicyKind>().unwrap_err();
         assert_eq!(
             e.to_string(),
-            "unknown policy kind `sac`: expected one of goal, adversarial, adversarial-gradient, random, learned"
+            "unknown policy kind `sac`: expected one of goal, adversarial, adversarial-gradient, random, learned, external"
         );
     }
 }

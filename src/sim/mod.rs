@@ -11,8 +11,8 @@ pub use check::{TrajectoryChecker, Violation, ViolationKind, distance_to_unsafe}
 pub use counterexample::{COUNTEREXAMPLE_FORMAT, Counterexample, CounterexampleError, Expectation};
 pub use field_loop::{FieldLoopStep, run_field_loop};
 pub use replay::{
-    COMMAND_TOLERANCE, CommandCheck, EpisodeReport, LoopCheck, ReplayError, Strictness, Tracking,
-    UNIFORM_SPACING, command_matches, replay,
+    COMMAND_TOLERANCE, CommandCheck, EpisodeReport, Excess, LoopCheck, ReplayError, RobotCheck,
+    Strictness, Tracking, UNIFORM_SPACING, command_matches, replay,
 };
 
 use std::borrow::BorrowMut;
@@ -50,6 +50,14 @@ pub enum SimError {
     /// The start point is not a finite point.
     #[error("start ({0}, {1}) is not a finite point")]
     BadStart(f64, f64),
+    #[error(
+        "the policy is `external`: its nominal command comes from your loop at every step \
+         (`ClosedLoop::step_external`, the Python bindings' `step(p, t, nominal=u)`); \
+         nothing here can run it, so `hclbf simulate` and `hclbf certify` need another \
+         `[policy] kind` (goal, adversarial, adversarial-gradient, random, learned)"
+    )]
+    /// The loop was asked for the policy's nominal, but the policy is external.
+    ExternalNominal,
     /// The run would take more than [`MAX_STEPS`] control steps (a horizon far beyond
     /// the period, or a step count asked for): use a larger `dt` or fewer steps.
     #[error(
@@ -91,6 +99,9 @@ pub enum Nominal {
         /// Force bound.
         f_max: f64,
     },
+    /// The caller's own policy: the nominal is given at every step
+    /// ([`ClosedLoop::step_external`]); [`ClosedLoop::step`] refuses it.
+    External,
 }
 
 impl Nominal {
@@ -116,6 +127,7 @@ impl Nominal {
                     ));
                 }
             },
+            PolicyKind::External => Nominal::External,
         })
     }
 
@@ -125,6 +137,7 @@ impl Nominal {
             Nominal::Policy(p) => p.name().to_string(),
             Nominal::Adversarial { .. } => "adversarial".into(),
             Nominal::AdversarialGradient { .. } => "adversarial-gradient".into(),
+            Nominal::External => "external".into(),
         }
     }
 }
@@ -314,6 +327,8 @@ pub struct Filtered {
     pub status: String,
     /// Halvings of the sampled-data step.
     pub halvings: u32,
+    /// The command exceeded the robot's speed bound and was scaled onto it.
+    pub saturated: bool,
 }
 
 /// What one step of the [`ClosedLoop`] decided.
@@ -326,6 +341,8 @@ pub struct LoopStep {
     pub next: [f64; 2],
     /// The point the policy steered to (the nearest goal point of the current goal).
     pub target: [f64; 2],
+    /// The command exceeded the robot's speed bound and was scaled onto it.
+    pub saturated: bool,
 }
 
 /// The closed loop one control step at a time: phase switching by time and by goals
@@ -573,6 +590,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             intervened: true,
             status: format!("escaping, {}", status_text(&out)),
             halvings: out.halvings,
+            saturated: out.saturated,
         })
     }
 
@@ -599,6 +617,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
                     intervened: out.intervened,
                     status: status_text(&out),
                     halvings: out.halvings,
+                    saturated: out.saturated,
                 }
             }
             None => {
@@ -609,6 +628,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
                     intervened: false,
                     status: "unfiltered".to_string(),
                     halvings: 0,
+                    saturated: false,
                 }
             }
         })
@@ -616,7 +636,35 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
 
     /// One control step at `(p, v, t)`: observe `p` at `t` (unless already observed at
     /// `t`), the policy's force at the nearest goal point, the admittance, the filter.
+    /// [`SimError::ExternalNominal`] for the `external` policy (use
+    /// [`ClosedLoop::step_external`]).
     pub fn step(&mut self, p: [f64; 2], v: [f64; 2], t: f64) -> Result<LoopStep, SimError> {
+        self.step_with(p, t, Some(v), None)
+    }
+
+    /// One control step at `(p, t)` with the caller's nominal command `u_nominal` (a policy
+    /// outside this library): the same step as [`ClosedLoop::step`] (observe `p` at `t`,
+    /// phase, filter, goal bookkeeping), with `u_nominal` in place of the policy's `α F`.
+    /// The recorded `target` is the goal point the scenario's policies would steer to.
+    pub fn step_external(
+        &mut self,
+        p: [f64; 2],
+        u_nominal: [f64; 2],
+        t: f64,
+    ) -> Result<LoopStep, SimError> {
+        self.step_with(p, t, None, Some(u_nominal))
+    }
+
+    fn step_with(
+        &mut self,
+        p: [f64; 2],
+        t: f64,
+        v: Option<[f64; 2]>,
+        external: Option<[f64; 2]>,
+    ) -> Result<LoopStep, SimError> {
+        if external.is_none() && matches!(self.nominal.borrow(), Nominal::External) {
+            return Err(SimError::ExternalNominal);
+        }
         if self.observed_at != Some(t) || self.pending.is_some() {
             self.observe(p, t);
         }
@@ -633,9 +681,12 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             self.targets[idx].get_or_insert_with(|| goal_points(pf, &spec.goals[key.goal].regions));
         let target = nearest_point(targets, p);
         let admittance = self.admittance;
-        let u_nominal = match self.nominal.borrow_mut() {
-            Nominal::Policy(pol) => admittance.nominal(pol.as_mut(), p, v, t, target),
-            Nominal::Adversarial { f_max } => {
+        let v = v.unwrap_or([0.0, 0.0]);
+        let u_nominal = match (external, self.nominal.borrow_mut()) {
+            (Some(u), _) => u,
+            (None, Nominal::External) => return Err(SimError::ExternalNominal),
+            (None, Nominal::Policy(pol)) => admittance.nominal(pol.as_mut(), p, v, t, target),
+            (None, Nominal::Adversarial { f_max }) => {
                 let adv = self.nearest[idx].get_or_insert_with(|| {
                     TowardNearestUnsafe::new(unsafe_centres(&pf.field), *f_max).ok()
                 });
@@ -644,7 +695,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
                     None => [0.0, 0.0],
                 }
             }
-            Nominal::AdversarialGradient { f_max } => {
+            (None, Nominal::AdversarialGradient { f_max }) => {
                 let mut a = AlongGradient::new(gf, *f_max)?;
                 admittance.nominal(&mut a, p, v, t, target)
             }
@@ -668,6 +719,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             },
             next: f.next,
             target,
+            saturated: f.saturated,
         })
     }
 }

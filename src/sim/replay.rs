@@ -12,6 +12,16 @@
 //! - **STL**: robustness of the scenario's formula on the measured trajectory.
 //! - **Tracking**: `|p_{k+1} − target_k|`, the distance the arm ended from the target it was
 //!   sent, against the distance of that target to the nearest unsafe cell.
+//! - **Robot model** (files that record the `robot` model they ran with): the commanded
+//!   speed against its bound at every step, the arm's distance from its reference against
+//!   the tracking bound at every sample and over the recorded physics sub-steps (R2 of
+//!   docs/FILTERS.md, "The robot": a model too optimistic for the arm fails here), the
+//!   reference chain `q_{k+1} = target_k` (R1), and the reference judged with the body's
+//!   clearance (R3). The measured positions are judged with the body's radius.
+//!
+//! A file whose policy is `external` (the user's own nominal, given to the loop at every
+//! step) replays the filter and the loop on its recorded nominals; the policy itself is
+//! not recomputed ([`LoopCheck::policy_checked`]).
 
 use serde::Serialize;
 
@@ -19,7 +29,7 @@ use super::{ClosedLoop, Nominal, SimError, SimOptions, TrajectoryChecker, Violat
 use crate::filter::{BarrierField, FilterError, FilterSettings};
 use crate::io::{TrajectoryFile, text_hash};
 use crate::problem::{Problem, SolvedScenario};
-use crate::scenario::{FilterKind, Level, PolicyKind};
+use crate::scenario::{FilterKind, Level, PolicyKind, RobotModel};
 use crate::stl::{Trace, robustness, satisfied};
 
 /// Largest difference allowed between a recorded command and the recomputed one (m/s,
@@ -126,6 +136,18 @@ pub enum ReplayError {
         /// The loop's error.
         source: Box<SimError>,
     },
+    /// Some steps record the reference `q` and others do not.
+    #[error(
+        "{path}: step {step}: `q` is missing, but step {first} records it: a file on the reference loop records the reference at every step (docs/ROBOSUITE.md)"
+    )]
+    PartialReference {
+        /// The episode file.
+        path: String,
+        /// The first step without `q`.
+        step: usize,
+        /// The first step with it.
+        first: usize,
+    },
     /// STL evaluation failed.
     #[error("{path}: STL robustness: {message}")]
     Stl {
@@ -160,8 +182,16 @@ pub struct LoopCheck {
     pub phase_mismatches: usize,
     /// Steps whose recorded goal differs from the recomputed one.
     pub goal_mismatches: usize,
-    /// Whether every goal was reached (by the loop's bookkeeping on the measured positions).
+    /// Whether every goal was reached (by the loop's bookkeeping on the positions the
+    /// filter ran on: the reference, else the measured positions).
     pub goal_reached: bool,
+    /// Whether the nominal was recomputed by the recorded policy (`false` for the
+    /// `external` policy, whose recorded nominals are the loop's input: the filter and the
+    /// loop are checked, the policy is not).
+    pub policy_checked: bool,
+    /// Steps whose recomputed successor (`next`) differs from the recorded `target` by more
+    /// than [`COMMAND_TOLERANCE`] (m).
+    pub next_mismatches: usize,
 }
 
 /// How closely the arm followed the targets it was sent.
@@ -184,6 +214,100 @@ pub struct Tracking {
     pub max_error_within_bound: f64,
     /// The same steps' smallest margin.
     pub min_margin_within_bound: f64,
+}
+
+/// A step at which a robot-model bound was exceeded, with the numbers.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Excess {
+    /// The step (for tracking over sub-steps: the step whose interval it was).
+    pub step: usize,
+    /// Its time (s).
+    pub t: f64,
+    /// The value found (m/s for speed, m for tracking).
+    pub value: f64,
+    /// The bound.
+    pub bound: f64,
+}
+
+/// The robot model the file records, checked against what the arm and the filter did
+/// (docs/FILTERS.md, "The robot": R1 to R3).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RobotCheck {
+    /// The recorded model.
+    pub model: RobotModel,
+    /// Whether the bounds are judged: every filter but `none` (an unfiltered run's
+    /// command is the raw nominal, which no bound was promised for; reported only).
+    pub judged: bool,
+    /// Whether the file records the reference loop (`q` at every step).
+    pub reference_loop: bool,
+    /// Largest Euclidean commanded speed `|u_k|` (m/s).
+    pub max_speed: f64,
+    /// Steps whose command is faster than `model.speed`.
+    pub speed_excesses: usize,
+    /// The first of them.
+    pub first_speed_excess: Option<Excess>,
+    /// Largest distance (m) between the measured position and the reference at a sample:
+    /// `|p_0 − q_0|` and `|p_{k+1} − target_k|`.
+    pub max_tracking_samples: f64,
+    /// Largest recorded sub-step deviation (m) from the reference path (`None`: not
+    /// recorded).
+    pub max_tracking_substeps: Option<f64>,
+    /// Samples or sub-step intervals farther from the reference than `model.tracking`.
+    pub tracking_excesses: usize,
+    /// The first of them.
+    pub first_tracking_excess: Option<Excess>,
+    /// Steps where the next reference `q_{k+1}` is not the recorded target `target_k`
+    /// (the loop did not run on its own reference, R1).
+    pub reference_breaks: usize,
+    /// The first of them.
+    pub first_reference_break: Option<usize>,
+    /// The reference judged with the clearance (`radius + tracking`) by the independent
+    /// checker: samples and segments (R3).
+    pub reference_violations: Vec<Violation>,
+}
+
+impl RobotCheck {
+    /// What fails, in words (empty: the model holds on this episode, or it is not judged).
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if !self.judged {
+            return out;
+        }
+        if let Some(e) = &self.first_speed_excess {
+            out.push(format!(
+                "step {} (t = {:.3} s): commanded speed {} m/s is above the robot model's speed bound {} m/s ({} steps above it)",
+                e.step, e.t, e.value, e.bound, self.speed_excesses
+            ));
+        }
+        if let Some(e) = &self.first_tracking_excess {
+            out.push(format!(
+                "step {} (t = {:.3} s): the arm was {} m from its reference, above the robot model's tracking bound {} m ({} samples or intervals above it; largest {} m): the model is too optimistic for this arm: raise [robot] tracking or lower [robot] speed",
+                e.step,
+                e.t,
+                e.value,
+                e.bound,
+                self.tracking_excesses,
+                self.max_tracking_samples
+                    .max(self.max_tracking_substeps.unwrap_or(0.0))
+            ));
+        }
+        if let Some(k) = self.first_reference_break {
+            out.push(format!(
+                "step {k}: the next reference q is not the target the filter checked ({} steps): the loop did not run on its own reference (R1 of docs/FILTERS.md)",
+                self.reference_breaks
+            ));
+        }
+        if let Some(v) = self.reference_violations.first() {
+            out.push(format!(
+                "step {} (t = {:.3} s): the reference comes within the clearance {} m of an unsafe region ({} entries)",
+                v.step,
+                v.t,
+                self.model.clearance(),
+                self.reference_violations.len()
+            ));
+        }
+        out
+    }
 }
 
 /// Everything the replay found in one episode.
@@ -215,13 +339,22 @@ pub struct EpisodeReport {
     pub closed_loop: Option<LoopCheck>,
     /// Tracking (when the file records `target`).
     pub tracking: Option<Tracking>,
+    /// The recorded robot model checked (when the file records one).
+    pub robot: Option<RobotCheck>,
 }
 
 impl EpisodeReport {
-    /// Whether the episode is clean: no unsafe entry and (where recomputed) every command
-    /// reproduced.
+    /// Whether the episode is clean: no unsafe entry, (where recomputed) every command and
+    /// successor reproduced, and (where a robot model is recorded and judged) its bounds
+    /// held.
     pub fn ok(&self) -> bool {
-        self.violations.is_empty() && self.commands.as_ref().is_none_or(|c| c.mismatches == 0)
+        self.violations.is_empty()
+            && self.commands.as_ref().is_none_or(|c| c.mismatches == 0)
+            && self
+                .closed_loop
+                .as_ref()
+                .is_none_or(|l| l.next_mismatches == 0)
+            && self.robot.as_ref().is_none_or(|r| r.problems().is_empty())
     }
 }
 
@@ -434,12 +567,40 @@ pub fn replay(
             }
         }
     }
+    let robot = problem.scenario.robot;
+    let recorded_robot = file.robot.unwrap_or(RobotModel::IDEAL_POINT);
+    if recorded_robot != robot {
+        return Err(ReplayError::Settings {
+            path: path.to_owned(),
+            section: "robot",
+            message: format!(
+                "the file was recorded with the robot model {}, but the scenario was solved for {}; solve it with the file's model (`Scenario::with_robot`, as `hclbf replay` does)",
+                recorded_robot.describe(),
+                robot.describe()
+            ),
+        });
+    }
+    // The reference loop (R1): the filter ran on `q`, the arm was measured at `p`.
+    let first_q = file.steps.iter().position(|s| s.q.is_some());
+    if let Some(first) = first_q
+        && let Some(step) = file.steps.iter().position(|s| s.q.is_none())
+    {
+        return Err(ReplayError::PartialReference {
+            path: path.to_owned(),
+            step,
+            first,
+        });
+    }
+    let reference_loop = first_q.is_some();
     let times: Vec<f64> = file.steps.iter().map(|s| s.t).collect();
     let points: Vec<[f64; 2]> = file.steps.iter().map(|s| s.p).collect();
+    let refs: Vec<[f64; 2]> = file.steps.iter().map(|s| s.q.unwrap_or(s.p)).collect();
     let n = points.len();
 
-    // Safety, by the independent checker.
-    let mut checker = TrajectoryChecker::new(&problem.schedule, &problem.grid);
+    // Safety, by the independent checker: the arm's body (the measured positions with the
+    // model's radius).
+    let mut checker =
+        TrajectoryChecker::new(&problem.schedule, &problem.grid).with_body(robot.radius);
     let violations = checker.check(&times, &points);
     let min_clearance = times
         .iter()
@@ -450,7 +611,7 @@ pub fn replay(
     let engulfed_at = first_entry.and_then(|first| {
         let mut seen = TrajectoryChecker::with_lookahead(&problem.schedule, &problem.grid);
         (1..n).take_while(|&k| k <= first + 1).find(|&k| {
-            seen.point_unsafe(times[k], points[k]) && !seen.point_unsafe(times[k - 1], points[k])
+            seen.point_unsafe(times[k], refs[k]) && !seen.point_unsafe(times[k - 1], refs[k])
         })
     });
 
@@ -503,8 +664,9 @@ pub fn replay(
         let mut lp = ClosedLoop::new(solved, &opts, nominal).map_err(loop_err)?;
         let start_certified = opts.filter.uses_level().then(|| {
             let gf = lp.grid_field(lp.phase_at(times[0]));
-            gf.value(points[0]) <= opts.level.for_certified_level(gf.certified_level())
+            gf.value(refs[0]) <= opts.level.for_certified_level(gf.certified_level())
         });
+        let external = matches!(lp.nominal(), Nominal::External);
         let mut cmd = CommandCheck {
             steps: 0,
             max_error: 0.0,
@@ -517,6 +679,8 @@ pub fn replay(
             phase_mismatches: 0,
             goal_mismatches: 0,
             goal_reached: false,
+            policy_checked: !external,
+            next_mismatches: 0,
         };
         // Step 1: the filter alone on the recorded inputs and phase.
         for (k, s) in file.steps[..n - 1].iter().enumerate() {
@@ -531,7 +695,7 @@ pub fn replay(
                     count: solved.fields().len(),
                 });
             }
-            let again = lp.filter_in(phase, s.p, un, s.t).map_err(loop_err)?;
+            let again = lp.filter_in(phase, refs[k], un, s.t).map_err(loop_err)?;
             let e = sup(again.command, u);
             cmd.steps += 1;
             cmd.max_error = cmd.max_error.max(e);
@@ -541,16 +705,29 @@ pub fn replay(
                 cmd.first_mismatch.get_or_insert(k);
             }
         }
-        // Step 2: the whole loop on the measured positions; the policy's velocity is the
-        // recorded `v_policy` (a robot's measured motion), else the previous command.
+        // Step 2: the whole loop on the positions the filter ran on (the reference, else
+        // the measured positions); the policy's velocity is the recorded `v_policy` (a
+        // robot's measured motion), else the previous command. An external policy's
+        // recorded nominal is the loop's input.
         let mut v = [0.0, 0.0];
-        for s in &file.steps[..n - 1] {
-            let out = lp
-                .step(s.p, s.v_policy.unwrap_or(v), s.t)
-                .map_err(loop_err)?;
+        for (k, s) in file.steps[..n - 1].iter().enumerate() {
+            let out = if external {
+                let Some(un) = s.u_nominal else {
+                    return Err(missing(format!("step {k}"), "u_nominal"));
+                };
+                lp.step_external(refs[k], un, s.t).map_err(loop_err)?
+            } else {
+                lp.step(refs[k], s.v_policy.unwrap_or(v), s.t)
+                    .map_err(loop_err)?
+            };
             lc.steps += 1;
             if let Some(un) = s.u_nominal {
                 lc.max_nominal_error = lc.max_nominal_error.max(sup(un, out.step.u_nominal));
+            }
+            if s.target
+                .is_some_and(|t| sup(t, out.next) > COMMAND_TOLERANCE)
+            {
+                lc.next_mismatches += 1;
             }
             if s.phase.is_some_and(|ph| ph != out.step.phase) {
                 lc.phase_mismatches += 1;
@@ -560,7 +737,7 @@ pub fn replay(
             }
             v = s.u.unwrap_or(out.step.u);
         }
-        lp.observe(points[n - 1], times[n - 1]);
+        lp.observe(refs[n - 1], times[n - 1]);
         lc.goal_reached = lp.done();
         (Some(cmd).filter(|c| c.steps > 0), Some(lc), start_certified)
     } else {
@@ -603,6 +780,80 @@ pub fn replay(
     } else {
         None
     };
+
+    // The robot model against the arm (R1 to R3 of docs/FILTERS.md, "The robot").
+    let robot_check = file.robot.map(|model| {
+        let filter_kind = file
+            .filter
+            .get("kind")
+            .and_then(serde_json::Value::as_str)
+            .unwrap_or(problem.scenario.filter.kind.name());
+        let mut rc = RobotCheck {
+            model,
+            judged: filter_kind != FilterKind::None.name(),
+            reference_loop,
+            max_speed: 0.0,
+            speed_excesses: 0,
+            first_speed_excess: None,
+            max_tracking_samples: 0.0,
+            max_tracking_substeps: None,
+            tracking_excesses: 0,
+            first_tracking_excess: None,
+            reference_breaks: 0,
+            first_reference_break: None,
+            reference_violations: Vec::new(),
+        };
+        let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let track = |rc: &mut RobotCheck, step: usize, value: f64, sub: bool| {
+            if sub {
+                rc.max_tracking_substeps = Some(rc.max_tracking_substeps.unwrap_or(0.0).max(value));
+            } else {
+                rc.max_tracking_samples = rc.max_tracking_samples.max(value);
+            }
+            if value > model.tracking {
+                rc.tracking_excesses += 1;
+                rc.first_tracking_excess.get_or_insert(Excess {
+                    step,
+                    t: times[step],
+                    value,
+                    bound: model.tracking,
+                });
+            }
+        };
+        // The arm starts where its reference does, up to the tracking bound.
+        track(&mut rc, 0, dist(points[0], refs[0]), false);
+        for k in 0..n - 1 {
+            let s = &file.steps[k];
+            if let Some(u) = s.u {
+                let speed = u[0].hypot(u[1]);
+                rc.max_speed = rc.max_speed.max(speed);
+                if speed > model.speed {
+                    rc.speed_excesses += 1;
+                    rc.first_speed_excess.get_or_insert(Excess {
+                        step: k,
+                        t: s.t,
+                        value: speed,
+                        bound: model.speed,
+                    });
+                }
+            }
+            if let Some(d) = s.deviation {
+                track(&mut rc, k, d, true);
+            }
+            if let Some(target) = s.target {
+                // At sample k+1 the reference is the target of step k (R1).
+                track(&mut rc, k + 1, dist(points[k + 1], target), false);
+                if reference_loop && target != refs[k + 1] {
+                    rc.reference_breaks += 1;
+                    rc.first_reference_break.get_or_insert(k);
+                }
+            }
+        }
+        let mut judge =
+            TrajectoryChecker::new(&problem.schedule, &problem.grid).with_body(model.clearance());
+        rc.reference_violations = judge.check(&times, &refs);
+        rc
+    });
     Ok(EpisodeReport {
         samples: n,
         filter: file
@@ -624,5 +875,6 @@ pub fn replay(
         commands,
         closed_loop,
         tracking,
+        robot: robot_check,
     })
 }

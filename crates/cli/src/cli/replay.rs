@@ -16,6 +16,25 @@ use serde_json::json;
 
 use super::{Outcome, load_solved_for};
 
+/// One unsafe entry in words.
+fn describe_violation(v: &hclbf::sim::Violation) -> String {
+    use hclbf::sim::ViolationKind;
+    let what = match v.kind {
+        ViolationKind::PointInUnsafe => "sample in an unsafe cell",
+        ViolationKind::SegmentMeetsUnsafe => "segment meets an unsafe cell",
+        ViolationKind::BodyMeetsRegion => "body meets a region",
+    };
+    let cell = match (v.cell, v.distance) {
+        (Some(c), _) => format!(", cell {c}"),
+        (None, Some(d)) => format!(", {d:.4} m from the region"),
+        (None, None) => String::new(),
+    };
+    format!(
+        "step {} t = {:.3}: {what} ({:.4}, {:.4}) -> ({:.4}, {:.4}){cell}",
+        v.step, v.t, v.p[0], v.p[1], v.q[0], v.q[1]
+    )
+}
+
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The trajectory file (`hclbf-trajectory/1` JSON), or a counterexample file
@@ -74,10 +93,7 @@ fn replay_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
             sim.violations.len()
         );
         for v in sim.violations.iter().take(5) {
-            println!(
-                "  step {} t = {:.3}: {:?} ({:.4}, {:.4}) -> ({:.4}, {:.4}), cell {:?}",
-                v.step, v.t, v.kind, v.p[0], v.p[1], v.q[0], v.q[1], v.cell
-            );
+            println!("  {}", describe_violation(v));
         }
         println!(
             "recorded:   {} ({})",
@@ -274,6 +290,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     )?;
     let times: Vec<f64> = traj.steps.iter().map(|s| s.t).collect();
     let points: Vec<[f64; 2]> = traj.steps.iter().map(|s| s.p).collect();
+    // The positions the filter ran on: the reference of a reference-loop episode (R1 of
+    // docs/FILTERS.md), else the recorded positions.
+    let refs: Vec<[f64; 2]> = traj.steps.iter().map(|s| s.q.unwrap_or(s.p)).collect();
     let dt = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
     let violations = &report.violations;
 
@@ -295,7 +314,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         };
         let gf = &grid_fields[idx];
         let c = gf.certified_level() - loop_defaults::AUTO_LEVEL_GAP;
-        let (v0, v1) = (gf.value(points[k]), gf.value(points[k + 1]));
+        let (v0, v1) = (gf.value(refs[k]), gf.value(refs[k + 1]));
         if v0 <= c {
             inside_steps += 1;
             if v1 > c {
@@ -305,7 +324,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         let [a, b] = spec.goals[goal].interval;
         let f = &solved.fields()[idx].field;
-        if f.kind_at(points[k + 1]) == CellKind::Goal
+        if f.kind_at(refs[k + 1]) == CellKind::Goal
             && a <= times[k + 1]
             && times[k + 1] <= b
             && goal + 1 < spec.goals.len()
@@ -338,6 +357,21 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 "max_error_within_bound": t.max_error_within_bound,
                 "min_margin_within_bound": json_f64(t.min_margin_within_bound),
             })),
+            "robot": report.robot.as_ref().map(|r| json!({
+                "model": r.model,
+                "judged": r.judged,
+                "reference_loop": r.reference_loop,
+                "max_speed": r.max_speed,
+                "speed_excesses": r.speed_excesses,
+                "first_speed_excess": r.first_speed_excess,
+                "max_tracking_samples": r.max_tracking_samples,
+                "max_tracking_substeps": r.max_tracking_substeps,
+                "tracking_excesses": r.tracking_excesses,
+                "first_tracking_excess": r.first_tracking_excess,
+                "reference_breaks": r.reference_breaks,
+                "reference_entries": r.reference_violations,
+                "problems": r.problems(),
+            })),
             "ok": ok,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -359,10 +393,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             );
         }
         for v in violations.iter().take(5) {
-            println!(
-                "  step {} t = {:.3}: {:?} ({:.4}, {:.4}) -> ({:.4}, {:.4}), cell {:?}",
-                v.step, v.t, v.kind, v.p[0], v.p[1], v.q[0], v.q[1], v.cell
-            );
+            println!("  {}", describe_violation(v));
         }
         match (report.robustness, report.satisfied) {
             (Some(r), Some(s)) => println!(
@@ -386,9 +417,17 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             );
         }
         if let Some(l) = &report.closed_loop {
+            let nominal = if l.policy_checked {
+                format!(
+                    "nominal recomputed, max difference {:.3e} m/s",
+                    l.max_nominal_error
+                )
+            } else {
+                "external policy: the recorded nominals are the loop's input (the policy is not checked)".to_string()
+            };
             println!(
-                "loop:       nominal recomputed, max difference {:.3e} m/s; {} phase and {} goal mismatches; goals {}",
-                l.max_nominal_error,
+                "loop:       {nominal}; {} successors differ from the recorded targets; {} phase and {} goal mismatches; goals {}",
+                l.next_mismatches,
                 l.phase_mismatches,
                 l.goal_mismatches,
                 if l.goal_reached {
@@ -414,6 +453,35 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             barrier_breaks.len(),
             inside_steps
         );
+        if let Some(r) = &report.robot {
+            println!(
+                "robot:      {}{}",
+                r.model.describe(),
+                if r.judged {
+                    ""
+                } else {
+                    " (unfiltered run: reported, not judged)"
+                }
+            );
+            println!(
+                "            speed max {:.6} m/s ({} steps above the bound); arm to reference max {:.6} m at the samples{} ({} above the tracking bound); {}; reference: {} entries within the clearance",
+                r.max_speed,
+                r.speed_excesses,
+                r.max_tracking_samples,
+                r.max_tracking_substeps
+                    .map_or(String::new(), |d| format!(", {d:.6} m over the sub-steps")),
+                r.tracking_excesses,
+                if r.reference_loop {
+                    format!("reference loop, {} breaks", r.reference_breaks)
+                } else {
+                    "the filter ran on the recorded positions".to_string()
+                },
+                r.reference_violations.len()
+            );
+            for p in r.problems() {
+                println!("  FAIL {p}");
+            }
+        }
     }
     Ok(if ok { Outcome::Ok } else { Outcome::Problem })
 }
