@@ -8,16 +8,21 @@ Two sets are recorded by default: the `goal` policy on every scenario under FILT
 `learned` policy (the shipped SAC actor, or --policy-path) on LEARNED_SCENES under
 LEARNED_FILTERS, from the same starts; files are named <scenario>-<filter>-<policy>-<i>.json.
 
-Per control step k (20 Hz, dt = 0.05 s):
+Per control step k (20 Hz, dt = 0.05 s), on the reference loop of docs/FILTERS.md ("The
+robot", R1):
+  q_k   = the reference the filter runs on: q_0 = the start, q_{k+1} = the successor the filter
+          checked at step k (never the measured position),
   p_k   = measured end effector (robot0_eef_pos) mapped to scenario coordinates,
   v_k   = (p_k - p_{k-1}) / dt, the measured velocity (0 at k = 0: the arm is at rest),
           recorded as "v_policy" so a replay can recompute the nominal bit for bit,
-  out   = ctl.step(p_k, t_k, v_k): the goal force policy through the admittance map, filtered
-          by the Rust filter (or passed through for filter "none"); for `learned` the actor's
-          force (its observation: goal offset and this measured velocity) through the same map,
-  target_k = p_k + u_k dt, sent as the absolute OSC world target at z = z_hold.
-The episode ends when every goal is reached (`done`) or at the scenario's horizon; the last
-step holds only the final measured position.
+  out   = ctl.step(q_k, t_k, v_k): the goal force policy (or the learned actor) at the
+          reference with the measured velocity, through the admittance map and the Rust filter
+          (or passed through for filter "none"),
+  q_{k+1} = out["next"] = q_k + u_k dt, sent as the absolute OSC world target at z = z_hold,
+  deviation_k = the largest |arm - reference path| over the 25 physics sub-steps of the period.
+Each file records the scenario's robot model (`robot`: radius, speed, tracking), which
+`hclbf replay` holds the arm to. The episode ends when every goal is reached by the reference
+(`observe`) or at the scenario's horizon; the last step holds only the final samples.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from importlib.metadata import version
 import numpy as np
 
 import hclbf
+from hclbf import write_episode  # noqa: F401  (the recorder's file writer, tested in test_record.py)
 from scene import CONTROL_FREQ, PandaTable
 from scenes import SCENES, REPO
 
@@ -72,6 +78,9 @@ def reposition(env: PandaTable, start_world: np.ndarray) -> float:
 
 
 def run_episode(env: PandaTable, sc, ctl, start, seed, scene) -> dict:
+    """One episode on the reference loop (docs/FILTERS.md "The robot", R1): the filter runs on
+    its own reference q (q_0 = start, q_{k+1} = out["next"]) and the arm is sent q_{k+1} as the
+    absolute OSC target; the policy reads the reference and the measured velocity."""
     tmap = env.tmap
     dt = ctl.dt
     if abs(dt - 1.0 / CONTROL_FREQ) > 1e-12:
@@ -80,65 +89,12 @@ def run_episode(env: PandaTable, sc, ctl, start, seed, scene) -> dict:
     settle_err = reposition(env, tmap.to_world(start))
     ctl.reset()
     n_max = int(math.floor(sc.horizon / dt + 1e-9))
-    steps = []
-    w = env.eef()
-    p = tmap.to_scenario(w)
-    p_prev = p.copy()
-    track, zerr, ori = [], [], []
-    t_wall = time.perf_counter()
-    t_ctl = 0.0
-    for k in range(n_max):
-        t = k * dt
-        env.show_regions(t)
-        # Goal bookkeeping at the measured point first: once every goal is reached the
-        # episode ends here, p_k being the final sample (no command is sent from it).
-        if ctl.observe(p, t):
-            break
-        v = (p - p_prev) / dt if k > 0 else np.zeros(2)
-        c0 = time.perf_counter()
-        out = ctl.step(p, t, v)
-        t_ctl += time.perf_counter() - c0
-        u = np.asarray(out["command"], dtype=float)
-        # The successor the Rust filter checked, p + u dt, is the target sent.
-        target = np.asarray(out["next"], dtype=float)
-        if np.max(np.abs(target - (p + u * dt))) > 1e-12:
-            raise RuntimeError(f"step {k}: filter successor {target} is not p + u dt = {p + u * dt}")
-        steps.append(
-            {
-                "t": _f(t),
-                "p": _xy(p),
-                "z": _f(w[2]),
-                "target": _xy(target),
-                "v_policy": _xy(v),
-                "u_nominal": _xy(out["nominal"]),
-                "u": _xy(u),
-                "v": _f(out["v"]),
-                "intervened": bool(out["intervened"]),
-                "status": str(out["status"]),
-                "halvings": int(out["halvings"]),
-                "phase": int(out["phase"]),
-                "goal": int(out["goal"]),
-            }
-        )
-        w = env.step_to(tmap.to_world(target))
-        p_prev, p = p, tmap.to_scenario(w)
-        track.append(float(np.linalg.norm(p - target)))
-        zerr.append(abs(float(w[2] - tmap.z_hold)))
-        ori.append(env.orientation_error())
-    goal_reached = bool(ctl.observe(p, len(steps) * dt))
-    wall = time.perf_counter() - t_wall
-    t_end = len(steps) * dt
-    steps.append({"t": _f(t_end), "p": _xy(p), "z": _f(w[2])})
-    filt = ctl.filter_settings()
-    return {
-        "format": "hclbf-trajectory/1",
-        "scenario": sc.name,
-        "scenario_hash": sc.hash,
-        "scenario_path": os.path.relpath(os.path.abspath(sc.path), REPO),
-        "filter": filt,
-        "policy": ctl.policy_settings(),
-        "dt": _f(dt),
-        "recorder": {
+    h = env.physics_dt
+    writer = hclbf.EpisodeWriter(
+        sc,
+        ctl,
+        scenario_path=os.path.relpath(os.path.abspath(sc.path), REPO),
+        recorder={
             "tool": "robosuite",
             "robosuite": version("robosuite"),
             "mujoco": version("mujoco"),
@@ -148,47 +104,81 @@ def run_episode(env: PandaTable, sc, ctl, start, seed, scene) -> dict:
             "controller": "OSC_POSITION absolute world",
             "osc": {"kp": env.kp, "damping_ratio": 1.0, "orientation": "held at the reset pose"},
             "control_freq": CONTROL_FREQ,
+            "physics_dt": h,
+            "loop": "reference (R1): the filter on q, q_0 = start, q_(k+1) = next; the arm sent q_(k+1)",
             "map": tmap.as_json(),
             "velocity": "backward difference of measured positions, 0 at t = 0",
+            "deviation": "max over the physics sub-steps of |measured - reference path|, scenario units",
             "seed": seed,
             "start": _xy(start),
             "start_settle_error": _f(settle_err),
         },
-        "steps": steps,
-        "summary": {
+    )
+    w = env.eef()
+    p = tmap.to_scenario(w)
+    p_prev = p.copy()
+    q = np.array(start, dtype=float)
+    dev_all, zerr, ori, speeds = [], [], [], []
+    t_wall = time.perf_counter()
+    t_ctl = 0.0
+    for k in range(n_max):
+        t = k * dt
+        env.show_regions(t)
+        # Goal bookkeeping at the reference first: once every goal is reached the episode
+        # ends here, q_k being the final reference (no command is sent from it).
+        if ctl.observe(q, t):
+            break
+        v = (p - p_prev) / dt if k > 0 else np.zeros(2)
+        c0 = time.perf_counter()
+        out = ctl.step(q, t, v)
+        t_ctl += time.perf_counter() - c0
+        u = np.asarray(out["command"], dtype=float)
+        # The successor the Rust filter checked, q + u dt, is the next reference and the target.
+        target = np.asarray(out["next"], dtype=float)
+        if np.max(np.abs(target - (q + u * dt))) > 1e-12:
+            raise RuntimeError(f"step {k}: filter successor {target} is not q + u dt = {q + u * dt}")
+        w_next, subs = env.step_tracked(tmap.to_world(target))
+        p_next = tmap.to_scenario(w_next)
+        # The reference path q(s) = q + (s / dt)(target - q) against the arm at every sub-step
+        # s = i h (i = 0 .. n-1, read after the forward kinematics of that instant), and the
+        # measured sample at the end.
+        dev = max(
+            float(np.linalg.norm(tmap.to_scenario(x) - (q + (i * h / dt) * (target - q)))) for i, x in enumerate(subs)
+        )
+        dev = max(dev, float(np.linalg.norm(p_next - target)))
+        writer.add(out, t=t, p=p, q=q, v_policy=v, deviation=dev, z=_f(w[2]))
+        dev_all.append(dev)
+        speeds.append(float(np.hypot(*u)))
+        zerr.append(abs(float(w_next[2] - tmap.z_hold)))
+        ori.append(env.orientation_error())
+        p_prev, p, w, q = p, p_next, w_next, target
+    steps = len(writer)
+    goal_reached = bool(ctl.observe(q, steps * dt))
+    wall = time.perf_counter() - t_wall
+    track = [float(np.linalg.norm(np.array(s["p"]) - np.array(s["q"]))) for s in writer.steps] + [
+        float(np.linalg.norm(p - q))
+    ]
+    writer.finish(
+        t=_f(steps * dt),
+        p=p,
+        q=q,
+        z=_f(w[2]),
+        summary={
             "goal_reached": goal_reached,
-            "steps": len(steps) - 1,
-            "interventions": sum(1 for s in steps[:-1] if s["intervened"]),
-            # |p(k+1) - target(k)| in scenario units; on the table it is scale times that.
+            # |measured - reference| at the samples and over the sub-steps, scenario units; on
+            # the table it is scale times that.
             "max_tracking_error": _f(max(track, default=0.0)),
-            "max_tracking_error_world_m": _f(max(track, default=0.0) * tmap.scale),
+            "max_deviation": _f(max(dev_all, default=0.0)),
+            "max_deviation_world_m": _f(max(dev_all, default=0.0) * tmap.scale),
             "mean_tracking_error": _f(np.mean(track) if track else 0.0),
+            "max_speed": _f(max(speeds, default=0.0)),
             "max_z_error": _f(max(zerr, default=0.0)),
             "max_orientation_error_rad": _f(max(ori, default=0.0)),
-            "ms_per_step": _f(wall * 1000.0 / max(1, len(steps) - 1)),
-            "ms_filter_per_step": _f(t_ctl * 1000.0 / max(1, len(steps) - 1)),
+            "ms_per_step": _f(wall * 1000.0 / max(1, steps)),
+            "ms_filter_per_step": _f(t_ctl * 1000.0 / max(1, steps)),
         },
-    }
-
-
-def write_episode(path: str, ep: dict) -> None:
-    """One step per line (diffable), floats with Python's round-trip repr; written to a
-    temporary file and renamed so a crash never leaves half a file."""
-    head = {k: v for k, v in ep.items() if k not in ("steps", "summary")}
-    lines = ["{"]
-    for k, v in head.items():
-        lines.append(f" {json.dumps(k)}: {json.dumps(v, separators=(',', ':'), allow_nan=False)},")
-    lines.append(' "steps": [')
-    for i, s in enumerate(ep["steps"]):
-        sep = "," if i + 1 < len(ep["steps"]) else ""
-        lines.append("  " + json.dumps(s, separators=(",", ":"), allow_nan=False) + sep)
-    lines.append(" ],")
-    lines.append(f' "summary": {json.dumps(ep["summary"], separators=(",", ":"), allow_nan=False)}')
-    lines.append("}")
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        f.write("\n".join(lines) + "\n")
-    os.replace(tmp, path)
+    )
+    return writer.episode
 
 
 def main():
@@ -209,6 +199,7 @@ def main():
         sc = hclbf.Scenario.load(os.path.join(REPO, scene.path))
         starts = [np.asarray(s, dtype=float) for s in sc.starts]
         starts += [np.asarray(s, dtype=float) for s in sc.random_starts(args.random, args.seed)]
+        starts += [np.asarray(s, dtype=float) for s in scene.extra_starts]
         env = PandaTable(scene.tmap, regions=sc.regions(), cube_xy=scene.cube_xy)
         print(f"{sc.name}: env built in {env.build_seconds:.2f} s, {len(starts)} starts", flush=True)
         runs = []
@@ -221,14 +212,16 @@ def main():
             path = args.policy_path if policy == LEARNED else None
             ctl = sc.controller(filter=filt, policy=policy, policy_path=path)
             for i, start in enumerate(starts):
-                seed = args.seed if i >= len(sc.starts) else None
+                n_own, n_rand = len(sc.starts), len(starts) - len(sc.starts) - len(scene.extra_starts)
+                seed = args.seed if n_own <= i < n_own + n_rand else None
                 ep = run_episode(env, sc, ctl, start, seed, scene)
                 name = f"{sc.name}-{filt}-{policy}-{i}.json"
                 write_episode(os.path.join(args.out, name), ep)
                 s = ep["summary"]
                 print(
                     f"  {name}: {s['steps']} steps, goal {s['goal_reached']}, "
-                    f"{s['interventions']} interventions, tracking max {s['max_tracking_error'] * 1000:.1f} mm, "
+                    f"{s['interventions']} interventions, deviation max {s['max_deviation'] * 1000:.2f} mm, "
+                    f"speed max {s['max_speed']:.4f}, "
                     f"{s['ms_per_step']:.1f} ms/step",
                     flush=True,
                 )

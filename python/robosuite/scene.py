@@ -93,7 +93,19 @@ class MarkedLift(Lift):
     def __init__(self, markers, cube_xy, **kwargs):
         self._markers = list(markers)
         self._cube_xy = cube_xy
+        # End-effector positions (world) at every physics sub-step of the last env.step,
+        # recorded when `substeps` is a list (PandaTable.step_to sets it).
+        self.substeps = None
         super().__init__(**kwargs)
+
+    def _pre_action(self, action, policy_step=False):
+        # Called once per physics sub-step, right after the forward kinematics of the current
+        # state (sim.forward / step1): the end effector where it really is at that instant,
+        # t_k + i * model_timestep for i = 0 .. n - 1 (docs/ROBOSUITE.md, "The loop").
+        if self.substeps is not None:
+            site = self.robots[0].eef_site_id["right"]
+            self.substeps.append(np.array(self.sim.data.site_xpos[site], dtype=float))
+        super()._pre_action(action, policy_step)
 
     def _load_model(self):
         super()._load_model()
@@ -208,6 +220,22 @@ class PandaTable:
         action = np.array([target_world[0], target_world[1], target_world[2], 0.0])
         self.obs, _, _, _ = self.env.step(action)
         return self.eef()
+
+    def step_tracked(self, target_world):
+        """`step_to`, also returning the end effector (world) at the start of every physics
+        sub-step of the control period (25 at 500 Hz physics and 20 Hz control): what the arm
+        did between two samples, momentum overshoot included."""
+        self.env.substeps = []
+        try:
+            w = self.step_to(target_world)
+            subs = self.env.substeps
+        finally:
+            self.env.substeps = None
+        return w, subs
+
+    @property
+    def physics_dt(self) -> float:
+        return float(self.env.model_timestep)
 
     def show_regions(self, t: float) -> None:
         """Time-varying regions: a region is drawn while t lies in its interval, hidden

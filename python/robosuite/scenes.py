@@ -30,10 +30,24 @@ class Scene:
     path: str  # relative to the repository
     tmap: TableMap
     cube_xy: tuple[float, float]
+    # Starts recorded after the scenario's own and the random ones (scenario coordinates).
+    extra_starts: tuple[tuple[float, float], ...] = ()
 
+
+# moving_obstacle: starts inside, or within 3 cm of, the box that appears at t = 4 s
+# (x in [-0.05, 0.10], y in [-0.20, 0.20], in the field from t = 1.5 s): the loop must leave
+# its footprint before it appears (the escape of docs/FILTERS.md, "Regions that appear"), on
+# the arm. Its centre, two points inside near its edges, and two outside 2 cm from them.
+MOVING_OBSTACLE_STARTS = (
+    (0.025, 0.0),
+    (0.0, -0.17),
+    (0.08, 0.15),
+    (-0.07, -0.10),
+    (0.12, 0.05),
+)
 
 SCENES = [
     Scene("tabletop", "examples/tabletop.toml", TABLE_MAP, CUBE_XY),
-    Scene("moving_obstacle", "examples/moving_obstacle.toml", TABLE_MAP, CUBE_XY),
+    Scene("moving_obstacle", "examples/moving_obstacle.toml", TABLE_MAP, CUBE_XY, MOVING_OBSTACLE_STARTS),
     Scene("several_goals", "examples/several_goals.toml", TABLE_MAP, CUBE_XY),
 ]

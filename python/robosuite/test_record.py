@@ -47,10 +47,12 @@ def tabletop():
 
 @pytest.mark.parametrize("policy", ["goal", "learned"])
 def test_recorded_commands_are_the_rust_filters(tabletop, policy):
-    """An episode of the barrier filter: each recorded command is what the filter alone
-    (`ctl.filter`, the same Rust code without the loop) returns on the recorded point and
-    nominal, and each target is p + u dt; the unfiltered episode's command is its nominal.
-    For `learned` the record names the shipped actor by the hash of its bytes."""
+    """An episode of the barrier filter on the reference loop: each recorded command is what
+    the filter alone (`ctl.filter`, the same Rust code without the loop) returns on the
+    recorded reference and nominal, each target is q + u dt and the next reference; the arm's
+    deviation from the reference is recorded and within the robot model's tracking bound;
+    the unfiltered episode's command is its nominal. For `learned` the record names the
+    shipped actor by the hash of its bytes."""
     scene, sc, env = tabletop
     ctl = sc.controller(filter="barrier", policy=policy)
     ep = run_episode(env, sc, ctl, sc.starts[0], None, scene)
@@ -59,6 +61,8 @@ def test_recorded_commands_are_the_rust_filters(tabletop, policy):
     steps = ep["steps"][:-1]
     assert len(steps) > 10
     assert ep["policy"]["kind"] == policy
+    assert ep["robot"] == sc.robot
+    assert ep["steps"][0]["q"] == [float(x) for x in sc.starts[0]]
     if policy == "learned":
         shipped = open(os.path.join(REPO, "policies", "cube_sac.safetensors"), "rb").read()
         h = 0xCBF29CE484222325
@@ -67,11 +71,11 @@ def test_recorded_commands_are_the_rust_filters(tabletop, policy):
         assert ep["policy"]["learned"]["actor"]["hash"] == f"{h:016x}"
     for k, s in enumerate(steps):
         assert s["t"] == k * ep["dt"]
-        u, status = check.filter(np.array(s["p"]), np.array(s["u_nominal"]), s["t"])
-        assert np.array_equal(u, np.array(s["u"])), s
-        assert status == s["status"]
-        # The whole step again from the file alone: measured point, time and v_policy.
-        out = again.step(np.array(s["p"]), s["t"], np.array(s["v_policy"]))
+        f = check.filter(np.array(s["q"]), np.array(s["u_nominal"]), s["t"])
+        assert np.array_equal(f["command"], np.array(s["u"])), s
+        assert f["status_text"] == s["status"]
+        # The whole step again from the file alone: reference, time and v_policy.
+        out = again.step(np.array(s["q"]), s["t"], np.array(s["v_policy"]))
         assert np.array_equal(out["nominal"], np.array(s["u_nominal"])), s
         assert np.array_equal(out["command"], np.array(s["u"])), s
         assert (out["phase"], out["goal"]) == (s["phase"], s["goal"])
@@ -79,7 +83,10 @@ def test_recorded_commands_are_the_rust_filters(tabletop, policy):
             prev = steps[k - 1]
             v = (np.array(s["p"]) - np.array(prev["p"])) / ep["dt"]
             assert np.array_equal(v, np.array(s["v_policy"]))
-        assert np.allclose(s["target"], np.array(s["p"]) + np.array(s["u"]) * ep["dt"], rtol=0, atol=1e-15)
+        assert s["target"] == ep["steps"][k + 1]["q"], "R1: the next reference is the target"
+        assert np.allclose(s["target"], np.array(s["q"]) + np.array(s["u"]) * ep["dt"], rtol=0, atol=1e-15)
+        assert math.hypot(*s["u"]) <= sc.robot["speed"]
+        assert 0.0 <= s["deviation"] <= sc.robot["tracking"], (k, s["deviation"])
     assert ep["scenario_hash"] == sc.hash
     assert ep["recorder"]["map"] == scene.tmap.as_json()
     free = sc.controller(filter="none", policy=policy)
