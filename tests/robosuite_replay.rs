@@ -1,10 +1,14 @@
 //! Replay of the recorded robosuite episodes (`tests/robosuite/episodes/`, see
-//! `docs/ROBOSUITE.md`), without Python: the episodes filtered by `barrier` and `clf-cbf` (the
-//! filters with the sampled-data guarantee) never meet an unsafe cell while it is unsafe,
-//! unless a region appeared over the arm (assumption C3, as `hclbf certify` judges); the
-//! unfiltered ones do (so the check is not vacuous); the Rust filter recomputed on the
-//! recorded inputs reproduces every recorded command, `paper` included; the STL robustness and
-//! the tracking error against clearance are reported.
+//! `docs/ROBOSUITE.md`), without Python. Every episode records its robot model and runs on
+//! the reference loop (R1 of docs/FILTERS.md, "The robot"). In every episode filtered by
+//! `barrier` or `clf-cbf`: no sample and no segment of the arm's body in an active unsafe
+//! region, the commanded speed within the model's bound at every step, the arm within the
+//! model's tracking bound of its reference at every sample and every physics sub-step, the
+//! reference clear of every region by the clearance, and `hclbf replay` passing; scenarios
+//! with a region that appears have at least 4 starts inside or within 3 cm of it per group.
+//! The unfiltered runs do meet unsafe cells (so the check is not vacuous); the Rust filter
+//! and loop recomputed on the recorded inputs reproduce every recorded command, `paper`
+//! included.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -59,6 +63,38 @@ fn scenario_path(file: &TrajectoryFile) -> PathBuf {
     }
 }
 
+/// How close (m) a start must be to a region that appears for the episode to test the
+/// escape: inside its box or within 3 cm of it (issue 17).
+const NEAR_APPEARING: f64 = 0.03;
+/// Starts near an appearing region each (scenario, filter, policy) group of a scenario with
+/// one must have.
+const MIN_NEAR_APPEARING: usize = 4;
+
+/// Euclidean distance from `p` to the box of `r` (0 inside).
+fn box_distance(r: &hclbf::compile::Region, p: [f64; 2]) -> f64 {
+    let d = |axis: usize| {
+        let (lo, hi) = (r.axes[axis].lo.value, r.axes[axis].hi.value);
+        (lo - p[axis]).max(p[axis] - hi).max(0.0)
+    };
+    d(0).hypot(d(1))
+}
+
+/// Whether `start` is inside, or within [`NEAR_APPEARING`] of, a keep-out region that
+/// becomes active after t = 0.
+fn near_appearing(sc: &Loaded, start: [f64; 2]) -> Option<bool> {
+    let spec = &sc.solved.problem().schedule.spec;
+    let appearing: Vec<_> = spec
+        .constraints
+        .iter()
+        .filter(|c| c.kind == hclbf::compile::ConstraintKind::KeepOut && c.interval[0] > 0.0)
+        .collect();
+    (!appearing.is_empty()).then(|| {
+        appearing
+            .iter()
+            .any(|c| box_distance(&c.region, start) <= NEAR_APPEARING)
+    })
+}
+
 #[test]
 fn recorded_episodes_replay_as_evidence() {
     let dir = PathBuf::from(std::env::var("HCLBF_EPISODES").unwrap_or_else(|_| EPISODES.into()));
@@ -74,17 +110,21 @@ fn recorded_episodes_replay_as_evidence() {
         .collect();
     paths.sort();
     let mut scenarios: BTreeMap<(PathBuf, String), Loaded> = BTreeMap::new();
-    // (scenario, filter, policy) -> reports
-    let mut by_group: BTreeMap<(String, String, String), Vec<(String, EpisodeReport)>> =
-        BTreeMap::new();
-    // Learned-policy episodes (issue 7): (scenario, filter) -> unsafe entries.
-    let mut learned: BTreeMap<(String, String), usize> = BTreeMap::new();
+    // (scenario, filter, policy) -> (name, report, start near an appearing region)
+    type Group = Vec<(String, EpisodeReport, Option<bool>)>;
+    let mut by_group: BTreeMap<(String, String, String), Group> = BTreeMap::new();
+    let mut failures: Vec<String> = Vec::new();
     for path in &paths {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).unwrap();
         let file = parse_trajectory(&text, &name).unwrap_or_else(|e| panic!("{e}"));
         let sp = scenario_path(&file);
-        let robot = file.robot.unwrap_or(RobotModel::IDEAL_POINT);
+        // Every episode records the robot model it ran with (issue 17): the replay holds
+        // the arm to it.
+        let Some(robot) = file.robot else {
+            failures.push(format!("{name}: records no `robot` model"));
+            continue;
+        };
         let sc = scenarios
             .entry((sp.clone(), format!("{robot:?}")))
             .or_insert_with(|| load_for(&sp, robot));
@@ -96,15 +136,12 @@ fn recorded_episodes_replay_as_evidence() {
             .and_then(serde_json::Value::as_str)
             .unwrap_or("-")
             .to_string();
-        if policy == "learned" {
-            *learned
-                .entry((file.scenario.clone(), report.filter.clone()))
-                .or_default() += report.violations.len();
-        }
+        let start = file.steps[0].q.unwrap_or(file.steps[0].p);
+        let near = near_appearing(sc, start);
         by_group
             .entry((file.scenario.clone(), report.filter.clone(), policy))
             .or_default()
-            .push((name, report));
+            .push((name, report, near));
     }
     let total: usize = by_group.values().map(Vec::len).sum();
     let names: std::collections::BTreeSet<&String> = by_group.keys().map(|(s, _, _)| s).collect();
@@ -118,60 +155,65 @@ fn recorded_episodes_replay_as_evidence() {
         names.len() >= MIN_SCENARIOS,
         "episodes of {names:?}, the evidence needs at least {MIN_SCENARIOS} scenarios"
     );
-    for f in ["paper", "barrier", "none"] {
-        assert!(
-            by_group.contains_key(&("tabletop".to_string(), f.to_string(), "goal".to_string())),
-            "no tabletop episode with filter `{f}`"
-        );
-    }
-    for f in ["paper", "barrier", "none"] {
-        let n = by_group
-            .keys()
-            .filter(|(_, k, p)| k == f && p == "goal")
-            .count();
-        assert!(
-            n >= MIN_SCENARIOS,
-            "filter `{f}` recorded on {n} scenarios, the evidence needs {MIN_SCENARIOS}"
-        );
+    // Every scenario with goal and learned policies, `barrier`, `clf-cbf` and unfiltered.
+    for scenario in &names {
+        for policy in ["goal", "learned"] {
+            for f in ["barrier", "clf-cbf", "none"] {
+                let key = (scenario.to_string(), f.to_string(), policy.to_string());
+                if !by_group.contains_key(&key) {
+                    failures.push(format!(
+                        "no {scenario} episode of the {policy} policy with filter `{f}`"
+                    ));
+                }
+            }
+        }
     }
 
     // Every episode is judged and printed before anything is asserted, so one run shows the
     // whole evidence.
-    let mut failures: Vec<String> = Vec::new();
-    let mut unfiltered_violations = 0usize;
-    let mut engulfed = 0usize;
+    let mut unfiltered_violations: BTreeMap<String, usize> = BTreeMap::new();
     let mut paper_violations = 0usize;
     let mut table = Vec::new();
     for ((scenario, filter, policy), reports) in &by_group {
+        let judged = filter == "barrier" || filter == "clf-cbf";
         let mut rho = (f64::INFINITY, f64::NEG_INFINITY);
-        let (mut tmax, mut tmean, mut clear, mut margin) =
-            (0.0f64, 0.0f64, f64::INFINITY, f64::INFINITY);
-        let (mut bmax, mut bmargin) = (0.0f64, f64::INFINITY);
-        let (mut entries, mut unsafe_runs, mut outside) = (0, 0, 0);
-        for (name, r) in reports {
+        let (mut speed, mut track, mut dev) = (0.0f64, 0.0f64, 0.0f64);
+        let mut clear = f64::INFINITY;
+        let (mut entries, mut unsafe_runs, mut outside, mut near, mut ref_entries, mut cells) =
+            (0, 0, 0, 0, 0, 0);
+        let mut with_appearing = false;
+        for (name, r, near_start) in reports {
             let robustness = r.robustness.unwrap_or(f64::NAN);
             let c = r.commands.as_ref();
-            let t = r.tracking.as_ref();
             let l = r.closed_loop.as_ref();
+            let rc = r
+                .robot
+                .as_ref()
+                .expect("every episode records its robot model");
             println!(
-                "  {name}: rho {robustness:+.5} ({}), {} unsafe entries{}, min clearance {:.4}, start {}, commands max err {:.1e}, nominal max err {:.1e}, tracking max {:.4}",
+                "  {name}: rho {robustness:+.5} ({}), {} unsafe entries, min clearance {:.4}, start {}{}, commands max err {:.1e}, nominal max err {:.1e}, speed max {:.4}, arm to reference max {:.5} (samples) {:.5} (sub-steps)",
                 if r.satisfied == Some(true) {
                     "sat"
                 } else {
                     "viol"
                 },
                 r.violations.len(),
-                r.engulfed_at
-                    .map_or(String::new(), |k| format!(" (engulfed at sample {k})")),
                 r.min_clearance,
                 match r.start_certified {
                     Some(true) => "in {V<=c}",
                     Some(false) => "outside {V<=c}",
                     None => "-",
                 },
+                if *near_start == Some(true) {
+                    ", near an appearing region"
+                } else {
+                    ""
+                },
                 c.map_or(f64::NAN, |c| c.max_error),
                 l.map_or(f64::NAN, |l| l.max_nominal_error),
-                t.map_or(f64::NAN, |t| t.max_error),
+                rc.max_speed,
+                rc.max_tracking_samples,
+                rc.max_tracking_substeps.unwrap_or(f64::NAN),
             );
             match c {
                 None => failures.push(format!("{name}: no recorded commands")),
@@ -182,113 +224,181 @@ fn recorded_episodes_replay_as_evidence() {
                 Some(_) => {}
             }
             // The whole loop step (policy on the recorded velocity, admittance, phase and goal
-            // bookkeeping) recomputed on the measured positions reproduces the recording.
+            // bookkeeping) recomputed on the recorded reference reproduces the recording.
             match l {
                 Some(l)
                     if l.max_nominal_error <= COMMAND_TOLERANCE
                         && l.phase_mismatches == 0
-                        && l.goal_mismatches == 0 => {}
+                        && l.goal_mismatches == 0
+                        && l.next_mismatches == 0
+                        && l.policy_checked => {}
                 Some(l) => failures.push(format!(
-                    "{name}: the closed loop recomputed differs: nominal by {:e}, {} phase and {} goal mismatches",
-                    l.max_nominal_error, l.phase_mismatches, l.goal_mismatches
+                    "{name}: the closed loop recomputed differs: nominal by {:e}, {} phase, {} goal and {} successor mismatches (policy checked: {})",
+                    l.max_nominal_error,
+                    l.phase_mismatches,
+                    l.goal_mismatches,
+                    l.next_mismatches,
+                    l.policy_checked
                 )),
                 None => failures.push(format!("{name}: no filter/policy settings")),
             }
             if r.robustness.is_none() {
                 failures.push(format!("{name}: not uniformly sampled"));
             }
-            match t {
-                None => failures.push(format!("{name}: no recorded targets")),
-                Some(t) => {
-                    tmax = tmax.max(t.max_error);
-                    tmean += t.mean_error / reports.len() as f64;
-                    clear = clear.min(t.min_target_clearance);
-                    margin = margin.min(t.min_margin);
-                    bmax = bmax.max(t.max_error_within_bound);
-                    bmargin = bmargin.min(t.min_margin_within_bound);
-                }
+            // The recorder runs the reference loop (R1) and measures between samples.
+            if !rc.reference_loop {
+                failures.push(format!(
+                    "{name}: not recorded on the reference loop (no `q`)"
+                ));
             }
-            rho = (rho.0.min(robustness), rho.1.max(robustness));
-            entries += r.violations.len();
-            unsafe_runs += usize::from(!r.violations.is_empty());
-            outside += usize::from(r.start_certified == Some(false));
-            if filter == "none" {
-                unfiltered_violations += r.violations.len();
-            } else if filter == "paper" {
-                // The paper's rule has no sampled-data check and no velocity bound
-                // (docs/FILTERS.md, kept as published to show where it fails): its entries
-                // are evidence about the rule, reproduced command for command above, not a
-                // claim this test can hold it to.
-                paper_violations += r.violations.len();
-            } else if !r.violations.is_empty() {
-                if r.engulfed_at.is_some() {
-                    // A region appeared over the arm (assumption C3 broken): what certify
-                    // reports as inconclusive, not as a filter failure. Counted and shown.
-                    engulfed += 1;
-                } else {
+            if rc.max_tracking_substeps.is_none() {
+                failures.push(format!(
+                    "{name}: no sub-step deviation recorded (`deviation`)"
+                ));
+            }
+            if judged {
+                // The arm's body: no sample and no segment in an active unsafe region; the
+                // robot model held (speed, tracking at every sample and sub-step, the
+                // reference chain, the reference clear by the clearance).
+                if let Some(v) = r.violations.first() {
                     failures.push(format!(
-                        "{name}: a filtered episode meets an unsafe cell: {:?}",
-                        r.violations.first()
+                        "{name}: the arm meets an unsafe region: {} entries, the first at step {} (t = {:.3} s)",
+                        r.violations.len(),
+                        v.step,
+                        v.t
+                    ));
+                }
+                for p in rc.problems() {
+                    failures.push(format!("{name}: {p}"));
+                }
+                if !r.ok() {
+                    failures.push(format!("{name}: `hclbf replay` would exit 1"));
+                }
+            } else if filter == "none" {
+                *unfiltered_violations.entry(policy.clone()).or_default() += r.violations.len();
+            } else {
+                // The paper's rule has no sampled-data check (docs/FILTERS.md, kept as
+                // published to show where it fails): its entries are evidence about the
+                // rule, reproduced command for command above, not a claim this test can
+                // hold it to. Its speed is bounded like every filter's.
+                paper_violations += r.violations.len();
+                if let Some(e) = &rc.first_speed_excess {
+                    failures.push(format!(
+                        "{name}: step {}: paper's command {} m/s above the speed bound {} m/s",
+                        e.step, e.value, e.bound
                     ));
                 }
             }
+            speed = speed.max(rc.max_speed);
+            track = track.max(rc.max_tracking_samples);
+            dev = dev.max(rc.max_tracking_substeps.unwrap_or(0.0));
+            if let Some(t) = &r.tracking {
+                clear = clear.min(t.min_target_clearance);
+            }
+            rho = (rho.0.min(robustness), rho.1.max(robustness));
+            entries += r.violations.len();
+            ref_entries += rc.reference_violations.len();
+            cells += r.cell_entries;
+            unsafe_runs += usize::from(!r.violations.is_empty());
+            outside += usize::from(r.start_certified == Some(false));
+            near += usize::from(*near_start == Some(true));
+            with_appearing |= near_start.is_some();
+        }
+        // Regions that appear are escaped on the arm from starts inside or near them.
+        if judged && with_appearing && near < MIN_NEAR_APPEARING {
+            failures.push(format!(
+                "{scenario} {filter} {policy}: {near} episodes start inside or within {NEAR_APPEARING} m of a region that appears, the evidence needs {MIN_NEAR_APPEARING}"
+            ));
         }
         table.push(format!(
-            "{scenario:<16} {filter:<8} {policy:<8} {:>4} {unsafe_runs:>6} {entries:>7} {outside:>7} {:>9.4} {:>9.4} {tmax:>9.4} {tmean:>9.4} {clear:>9.4} {margin:>9.4} {bmax:>9.4} {bmargin:>9.4}",
+            "{scenario:<16} {filter:<8} {policy:<8} {:>4} {unsafe_runs:>6} {entries:>7} {cells:>7} {ref_entries:>7} {outside:>7} {near:>5} {:>9.4} {:>9.4} {speed:>9.4} {track:>9.5} {dev:>9.5} {clear:>9.4}",
             reports.len(),
             rho.0,
             rho.1
         ));
     }
     println!(
-        "\n{:<16} {:<8} {:<8} {:>4} {:>6} {:>7} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "\n{:<16} {:<8} {:<8} {:>4} {:>6} {:>7} {:>7} {:>7} {:>7} {:>5} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "scenario",
         "filter",
         "policy",
         "runs",
         "unsafe",
         "entries",
+        "cells",
+        "ref ent",
         "outside",
+        "near",
         "rho min",
         "rho max",
-        "track max",
-        "track avg",
-        "clear min",
-        "margin",
-        "track<=u",
-        "margin<=u"
+        "speed",
+        "track",
+        "deviation",
+        "clear min"
     );
     for row in &table {
         println!("{row}");
     }
     println!(
-        "(scenario units, m; outside = runs starting outside the certified set; track = |p(k+1) - target(k)|; clear = distance of a target to the nearest unsafe cell; margin = min(clear - track); <=u: steps with |u| <= u_max only)"
-    );
-    println!(
-        "{engulfed} barrier/clf-cbf episodes where a region appeared over the arm (C3 broken)"
+        "(scenario units, m and m/s; entries: of the measured arm's body (radius) into an active region, exact distances; cells: samples and segments of the arm in the specification's unsafe cells, which round boxes outward by up to a cell (reported); ref ent: of the reference within the clearance; outside: runs starting outside the certified set; near: starts inside or within {NEAR_APPEARING} m of a region that appears; speed: max |u|; track: max |p - q| at the samples; deviation: max |arm - reference path| over the physics sub-steps; clear: min distance of a target to an unsafe cell)"
     );
     println!("{paper_violations} unsafe entries in `paper` episodes (no sampled-data guarantee)");
-    println!("learned policy, unsafe entries per (scenario, filter): {learned:?}");
-    for f in ["barrier", "clf-cbf", "none"] {
-        assert!(
-            learned.contains_key(&("tabletop".to_string(), f.to_string())),
-            "no tabletop episode of the learned policy with filter `{f}`"
-        );
+    println!("unfiltered runs, unsafe entries per policy: {unfiltered_violations:?}");
+    for policy in ["goal", "learned"] {
+        if unfiltered_violations.get(policy).copied().unwrap_or(0) == 0 {
+            failures.push(format!(
+                "no unfiltered {policy}-policy episode meets an unsafe cell: its filtered runs would prove nothing"
+            ));
+        }
     }
-    let learned_unfiltered: usize = learned
-        .iter()
-        .filter(|((_, f), _)| f == "none")
-        .map(|(_, n)| n)
-        .sum();
-    assert!(
-        learned_unfiltered > 0,
-        "no unfiltered learned-policy episode meets an unsafe cell: its filtered runs would prove nothing"
-    );
-    assert!(
-        unfiltered_violations > 0,
-        "no unfiltered episode meets an unsafe cell: the safety check would be vacuous"
-    );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn a_robot_model_too_optimistic_for_the_arm_fails_the_replay() {
+    // The first committed clf-cbf episode, replayed as if its arm had been promised to stay
+    // within 1 mm of its reference: the replay names the step and the numbers.
+    let dir = PathBuf::from(std::env::var("HCLBF_EPISODES").unwrap_or_else(|_| EPISODES.into()));
+    let path = dir.join("tabletop-clf-cbf-goal-0.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut file = parse_trajectory(&text, "e.json").unwrap();
+    let honest = file.robot.expect("records its robot model");
+    let optimistic = RobotModel {
+        tracking: 0.001,
+        ..honest
+    };
+    file.robot = Some(optimistic);
+    let sc = load_for(&scenario_path(&file), optimistic);
+    let r = replay(&sc.solved, &sc.text, &file, "e.json", Strictness::Episode).unwrap();
+    let rc = r.robot.as_ref().unwrap();
+    let e = rc
+        .first_tracking_excess
+        .as_ref()
+        .expect("the arm strays more than 1 mm");
+    assert!(e.value > 0.001 && e.bound == 0.001, "{e:?}");
+    let problems = rc.problems();
+    assert!(
+        problems.iter().any(
+            |p| p.contains(&format!("step {}", e.step)) && p.contains("tracking bound 0.001 m")
+        ),
+        "{problems:?}"
+    );
+    assert!(!r.ok());
+    // A speed bound below what was commanded fails the same way.
+    let slow = RobotModel {
+        speed: 0.05,
+        ..honest
+    };
+    file.robot = Some(slow);
+    let sc = load_for(&scenario_path(&file), slow);
+    let r = replay(&sc.solved, &sc.text, &file, "e.json", Strictness::Episode).unwrap();
+    let rc = r.robot.as_ref().unwrap();
+    assert!(rc.first_speed_excess.is_some() && !r.ok());
+    // And a file that records one model, replayed against a scenario solved for another, is
+    // refused rather than judged by the wrong model.
+    file.robot = Some(honest);
+    let e = replay(&sc.solved, &sc.text, &file, "e.json", Strictness::Episode).unwrap_err();
+    assert!(matches!(e, ReplayError::Settings { .. }), "{e}");
 }
 
 /// A perfect robot: the closed loop of the scenario with the measured position equal to the

@@ -16,10 +16,14 @@ pub mod robot_defaults {
     /// Speed bound (m/s): the speed the Panda episodes were recorded at (the goal policy's
     /// `f_max · α`), at which the probes measured the tracking bound below.
     pub const SPEED: f64 = 0.1;
-    /// Tracking bound (m, scenario units): the probes' largest distance between the arm and
-    /// its commanded target at commands up to 0.141 m/s was 0.0046 (2.3 mm on the table,
-    /// kp = 2000); rounded up to half a centimetre.
-    pub const TRACKING: f64 = 0.005;
+    /// Tracking bound (m, scenario units): the largest distance between the Panda's end
+    /// effector and its reference path (R2 of docs/FILTERS.md "The robot"), over every
+    /// physics sub-step of the robosuite episodes recorded on the reference loop at this
+    /// speed bound, was 0.0056 (2.8 mm on the table at half scale, kp = 2000; at a sharp
+    /// turn of the command: docs/ROBOSUITE.md "Tracking on the reference loop"), above the
+    /// 0.005 the earlier probes at constant speed suggested; with a third of margin, 0.0075.
+    /// Below one 1 cm cell, it grows cell-aligned boxes by the same one ring of cells.
+    pub const TRACKING: f64 = 0.0075;
 }
 
 /// The robot model of a scenario.

@@ -198,6 +198,61 @@ impl TrajectoryChecker {
         out
     }
 
+    /// The body of a measured robot: the closed disc of `radius` around every sample and
+    /// every segment between consecutive samples against the specification's own boxes
+    /// (exact Euclidean distances, no cells), active at either end of the segment. An entry
+    /// wherever the disc meets an active keep-out box (distance ≤ `radius`) or reaches
+    /// outside an active keep-in box. This is the claim of the body theorem of
+    /// docs/FILTERS.md ("The robot") about the arm; [`TrajectoryChecker::check`] judges the
+    /// cells, which round every box outward by up to one cell.
+    pub fn body_entries(&self, times: &[f64], points: &[[f64; 2]], radius: f64) -> Vec<Violation> {
+        let n = points.len().min(times.len());
+        let mut out = Vec::new();
+        for k in 0..n {
+            let (p, t0) = (points[k], times[k]);
+            let (q, t1) = if k + 1 < n {
+                (points[k + 1], times[k + 1])
+            } else if n == 1 {
+                (p, t0)
+            } else {
+                continue;
+            };
+            for (i, c) in self.spec_schedule.spec.constraints.iter().enumerate() {
+                let [a, b] = c.interval;
+                let active = |t: f64| a <= t && t <= b;
+                if !(active(t0) || active(t1)) {
+                    continue;
+                }
+                let (lo, hi) = raw_box(&c.region);
+                let inside = |x: [f64; 2]| (0..2).all(|j| lo[j] <= x[j] && x[j] <= hi[j]);
+                let hit = match c.kind {
+                    ConstraintKind::KeepOut => {
+                        let d = segment_box_distance(p, q, lo, hi);
+                        (d <= radius).then_some(d)
+                    }
+                    ConstraintKind::KeepIn => {
+                        let d = inner_distance(p, lo, hi).min(inner_distance(q, lo, hi));
+                        (!inside(p) || !inside(q) || d < radius).then_some(d)
+                    }
+                };
+                if let Some(d) = hit {
+                    out.push(Violation {
+                        step: k,
+                        t: t0,
+                        kind: ViolationKind::BodyMeetsRegion,
+                        p,
+                        q,
+                        cell: None,
+                        region: Some(i),
+                        distance: Some(d),
+                    });
+                    break;
+                }
+            }
+        }
+        out
+    }
+
     /// The first constraint active at `t0` or `t1` whose box the segment `[p, q]` comes
     /// within the body clearance of, with the distance.
     fn body_hit(&self, t0: f64, t1: f64, p: [f64; 2], q: [f64; 2]) -> Option<(usize, f64)> {

@@ -317,8 +317,15 @@ pub struct EpisodeReport {
     pub samples: usize,
     /// The filter kind recorded (`none` for unfiltered runs).
     pub filter: String,
-    /// Unsafe entries of the measured trajectory (points and segments).
+    /// Unsafe entries of the measured trajectory (points and segments): against the
+    /// specification's unsafe cells; on the reference loop (the file records `q`), entries of
+    /// the measured arm's body into an active box of the formula, by exact distances
+    /// ([`TrajectoryChecker::body_entries`]).
     pub violations: Vec<Violation>,
+    /// Samples and segments of the measured positions in the specification's unsafe cells
+    /// (equal to `violations.len()` unless the file is on the reference loop, where it is
+    /// reported, not judged: cells round boxes outward by up to one cell).
+    pub cell_entries: usize,
     /// The first sample at which a region appeared in the filter's field over the measured
     /// point (assumption C3 of docs/FILTERS.md broken: no filter can avoid it), if that
     /// happened no later than the first unsafe entry; as `hclbf certify` judges its runs.
@@ -597,11 +604,22 @@ pub fn replay(
     let refs: Vec<[f64; 2]> = file.steps.iter().map(|s| s.q.unwrap_or(s.p)).collect();
     let n = points.len();
 
-    // Safety, by the independent checker: the arm's body (the measured positions with the
-    // model's radius).
+    // Safety, by the independent checker. The recorded positions against the
+    // specification's unsafe cells (and the body's radius): the judge of a point loop. On
+    // the reference loop the filter's point is the reference, judged below with the
+    // clearance (R3), and the measured arm is judged by what the body theorem claims for it:
+    // its body (radius) meets no active box of the formula, by exact distances; the cells
+    // round every box outward by up to one cell, which the arm, allowed `tracking` from its
+    // reference, may touch without coming near the box (reported as `cell_entries`).
     let mut checker =
         TrajectoryChecker::new(&problem.schedule, &problem.grid).with_body(robot.radius);
-    let violations = checker.check(&times, &points);
+    let cell_violations = checker.check(&times, &points);
+    let cell_entries = cell_violations.len();
+    let violations = if reference_loop {
+        checker.body_entries(&times, &points, robot.radius)
+    } else {
+        cell_violations
+    };
     let min_clearance = times
         .iter()
         .zip(&points)
@@ -867,6 +885,7 @@ pub fn replay(
             })
             .to_owned(),
         violations,
+        cell_entries,
         engulfed_at,
         start_certified,
         min_clearance,

@@ -339,6 +339,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "scenario": problem.scenario.name,
             "samples": points.len(),
             "unsafe_entries": violations,
+            "cell_entries": report.cell_entries,
             "engulfed_at": report.engulfed_at,
             "start_certified": report.start_certified,
             "min_clearance": json_f64(report.min_clearance),
@@ -383,10 +384,19 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             dt,
             problem.scenario.name
         );
-        println!(
-            "unsafe:     {} entries (points and segments)",
-            violations.len()
-        );
+        let reference_loop = report.robot.as_ref().is_some_and(|r| r.reference_loop);
+        if reference_loop {
+            println!(
+                "unsafe:     {} entries of the arm's body into an active region (points and segments, exact distances); {} samples and segments in cells rounded outward from the regions (reported: the arm may be `tracking` from its reference)",
+                violations.len(),
+                report.cell_entries
+            );
+        } else {
+            println!(
+                "unsafe:     {} entries (points and segments)",
+                violations.len()
+            );
+        }
         if let Some(k) = report.engulfed_at {
             println!(
                 "            a region appeared in the field over the point at sample {k} (assumption C3 of docs/FILTERS.md broken)"
