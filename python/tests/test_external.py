@@ -171,16 +171,18 @@ def test_replay_fails_a_tampered_command_and_a_too_optimistic_model(tmp_path, ta
     hclbf.write_episode(str(p1), bad)
     code, rep = replay(p1, EXAMPLES / "tabletop.toml")
     assert code == 1 and rep["commands"]["first_mismatch"] == 30
-    # An arm that strays 6 mm from its reference at one sample: the default model's 5 mm
-    # tracking bound is too optimistic for it, and the replay says where and by how much.
+    # An arm that strays 2 mm farther from its reference at one sample than the model's
+    # tracking bound: the model is too optimistic for it, and the replay says where and by
+    # how much.
     far = json.loads(json.dumps(d))
-    far["steps"][41]["p"] = [far["steps"][41]["q"][0] + 0.006, far["steps"][41]["q"][1]]
+    off = tabletop.robot["tracking"] + 0.002
+    far["steps"][41]["p"] = [far["steps"][41]["q"][0] + off, far["steps"][41]["q"][1]]
     p2 = tmp_path / "far.json"
     hclbf.write_episode(str(p2), far)
     code, rep = replay(p2, EXAMPLES / "tabletop.toml")
     assert code == 1 and not rep["ok"]
     e = rep["robot"]["first_tracking_excess"]
-    assert e["step"] == 41 and e["value"] == pytest.approx(0.006, abs=1e-9)
+    assert e["step"] == 41 and e["value"] == pytest.approx(off, abs=1e-9)
     assert e["bound"] == tabletop.robot["tracking"]
     assert any("step 41" in m and "tracking bound" in m for m in rep["robot"]["problems"])
     # A reference that is not the filter's successor (R1 broken).

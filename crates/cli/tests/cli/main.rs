@@ -614,7 +614,14 @@ fn replay_holds_a_robot_episode_to_what_the_recorder_writes() {
     let episode = format!("{root}/tests/robosuite/episodes/moving_obstacle-barrier-goal-0.json");
     let scenario = format!("{root}/examples/moving_obstacle.toml");
     let o = hclbf(&["replay", &episode, "--scenario", &scenario]);
-    assert!(text(&o).contains("recomputed on 600 steps"), "{}", text(&o));
+    // The episode ends at the goal (479 steps since the issue 17 recording), every command
+    // reproduced, the robot model held.
+    assert_eq!(code(&o), 0, "{}", text(&o));
+    assert!(
+        text(&o).contains("recomputed on 479 steps, max difference 0.000e0 m/s, 0 above"),
+        "{}",
+        text(&o)
+    );
     // One step's command removed: a damaged episode, not a step to skip.
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&episode).unwrap()).unwrap();
