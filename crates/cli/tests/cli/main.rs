@@ -650,7 +650,10 @@ fn bad_robot_tables_are_input_errors_naming_the_key_and_the_fix() {
         ("tracking = inf", "robot.tracking"),
         ("colour = 2", "unknown field `colour`"),
         // A footprint that swallows the goal: the message names the robot's clearance.
-        ("radius = 0.5", "robot's clearance of 0.505 m"),
+        (
+            "radius = 0.5\ntracking = 0.005",
+            "robot's clearance of 0.505 m",
+        ),
     ];
     for (line, needle) in cases {
         let (d, s) = scenario_file(&format!("{base}\n[robot]\n{line}\n"));
