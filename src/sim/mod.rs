@@ -399,6 +399,9 @@ pub struct ClosedLoop<'a, N: BorrowMut<Nominal>> {
     goals_reached: Vec<Option<f64>>,
     goal: usize,
     key: PhaseKey,
+    /// `solved.index(&key)`, kept with it: the key changes only at a cut of the schedule or
+    /// a goal change, and looking it up is not free at every step.
+    idx: usize,
     /// The phase of the last step whose successor has not been observed yet.
     pending: Option<usize>,
     /// Time of the last observation.
@@ -424,6 +427,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         let escape_fields = (0..n)
             .map(|i| solved.escape_field(i).map(GridField::new))
             .collect();
+        let first_key = problem.schedule.key_at(0.0, 0);
         Ok(ClosedLoop {
             problem,
             solved,
@@ -441,7 +445,10 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             targets: vec![None; n],
             goals_reached: vec![None; problem.schedule.spec.goals.len()],
             goal: 0,
-            key: problem.schedule.key_at(0.0, 0),
+            key: first_key.clone(),
+            idx: solved
+                .index(&first_key)
+                .expect("a SolvedScenario holds every key the schedule produces"),
             pending: None,
             observed_at: None,
             last_command: [0.0, 0.0],
@@ -453,7 +460,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     pub fn reset(&mut self) {
         self.goals_reached.iter_mut().for_each(|g| *g = None);
         self.goal = 0;
-        self.key = self.problem.schedule.key_at(0.0, 0);
+        self.set_key(self.problem.schedule.key_at(0.0, 0));
         self.pending = None;
         self.observed_at = None;
         self.last_command = [0.0, 0.0];
@@ -513,8 +520,18 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
                 self.goal += 1;
             }
         }
-        self.key = self.problem.schedule.key_at(t, self.goal);
+        self.set_key(self.problem.schedule.key_at(t, self.goal));
         self.observed_at = Some(t);
+    }
+
+    fn set_key(&mut self, key: PhaseKey) {
+        if key != self.key {
+            self.idx = self
+                .solved
+                .index(&key)
+                .expect("a SolvedScenario holds every key the schedule produces");
+            self.key = key;
+        }
     }
 
     /// Index of the field of the phase active at `t` for the current goal.
@@ -689,17 +706,13 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         if self.observed_at != Some(t) || self.pending.is_some() {
             self.observe(p, t);
         }
-        let key = self.key.clone();
-        let idx = self
-            .solved
-            .index(&key)
-            .expect("a SolvedScenario holds every key the schedule produces");
+        let (idx, goal) = (self.idx, self.key.goal);
         let spec = &self.problem.schedule.spec;
         let pf = &self.solved.fields()[idx];
         let gf = &self.grid_fields[idx];
         // `idx` fixes the key, hence the goal, so the points are the phase's to keep.
         let targets =
-            self.targets[idx].get_or_insert_with(|| goal_points(pf, &spec.goals[key.goal].regions));
+            self.targets[idx].get_or_insert_with(|| goal_points(pf, &spec.goals[goal].regions));
         let target = nearest_point(targets, p);
         let admittance = self.admittance;
         let v = v.unwrap_or([0.0, 0.0]);
