@@ -14,6 +14,7 @@ pub use hclbf_core::{compile, field, filter, grid, solve, stl};
 
 pub mod certify;
 pub mod check;
+pub mod gate;
 pub mod io;
 pub mod policy;
 pub mod problem;

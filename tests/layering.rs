@@ -46,6 +46,7 @@ const RANKS: &[(&str, &[(&str, u32)])] = &[
             ("check", 15),
             ("prove", 15),
             ("certify", 16),
+            ("gate", 17),
         ],
     ),
 ];

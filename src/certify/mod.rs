@@ -19,7 +19,9 @@ pub use evidence::{Evidence, FilterEvidence, gather};
 use serde::Serialize;
 
 pub mod prover;
+pub mod report;
 pub use prover::{ProverSummary, prover_check};
+pub use report::{CounterexampleFile, Report, ReportContext, ReportError, report, verdict_word};
 
 use crate::check::{FieldAudit, Severity, audit_fields};
 use crate::filter::{BarrierField, GridField};

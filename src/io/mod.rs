@@ -10,6 +10,7 @@ pub mod csv_trace;
 pub mod field_out;
 pub mod limits;
 pub mod picture;
+mod stale;
 pub mod trajectory;
 
 pub use actor::{attach_actor, load_actor, load_actor_file};
@@ -21,6 +22,7 @@ pub use limits::{
     read_text_limited,
 };
 pub use picture::{png_bytes, svg_document};
+pub use stale::{is_ours, remove_if_ours, remove_stale};
 pub use trajectory::{
     TRAJECTORY_FORMAT, TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory,
     read_trajectory, read_trajectory_dir, text_hash,

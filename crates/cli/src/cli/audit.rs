@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use hclbf::check::{PhaseReport, Severity, audit_fields};
+use hclbf::check::{Severity, audit_fields};
 use hclbf::io::{json_f64, read_scenario};
 use hclbf::stl::{Audit, Diagnostic, FragmentClass, audit, parse_with_spans};
 use hclbf::{Problem, SolvedScenario, compile_formula};
@@ -79,14 +79,7 @@ fn self_check(args: &Args) -> anyhow::Result<Outcome> {
     })
 }
 
-/// A phase's window and cell counts, as `hclbf audit` and the certification report print
-/// them: `t in [t0, t1]: F free, G goal (O overruled), U unsafe`.
-pub(super) fn phase_cells(p: &PhaseReport) -> String {
-    format!(
-        "t in [{}, {}]: {} free, {} goal ({} overruled), {} unsafe",
-        p.t0, p.t1, p.free_cells, p.goal_cells, p.goal_cells_overruled, p.unsafe_cells
-    )
-}
+use hclbf::certify::report::phase_cells;
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if !args.self_check && (args.cases.is_some() || args.seed.is_some()) {

@@ -286,50 +286,12 @@ pub fn write_files(files: &[(&std::path::Path, &[u8])]) -> anyhow::Result<()> {
     })
 }
 
-/// Whether `path` is a JSON file whose `key` is `value` (a file this tool wrote: only
-/// such files are removed as stale).
-pub fn is_ours(path: &std::path::Path, key: &str, value: &str) -> bool {
-    hclbf::io::read_text_limited(path, hclbf::io::MAX_TRAJECTORY_BYTES, "JSON")
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .is_some_and(|v| v[key] == value)
-}
-
-/// Removes `path` if an earlier run wrote it (`is_ours` with `key` = `value`); whether
-/// it did.
+/// Removes `path` if an earlier run wrote it (`hclbf::io::is_ours` with `key` =
+/// `value`); whether it did.
 pub fn remove_if_ours(path: &std::path::Path, key: &str, value: &str) -> anyhow::Result<bool> {
-    use anyhow::Context;
-    if !is_ours(path, key, value) {
-        return Ok(false);
-    }
-    std::fs::remove_file(path)
-        .with_context(|| format!("cannot remove the stale {}", path.display()))?;
-    Ok(true)
-}
-
-/// Removes the files in `dir` that an earlier run of the same command wrote (`ours`)
-/// and this run did not (`keep`, file names), so that a report folder never shows a
-/// counterexample the current verdict does not have. Returns the removed paths.
-pub fn remove_stale(
-    dir: &std::path::Path,
-    keep: &[&str],
-    ours: impl Fn(&std::path::Path) -> bool,
-) -> anyhow::Result<Vec<std::path::PathBuf>> {
-    use anyhow::Context;
-    let mut removed = Vec::new();
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Ok(removed);
-    };
-    for e in entries.flatten() {
-        let path = e.path();
-        let name = e.file_name().to_string_lossy().into_owned();
-        if path.is_file() && !keep.contains(&name.as_str()) && ours(&path) {
-            std::fs::remove_file(&path)
-                .with_context(|| format!("cannot remove the stale {}", path.display()))?;
-            removed.push(path);
-        }
-    }
-    Ok(removed)
+    hclbf::io::remove_if_ours(path, key, value).map_err(|(p, e)| {
+        anyhow::Error::new(e).context(format!("cannot remove the stale {}", p.display()))
+    })
 }
 
 /// `out`'s file name with its last extension replaced by `suffix`, beside it

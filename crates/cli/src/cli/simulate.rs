@@ -6,7 +6,7 @@ use hclbf::Problem;
 use hclbf::SolvedScenario;
 use hclbf::filter::FilterSettings;
 use hclbf::io::{TRAJECTORY_FORMAT, TrajectoryFile, TrajectoryStep, text_hash};
-use hclbf::scenario::{FilterKind, Level, PolicyKind};
+use hclbf::scenario::{FilterKind, PolicyKind};
 use hclbf::sim::{Nominal, SimOptions, Simulation, horizon, simulate, steps_for};
 use serde_json::json;
 
@@ -99,18 +99,7 @@ pub fn with_dt(s: &FilterSettings, dt: f64) -> anyhow::Result<FilterSettings> {
         .map_err(|e| anyhow::anyhow!("--dt {dt}: {e}"))
 }
 
-/// The JSON record of filter settings.
-pub fn filter_json(kind: FilterKind, s: &FilterSettings, level: Level) -> serde_json::Value {
-    json!({
-        "kind": kind.name(),
-        "k_alpha": s.k_alpha(),
-        "alpha": s.alpha(),
-        "dt": s.dt(),
-        "u_max": s.u_max(),
-        "rho": s.rho(),
-        "level": match level { Level::Auto => json!("auto"), Level::Fixed(c) => json!(c) },
-    })
-}
+pub use hclbf::certify::report::filter_json;
 
 /// A simulation as a trajectory file.
 pub fn trajectory_file(

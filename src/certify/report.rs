@@ -1,0 +1,609 @@
+//! The report of a certification (`report.md`, `report.json`, `field.png`,
+//! `trajectories.png`) and its counterexample files, assembled in memory as one set: what
+//! `hclbf certify` and `hclbf gate` write into a report folder. No I/O here: the files are
+//! written by [`crate::gate::write_report`] (atomically, the report's four files as one set).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde_json::json;
+
+use super::{
+    Certification, CertifyOptions, Evidence, ProverSummary, Verdict, counterexample_file_name,
+    counterexamples,
+};
+use crate::check::PhaseReport;
+use crate::filter::FilterSettings;
+use crate::io::{json_f64, png_bytes, text_hash};
+use crate::problem::SolvedScenario;
+use crate::render::{Overlay, PictureOptions, Shade, draw_field};
+use crate::scenario::{FilterKind, Level};
+use crate::sim::Counterexample;
+
+/// Where a report goes and what it says about how it was made.
+#[derive(Clone, Copy, Debug)]
+pub struct ReportContext<'a> {
+    /// The scenario file, as the user named it (printed in the report and in the commands
+    /// it shows).
+    pub scenario_path: &'a Path,
+    /// The scenario file's text (its hash names the scenario; stored inline in every
+    /// counterexample file).
+    pub scenario_text: &'a str,
+    /// The options of the certification.
+    pub options: CertifyOptions,
+    /// The report folder.
+    pub dir: &'a Path,
+    /// The folder of the replayable counterexample files (each is also copied into the
+    /// report folder's `counterexamples/`).
+    pub counterexamples_dir: &'a Path,
+    /// How the counterexamples were found, for their files' description (e.g. the
+    /// command line, in backquotes).
+    pub origin: &'a str,
+    /// The recorded robot episodes of the scenario, when a folder of them was given.
+    pub evidence: Option<&'a Evidence>,
+}
+
+/// One replayable counterexample file of a report.
+#[derive(Clone, Debug)]
+pub struct CounterexampleFile {
+    /// Where it goes (in the counterexample folder).
+    pub path: PathBuf,
+    /// Its file name (also the name of its copy in the report's `counterexamples/`).
+    pub name: String,
+    /// Its text (`hclbf-counterexample/1`, pretty JSON).
+    pub text: String,
+    /// The counterexample.
+    pub counterexample: Counterexample,
+}
+
+/// A report folder's content, in memory.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// The report folder.
+    pub dir: PathBuf,
+    /// The closed-loop counterexample files (one per policy with an unsafe run).
+    pub counterexamples: Vec<CounterexampleFile>,
+    /// The prover's counterexample (`<dir>/prover_counterexample.json`) and its text.
+    pub prover_counterexample: Option<(PathBuf, String)>,
+    /// `report.json` as a value.
+    pub json: serde_json::Value,
+    /// `report.json` as written.
+    pub json_text: String,
+    /// `report.md`.
+    pub markdown: String,
+    /// `field.png`: the first phase's field.
+    pub field_png: Vec<u8>,
+    /// `trajectories.png`: every run on the first phase's field, unsafe entries marked.
+    pub trajectories_png: Vec<u8>,
+}
+
+impl Report {
+    /// The four files of the report proper, written as one set: `(path, bytes)`.
+    pub fn set(&self) -> [(PathBuf, &[u8]); 4] {
+        [
+            (self.dir.join("field.png"), &self.field_png),
+            (self.dir.join("trajectories.png"), &self.trajectories_png),
+            (self.dir.join("report.json"), self.json_text.as_bytes()),
+            (self.dir.join("report.md"), self.markdown.as_bytes()),
+        ]
+    }
+}
+
+/// Why a report could not be assembled.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A value of the report did not serialise to JSON (a bug, not an input error).
+    #[error("the report of {scenario} does not serialise to JSON: {source}")]
+    Json {
+        /// The scenario file.
+        scenario: String,
+        /// What serde said.
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
+/// The word of a verdict, as the report and the command line print it.
+pub fn verdict_word(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Certified => "certified",
+        Verdict::Inconclusive => "inconclusive",
+        Verdict::Counterexample => "counterexample",
+    }
+}
+
+/// A phase's window and cell counts, as `hclbf audit` and the certification report print
+/// them: `t in [t0, t1]: F free, G goal (O overruled), U unsafe`.
+pub fn phase_cells(p: &PhaseReport) -> String {
+    format!(
+        "t in [{}, {}]: {} free, {} goal ({} overruled), {} unsafe",
+        p.t0, p.t1, p.free_cells, p.goal_cells, p.goal_cells_overruled, p.unsafe_cells
+    )
+}
+
+/// The `[filter]` record of trajectory files and `report.json`.
+pub fn filter_json(kind: FilterKind, s: &FilterSettings, level: Level) -> serde_json::Value {
+    json!({
+        "kind": kind.name(),
+        "k_alpha": s.k_alpha(),
+        "alpha": s.alpha(),
+        "dt": s.dt(),
+        "u_max": s.u_max(),
+        "rho": s.rho(),
+        "level": match level { Level::Auto => json!("auto"), Level::Fixed(c) => json!(c) },
+    })
+}
+
+/// The `[policy]` record of report.json; the learned keys only when the learned policy ran.
+fn policy_json(cfg: &crate::scenario::PolicyConfig) -> serde_json::Value {
+    let mut v = json!(cfg);
+    if cfg.kind != crate::scenario::PolicyKind::Learned
+        && let Some(m) = v.as_object_mut()
+    {
+        m.remove("learned");
+    }
+    v
+}
+
+/// The command that replays a counterexample file.
+pub fn replay_command(path: &Path) -> String {
+    format!("cargo run --release -- replay {}", path.display())
+}
+
+/// The `## Prover` section of `report.md`: verdict, method, boxes and time, the largest
+/// proved Δt and how to reproduce.
+fn prover_section(md: &mut String, p: &ProverSummary, scenario: &str) {
+    let _ = writeln!(md, "## Prover\n");
+    if let Some(why) = &p.reason {
+        let _ = writeln!(md, "Not run: {why}.\n");
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "For every state of the certified set and every nominal command in [-u_max, u_max]²: \
+         **{}** for `{}` at dt = {} s, level {} ({}), {} boxes, {:.2} s.\n",
+        p.verdict, p.filter, p.dt, p.level, p.method, p.boxes, p.seconds
+    );
+    if p.method == "sampled-data-lemma" {
+        let _ = writeln!(
+            md,
+            "The sampled-data step only moves to successors its exact check accepted (or holds), \
+             so the claim is proved for every dt at once once no certified point lies within \
+             the clearance of an unsafe square (docs/PROVE.md, the sampled-data lemma).\n"
+        );
+    }
+    if p.unknown_boxes > 0 {
+        let _ = writeln!(
+            md,
+            "- {} boxes undecided (measure {:.3e})",
+            p.unknown_boxes, p.unknown_measure
+        );
+    }
+    let _ = writeln!(
+        md,
+        "- {} phase change(s): {} with a point certified before and not after, {} undecided",
+        p.phase_changes, p.phase_change_counterexamples, p.phase_change_unknown
+    );
+    if let Some(m) = &p.max_dt {
+        let text = match (m.largest_proved, m.dt_independent) {
+            (Some(x), true) => format!(
+                "every dt in [{}, {x}] s (the lemma does not depend on dt)",
+                crate::prove::DT_MIN
+            ),
+            (None, true) => "none (the lemma's verdict does not depend on dt)".to_owned(),
+            (Some(x), false) => format!("{x} s"),
+            (None, false) => "none of the tried periods".to_owned(),
+        };
+        let runs: Vec<String> = m
+            .runs
+            .iter()
+            .map(|r| format!("{} s: {}", r.dt, r.verdict))
+            .collect();
+        let _ = writeln!(
+            md,
+            "- largest proved dt: {text}{} (runs: {})",
+            if m.truncated {
+                ", run budget reached"
+            } else {
+                ""
+            },
+            runs.join(", ")
+        );
+    }
+    if let Some(v) = &p.counterexample {
+        let _ = writeln!(
+            md,
+            "- counterexample in {}: p = {}, u = {}, next = {}: {}",
+            v["phase"],
+            v["p"],
+            v["u"],
+            v["next"],
+            v["violation"].as_str().unwrap_or("")
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nReproduce: `cargo run --release -- prove {scenario} --max-dt` (add `--json` for every figure).\n"
+    );
+}
+
+/// A Markdown table: the header row, its rule, one row per item of `rows` (cells already
+/// formatted).
+fn md_table(md: &mut String, header: &[&str], rows: impl IntoIterator<Item = Vec<String>>) {
+    let _ = writeln!(
+        md,
+        "| {} |\n|{}",
+        header.join(" | "),
+        " --- |".repeat(header.len())
+    );
+    for row in rows {
+        let _ = writeln!(md, "| {} |", row.join(" | "));
+    }
+}
+
+fn evidence_json(ev: &Evidence) -> serde_json::Value {
+    json!({
+        "dir": ev.dir,
+        "episodes": ev.episodes(),
+        "other_versions": ev.other_versions,
+        "rejected": ev.rejected,
+        "filters": ev.filters.iter().map(|f| json!({
+            "filter": f.filter,
+            "episodes": f.episodes,
+            "unsafe_episodes": f.unsafe_episodes,
+            "unsafe_entries": f.unsafe_entries,
+            "command_mismatches": f.command_mismatches,
+            "satisfied": f.satisfied,
+            "min_robustness": json_f64(f.min_robustness),
+            "max_tracking_error": f.max_tracking_error,
+            "min_target_clearance": json_f64(f.min_target_clearance),
+            "min_clearance": json_f64(f.min_clearance),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn evidence_md(md: &mut String, ev: &Evidence, filter: &str) {
+    let _ = writeln!(md, "\n## Robot evidence\n");
+    let _ = writeln!(
+        md,
+        "{} recorded episodes of this scenario (same file hash) in `{}`, replayed by the Rust checker and filter (`hclbf replay`, docs/ROBOSUITE.md).{}\n",
+        ev.episodes(),
+        ev.dir,
+        if ev.other_versions > 0 {
+            format!(
+                " {} episodes of another version of the file were ignored.",
+                ev.other_versions
+            )
+        } else {
+            String::new()
+        }
+    );
+    if !ev.filters.is_empty() {
+        md_table(
+            md,
+            &[
+                "filter",
+                "episodes",
+                "unsafe episodes (entries)",
+                "commands not reproduced",
+                "satisfied",
+                "min robustness",
+                "max tracking error (m)",
+                "min target clearance (m)",
+                "min clearance (m)",
+            ],
+            ev.filters.iter().map(|f| {
+                vec![
+                    f.filter.to_string(),
+                    f.episodes.to_string(),
+                    format!("{} ({})", f.unsafe_episodes, f.unsafe_entries),
+                    f.command_mismatches.to_string(),
+                    f.satisfied.to_string(),
+                    format!("{:.4}", f.min_robustness),
+                    format!("{:.4}", f.max_tracking_error),
+                    format!("{:.4}", f.min_target_clearance),
+                    format!("{:.4}", f.min_clearance),
+                ]
+            }),
+        );
+    }
+    match ev.of(filter) {
+        None => {
+            let _ = writeln!(
+                md,
+                "\nNo episode was recorded with the certified filter `{filter}`."
+            );
+        }
+        Some(f) if ev.failures_of(filter) > 0 => {
+            let _ = writeln!(
+                md,
+                "\n**Warning:** with the certified filter `{filter}`, {} of {} episodes met an unsafe cell and {} recorded commands were not reproduced (a region appearing over the arm, assumption C3, counts here too: see `hclbf replay`).",
+                f.unsafe_episodes, f.episodes, f.command_mismatches
+            );
+        }
+        Some(f) => {
+            let _ = writeln!(
+                md,
+                "\nWith the certified filter `{filter}`: {} episodes, none met an unsafe cell, every recorded command reproduced.",
+                f.episodes
+            );
+        }
+    }
+    for r in &ev.rejected {
+        let _ = writeln!(md, "- rejected: {r}");
+    }
+}
+
+/// Assembles the report of `cert`, a certification of `solved`: the counterexample files
+/// (named by their content, under `ctx.counterexamples_dir`), the prover's counterexample,
+/// `report.json`, `report.md` and the two pictures. Nothing is written.
+pub fn report(
+    solved: &SolvedScenario,
+    cert: &Certification,
+    ctx: &ReportContext<'_>,
+) -> Result<Report, ReportError> {
+    let problem = solved.problem();
+    let sc = &problem.scenario;
+    let text = ctx.scenario_text;
+    let scenario_display = ctx.scenario_path.display().to_string();
+    let json_err = |source| ReportError::Json {
+        scenario: scenario_display.clone(),
+        source,
+    };
+    let dir = ctx.dir;
+
+    // Counterexamples: a replayable file for the first unsafe run of each policy, with a
+    // copy in the report folder.
+    let mut cx_files = Vec::new();
+    for cx in counterexamples(cert, sc, text, ctx.origin) {
+        let name = counterexample_file_name(&sc.name, &cx);
+        let body = serde_json::to_string_pretty(&cx).map_err(json_err)?;
+        cx_files.push(CounterexampleFile {
+            path: ctx.counterexamples_dir.join(&name),
+            name,
+            text: body,
+            counterexample: cx,
+        });
+    }
+
+    // The prover's counterexample (a certified state and a nominal command whose filtered
+    // step violates the claim), replayable with `hclbf::prove::replay`.
+    let mut prover_cx = None;
+    if let Some(v) = &cert.prover.counterexample {
+        // Name the scenario by the path it was read from, so `hclbf replay` finds it.
+        let mut v = v.clone();
+        v["scenario"] = json!(scenario_display);
+        // Its hash, so a replay against another scenario is refused.
+        v["scenario_hash"] = json!(text_hash(text));
+        let body = serde_json::to_string_pretty(&v).map_err(json_err)?;
+        // Beside the report, not in its `counterexamples/` (which mirrors the replayable
+        // closed-loop files): it is one filter step, not a run.
+        prover_cx = Some((dir.join("prover_counterexample.json"), body));
+    }
+
+    // Pictures: the field of the first phase, and every trajectory with the violations marked.
+    let first = &solved.fields()[0].field;
+    let opts = PictureOptions {
+        size: 640,
+        shade: Shade::LogW,
+        ..PictureOptions::default()
+    };
+    let field_png = png_bytes(&draw_field(
+        first,
+        &Overlay {
+            starts: sc.starts.clone(),
+            ..Overlay::default()
+        },
+        &opts,
+    ));
+    let traj = Overlay {
+        paths: cert
+            .runs
+            .iter()
+            .map(|r| {
+                let mut pts: Vec<[f64; 2]> = r.sim.steps.iter().map(|s| s.p).collect();
+                pts.push(r.sim.final_point);
+                pts
+            })
+            .collect(),
+        marks: cert
+            .runs
+            .iter()
+            .flat_map(|r| r.sim.violations.iter().map(|v| v.p))
+            .collect(),
+        starts: cert.runs.iter().map(|r| r.start).collect(),
+    };
+    let trajectories_png = png_bytes(&draw_field(first, &traj, &opts));
+
+    let evidence = ctx.evidence;
+    let cases = ctx.options.cases;
+    let seed = ctx.options.seed;
+    let verdict_word = verdict_word(cert.verdict);
+    let report_json = json!({
+        "verdict": cert.verdict,
+        "scenario": { "name": sc.name, "path": scenario_display, "hash": text_hash(text) },
+        "formula": problem.formula.to_string(),
+        "fragment": problem.audit.class,
+        "filter": filter_json(cert.filter, &sc.filter.settings, sc.filter.level),
+        "robot": sc.robot,
+        "policy": policy_json(&sc.policy),
+        "cases": cases,
+        "seed": seed,
+        "checks": cert.checks,
+        "field": {
+            "phases": cert.field.phases.len(),
+            "stall_cells": cert.field.stall_cells,
+            "unreachable_free_cells": cert.field.unreachable_free_cells,
+            "findings": cert.field.findings,
+        },
+        "runs": cert.runs.iter().map(|r| json!({
+            "start": r.start, "scenario_start": r.scenario_start, "policy": r.policy,
+            "seed": r.seed, "summary": r.sim.summary,
+        })).collect::<Vec<_>>(),
+        "counterexamples": cx_files.iter().map(|f| json!({
+            "path": f.path.display().to_string(),
+            "report_copy": format!("counterexamples/{}", f.name),
+            "policy": f.counterexample.policy.name(),
+            "start": f.counterexample.start,
+            "seed": f.counterexample.seed,
+            "violation": f.counterexample.violation,
+            "replay": replay_command(&f.path),
+        })).collect::<Vec<_>>(),
+        "prover": cert.prover,
+        "prover_counterexample": prover_cx.as_ref().map(|(p, _)| p.display().to_string()),
+        "evidence": evidence.map(evidence_json),
+    });
+
+    let mut md = String::new();
+    let _ = writeln!(md, "# Certification report: `{}`\n", sc.name);
+    let _ = writeln!(md, "**Verdict: {verdict_word}**\n");
+    let _ = writeln!(
+        md,
+        "Robot: {}. The certificate is about this body (docs/FILTERS.md, \"The robot\").\n",
+        sc.robot.describe()
+    );
+    let _ = writeln!(
+        md,
+        "Scenario `{}` (hash `{}`), filter `{}`, {} random starts (seed {}).\n",
+        scenario_display,
+        text_hash(text),
+        cert.filter.name(),
+        cases,
+        seed
+    );
+    if sc.policy.kind == crate::scenario::PolicyKind::Learned
+        && let Some(a) = &sc.policy.learned.actor
+    {
+        let _ = writeln!(
+            md,
+            "Policies: goal, random, adversarial, adversarial-gradient and **learned**: the actor `{}` ({:?}, hash `{}`), admittance {} m/(N s).\n",
+            a.source(),
+            a.format(),
+            a.hash(),
+            sc.policy.alpha(crate::scenario::PolicyKind::Learned)
+        );
+    }
+    let _ = writeln!(md, "## Specification\n\n```\n{}\n```\n", problem.formula);
+    let _ = writeln!(
+        md,
+        "Fragment: `{:?}`. Workspace {} x {} cells of {} m from ({}, {}).\n",
+        problem.audit.class,
+        problem.grid.shape()[0],
+        problem.grid.shape()[1],
+        problem.grid.cell(),
+        problem.grid.origin()[0],
+        problem.grid.origin()[1]
+    );
+    let _ = writeln!(md, "## Checks\n");
+    md_table(
+        &mut md,
+        &["check", "verdict", "figures"],
+        cert.checks.iter().map(|c| {
+            vec![
+                c.name.to_string(),
+                format!("{:?}", c.verdict),
+                c.figures.join("; "),
+            ]
+        }),
+    );
+    let _ = writeln!(md, "\n## Field\n");
+    for p in &cert.field.phases {
+        let _ = writeln!(
+            md,
+            "- goal {}, {} cells; {} stall cells; solver {} iterations, relative residual {:.1e}",
+            p.goal,
+            phase_cells(p),
+            p.stall_cells.len(),
+            p.iterations,
+            p.relative_residual
+        );
+    }
+    for f in &cert.field.findings {
+        let _ = writeln!(md, "- {:?} [{}]: {}", f.severity, f.check, f.message);
+    }
+    let _ = writeln!(md, "\n![field](field.png)\n\n## Closed loop\n");
+    md_table(
+        &mut md,
+        &[
+            "start",
+            "policy",
+            "steps",
+            "goal reached",
+            "interventions",
+            "infeasible",
+            "min distance (m)",
+            "unsafe entries",
+        ],
+        cert.runs.iter().map(|r| {
+            let s = &r.sim.summary;
+            vec![
+                format!(
+                    "({:.3}, {:.3}){}",
+                    r.start[0],
+                    r.start[1],
+                    if r.scenario_start { "" } else { " (random)" }
+                ),
+                r.policy.to_string(),
+                s.steps.to_string(),
+                s.goal_reached.to_string(),
+                s.interventions.to_string(),
+                s.infeasible_steps.to_string(),
+                format!("{:.4}", s.min_distance_to_unsafe),
+                s.violations.to_string(),
+            ]
+        }),
+    );
+    let _ = writeln!(md, "\n![trajectories](trajectories.png)\n");
+    prover_section(&mut md, &cert.prover, &scenario_display);
+    let _ = writeln!(md, "## Counterexamples\n");
+    if let Some((p, _)) = &prover_cx {
+        let _ = writeln!(
+            md,
+            "- the prover's counterexample (a certified state and a nominal command): `{}`; replay: `cargo run --release -- replay {}` (one filter step on its phase's field).",
+            p.display(),
+            p.display()
+        );
+    }
+    if cx_files.is_empty() && prover_cx.is_none() {
+        let _ = writeln!(md, "None.");
+    } else if !cx_files.is_empty() {
+        let _ = writeln!(
+            md,
+            "Each file is self-contained (the scenario inline, the filter, the policy, its seed, the start and the steps; a learned actor inline) and replays to the same violation.\n"
+        );
+    }
+    for f in &cx_files {
+        let (p, name, cx) = (&f.path, &f.name, &f.counterexample);
+        let v = cx.violation.as_ref();
+        let _ = writeln!(
+            md,
+            "- `{}` (copy: [`counterexamples/{name}`](counterexamples/{name})): {} policy from ({}, {}), first unsafe entry at step {} ({}). Replay: `{}`; `cargo test --release --test counterexamples` replays every file in the repository's `counterexamples/`.",
+            p.display(),
+            cx.policy.name(),
+            cx.start[0],
+            cx.start[1],
+            v.map_or_else(|| "?".into(), |v| v.step.to_string()),
+            v.map_or_else(String::new, |v| format!("{:?}", v.kind)),
+            replay_command(p)
+        );
+    }
+    if let Some(ev) = evidence {
+        evidence_md(&mut md, ev, cert.filter.name());
+    }
+    let _ = writeln!(
+        md,
+        "\nRegenerate: `cargo run --release -- certify {} --cases {} --seed {}`",
+        scenario_display, cases, seed
+    );
+    let json_text = serde_json::to_string_pretty(&report_json).map_err(json_err)?;
+    Ok(Report {
+        dir: dir.to_path_buf(),
+        counterexamples: cx_files,
+        prover_counterexample: prover_cx,
+        json: report_json,
+        json_text,
+        markdown: md,
+        field_png,
+        trajectories_png,
+    })
+}
