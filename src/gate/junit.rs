@@ -6,7 +6,8 @@
 //! `JUnit.xsd`) requires are all written: `testsuite` with `name`, `package`, `id`,
 //! `timestamp`, `hostname`, `tests`, `failures`, `errors`, `time`, its `properties`,
 //! `system-out` and `system-err`; `testcase` with `name`, `classname`, `time`; `failure` and
-//! `error` with `message` and `type`.
+//! `error` with `message` and `type`; and no attribute that schema does not declare (so
+//! `testsuites` carries none: the totals are the sum of its suites).
 
 use std::fmt::Write as _;
 
@@ -138,21 +139,7 @@ fn cases(r: &ScenarioResult) -> Vec<Case> {
 /// The JUnit XML document of a gate run.
 pub fn junit_xml(report: &GateReport, meta: &JunitMeta) -> String {
     let all: Vec<Vec<Case>> = report.results.iter().map(cases).collect();
-    let count = |kind: &str| {
-        all.iter()
-            .flatten()
-            .filter(|(_, f)| f.as_ref().is_some_and(|f| f.0 == kind))
-            .count()
-    };
-    let tests: usize = all.iter().map(Vec::len).sum();
-    let time: f64 = report.results.iter().map(|r| r.seconds).sum();
-    let mut x = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let _ = writeln!(
-        x,
-        "<testsuites name=\"hclbf gate\" tests=\"{tests}\" failures=\"{}\" errors=\"{}\" time=\"{time:.3}\">",
-        count("failure"),
-        count("error")
-    );
+    let mut x = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n");
     for (id, (r, cases)) in report.results.iter().zip(&all).enumerate() {
         let n = |kind: &str| {
             cases
@@ -162,7 +149,7 @@ pub fn junit_xml(report: &GateReport, meta: &JunitMeta) -> String {
         };
         let _ = writeln!(
             x,
-            "  <testsuite name=\"{}\" package=\"hclbf.gate\" id=\"{id}\" timestamp=\"{}\" hostname=\"{}\" tests=\"{}\" failures=\"{}\" errors=\"{}\" skipped=\"0\" time=\"{:.3}\">",
+            "  <testsuite name=\"{}\" package=\"hclbf.gate\" id=\"{id}\" timestamp=\"{}\" hostname=\"{}\" tests=\"{}\" failures=\"{}\" errors=\"{}\" time=\"{:.3}\">",
             esc(&r.name),
             esc(&meta.timestamp),
             esc(&meta.hostname),

@@ -3,6 +3,7 @@
 
 mod audit;
 mod certify;
+mod gate;
 mod plot;
 mod prove;
 mod replay;
@@ -131,6 +132,25 @@ Exit codes:
      a file over its size limit, a start outside the workspace or in an obstacle, an
      output place that cannot be written), before any work or write";
 
+/// `certify`: the verdict decides.
+const CERTIFY_EXIT_CODES: &str = "\
+Exit codes:
+  0  certified (inconclusive too with --allow-inconclusive)
+  1  counterexample, or inconclusive
+  2  usage or input error (unreadable or malformed scenario, formula outside the fragment,
+     unknown key, a file over its size limit, a start outside the workspace or in an
+     obstacle, an actor file that does not load, an output place that cannot be
+     written), before any work or write";
+
+/// `gate`: every scenario must be certified.
+const GATE_EXIT_CODES: &str = "\
+Exit codes:
+  0  every scenario certified
+  1  some scenario not certified: counterexample, inconclusive, or a scenario file that
+     cannot be read or compiled (a JUnit error testcase)
+  2  usage error (a folder that does not exist or holds no *.toml, an output place that
+     cannot be written), before any work or write";
+
 /// `simulate` and `replay` gate on safety: a goal not reached is reported, not an exit 1
 /// (an adversarial policy never reaches it, and the STL robustness printed says whether
 /// the whole specification held).
@@ -160,8 +180,13 @@ enum Command {
     /// Run every check for a scenario and its filter; write a report folder.
     /// Verdict certified (0), counterexample or inconclusive (1; 0 for inconclusive with
     /// --allow-inconclusive).
-    #[command(after_help = EXIT_CODES)]
+    #[command(after_help = CERTIFY_EXIT_CODES)]
     Certify(certify::Args),
+    /// Certify every scenario of some folders, in parallel: a line per scenario, a summary
+    /// table, a report folder each, JUnit XML for CI. Exit 0 only when every one is
+    /// certified.
+    #[command(after_help = GATE_EXIT_CODES)]
+    Gate(gate::Args),
     /// Classify a formula against the paper's fragment and our extended one; for a scenario,
     /// also compile it and check the field of every phase.
     #[command(after_help = EXIT_CODES)]
@@ -198,6 +223,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Robustness(args) => robustness::run(args),
         Command::Audit(args) => audit::run(args),
         Command::Certify(args) => certify::run(args),
+        Command::Gate(args) => gate::run(args),
         Command::Solve(args) => solve::run(args),
         Command::Plot(args) => plot::run(args),
         Command::Simulate(args) => simulate::run(args),

@@ -3,6 +3,7 @@
 
 mod bad_input;
 mod fuzz;
+mod gate;
 mod prove;
 mod train_policy;
 
