@@ -2,79 +2,88 @@
 //! (and in the folder named by `HCLBF_GATE_DIR`, for a user's own scenarios) and fails,
 //! naming the scenario and the command that writes its report, on any verdict but
 //! `certified`. Scenarios meant to fail live in `examples/failing/` and must fail.
-//! The gate calls the library, never the binary: it writes no report and no counterexample
-//! file (the repository's `reports/` and `counterexamples/` stay as committed).
+//! The gate is the library call a user's own `tests/` make (`hclbf::gate`), never the
+//! binary: it writes no report and no counterexample file (the repository's `reports/` and `counterexamples/` stay as committed).
 
 use std::path::{Path, PathBuf};
 
 use hclbf::certify::{CertifyOptions, Verdict, certify};
 use hclbf::check::audit_fields;
+use hclbf::gate::GateOptions;
 use hclbf::io::read_scenario;
 use hclbf::prove::{ProveSettings, prove_scenario};
 use hclbf::scenario::{PolicyConfig, PolicyKind};
 use hclbf::sim::{Nominal, SimOptions, horizon, simulate, steps_for};
 use hclbf::{PhaseKey, Problem, SolvedScenario};
 
-const OPTS: CertifyOptions = CertifyOptions { cases: 8, seed: 0 };
-
-fn scenarios(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("toml"))
-        .collect();
-    v.sort();
-    v
-}
-
-fn verdict(path: &Path) -> Verdict {
-    let scenario = read_scenario(path).unwrap_or_else(|e| panic!("{e}"));
-    let problem =
-        Problem::new(scenario, &path.display().to_string()).unwrap_or_else(|e| panic!("{e}"));
-    let solved = SolvedScenario::solve(problem).unwrap_or_else(|e| panic!("{e}"));
-    certify(&solved, &OPTS, &mut |_, _| {})
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        .verdict
+/// The gate's folders: `examples/`, and a user's own with `HCLBF_GATE_DIR=folder`.
+fn gate_dirs() -> Vec<PathBuf> {
+    let mut dirs = vec![Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")];
+    if let Ok(d) = std::env::var("HCLBF_GATE_DIR") {
+        dirs.push(PathBuf::from(d));
+    }
+    dirs
 }
 
 #[test]
 fn shipped_scenarios_are_certified() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
-    let mut failures = Vec::new();
-    let paths = scenarios(&dir);
-    assert!(paths.len() >= 5, "examples/ is missing scenarios");
-    // A user adds their own scenarios with `HCLBF_GATE_DIR=folder cargo test --release`;
-    // they get no exceptions.
-    let user: Vec<PathBuf> = std::env::var("HCLBF_GATE_DIR")
-        .map(|d| scenarios(Path::new(&d)))
-        .unwrap_or_default();
-    // No exceptions, for the shipped scenarios as for a user's: every one is certified.
-    for path in paths.into_iter().chain(user) {
-        let name = path.file_stem().unwrap().to_str().unwrap().to_owned();
-        let v = verdict(&path);
-        if v != Verdict::Certified {
-            failures.push(format!(
-                "{name}: {v:?}; see the report: cargo run --release -- certify {} (reports/{name}/report.md)",
-                path.display()
-            ));
-        }
-    }
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    // The library gate, as a user's `tests/` calls it (`hclbf::gate`): every scenario in
+    // parallel, no files written. No exceptions, for the shipped scenarios as for a
+    // user's: every one is certified.
+    let report = hclbf::gate::run(&gate_dirs(), &GateOptions::default(), &|_| {})
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(report.results.len() >= 6, "examples/ is missing scenarios");
+    assert!(report.passed(), "{}", hclbf::gate::failure_text(&report));
 }
 
 #[test]
 fn scenarios_meant_to_fail_do_fail() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/failing");
-    let paths = scenarios(&dir);
-    assert!(!paths.is_empty());
-    for path in paths {
-        assert_eq!(
-            verdict(&path),
-            Verdict::Counterexample,
-            "{}",
-            path.display()
-        );
+    let report = hclbf::gate::run(&[&dir], &GateOptions::default(), &|_| {})
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(report.results.len() >= 2);
+    for r in &report.results {
+        assert_eq!(r.verdict(), Some(Verdict::Counterexample), "{}", r.line());
     }
+    // The panicking form a user's test calls fails on one (the quicker), naming the
+    // scenario, its failing check with the figures, and the command that writes its report.
+    let one = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        dir.join("appear_too_late.toml"),
+        one.path().join("late.toml"),
+    )
+    .unwrap();
+    let panic = std::panic::catch_unwind(|| hclbf::gate::assert_certified(one.path()))
+        .expect_err("assert_certified must fail on appear_too_late");
+    let message = panic.downcast_ref::<String>().cloned().unwrap_or_default();
+    assert!(
+        message.contains("counterexample appear_too_late ("),
+        "{message}"
+    );
+    assert!(
+        message.contains("closed-loop-safety (counterexample): "),
+        "{message}"
+    );
+    assert!(message.contains("certify: hclbf certify "), "{message}");
+    assert!(message.contains("the gate fails"), "{message}");
+}
+
+#[test]
+fn a_gate_over_nothing_is_refused() {
+    // A folder without scenarios would pass vacuously: it is an error.
+    let empty = tempfile::tempdir().unwrap();
+    let e = hclbf::gate::run(&[empty.path()], &GateOptions::default(), &|_| {}).unwrap_err();
+    assert!(
+        matches!(e, hclbf::gate::GateError::NoScenarios { .. }),
+        "{e}"
+    );
+    let e = hclbf::gate::run(
+        &[empty.path().join("nope")],
+        &GateOptions::default(),
+        &|_| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("no such folder"), "{e}");
 }
 
 /// The distinct phase keys of a schedule and its phase count, from the schedule itself.
