@@ -139,6 +139,11 @@ impl From<SimError> for CertifyError {
     }
 }
 
+/// `1 run`, `2 runs`.
+fn plural(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 /// Random starts in the certified set `{V ≤ c}` of the first phase (free cells only), drawn
 /// from a seeded SplitMix64 stream; at most `n`, fewer if the set is small.
 pub fn random_starts(solved: &SolvedScenario, n: usize, seed: u64) -> Vec<[f64; 2]> {
@@ -242,17 +247,28 @@ pub fn certify(
         name: "field",
         verdict: Verdict::certified_if(field_errors == 0, Verdict::Inconclusive),
         figures: vec![
-            format!("{} phase(s) solved", field.phases.len()),
+            plural(field.phases.len(), "phase solved", "phases solved"),
             format!("{} stall cells", field.stall_cells),
             format!(
                 "{} free cells with no path to a goal",
                 field.unreachable_free_cells
             ),
             format!(
-                "{field_errors} error finding(s), {} in all",
+                "{} ({} in all)",
+                plural(field_errors, "error finding", "error findings"),
                 field.findings.len()
             ),
-        ],
+        ]
+        .into_iter()
+        // The error findings themselves, not only their count.
+        .chain(
+            field
+                .findings
+                .iter()
+                .filter(|f| f.severity == Severity::Error)
+                .map(|f| format!("error [{}]: {}", f.check, f.message)),
+        )
+        .collect(),
     });
     let engulfed = runs.iter().filter(|r| r.engulfed_at.is_some()).count();
     let unsafe_runs: Vec<&Run> = runs
@@ -268,15 +284,15 @@ pub fn certify(
         verdict: Verdict::certified_if(unsafe_runs.is_empty(), Verdict::Counterexample),
         figures: vec![
             format!(
-                "{} runs ({} starts x {} policies), {} steps of {dt} s at most",
-                runs.len(),
-                starts.len(),
-                policies.len(),
-                steps
+                "{} ({} x {}), {} of {dt} s at most",
+                plural(runs.len(), "run", "runs"),
+                plural(starts.len(), "start", "starts"),
+                plural(policies.len(), "policy", "policies"),
+                plural(steps, "step", "steps")
             ),
             format!(
-                "{} runs with an unsafe entry (points and segments)",
-                unsafe_runs.len()
+                "{} with an unsafe entry (points and segments)",
+                plural(unsafe_runs.len(), "run", "runs")
             ),
             format!("minimum distance to an unsafe square: {min_dist:.4} m"),
         ],
@@ -289,7 +305,8 @@ pub fn certify(
         name: "phase-changes",
         verdict: Verdict::certified_if(engulfed_unsafe == 0, Verdict::Counterexample),
         figures: vec![format!(
-            "{engulfed} runs where a region appeared in the field over the point, {engulfed_unsafe} of them still inside it (or within the robot's clearance of it) when it opened (docs/FILTERS.md, \"Regions that appear\"; the audit gives the lookahead each region needs)"
+            "{} where a region appeared in the field over the point, {engulfed_unsafe} of them still inside it (or within the robot's clearance of it) when it opened (docs/FILTERS.md, \"Regions that appear\"; the audit gives the lookahead each region needs)",
+            plural(engulfed, "run", "runs")
         )],
     });
     let goal_runs: Vec<&Run> = runs.iter().filter(|r| r.policy == "goal").collect();

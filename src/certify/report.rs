@@ -486,8 +486,8 @@ pub fn report(
     let _ = writeln!(md, "## Specification\n\n```\n{}\n```\n", problem.formula);
     let _ = writeln!(
         md,
-        "Fragment: `{:?}`. Workspace {} x {} cells of {} m from ({}, {}).\n",
-        problem.audit.class,
+        "Fragment: `{}`. Workspace {} x {} cells of {} m from ({}, {}).\n",
+        problem.audit.class.name(),
         problem.grid.shape()[0],
         problem.grid.shape()[1],
         problem.grid.cell(),
@@ -501,7 +501,7 @@ pub fn report(
         cert.checks.iter().map(|c| {
             vec![
                 c.name.to_string(),
-                format!("{:?}", c.verdict),
+                self::verdict_word(c.verdict).to_owned(),
                 c.figures.join("; "),
             ]
         }),
@@ -519,7 +519,7 @@ pub fn report(
         );
     }
     for f in &cert.field.findings {
-        let _ = writeln!(md, "- {:?} [{}]: {}", f.severity, f.check, f.message);
+        let _ = writeln!(md, "- {} [{}]: {}", f.severity.name(), f.check, f.message);
     }
     let _ = writeln!(md, "\n![field](field.png)\n\n## Closed loop\n");
     md_table(
@@ -583,7 +583,7 @@ pub fn report(
             cx.start[0],
             cx.start[1],
             v.map_or_else(|| "?".into(), |v| v.step.to_string()),
-            v.map_or_else(String::new, |v| format!("{:?}", v.kind)),
+            v.map_or_else(String::new, |v| v.kind.describe().to_owned()),
             replay_command(p)
         );
     }

@@ -26,6 +26,18 @@ pub enum ViolationKind {
     BodyMeetsRegion,
 }
 
+impl ViolationKind {
+    /// In words: `a sample point in an unsafe square`, `the step's segment meets an unsafe
+    /// square`, `the body comes within its clearance of a region`.
+    pub fn describe(self) -> &'static str {
+        match self {
+            ViolationKind::PointInUnsafe => "a sample point in an unsafe square",
+            ViolationKind::SegmentMeetsUnsafe => "the step's segment meets an unsafe square",
+            ViolationKind::BodyMeetsRegion => "the body comes within its clearance of a region",
+        }
+    }
+}
+
 /// One violation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Violation {

@@ -173,7 +173,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         println!(
             "  {:<20} {:<14} {}",
             c.name,
-            format!("{:?}", c.verdict),
+            hclbf::certify::verdict_word(c.verdict),
             c.figures.join("; ")
         );
     }

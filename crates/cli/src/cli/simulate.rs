@@ -242,8 +242,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     );
     for v in sim.violations.iter().take(5) {
         println!(
-            "  step {} t = {:.3}: {:?} from ({:.4}, {:.4}) to ({:.4}, {:.4}), cell {:?}",
-            v.step, v.t, v.kind, v.p[0], v.p[1], v.q[0], v.q[1], v.cell
+            "  step {} t = {:.3}: {} from ({:.4}, {:.4}) to ({:.4}, {:.4}), {}",
+            v.step,
+            v.t,
+            v.kind.describe(),
+            v.p[0],
+            v.p[1],
+            v.q[0],
+            v.q[1],
+            cell_text(&problem.grid, v)
         );
     }
     if let Some(out) = &args.out {
@@ -263,4 +270,25 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         Outcome::Problem
     })
+}
+
+/// Where a violation happened, in world coordinates: `cell [x0, x1] x [y0, y1] m`,
+/// `outside the workspace`, or for the body the region's constraint and distance.
+pub fn cell_text(grid: &hclbf::Grid, v: &hclbf::sim::Violation) -> String {
+    if v.kind == hclbf::sim::ViolationKind::BodyMeetsRegion {
+        return match (v.region, v.distance) {
+            (Some(r), Some(d)) => format!("{d:.4} m from the box of constraint {r}"),
+            _ => "within the body's clearance of a region".to_owned(),
+        };
+    }
+    match v.cell {
+        Some(c) if c < grid.len() => {
+            let (lo, hi) = grid.cell_square(c);
+            format!(
+                "cell [{:.3}, {:.3}] x [{:.3}, {:.3}] m",
+                lo[0], hi[0], lo[1], hi[1]
+            )
+        }
+        _ => "outside the workspace".to_owned(),
+    }
 }

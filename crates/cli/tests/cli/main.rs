@@ -6,6 +6,7 @@ mod fuzz;
 mod gate;
 mod prove;
 mod train_policy;
+mod words;
 
 use std::path::PathBuf;
 use std::process::{Command, Output};

@@ -27,6 +27,17 @@ pub enum FragmentClass {
     Outside,
 }
 
+impl FragmentClass {
+    /// `paper`, `extended` or `outside` (as in JSON).
+    pub fn name(self) -> &'static str {
+        match self {
+            FragmentClass::Paper => "paper",
+            FragmentClass::Extended => "extended",
+            FragmentClass::Outside => "outside",
+        }
+    }
+}
+
 /// One offending subformula.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Diagnostic {
