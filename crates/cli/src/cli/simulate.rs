@@ -6,7 +6,7 @@ use hclbf::Problem;
 use hclbf::SolvedScenario;
 use hclbf::filter::FilterSettings;
 use hclbf::io::{TRAJECTORY_FORMAT, TrajectoryFile, TrajectoryStep, text_hash};
-use hclbf::scenario::{FilterKind, Level, PolicyKind};
+use hclbf::scenario::{FilterKind, PolicyKind};
 use hclbf::sim::{Nominal, SimOptions, Simulation, horizon, simulate, steps_for};
 use serde_json::json;
 
@@ -99,18 +99,7 @@ pub fn with_dt(s: &FilterSettings, dt: f64) -> anyhow::Result<FilterSettings> {
         .map_err(|e| anyhow::anyhow!("--dt {dt}: {e}"))
 }
 
-/// The JSON record of filter settings.
-pub fn filter_json(kind: FilterKind, s: &FilterSettings, level: Level) -> serde_json::Value {
-    json!({
-        "kind": kind.name(),
-        "k_alpha": s.k_alpha(),
-        "alpha": s.alpha(),
-        "dt": s.dt(),
-        "u_max": s.u_max(),
-        "rho": s.rho(),
-        "level": match level { Level::Auto => json!("auto"), Level::Fixed(c) => json!(c) },
-    })
-}
+pub use hclbf::certify::report::filter_json;
 
 /// A simulation as a trajectory file.
 pub fn trajectory_file(
@@ -253,8 +242,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     );
     for v in sim.violations.iter().take(5) {
         println!(
-            "  step {} t = {:.3}: {:?} from ({:.4}, {:.4}) to ({:.4}, {:.4}), cell {:?}",
-            v.step, v.t, v.kind, v.p[0], v.p[1], v.q[0], v.q[1], v.cell
+            "  step {} t = {:.3}: {} from ({:.4}, {:.4}) to ({:.4}, {:.4}), {}",
+            v.step,
+            v.t,
+            v.kind.describe(),
+            v.p[0],
+            v.p[1],
+            v.q[0],
+            v.q[1],
+            cell_text(&problem.grid, v)
         );
     }
     if let Some(out) = &args.out {
@@ -274,4 +270,25 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         Outcome::Problem
     })
+}
+
+/// Where a violation happened, in world coordinates: `cell [x0, x1] x [y0, y1] m`,
+/// `outside the workspace`, or for the body the region's constraint and distance.
+pub fn cell_text(grid: &hclbf::Grid, v: &hclbf::sim::Violation) -> String {
+    if v.kind == hclbf::sim::ViolationKind::BodyMeetsRegion {
+        return match (v.region, v.distance) {
+            (Some(r), Some(d)) => format!("{d:.4} m from the box of constraint {r}"),
+            _ => "within the body's clearance of a region".to_owned(),
+        };
+    }
+    match v.cell {
+        Some(c) if c < grid.len() => {
+            let (lo, hi) = grid.cell_square(c);
+            format!(
+                "cell [{:.3}, {:.3}] x [{:.3}, {:.3}] m",
+                lo[0], hi[0], lo[1], hi[1]
+            )
+        }
+        _ => "outside the workspace".to_owned(),
+    }
 }

@@ -3,8 +3,10 @@
 
 mod bad_input;
 mod fuzz;
+mod gate;
 mod prove;
 mod train_policy;
+mod words;
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
