@@ -1,5 +1,6 @@
 //! Filter step benchmarks: one `filter` call including the field evaluation.
-//! Targets: closed form (paper / barrier projection) ≤ 100 ns, clarabel QP ≤ 30 µs; and the
+//! Targets: closed form (paper / barrier projection) ≤ 100 ns, clf-cbf QP (closed form since
+//! issue 17; clarabel before, ≤ 30 µs) ≤ 2 µs; and the
 //! closed loop's steps per second for each filter (scale: cbfpy ≥ 1 kHz, robosuite 20 Hz).
 
 use std::hint::black_box;

@@ -49,6 +49,64 @@ fn clarabel_projection(u: [f64; 2], a: [f64; 2], b: f64) -> [f64; 2] {
     [s.solution.x[0], s.solution.x[1]]
 }
 
+/// Clarabel, tight tolerances, on the clf-cbf QP in the filter's own form: variables
+/// (ũ₀, ũ₁, s), `min ½‖ũ − u‖² + ½ρ s²` subject to the barrier, the soft decrease, `s ≥ 0`
+/// and the box, rows normalised by `max |aᵢ|` as an interior-point method needs for the
+/// gradients of a real field. `None` when clarabel does not report the QP solved.
+fn clarabel_clf_cbf(a: [f64; 2], v: f64, u: [f64; 2], s: &FilterSettings) -> Option<[f64; 2]> {
+    let sc = a[0].abs().max(a[1].abs());
+    let (an, inv) = if sc > 0.0 {
+        ([a[0] / sc, a[1] / sc], 1.0 / sc)
+    } else {
+        (a, 1.0)
+    };
+    let m = s.u_max();
+    let p = CscMatrix::new(
+        3,
+        3,
+        vec![0, 1, 2, 3],
+        vec![0, 1, 2],
+        vec![1.0, 1.0, s.rho()],
+    );
+    // Columns: ũ₀ in rows (barrier, decrease, +box₀, −box₀), ũ₁ likewise, s in (decrease, s ≥ 0).
+    let am = CscMatrix::new(
+        7,
+        3,
+        vec![0, 4, 8, 10],
+        vec![0, 1, 3, 4, 0, 1, 5, 6, 1, 2],
+        vec![an[0], an[0], 1.0, -1.0, an[1], an[1], 1.0, -1.0, -inv, -1.0],
+    );
+    let b = [
+        s.alpha() * (s.level() - v) * inv,
+        -s.k_alpha() * v * inv,
+        0.0,
+        m,
+        m,
+        m,
+        m,
+    ];
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-12)
+        .tol_gap_rel(1e-12)
+        .tol_feas(1e-12)
+        .max_iter(500)
+        .build()
+        .unwrap();
+    let mut solver = DefaultSolver::new(
+        &p,
+        &[-u[0], -u[1], 0.0],
+        &am,
+        &b,
+        &[SupportedConeT::NonnegativeConeT(7)],
+        settings,
+    )
+    .ok()?;
+    solver.solve();
+    matches!(solver.solution.status, SolverStatus::Solved)
+        .then(|| [solver.solution.x[0], solver.solution.x[1]])
+}
+
 fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
 }
@@ -289,8 +347,8 @@ proptest! {
     /// clf-cbf: the command satisfies the bound exactly and the hard barrier to
     /// QP_BARRIER_TOL (row-normalised), or the filter reports infeasibility exactly when
     /// the independent predicate `−u_max ‖∇V‖₁ > α(c − V)` holds; and its velocity agrees
-    /// with an active-set KKT solution of the same QP to 1e-5 (interior-point accuracy at
-    /// clarabel's default 1e-8 tolerances on a strongly convex QP).
+    /// with an active-set KKT solution of the same QP to 1e-9 and with clarabel's solution
+    /// of it to 1e-5 (interior-point accuracy).
     #[test]
     fn clf_cbf_hard_constraints_or_reports(a in vec2(5.0), v in -0.5..0.99f64,
                                            u in vec2(5.0), level in 0.1..0.9f64,
@@ -323,7 +381,14 @@ proptest! {
                 }
                 let r = qp_reference(a, v, u, &s).expect("feasible QP has a KKT point");
                 prop_assert!(norm([x[0] - r[0], x[1] - r[1]]) <= 1e-9 * (1.0 + norm(r)),
-                    "clarabel {x:?} vs reference {r:?}");
+                    "filter {x:?} vs KKT reference {r:?}");
+                // Clarabel at 1e-12 tolerances: an interior-point optimum is accurate to
+                // about the square root of its tolerance where a constraint is degenerate
+                // (tight with a zero multiplier), hence 1e-5.
+                if let Some(c) = clarabel_clf_cbf(a, v, u, &s) {
+                    prop_assert!(norm([x[0] - c[0], x[1] - c[1]]) <= 1e-5 * (1.0 + norm(c)),
+                        "filter {x:?} vs clarabel {c:?}");
+                }
             }
             other => panic!("unexpected status {other:?}"),
         }

@@ -40,7 +40,4 @@ pub enum FilterError {
          was not solved; a barrier filter needs a finite c*"
     )]
     FieldLevelNotFinite(f64),
-    /// Clarabel refused to set up the QP of the `clf-cbf` filter.
-    #[error("clf-cbf filter: clarabel setup failed: {0} (report this: the QP is fixed-size)")]
-    SolverSetup(String),
 }

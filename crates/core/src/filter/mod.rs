@@ -7,7 +7,7 @@
 //!   where it fails);
 //! - [`BarrierFilter`] (`barrier`): `∇Vᵀu ≤ α (c − V)` for a level `c` below the certified
 //!   level `c*`, closed-form projection, then the sampled-data step;
-//! - [`ClfCbfFilter`] (`clf-cbf`): a QP (clarabel) with the hard barrier, a soft Lyapunov
+//! - [`ClfCbfFilter`] (`clf-cbf`): a QP (solved exactly in closed form) with the hard barrier, a soft Lyapunov
 //!   decrease and a velocity bound, then the sampled-data step.
 //!
 //! No filter returns a non-finite command. A non-finite nominal command is replaced by the
@@ -27,6 +27,7 @@ mod grid_field;
 mod halfspace;
 mod kind;
 mod paper;
+mod qp;
 mod sampled;
 pub mod segment;
 mod settings;
@@ -111,7 +112,8 @@ pub enum Infeasibility {
     LevelNotCertified,
     /// `clf-cbf`: the hard barrier and the velocity bound have no common point.
     BarrierBoundIncompatible,
-    /// `clf-cbf`: clarabel did not return a solution satisfying the hard constraints.
+    /// `clf-cbf`: the QP solve found no optimum satisfying the hard constraints (not expected:
+    /// the closed form is exact; kept as a guard against rounding).
     SolverFailed,
     /// Sampled-data step: no halving of the command gave a safe step.
     StepRejected,
