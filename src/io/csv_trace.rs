@@ -210,11 +210,20 @@ pub fn parse_csv_trace(
                 ),
             });
         }
+        if at.record == 1 {
+            // Room for the rows to come, estimated from the first one (the columns then
+            // grow at most once or twice).
+            let row = (records.pos - at.byte).max(1);
+            let rows = (text.len() - at.byte) / row;
+            for column in &mut data {
+                column.reserve(rows + rows / 8 + 1);
+            }
+        }
         for (k, column) in data.iter_mut().enumerate() {
-            let cell = fields.get(text, k).trim();
-            match cell.parse::<f64>() {
-                Ok(v) if v.is_finite() => column.push(v),
-                _ => {
+            let cell = trim(fields.get(text, k));
+            match number(cell) {
+                Some(v) => column.push(v),
+                None => {
                     return Err(CsvTraceError::NotANumber {
                         place: format!("{name}:{}", at.line),
                         column: header[k].clone(),
@@ -260,6 +269,34 @@ pub fn parse_csv_trace(
     }
     Ok(CsvTrace { period, columns })
 }
+
+/// `s` without leading and trailing whitespace (`str::trim`), decided on the two end bytes
+/// where they are printable ASCII (a cell as numbers are written).
+fn trim(s: &str) -> &str {
+    match s.as_bytes() {
+        [first, .., last] if first.is_ascii_graphic() && last.is_ascii_graphic() => s,
+        [only] if only.is_ascii_graphic() => s,
+        _ => s.trim(),
+    }
+}
+
+/// A cell's number: the grammar of `str::parse::<f64>` (sign, digits, point, exponent;
+/// `inf` and `nan`, refused here as not finite), correctly rounded like it, by fast-float2
+/// (the property `same_samples_and_errors_as_the_csv_crate` checks both bit for bit).
+fn number(cell: &str) -> Option<f64> {
+    fast_float2::parse::<f64, _>(cell)
+        .ok()
+        .filter(|v| v.is_finite())
+}
+
+/// Bytes that end an unquoted field: `,`, `\r`, `\n`.
+const ENDS_FIELD: [bool; 256] = {
+    let mut t = [false; 256];
+    t[b',' as usize] = true;
+    t[b'\r' as usize] = true;
+    t[b'\n' as usize] = true;
+    t
+};
 
 /// Where a record starts: its line (1-based), byte offset and index (the header is 0).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -340,15 +377,10 @@ impl<'a> Records<'a> {
     /// none): the end of an unquoted field.
     fn field_end(&self, from: usize) -> usize {
         let bytes = self.text.as_bytes();
-        let mut i = from;
-        while i < bytes.len() {
-            let b = bytes[i];
-            if b == b',' || b == b'\n' || b == b'\r' {
-                return i;
-            }
-            i += 1;
-        }
-        i
+        bytes[from..]
+            .iter()
+            .position(|&b| ENDS_FIELD[b as usize])
+            .map_or(bytes.len(), |k| from + k)
     }
 
     /// Reads the next record into `fields`; `None` at the end of the text.
@@ -874,6 +906,26 @@ mod tests {
                 "4.9e-324",
                 "1.7976931348623157e308",
                 "2.2250738585072011e-308",
+                "1.7976931348623159e308",
+                "0e999999999999999999",
+                "1e-999999999999999999",
+                "123456789012345678901234567890",
+                "0.000000000000000000000000000001e30",
+                "9007199254740993",
+                "2.5E-0",
+                "1e+0308",
+                "-.0e-0",
+                "+1.e1",
+                "1e-325",
+                "0.1000000000000000055511151231257827021181583404541015625",
+                "1.00000000000000011102230246251565404236316680908203125",
+                "2.47032822920623272088e-324",
+                "1E",
+                "1e-",
+                ".e1",
+                "+-1",
+                "0.e",
+                "1.5e3.2",
             ])
             .prop_map(str::to_owned),
         ]
