@@ -16,7 +16,9 @@ pub mod trajectory;
 pub use actor::{attach_actor, load_actor, load_actor_file};
 pub use atomic::{check_writable_dir, check_writable_file, write_atomic, write_atomic_all};
 pub use csv_trace::{CsvTrace, CsvTraceError, parse_csv_trace, read_csv_trace};
-pub use field_out::{field_json, json_f64, npy_f64, npy_kinds};
+pub use field_out::{
+    json_f64, npy_f64, npy_kinds, write_field_json, write_json_object, write_json_value_f64,
+};
 pub use limits::{
     MAX_ACTOR_BYTES, MAX_SCENARIO_BYTES, MAX_TRACE_BYTES, MAX_TRAJECTORY_BYTES, read_limited,
     read_text_limited,

@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use hclbf::io::{field_json, npy_f64, npy_kinds};
+use hclbf::io::{npy_f64, npy_kinds, write_field_json};
 use hclbf::{CellKind, PhaseField, Problem, SolvedScenario, stall_cells};
 use serde_json::json;
 
@@ -98,13 +98,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if let Some(out) = &args.out {
         match args.format {
             Format::Json => {
-                let doc = field_json(
+                // Streamed into memory (no `Value` per cell), then written whole.
+                let mut doc = Vec::with_capacity(48 * nx * ny);
+                write_field_json(
+                    &mut doc,
                     field,
                     &problem.scenario.name,
-                    phase_json(problem, phase, args.at),
-                    solver.clone(),
-                );
-                write_file(out, serde_json::to_string(&doc)?.as_bytes())?;
+                    &phase_json(problem, phase, args.at),
+                    &solver,
+                )?;
+                write_file(out, &doc)?;
             }
             Format::Npy => {
                 // One set: a V file beside stale log W or kinds would mislead.
