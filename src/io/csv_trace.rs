@@ -377,26 +377,10 @@ impl<'a> Records<'a> {
     /// none): the end of an unquoted field.
     fn field_end(&self, from: usize) -> usize {
         let bytes = self.text.as_bytes();
-        let mut i = from;
-        // Eight bytes at a time: a word with none of the three bytes is skipped whole
-        // (`has_zero` of the word XOR each byte repeated is exact for "some byte is zero").
-        const ONES: u64 = u64::from_ne_bytes([0x01; 8]);
-        const HIGHS: u64 = u64::from_ne_bytes([0x80; 8]);
-        let has_zero = |w: u64| w.wrapping_sub(ONES) & !w & HIGHS != 0;
-        while let Some(chunk) = bytes.get(i..i + 8) {
-            let w = u64::from_ne_bytes(chunk.try_into().expect("eight bytes"));
-            if has_zero(w ^ (ONES * u64::from(b',')))
-                || has_zero(w ^ (ONES * u64::from(b'\n')))
-                || has_zero(w ^ (ONES * u64::from(b'\r')))
-            {
-                break;
-            }
-            i += 8;
-        }
-        bytes[i..]
+        bytes[from..]
             .iter()
             .position(|&b| ENDS_FIELD[b as usize])
-            .map_or(bytes.len(), |k| i + k)
+            .map_or(bytes.len(), |k| from + k)
     }
 
     /// Reads the next record into `fields`; `None` at the end of the text.
