@@ -16,6 +16,7 @@ pub mod certify;
 pub mod check;
 pub mod gate;
 pub mod io;
+pub mod judge;
 pub mod policy;
 pub mod problem;
 pub mod prove;

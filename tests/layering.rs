@@ -37,6 +37,8 @@ const RANKS: &[(&str, &[(&str, u32)])] = &[
             ("field", 1),
             ("solve", 2),
             ("filter", 2),
+            // The judge reads the formula alone: below `compile`'s rank it cannot use it.
+            ("judge", 1),
             ("policy", 10),
             ("scenario", 11),
             ("problem", 12),

@@ -554,6 +554,104 @@ mod tests {
         assert_eq!(inner_distance([1.5, 0.5], lo, hi), 0.0);
     }
 
+    /// A checker on the unit square in 8 × 8 cells of 1/8 (every corner exact in binary),
+    /// with `obstacle` kept out over [0, 10].
+    fn unit_checker(obstacle: &str) -> (TrajectoryChecker, Grid) {
+        let formula =
+            format!("F[0,10](x >= 0.875 & x <= 1 & y >= 0.875 & y <= 1) & G[0,10] !({obstacle})");
+        let spec = crate::compile::compile_formula(&crate::stl::parse(&formula).unwrap()).unwrap();
+        let grid = Grid::new([0.0, 0.0], 0.125, [8, 8]).unwrap();
+        (
+            TrajectoryChecker::new(&Schedule::new(spec, 0.0), &grid),
+            grid,
+        )
+    }
+
+    /// Kinds, steps and cells of the violations, for comparison with a hand-made list.
+    fn found(v: &[Violation]) -> Vec<(usize, ViolationKind, Option<usize>)> {
+        v.iter().map(|v| (v.step, v.kind, v.cell)).collect()
+    }
+
+    /// A box inside cell (4, 4), the square [0.5, 0.625]²: that cell alone is unsafe.
+    const ONE_CELL: &str = "x >= 0.53 & x <= 0.6 & y >= 0.53 & y <= 0.6";
+    /// Cell (4, 4): row 4 of 8, column 4.
+    const CELL_44: usize = 4 * 8 + 4;
+
+    #[test]
+    fn a_hop_across_a_one_cell_wall_is_a_segment_entry() {
+        // A wall inside column 4 ([0.5, 0.625] in x), samples in columns 3 and 5.
+        let (mut c, grid) = unit_checker("x >= 0.53 & x <= 0.6 & y >= 0 & y <= 1");
+        let (t, p) = ([0.0, 0.05], [[0.4375, 0.5625], [0.6875, 0.5625]]);
+        let unsafe_cells = (0..grid.len())
+            .filter(|&i| c.mask_at(0.0).kind(i) == CellKind::Unsafe)
+            .count();
+        assert_eq!(unsafe_cells, 8, "one column");
+        assert_eq!(
+            found(&c.check(&t, &p)),
+            [(0, ViolationKind::SegmentMeetsUnsafe, Some(CELL_44))]
+        );
+    }
+
+    #[test]
+    fn grazing_a_corner_meets_the_square() {
+        // Along x + y = 1.25 from cell (5, 4) to cell (4, 5): it touches the corner
+        // (0.625, 0.625) of cell (4, 4) and nothing else of it.
+        let (mut c, _) = unit_checker(ONE_CELL);
+        let t = [0.0, 0.05];
+        let v = c.check(&t, &[[0.6875, 0.5625], [0.5625, 0.6875]]);
+        assert_eq!(
+            found(&v),
+            [(0, ViolationKind::SegmentMeetsUnsafe, Some(CELL_44))]
+        );
+        // 2⁻²⁰ further out, it passes beside the corner.
+        let e = 2f64.powi(-20);
+        let v = c.check(&t, &[[0.6875 + e, 0.5625], [0.5625 + e, 0.6875]]);
+        assert!(v.is_empty(), "{v:?}");
+    }
+
+    #[test]
+    fn a_segment_along_an_edge_meets_the_square() {
+        // Along y = 0.625, the top edge of cell (4, 4), from x = 0.4375 to 0.6875: the ends
+        // lie outside its square, the middle on its edge.
+        let (mut c, _) = unit_checker(ONE_CELL);
+        let v = c.check(&[0.0, 0.05], &[[0.4375, 0.625], [0.6875, 0.625]]);
+        assert_eq!(
+            found(&v),
+            [(0, ViolationKind::SegmentMeetsUnsafe, Some(CELL_44))]
+        );
+        // The same, one ulp above the edge: clear.
+        let y = 0.625f64.next_up();
+        assert!(
+            c.check(&[0.0, 0.05], &[[0.4375, y], [0.6875, y]])
+                .is_empty()
+        );
+    }
+
+    #[test]
+    fn a_sample_on_the_boundary_is_in_the_square() {
+        // To the left edge of cell (4, 4) and back: the sample on the edge, and both
+        // segments that end or start there.
+        let (mut c, _) = unit_checker(ONE_CELL);
+        let t = [0.0, 0.05, 0.1];
+        let p = [[0.4375, 0.5625], [0.5, 0.5625], [0.4375, 0.5625]];
+        assert_eq!(
+            found(&c.check(&t, &p)),
+            [
+                (0, ViolationKind::SegmentMeetsUnsafe, Some(CELL_44)),
+                (1, ViolationKind::PointInUnsafe, Some(CELL_44)),
+                (1, ViolationKind::SegmentMeetsUnsafe, Some(CELL_44)),
+            ]
+        );
+        assert!(c.point_unsafe(0.0, [0.5, 0.5625]));
+        assert!(!c.point_unsafe(0.0, [0.5f64.next_down(), 0.5625]));
+        // The workspace's own boundary is inside it; a hair beyond is outside (no cell).
+        assert!(!c.point_unsafe(0.0, [0.0, 0.25]));
+        assert_eq!(
+            found(&c.check(&[0.0], &[[-1e-12, 0.25]])),
+            [(0, ViolationKind::PointInUnsafe, None)]
+        );
+    }
+
     #[test]
     fn clip_cases() {
         let (lo, hi) = ([0.0, 0.0], [1.0, 1.0]);
