@@ -27,10 +27,12 @@ use crate::check::{FieldAudit, Severity, audit_fields};
 use crate::filter::{BarrierField, GridField};
 use crate::grid::CellKind;
 use crate::grid::generate::SplitMix64;
+use crate::judge::{CellEntry, Disagreement, Judge, JudgeError, Judgement};
 use crate::problem::{Problem, SolvedScenario};
 use crate::scenario::{FilterKind, PolicyConfig, PolicyKind, loop_defaults};
 use crate::sim::{
-    Nominal, SimError, SimOptions, Simulation, TrajectoryChecker, horizon, simulate, steps_for,
+    BODY_TOLERANCE, Nominal, SimError, SimOptions, Simulation, TrajectoryChecker, ViolationKind,
+    horizon, simulate, steps_for,
 };
 
 /// The verdict of a check or of the whole certification.
@@ -55,7 +57,8 @@ impl Verdict {
 /// One check with its figures.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Check {
-    /// Name (`field`, `closed-loop-safety`, `goal-reaching`, `filter-feasibility`).
+    /// Name (`field`, `closed-loop-safety`, `phase-changes`, `judge`, `goal-reaching`,
+    /// `filter-feasibility`, `prover`).
     pub name: &'static str,
     /// Verdict of this check.
     pub verdict: Verdict,
@@ -85,6 +88,57 @@ pub struct Run {
     /// Step at which a region appeared in the field over the point (assumption C3 of
     /// docs/FILTERS.md broken), if it did before the first violation.
     pub engulfed_at: Option<usize>,
+    /// The judge's verdict on the run: the formula's boxes, no cells ([`crate::judge`]).
+    pub judgement: Judgement,
+    /// Where the judge and the cell checker disagree on the run (error findings).
+    pub disagreements: Vec<Disagreement>,
+}
+
+/// The run's samples: `t_k = k Δt` and the points the loop moved to.
+fn samples(sim: &Simulation, dt: f64) -> (Vec<f64>, Vec<[f64; 2]>) {
+    let mut points: Vec<[f64; 2]> = sim.steps.iter().map(|s| s.p).collect();
+    points.push(sim.final_point);
+    let times = (0..points.len()).map(|k| k as f64 * dt).collect();
+    (times, points)
+}
+
+/// The judge's verdict on a run and its disagreements with the run's cell checker, for the
+/// body the cell checker judged (the robot's clearance around the reference).
+fn judge_run(
+    judge: &Judge,
+    problem: &Problem,
+    sim: &Simulation,
+    dt: f64,
+) -> (Judgement, Vec<Disagreement>) {
+    let (times, points) = samples(sim, dt);
+    let judgement = judge.judge(&times, &points, problem.scenario.robot.clearance());
+    let cells: Vec<CellEntry> = sim
+        .violations
+        .iter()
+        .map(|v| CellEntry {
+            step: v.step,
+            segment: v.kind != ViolationKind::PointInUnsafe,
+            outside: v.cell.is_none() && v.kind != ViolationKind::BodyMeetsRegion,
+        })
+        .collect();
+    let mut disagreements = judge.disagreements(
+        &judgement,
+        &cells,
+        &times,
+        &points,
+        problem.grid.cell(),
+        BODY_TOLERANCE,
+    );
+    if !judgement.consistent() {
+        disagreements.push(Disagreement {
+            step: 0,
+            message: format!(
+                "the STL robustness of the safety conjuncts is {:.4} but the judge's geometry finds no entry",
+                judgement.safety_robustness.unwrap_or(0.0)
+            ),
+        });
+    }
+    (judgement, disagreements)
 }
 
 /// The first step `k` at which the point lies in a square the filter's field marks unsafe
@@ -131,6 +185,9 @@ pub enum CertifyError {
     /// A run could not be set up.
     #[error(transparent)]
     Sim(Box<SimError>),
+    /// The judge cannot read the formula (the compiler did: a gap between the two readers).
+    #[error(transparent)]
+    Judge(JudgeError),
 }
 
 impl From<SimError> for CertifyError {
@@ -142,6 +199,85 @@ impl From<SimError> for CertifyError {
 /// `1 run`, `2 runs`.
 fn plural(n: usize, one: &str, many: &str) -> String {
     format!("{n} {}", if n == 1 { one } else { many })
+}
+
+/// Error findings listed in a check's figures, at most (the rest are counted).
+const LISTED_FINDINGS: usize = 10;
+
+/// The `judge` check: every run judged by the formula's boxes alone, and compared with the
+/// cell checker. Counterexample when the judge finds an entry (the cell checker's verdict
+/// on the same run is the `closed-loop-safety` check) or an entry the cell checker missed;
+/// inconclusive when only the cell checker's entries are unexplained (the checker, not
+/// the loop, is then in question).
+fn judge_check(runs: &[Run], radius: f64) -> Check {
+    let entered = runs.iter().filter(|r| !r.judgement.safe()).count();
+    let missed = runs
+        .iter()
+        .filter(|r| {
+            r.disagreements
+                .iter()
+                .any(|d| d.message.starts_with("the judge finds"))
+        })
+        .count();
+    let findings: Vec<String> = runs
+        .iter()
+        .flat_map(|r| {
+            r.disagreements.iter().map(move |d| {
+                format!(
+                    "error [judge]: {} run from ({:.3}, {:.3}): {}",
+                    r.policy, r.start[0], r.start[1], d.message
+                )
+            })
+        })
+        .collect();
+    let rho = runs
+        .iter()
+        .filter_map(|r| r.judgement.safety_robustness)
+        .fold(f64::INFINITY, f64::min);
+    let with_rho = runs
+        .iter()
+        .filter(|r| r.judgement.safety_robustness.is_some())
+        .count();
+    let verdict = if entered > 0 || missed > 0 {
+        Verdict::Counterexample
+    } else {
+        Verdict::certified_if(findings.is_empty(), Verdict::Inconclusive)
+    };
+    let mut figures = vec![
+        format!(
+            "{} judged by the formula's boxes alone (exact segment/box distances, body radius {radius} m, no cells)",
+            plural(runs.len(), "run", "runs")
+        ),
+        format!("{} with an entry", plural(entered, "run", "runs")),
+        format!(
+            "{} with the cell checker",
+            plural(findings.len(), "disagreement", "disagreements")
+        ),
+        if with_rho > 0 {
+            format!(
+                "least STL robustness of the safety conjuncts: {rho:.4} ({} of {} runs on the sampling period)",
+                with_rho,
+                runs.len()
+            )
+        } else {
+            match runs.iter().find_map(|r| r.judgement.note.as_deref()) {
+                Some(why) => format!("STL robustness not computed: {why}"),
+                None => "no safety conjunct (G) to take the robustness of".to_owned(),
+            }
+        },
+    ];
+    figures.extend(findings.iter().take(LISTED_FINDINGS).cloned());
+    if findings.len() > LISTED_FINDINGS {
+        figures.push(format!(
+            "and {} more error findings",
+            findings.len() - LISTED_FINDINGS
+        ));
+    }
+    Check {
+        name: "judge",
+        verdict,
+        figures,
+    }
 }
 
 /// Random starts in the certified set `{V ≤ c}` of the first phase (free cells only), drawn
@@ -202,6 +338,9 @@ pub fn certify(
     if sc.policy.kind == PolicyKind::Learned {
         policies.push(PolicyKind::Learned);
     }
+    let judge = Judge::new(&problem.formula)
+        .map_err(CertifyError::Judge)?
+        .with_workspace(problem.grid.origin(), problem.grid.upper());
     let total = starts.len() * policies.len();
     let mut runs = Vec::with_capacity(total);
     for (k, &(start, scenario_start)) in starts.iter().enumerate() {
@@ -224,8 +363,11 @@ pub fn certify(
             let sim = simulate(solved, &sim_opts, &mut nominal, start)?;
             let engulfed_at = engulfment(problem, &sim, dt)
                 .filter(|&k| sim.violations.first().is_none_or(|v| k <= v.step + 1));
+            let (judgement, disagreements) = judge_run(&judge, problem, &sim, dt);
             runs.push(Run {
                 engulfed_at,
+                judgement,
+                disagreements,
                 start,
                 scenario_start,
                 policy: kind.name().to_string(),
@@ -309,6 +451,7 @@ pub fn certify(
             plural(engulfed, "run", "runs")
         )],
     });
+    checks.push(judge_check(&runs, problem.scenario.robot.clearance()));
     let goal_runs: Vec<&Run> = runs.iter().filter(|r| r.policy == "goal").collect();
     let reached = goal_runs
         .iter()

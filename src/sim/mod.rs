@@ -8,7 +8,7 @@ mod escape;
 mod field_loop;
 mod replay;
 
-pub use check::{TrajectoryChecker, Violation, ViolationKind, distance_to_unsafe};
+pub use check::{BODY_TOLERANCE, TrajectoryChecker, Violation, ViolationKind, distance_to_unsafe};
 pub use counterexample::{COUNTEREXAMPLE_FORMAT, Counterexample, CounterexampleError, Expectation};
 pub use escape::{Lookahead, MAX_ESCAPE_STEPS, lookaheads};
 pub use field_loop::{FieldLoopStep, run_field_loop};

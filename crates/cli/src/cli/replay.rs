@@ -69,6 +69,22 @@ fn replay_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
     let sim = cx
         .replay()
         .with_context(|| format!("{path}: cannot replay"))?;
+    // The judge on the run, for the body its cell checker judged (the clearance).
+    let (judge, judgement) = {
+        let sc = hclbf::Scenario::from_toml(&cx.scenario, "counterexample")
+            .with_context(|| format!("{path}: inline scenario"))?;
+        let robot = cx.robot.unwrap_or(hclbf::scenario::RobotModel::IDEAL_POINT);
+        let formula = hclbf::parse(&sc.spec.formula)
+            .map_err(|e| anyhow::anyhow!("{path}: inline scenario: {e}"))?;
+        let judge = hclbf::judge::Judge::new(&formula)
+            .with_context(|| format!("{path}: inline scenario"))?
+            .with_workspace(sc.workspace.origin, sc.workspace.upper());
+        let times: Vec<f64> = (0..=sim.steps.len()).map(|k| k as f64 * cx.dt).collect();
+        let mut points: Vec<[f64; 2]> = sim.steps.iter().map(|s| s.p).collect();
+        points.push(sim.final_point);
+        let judgement = judge.judge(&times, &points, robot.clearance());
+        (judge, judgement)
+    };
     let first = sim.violations.first();
     let recorded = cx.violation.as_ref().map(|v| (v.step, v.kind));
     let same = first.map(|v| (v.step, v.kind)) == recorded;
@@ -83,6 +99,7 @@ fn replay_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
             "expect": cx.expect,
             "steps": sim.summary.steps,
             "unsafe_entries": sim.violations,
+            "judge": judgement,
             "recorded_violation": cx.violation,
             "as_recorded": same,
             "as_expected": expected,
@@ -107,6 +124,7 @@ fn replay_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
         for v in sim.violations.iter().take(5) {
             println!("  {}", describe_violation(v));
         }
+        println!("judge:      {}", judgement.describe(&judge));
         println!(
             "recorded:   {} ({})",
             if same {
@@ -325,6 +343,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let refs: Vec<[f64; 2]> = traj.steps.iter().map(|s| s.q.unwrap_or(s.p)).collect();
     let dt = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
     let violations = &report.violations;
+    // Beside the checker, the judge: the formula's boxes alone, by exact distances, for the
+    // body the replay's checker judges on the recorded positions (the footprint radius).
+    let judge = hclbf::judge::Judge::new(&problem.formula)?
+        .with_workspace(problem.grid.origin(), problem.grid.upper());
+    let judgement = judge.judge(&times, &points, robot.radius);
 
     // Barrier condition per step: with c = c* − gap of the phase's field, a step that starts
     // in {V <= c} must end in it.
@@ -370,6 +393,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "samples": points.len(),
             "unsafe_entries": violations,
             "cell_entries": report.cell_entries,
+            "judge": judgement,
             "engulfed_at": report.engulfed_at,
             "start_certified": report.start_certified,
             "min_clearance": json_f64(report.min_clearance),
@@ -435,6 +459,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         for v in violations.iter().take(5) {
             println!("  {}", describe_violation(v));
         }
+        println!("judge:      {}", judgement.describe(&judge));
         match (report.robustness, report.satisfied) {
             (Some(r), Some(s)) => println!(
                 "stl:        robustness {r:.6} at t = 0 ({})",

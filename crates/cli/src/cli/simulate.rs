@@ -240,6 +240,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         "safety:    {} unsafe entries (points and segments); min distance to unsafe {:.4} m",
         s.violations, s.min_distance_to_unsafe
     );
+    // Beside the cell checker, the judge: the formula's boxes alone, for the same body (the
+    // reference's clearance), by exact distances.
+    let judge = hclbf::judge::Judge::new(&problem.formula)?
+        .with_workspace(problem.grid.origin(), problem.grid.upper());
+    let times: Vec<f64> = (0..=sim.steps.len()).map(|k| k as f64 * dt).collect();
+    let mut points: Vec<[f64; 2]> = sim.steps.iter().map(|s| s.p).collect();
+    points.push(sim.final_point);
+    let judgement = judge.judge(&times, &points, sc.robot.clearance());
+    println!("judge:     {}", judgement.describe(&judge));
     for v in sim.violations.iter().take(5) {
         println!(
             "  step {} t = {:.3}: {} from ({:.4}, {:.4}) to ({:.4}, {:.4}), {}",
