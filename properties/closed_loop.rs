@@ -13,10 +13,21 @@
 //! legacy loop without escape) such cases are still rejected, and the regression
 //! `counterexamples/appearing_on_start.json` shows the engulfment itself.
 //!
-//! The reference is the independent `TrajectoryChecker` (slab clipping against the
-//! specification's own masks), not the filters' geometry. A failure is shrunk by proptest
-//! and then written as a replayable counterexample file under `counterexamples/`.
+//! Two oracles, both independent of the filters' geometry, and a case fails on either:
+//! - the judge (`hclbf::judge`): the formula's own boxes read from the STL text, exact
+//!   segment/box distances for the robot's clearance, no cells. It shares nothing with
+//!   compilation, so a compile fault that field, filter and cell checker inherit alike
+//!   (boxes rounded inward: found planted, issue 22) is still caught;
+//! - the `TrajectoryChecker` (slab clipping against the specification's compiled cells),
+//!   which is what `certify` judges by: stricter by up to a cell, so it also pins the
+//!   cell-level margin the filters promise.
+//!
+//! `no_unsafe_entry_with_boxes_off_the_grid` puts box edges off the cell edges and lets the
+//! clearance be 0, where only the judge sees the difference between a box and its cells.
+//! A failure is shrunk by proptest and then written as a replayable counterexample file
+//! under `counterexamples/`.
 
+use hclbf::judge::Judge;
 use hclbf::scenario::{FilterKind, PolicyKind, RobotModel, Scenario};
 use hclbf::sim::{COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, TrajectoryChecker};
 use proptest::prelude::*;
@@ -41,12 +52,25 @@ fn arb_box(n: u32) -> impl Strategy<Value = (u32, u32, u32, u32)> {
         .prop_map(move |(i, j, w, h)| (i, j, (i + w).min(n), (j + h).min(n)))
 }
 
+/// How far (in cells) each edge of a box moves inward, off the cell edges: mostly not at
+/// all, else by up to 0.45 of a cell (so a box one cell wide keeps a width).
+fn arb_shift() -> impl Strategy<Value = [f64; 4]> {
+    let edge = || prop_oneof![2 => Just(0.0), 1 => 0.0..0.45f64];
+    (edge(), edge(), edge(), edge()).prop_map(|(a, b, c, d)| [a, b, c, d])
+}
+
 fn arb_case() -> impl Strategy<Value = Case> {
-    (16u32..=28).prop_flat_map(|n| {
+    arb_case_with(Just([0.0; 4]).boxed(), false)
+}
+
+/// Cases of [`arb_case`] whose obstacle edges move off the cell edges by `shift`; with
+/// `point_robot`, the clearance is 0 in half of them.
+fn arb_case_with(shift: BoxedStrategy<[f64; 4]>, point_robot: bool) -> impl Strategy<Value = Case> {
+    (16u32..=28).prop_flat_map(move |n| {
         (
             Just(n),
             arb_box(n),
-            prop::collection::vec((arb_box(n), prop_oneof![3 => Just(None), 1 => (1u32..6, 2u32..8).prop_map(Some)]), 1..=3),
+            prop::collection::vec((arb_box(n), prop_oneof![3 => Just(None), 1 => (1u32..6, 2u32..8).prop_map(Some)], shift.clone()), 1..=3),
             prop_oneof![Just(FilterKind::Barrier), Just(FilterKind::ClfCbf)],
             prop_oneof![
                 Just(PolicyKind::Goal),
@@ -63,23 +87,25 @@ fn arb_case() -> impl Strategy<Value = Case> {
                 prop_oneof![Just(0.1), 0.02..2.0f64],
                 prop_oneof![Just(0.005), 0.0..0.02f64],
             ),
+            if point_robot { any::<bool>().boxed() } else { Just(false).boxed() },
         )
-            .prop_map(|(n, goal, obstacles, filter, policy, seed, dt, start, admittance, robot)| {
+            .prop_map(|(n, goal, obstacles, filter, policy, seed, dt, start, admittance, robot, point)| {
                 let h = 1.0 / f64::from(n);
-                let b = |(i0, j0, i1, j1): (u32, u32, u32, u32)| {
+                let b = |(i0, j0, i1, j1): (u32, u32, u32, u32), s: [f64; 4]| {
                     format!(
                         "x >= {} & x <= {} & y >= {} & y <= {}",
-                        f64::from(i0) * h,
-                        f64::from(i1) * h,
-                        f64::from(j0) * h,
-                        f64::from(j1) * h
+                        (f64::from(i0) + s[0]) * h,
+                        (f64::from(i1) - s[1]) * h,
+                        (f64::from(j0) + s[2]) * h,
+                        (f64::from(j1) - s[3]) * h
                     )
                 };
-                let mut formula = format!("F[0,20]({})", b(goal));
-                for (o, when) in &obstacles {
+                let mut formula = format!("F[0,20]({})", b(goal, [0.0; 4]));
+                for (o, when, s) in &obstacles {
                     let (a, w) = when.unwrap_or((0, 20));
-                    formula += &format!(" & G[{a},{}] !({})", a + w, b(*o));
+                    formula += &format!(" & G[{a},{}] !({})", a + w, b(*o, *s));
                 }
+                let robot = if point { (0.0, robot.1, 0.0) } else { robot };
                 let toml = format!(
                     "name = \"random\"\n[workspace]\nx = [0.0, 1.0]\ny = [0.0, 1.0]\ncells = [{n}, {n}]\n[spec]\nlookahead = 1.0\nformula = \"{formula}\"\n[filter]\nu_max = 0.5\n[policy]\nf_max = 1.0\nadmittance = {admittance}\n[robot]\nradius = {}\nspeed = {}\ntracking = {}\n",
                     robot.0, robot.1, robot.2
@@ -212,6 +238,10 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
             "start in an unsafe square of the field",
         ));
     }
+    // The judge, for the body the cell checker judges (the reference's clearance).
+    let judge = Judge::new(&problem.formula)
+        .map_err(|e| TestCaseError::fail(format!("the judge cannot read the formula: {e}")))?
+        .with_workspace(problem.grid.origin(), problem.grid.upper());
     let escape_on = case.robot != RobotModel::IDEAL_POINT;
     if escape_on {
         let solved = match hclbf::SolvedScenario::solve(problem) {
@@ -244,8 +274,12 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
             ));
         }
     }
-    if let Some(v) = sim.violations.first() {
-        return Err(TestCaseError::fail(format!(
+    let times: Vec<f64> = (0..points.len()).map(|k| k as f64 * dt).collect();
+    let judgement = judge.judge(&times, &points, case.robot.clearance());
+    // Both verdicts in the failure, so that a shrunk case says which oracle saw it.
+    let cells = match sim.violations.first() {
+        None => "no entry".to_owned(),
+        Some(v) => format!(
             "{} violations; first: step {} t = {:.3} {:?} {:?} -> {:?} (cell {:?})",
             sim.violations.len(),
             v.step,
@@ -254,6 +288,12 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
             v.p,
             v.q,
             v.cell
+        ),
+    };
+    if !judgement.safe() || !sim.violations.is_empty() {
+        return Err(TestCaseError::fail(format!(
+            "the judge: {}; the cell checker: {cells}",
+            judgement.describe(&judge)
         )));
     }
     Ok(())
@@ -262,6 +302,15 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
 #[test]
 fn no_unsafe_entry_in_closed_loop() {
     run_suite(arb_case(), "counterexamples/proptest/closed_loop.txt", 48);
+}
+
+#[test]
+fn no_unsafe_entry_with_boxes_off_the_grid() {
+    run_suite(
+        arb_case_with(arb_shift().boxed(), true),
+        "counterexamples/proptest/closed_loop_off_grid.txt",
+        32,
+    );
 }
 
 #[test]
