@@ -32,6 +32,10 @@ pub struct ClfCbfFilter {
     settings: FilterSettings,
     stats: FilterStats,
     solver: DefaultSolver<f64>,
+    /// The QP's solution of the last [`ClfCbfFilter::solve`] that reached it, before the
+    /// clamp: the tests pin that the velocity-bound rows, not the clamp, bound it.
+    #[cfg(test)]
+    unclamped: Option<[f64; 2]>,
 }
 
 impl std::fmt::Debug for ClfCbfFilter {
@@ -100,12 +104,18 @@ impl ClfCbfFilter {
             settings,
             stats: FilterStats::default(),
             solver,
+            #[cfg(test)]
+            unclamped: None,
         })
     }
 
     /// Solve the QP for gradient `a`, value `v`, nominal `u`. Returns the velocity part and
     /// the decision, or the infeasibility (with the fallback command).
     fn solve(&mut self, a: [f64; 2], v: f64, u: [f64; 2]) -> ([f64; 2], FilterStatus) {
+        #[cfg(test)]
+        {
+            self.unclamped = None;
+        }
         let s = self.settings;
         let m = s.u_max();
         let b_bar = s.alpha() * (s.level() - v);
@@ -182,6 +192,10 @@ impl ClfCbfFilter {
                 None => return (descent, failed),
             }
         };
+        #[cfg(test)]
+        {
+            self.unclamped = Some([x[0], x[1]]);
+        }
         // Clamp: clarabel's iterate may exceed the box by its feasibility tolerance.
         let x = [x[0].clamp(-m, m), x[1].clamp(-m, m)];
         let viol = an[0] * x[0] + an[1] * x[1] - b_bar * inv;
@@ -381,5 +395,68 @@ impl super::FilterDef for ClfCbfDef {
         field: &super::GridField<'_>,
     ) -> Result<super::LoopFilter, FilterError> {
         Ok(Box::new(ClfCbfFilter::new(settings, field)?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::analytic::{QuadraticField, Rect};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Whenever the QP's solution is returned (`Projected`), the velocity-bound rows
+        /// hold it in the box before the clamp: |ũᵢ| ≤ u_max up to the solver's tolerance
+        /// (clarabel's feasibility tolerance is 1e-8 relative; polishing makes it exact to
+        /// rounding; 1e-7 (1 + u_max) is the QP_BARRIER_TOL scale). The clamp after the QP
+        /// would hide rows that were dropped (issue 22: only the reference QP caught it).
+        #[test]
+        fn the_velocity_rows_bound_the_solution_before_the_clamp(
+            a in (-10.0..10.0f64, -10.0..10.0f64),
+            v in 0.0..0.5f64,
+            u in (-5.0..5.0f64, -5.0..5.0f64),
+            u_max in 0.05..2.0f64,
+        ) {
+            let field = QuadraticField::radial(
+                [0.0, 0.0],
+                1.0,
+                vec![Rect { lo: [1.0, -1.0], hi: [2.0, 1.0] }],
+            );
+            let s = FilterSettings::builder().level(0.5).u_max(u_max).build().unwrap();
+            let mut f = ClfCbfFilter::new(s, &field).unwrap();
+            let (x, status) = f.solve([a.0, a.1], v, [u.0, u.1]);
+            if status == FilterStatus::Projected {
+                let raw = f.unclamped.expect("a projected solution went through the QP");
+                let tol = 1e-7 * (1.0 + u_max);
+                prop_assert!(
+                    raw[0].abs() <= u_max + tol && raw[1].abs() <= u_max + tol,
+                    "QP solution {raw:?} outside the box of {u_max} (returned {x:?})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_large_nominal_is_bounded_by_the_rows() {
+        // ∇V = (1, 0) at V = 0.25, level 0.5: the barrier allows ∇Vᵀũ ≤ α·0.25; a nominal
+        // (0, 10) far outside the box |ũᵢ| ≤ 1 is projected by the rows onto ũ₂ = 1.
+        let field = QuadraticField::radial(
+            [0.0, 0.0],
+            1.0,
+            vec![Rect {
+                lo: [1.0, -1.0],
+                hi: [2.0, 1.0],
+            }],
+        );
+        let s = FilterSettings::builder()
+            .level(0.5)
+            .u_max(1.0)
+            .build()
+            .unwrap();
+        let mut f = ClfCbfFilter::new(s, &field).unwrap();
+        let (_, status) = f.solve([1.0, 0.0], 0.25, [0.0, 10.0]);
+        assert_eq!(status, FilterStatus::Projected);
+        let raw = f.unclamped.unwrap();
+        assert!((raw[1] - 1.0).abs() <= 1e-7, "{raw:?}");
     }
 }

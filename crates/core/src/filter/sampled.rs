@@ -86,3 +86,110 @@ pub fn sampled_step<F: BarrierField + ?Sized>(
         accepted: false,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! Each of the step's three checks has the case that only it rejects: remove the check
+    //! and its test fails (verified by deleting each in a scratch edit, issue 22).
+
+    use super::*;
+
+    /// Which one check a [`Scripted`] field makes necessary.
+    #[derive(Clone, Copy)]
+    enum Trap {
+        /// `value` jumps by 1 past x = 0.2 while `segment_max` (another formula) does not
+        /// see it: the end point's own evaluation must be checked.
+        Value,
+        /// `segment_max` is 1 higher for segments longer than 0.2 (V rises between the
+        /// ends of a long step, as in a thin ridge).
+        SegmentMax,
+        /// An unsafe line x = 0.2 that V does not show (a paper-thin wall).
+        Unsafe,
+    }
+
+    /// V(p) = x with the trap; c* = 1.
+    struct Scripted(Trap);
+
+    impl BarrierField for Scripted {
+        fn value(&self, p: [f64; 2]) -> f64 {
+            match self.0 {
+                Trap::Value if p[0] > 0.2 => p[0] + 1.0,
+                _ => p[0],
+            }
+        }
+        fn gradient(&self, _: [f64; 2]) -> [f64; 2] {
+            [1.0, 0.0]
+        }
+        fn certified_level(&self) -> f64 {
+            1.0
+        }
+        fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+            let long = (b[0] - a[0]).hypot(b[1] - a[1]) > 0.2;
+            let bump = if matches!(self.0, Trap::SegmentMax) && long {
+                1.0
+            } else {
+                0.0
+            };
+            a[0].max(b[0]) + bump
+        }
+        fn segment_meets_unsafe(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+            matches!(self.0, Trap::Unsafe) && a[0].min(b[0]) <= 0.2 && 0.2 <= a[0].max(b[0])
+        }
+    }
+
+    /// From the origin (V = 0) with u = (1, 0) over 0.25 s at level 0.5: the full step ends
+    /// at x = 0.25, inside the level but in the trap; the one halving ends at 0.125, clear
+    /// of it. Without the trap's check the full step would pass.
+    fn expect_one_halving(trap: Trap) {
+        let s = sampled_step(&Scripted(trap), [0.0, 0.0], [1.0, 0.0], 0.25, 0.5, 4);
+        assert_eq!(
+            s,
+            SampledStep {
+                command: [0.5, 0.0],
+                next: [0.125, 0.0],
+                halvings: 1,
+                accepted: true,
+            }
+        );
+    }
+
+    #[test]
+    fn the_end_value_check_rejects_an_end_above_the_ceiling() {
+        expect_one_halving(Trap::Value);
+    }
+
+    #[test]
+    fn the_segment_max_check_rejects_a_rise_between_the_ends() {
+        expect_one_halving(Trap::SegmentMax);
+    }
+
+    #[test]
+    fn the_unsafe_check_rejects_a_wall_the_field_does_not_show() {
+        expect_one_halving(Trap::Unsafe);
+    }
+
+    #[test]
+    fn without_a_trap_the_full_step_passes() {
+        // The same step on the plain field: the traps, not the geometry, cause the halving.
+        struct Plain;
+        impl BarrierField for Plain {
+            fn value(&self, p: [f64; 2]) -> f64 {
+                p[0]
+            }
+            fn gradient(&self, _: [f64; 2]) -> [f64; 2] {
+                [1.0, 0.0]
+            }
+            fn certified_level(&self) -> f64 {
+                1.0
+            }
+            fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+                a[0].max(b[0])
+            }
+            fn segment_meets_unsafe(&self, _: [f64; 2], _: [f64; 2]) -> bool {
+                false
+            }
+        }
+        let s = sampled_step(&Plain, [0.0, 0.0], [1.0, 0.0], 0.25, 0.5, 4);
+        assert_eq!((s.halvings, s.next), (0, [0.25, 0.0]));
+    }
+}
