@@ -16,7 +16,8 @@ use crate::check::PhaseReport;
 use crate::filter::FilterSettings;
 use crate::io::{json_f64, png_bytes, text_hash};
 use crate::problem::SolvedScenario;
-use crate::render::{Overlay, PictureOptions, Shade, draw_field};
+use crate::io::{drawn_phases, phase_panel};
+use crate::render::{Figure, PanelPath, PictureOptions, RenderError, Series, figure_png, policy_colour};
 use crate::scenario::{FilterKind, Level};
 use crate::sim::Counterexample;
 
@@ -71,9 +72,10 @@ pub struct Report {
     pub json_text: String,
     /// `report.md`.
     pub markdown: String,
-    /// `field.png`: the first phase's field.
+    /// `field.png`: the field of every phase, a panel each.
     pub field_png: Vec<u8>,
-    /// `trajectories.png`: every run on the first phase's field, unsafe entries marked.
+    /// `trajectories.png`: every run over the phases it lived in, coloured by policy,
+    /// unsafe entries marked.
     pub trajectories_png: Vec<u8>,
 }
 
@@ -92,6 +94,15 @@ impl Report {
 /// Why a report could not be assembled.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    /// A picture of the report could not be drawn (a bug, not an input error).
+    #[error("the pictures of the report of {scenario} could not be drawn: {source}")]
+    Picture {
+        /// The scenario file.
+        scenario: String,
+        /// What the renderer said.
+        #[source]
+        source: RenderError,
+    },
     /// A value of the report did not serialise to JSON (a bug, not an input error).
     #[error("the report of {scenario} does not serialise to JSON: {source}")]
     Json {
@@ -334,6 +345,206 @@ fn evidence_md(md: &mut String, ev: &Evidence, filter: &str) {
     }
 }
 
+/// The one-screen summary of a report, `report.json`'s `summary` (docs/REPORT.md): the
+/// verdict, what was certified, every check with its first figure, the runs, the
+/// counterexamples, the pictures and how to regenerate. `report.md` opens with the same,
+/// rendered by [`summary_md`].
+fn summary_json(
+    cert: &Certification,
+    scenario: &str,
+    name: &str,
+    counterexamples: &[CounterexampleFile],
+    prover_cx: Option<&Path>,
+    regenerate: &str,
+) -> serde_json::Value {
+    let starts = {
+        let mut s: Vec<[u64; 2]> = cert
+            .runs
+            .iter()
+            .map(|r| [r.start[0].to_bits(), r.start[1].to_bits()])
+            .collect();
+        s.sort_unstable();
+        s.dedup();
+        s.len()
+    };
+    let mut policies: Vec<&str> = Vec::new();
+    for r in &cert.runs {
+        if !policies.contains(&r.policy.as_str()) {
+            policies.push(&r.policy);
+        }
+    }
+    json!({
+        "verdict": cert.verdict,
+        "scenario": name,
+        "path": scenario,
+        "filter": cert.filter.name(),
+        "runs": cert.runs.len(),
+        "starts": starts,
+        "policies": policies,
+        "runs_with_unsafe_entry": cert.runs.iter().filter(|r| !r.sim.violations.is_empty()).count(),
+        "checks": cert.checks.iter().map(|c| json!({
+            "name": c.name,
+            "verdict": c.verdict,
+            "headline": c.figures.first().cloned().unwrap_or_default(),
+        })).collect::<Vec<_>>(),
+        "counterexamples": counterexamples.len(),
+        "replay": counterexamples.first().map(|f| replay_command(&f.path)),
+        "prover_counterexample": prover_cx.map(replay_command),
+        "pictures": { "field": "field.png", "trajectories": "trajectories.png" },
+        "regenerate": regenerate,
+    })
+}
+
+/// The summary at the top of `report.md`: the same values as [`summary_json`].
+fn summary_md(md: &mut String, s: &serde_json::Value) {
+    let text = |v: &serde_json::Value| v.as_str().unwrap_or("").to_owned();
+    let num = |v: &serde_json::Value| v.as_u64().unwrap_or(0) as usize;
+    let runs = num(&s["runs"]);
+    let policies: Vec<String> = s["policies"]
+        .as_array()
+        .map(|a| a.iter().map(text).collect())
+        .unwrap_or_default();
+    let _ = writeln!(
+        md,
+        "**Verdict: {}** for `{}` with the filter `{}`: {} ({} x {}: {}), {} with an unsafe entry.\n",
+        text(&s["verdict"]),
+        text(&s["path"]),
+        text(&s["filter"]),
+        super::plural(runs, "run", "runs"),
+        super::plural(num(&s["starts"]), "start", "starts"),
+        super::plural(policies.len(), "policy", "policies"),
+        policies.join(", "),
+        num(&s["runs_with_unsafe_entry"]),
+    );
+    md_table(
+        md,
+        &["check", "verdict", "in short"],
+        s["checks"].as_array().into_iter().flatten().map(|c| {
+            vec![text(&c["name"]), text(&c["verdict"]), text(&c["headline"])]
+        }),
+    );
+    let _ = writeln!(
+        md,
+        "\n- Pictures: [the field of each phase](field.png), [every run over its phases](trajectories.png)."
+    );
+    match num(&s["counterexamples"]) {
+        0 => {
+            let _ = writeln!(md, "- Closed-loop counterexamples: none.");
+        }
+        n => {
+            let _ = writeln!(
+                md,
+                "- Closed-loop counterexamples: {n} (below, \"Counterexamples\"); the first replays with `{}`.",
+                text(&s["replay"])
+            );
+        }
+    }
+    if let Some(p) = s["prover_counterexample"].as_str() {
+        let _ = writeln!(md, "- The prover's counterexample replays with `{p}`.");
+    }
+    let _ = writeln!(md, "- Regenerate: `{}`.\n", text(&s["regenerate"]));
+}
+
+/// Side of one panel's plot area in the report's pictures (several panels are smaller).
+const REPORT_PICTURE_SIZE: usize = 640;
+
+/// `field.png` and `trajectories.png`: one panel per phase ([`drawn_phases`]); in the
+/// second, each run's stretch in that phase (the steps whose goal and time are the
+/// phase's), coloured by policy, starts and ends marked, every unsafe entry crossed.
+fn pictures(solved: &SolvedScenario, cert: &Certification) -> Result<(Vec<u8>, Vec<u8>), RenderError> {
+    let sc = &solved.problem().scenario;
+    let opts = PictureOptions {
+        size: REPORT_PICTURE_SIZE,
+        ..PictureOptions::default()
+    };
+    let phases = drawn_phases(solved);
+    let mut panels: Vec<_> = phases.iter().map(|ph| phase_panel(solved, ph)).collect();
+    if let Some(first) = panels.first_mut() {
+        first.starts = sc.starts.clone();
+    }
+    let field = Figure {
+        title: format!("{}: the field of each phase", sc.name),
+        panels: panels.clone(),
+        series: Vec::new(),
+    };
+    let field_png = png_bytes(&figure_png(&field, &opts)?.0);
+
+    // One series per policy, in the order the runs first use it.
+    let mut names: Vec<&str> = Vec::new();
+    for r in &cert.runs {
+        if !names.contains(&r.policy.as_str()) {
+            names.push(&r.policy);
+        }
+    }
+    let series = names
+        .iter()
+        .map(|&n| {
+            let runs = cert.runs.iter().filter(|r| r.policy == n).count();
+            Series {
+                name: format!("{n} policy ({})", super::plural(runs, "run", "runs")),
+                colour: policy_colour(n),
+            }
+        })
+        .collect();
+    for panel in &mut panels {
+        panel.starts.clear();
+    }
+    let dt = sc.filter.settings.dt();
+    for r in &cert.runs {
+        let series = names.iter().position(|&n| n == r.policy).unwrap_or(0);
+        // (t, goal, p) at every step and at the final point, one period after the last step.
+        let mut samples: Vec<(f64, usize, [f64; 2])> =
+            r.sim.steps.iter().map(|s| (s.t, s.goal, s.p)).collect();
+        let last = r.sim.steps.last().map_or((0.0, 0), |s| (s.t + dt, s.goal));
+        samples.push((last.0, last.1, r.sim.final_point));
+        let n = samples.len();
+        for (ph, panel) in phases.iter().zip(&mut panels) {
+            let inside = |&(t, g, _): &(f64, usize, [f64; 2])| g == ph.goal && ph.t0 <= t && t <= ph.t1;
+            let Some(first) = samples.iter().position(inside) else {
+                continue;
+            };
+            let end = samples[first..]
+                .iter()
+                .position(|s| !inside(s))
+                .map_or(n, |k| first + k);
+            panel.paths.push(PanelPath {
+                series,
+                points: samples[first..end].iter().map(|s| s.2).collect(),
+                start_marker: first == 0,
+                end_marker: end == n,
+            });
+            for v in &r.sim.violations {
+                let at = samples[v.step.min(n - 1)];
+                if inside(&at) {
+                    panel.marks.push(v.p);
+                }
+            }
+        }
+    }
+    // A phase no run moved in (a last phase after the horizon, where every run only ends)
+    // shows nothing the others do not: left out of this picture.
+    // Without any run (no start at all), the first phase alone.
+    let moved = |p: &crate::render::Panel<'_>| {
+        !p.marks.is_empty() || p.paths.iter().any(|q| q.points.len() >= 2)
+    };
+    let panels: Vec<_> = if panels.iter().any(moved) {
+        panels.into_iter().filter(moved).collect()
+    } else {
+        panels.into_iter().take(1).collect()
+    };
+    let runs = Figure {
+        title: format!(
+            "{}: {} of the certification over the phases they lived in",
+            sc.name,
+            super::plural(cert.runs.len(), "run", "runs")
+        ),
+        panels,
+        series,
+    };
+    let trajectories_png = png_bytes(&figure_png(&runs, &opts)?.0);
+    Ok((field_png, trajectories_png))
+}
+
 /// Assembles the report of `cert`, a certification of `solved`: the counterexample files
 /// (named by their content, under `ctx.counterexamples_dir`), the prover's counterexample,
 /// `report.json`, `report.md` and the two pictures. Nothing is written.
@@ -381,45 +592,30 @@ pub fn report(
         prover_cx = Some((dir.join("prover_counterexample.json"), body));
     }
 
-    // Pictures: the field of the first phase, and every trajectory with the violations marked.
-    let first = &solved.fields()[0].field;
-    let opts = PictureOptions {
-        size: 640,
-        shade: Shade::LogW,
-        ..PictureOptions::default()
+    // Pictures: the field of every phase, and every run over the phases it lived in.
+    let picture_err = |source| ReportError::Picture {
+        scenario: scenario_display.clone(),
+        source,
     };
-    let field_png = png_bytes(&draw_field(
-        first,
-        &Overlay {
-            starts: sc.starts.clone(),
-            ..Overlay::default()
-        },
-        &opts,
-    ));
-    let traj = Overlay {
-        paths: cert
-            .runs
-            .iter()
-            .map(|r| {
-                let mut pts: Vec<[f64; 2]> = r.sim.steps.iter().map(|s| s.p).collect();
-                pts.push(r.sim.final_point);
-                pts
-            })
-            .collect(),
-        marks: cert
-            .runs
-            .iter()
-            .flat_map(|r| r.sim.violations.iter().map(|v| v.p))
-            .collect(),
-        starts: cert.runs.iter().map(|r| r.start).collect(),
-    };
-    let trajectories_png = png_bytes(&draw_field(first, &traj, &opts));
+    let (field_png, trajectories_png) = pictures(solved, cert).map_err(picture_err)?;
 
     let evidence = ctx.evidence;
     let cases = ctx.options.cases;
     let seed = ctx.options.seed;
-    let verdict_word = verdict_word(cert.verdict);
+    let regenerate = format!(
+        "cargo run --release -- certify {} --cases {} --seed {}",
+        scenario_display, cases, seed
+    );
+    let summary = summary_json(
+        cert,
+        &scenario_display,
+        &sc.name,
+        &cx_files,
+        prover_cx.as_ref().map(|(p, _)| p.as_path()),
+        &regenerate,
+    );
     let report_json = json!({
+        "summary": summary,
         "verdict": cert.verdict,
         "scenario": { "name": sc.name, "path": scenario_display, "hash": text_hash(text) },
         "formula": problem.formula.to_string(),
@@ -456,7 +652,8 @@ pub fn report(
 
     let mut md = String::new();
     let _ = writeln!(md, "# Certification report: `{}`\n", sc.name);
-    let _ = writeln!(md, "**Verdict: {verdict_word}**\n");
+    summary_md(&mut md, &report_json["summary"]);
+    let _ = writeln!(md, "## Scenario\n");
     let _ = writeln!(
         md,
         "Robot: {}. The certificate is about this body (docs/FILTERS.md, \"The robot\").\n",
@@ -575,10 +772,18 @@ pub fn report(
     for f in &cx_files {
         let (p, name, cx) = (&f.path, &f.name, &f.counterexample);
         let v = cx.violation.as_ref();
+        // The file itself when it is in this folder, else where it is and the copy here.
+        let place = if *p == dir.join("counterexamples").join(name) {
+            format!("[`counterexamples/{name}`](counterexamples/{name})")
+        } else {
+            format!(
+                "`{}` (copy: [`counterexamples/{name}`](counterexamples/{name}))",
+                p.display()
+            )
+        };
         let _ = writeln!(
             md,
-            "- `{}` (copy: [`counterexamples/{name}`](counterexamples/{name})): {} policy from ({}, {}), first unsafe entry at step {} ({}). Replay: `{}`; `cargo test --release --test counterexamples` replays every file in the repository's `counterexamples/`.",
-            p.display(),
+            "- {place}: {} policy from ({}, {}), first unsafe entry at step {} ({}). Replay: `{}`; `cargo test --release --test counterexamples` replays every file in the repository's `counterexamples/`.",
             cx.policy.name(),
             cx.start[0],
             cx.start[1],
@@ -590,11 +795,7 @@ pub fn report(
     if let Some(ev) = evidence {
         evidence_md(&mut md, ev, cert.filter.name());
     }
-    let _ = writeln!(
-        md,
-        "\nRegenerate: `cargo run --release -- certify {} --cases {} --seed {}`",
-        scenario_display, cases, seed
-    );
+    let _ = writeln!(md, "\nRegenerate: `{regenerate}`");
     let json_text = serde_json::to_string_pretty(&report_json).map_err(json_err)?;
     Ok(Report {
         dir: dir.to_path_buf(),

@@ -21,7 +21,7 @@ pub use limits::{
     MAX_ACTOR_BYTES, MAX_SCENARIO_BYTES, MAX_TRACE_BYTES, MAX_TRAJECTORY_BYTES, read_limited,
     read_text_limited,
 };
-pub use picture::{png_bytes, svg_document};
+pub use picture::{drawn_phases, level_text, phase_panel, phase_panels, png_bytes};
 pub use stale::{is_ours, remove_if_ours, remove_stale};
 pub use trajectory::{
     TRAJECTORY_FORMAT, TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory,

@@ -1,8 +1,10 @@
-//! Picture encoders: PNG, and SVG (the raster embedded, with a legend as text).
+//! Pictures of a solved scenario: the panels of its phases (what `render` draws for each,
+//! with the regions that appear and the certified set's boundary), and the PNG encoder.
 
-use base64::Engine;
-
-use crate::render::{Canvas, GOAL, MARK, PATH, UNSAFE};
+use crate::compile::ConstraintKind;
+use crate::filter::{BarrierField as _, GridField, Level};
+use crate::problem::{SolvedPhase, SolvedScenario};
+use crate::render::{Canvas, Panel, RegionOutline, RegionState};
 
 /// Encodes a canvas as PNG bytes.
 pub fn png_bytes(canvas: &Canvas) -> Vec<u8> {
@@ -20,43 +22,93 @@ pub fn png_bytes(canvas: &Canvas) -> Vec<u8> {
     out
 }
 
-/// An SVG document with the raster embedded and a caption and legend below it.
-pub fn svg_document(canvas: &Canvas, caption: &str) -> String {
-    let png = base64::engine::general_purpose::STANDARD.encode(png_bytes(canvas));
-    let (w, h) = (canvas.width, canvas.height);
-    let hex = |c: [u8; 3]| format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]);
-    let legend = [
-        ("goal", hex(GOAL)),
-        ("unsafe", hex(UNSAFE)),
-        ("trajectory", hex(PATH)),
-        ("counterexample", hex(MARK)),
-    ];
-    let mut items = String::new();
-    for (k, (name, colour)) in legend.iter().enumerate() {
-        let x = 10 + k * 150;
-        items += &format!(
-            r#"<rect x="{x}" y="{}" width="14" height="14" fill="{colour}"/><text x="{}" y="{}" font-family="sans-serif" font-size="14">{name}</text>"#,
-            h + 30,
-            x + 20,
-            h + 42
-        );
+/// `0`, `2.5`, `∞`: a time as the panels print it.
+fn time(t: f64) -> String {
+    if t == f64::INFINITY {
+        "∞".to_owned()
+    } else {
+        format!("{t}")
     }
-    format!(
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{}" viewBox="0 0 {w} {}">
-<image width="{w}" height="{h}" href="data:image/png;base64,{png}"/>
-<text x="10" y="{}" font-family="sans-serif" font-size="14">{}</text>
-{items}
-</svg>
-"#,
-        h + 60,
-        h + 60,
-        h + 18,
-        xml_escape(caption)
-    )
 }
 
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+/// A level in a few characters that still tell levels near 1 apart: `0.4213`,
+/// `1 - 2.1e-5`.
+pub fn level_text(c: f64) -> String {
+    if c < 0.999 {
+        format!("{c:.4}")
+    } else {
+        format!("1 - {:.1e}", 1.0 - c)
+    }
+}
+
+/// The phases the pictures draw: every phase of the schedule, goal after goal in time
+/// order, but those of a single instant (they last no time; a schedule of instants only
+/// keeps them).
+pub fn drawn_phases(solved: &SolvedScenario) -> Vec<SolvedPhase<'_>> {
+    let all: Vec<_> = solved.phases().collect();
+    let lasting = all.iter().any(|p| p.t1 > p.t0);
+    all.into_iter()
+        .filter(|p| !lasting || p.t1 > p.t0)
+        .collect()
+}
+
+/// One [`phase_panel`] per phase of [`drawn_phases`].
+pub fn phase_panels(solved: &SolvedScenario) -> Vec<Panel<'_>> {
+    drawn_phases(solved)
+        .iter()
+        .map(|ph| phase_panel(solved, ph))
+        .collect()
+}
+
+/// The panel of one phase: its field, its goal and time interval in the title, the line
+/// `{V = c}` of the level the loop's filter uses there (the scenario's level for a filter
+/// with one, else `c* − gap` as for the random starts), the keep-out boxes that appear
+/// outlined with their interval, and those not in the phase's field outlined in grey.
+pub fn phase_panel<'a>(solved: &'a SolvedScenario, ph: &SolvedPhase<'a>) -> Panel<'a> {
+    let problem = solved.problem();
+    let schedule = &problem.schedule;
+    let filter = &problem.scenario.filter;
+    let level = if filter.kind.uses_level() {
+        filter.level
+    } else {
+        Level::Auto
+    };
+    let goals = schedule.spec.goals.len();
+    let c = level.for_certified_level(GridField::new(ph.field()).certified_level());
+    let goal = if goals > 1 {
+        format!("goal {} of {goals}, ", ph.goal + 1)
+    } else {
+        String::new()
+    };
+    let mut panel = Panel::new(
+        ph.field(),
+        format!(
+            "{goal}t in [{}, {}] s, c = {}",
+            time(ph.t0),
+            time(ph.t1),
+            level_text(c)
+        ),
+    );
+    panel.level = (c.is_finite() && c > 0.0 && c < 1.0).then_some(c);
+    for (k, con) in schedule.spec.constraints.iter().enumerate() {
+        if con.kind != ConstraintKind::KeepOut {
+            continue;
+        }
+        let state = if !ph.key().active[k] {
+            RegionState::Inactive
+        } else if schedule.appears(k) {
+            RegionState::Appearing
+        } else {
+            continue;
+        };
+        let [a, b] = con.interval;
+        let r = &con.region.axes;
+        panel.regions.push(RegionOutline {
+            lo: [r[0].lo.value, r[1].lo.value],
+            hi: [r[0].hi.value, r[1].hi.value],
+            state,
+            label: format!("[{}, {}] s", time(a), time(b)),
+        });
+    }
+    panel
 }

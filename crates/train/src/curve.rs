@@ -1,7 +1,7 @@
 //! The learning curve as CSV text and as a picture (no I/O: the caller writes the bytes).
 
 use super::CurvePoint;
-use hclbf::render::Canvas;
+use hclbf::render::{Canvas, ChartSeries, LineChart, RenderError, line_chart_png};
 
 /// CSV header of [`curve_csv`].
 pub const CURVE_HEADER: &str =
@@ -35,57 +35,63 @@ pub fn curve_csv(curve: &[CurvePoint]) -> String {
 
 /// Colour of the evaluation success rate (left axis, 0 to 1).
 pub const SUCCESS_COLOUR: [u8; 3] = [0, 140, 60];
-/// Colour of the evaluation return (scaled to its own range).
+/// Colour of the evaluation return (right axis, its own range).
 pub const RETURN_COLOUR: [u8; 3] = [40, 80, 200];
 
-/// A `width`×`height` plot: success rate (green, 0 at the bottom, 1 at the top, grey lines
-/// at quarters) and mean evaluation return (blue, scaled from its minimum to its maximum)
-/// over environment steps.
-pub fn curve_picture(curve: &[CurvePoint], width: usize, height: usize) -> Canvas {
-    let mut c = Canvas::new(width, height, [255, 255, 255]);
-    let m = 30.0;
-    let (w, h) = (width as f64 - 2.0 * m, height as f64 - 2.0 * m);
-    for q in 0..=4 {
-        let y = m + h * (1.0 - q as f64 / 4.0);
-        c.line([m, y], [m + w, y], 1.0, [210, 210, 210]);
-    }
-    c.line([m, m], [m, m + h], 1.0, [0, 0, 0]);
-    c.line([m, m + h], [m + w, m + h], 1.0, [0, 0, 0]);
-    let Some(last) = curve.last() else {
-        return c;
-    };
-    let xmax = last.step.max(1) as f64;
-    let px = |s: usize| m + w * s as f64 / xmax;
-    let py = |t: f64| m + h * (1.0 - t.clamp(0.0, 1.0));
-    let finite: Vec<f64> = curve
+/// A `width`×`height` chart over environment steps: the evaluation success rate (green
+/// dots and line, left axis 0 to 1) and the mean evaluation return (blue, right axis from
+/// its minimum to its maximum), with axes, ticks and a legend.
+pub fn curve_picture(
+    curve: &[CurvePoint],
+    width: usize,
+    height: usize,
+) -> Result<Canvas, RenderError> {
+    let xmax = curve.last().map_or(1, |p| p.step.max(1)) as f64;
+    let finite = curve
         .iter()
         .map(|p| p.eval_return)
-        .filter(|r| r.is_finite())
-        .collect();
-    let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let span = if hi > lo { hi - lo } else { 1.0 };
-    for pair in curve.windows(2) {
-        let (a, b) = (&pair[0], &pair[1]);
-        if a.eval_return.is_finite() && b.eval_return.is_finite() {
-            c.line(
-                [px(a.step), py((a.eval_return - lo) / span)],
-                [px(b.step), py((b.eval_return - lo) / span)],
-                2.0,
-                RETURN_COLOUR,
-            );
-        }
-        c.line(
-            [px(a.step), py(a.eval_success)],
-            [px(b.step), py(b.eval_success)],
-            2.0,
-            SUCCESS_COLOUR,
-        );
-    }
-    for p in curve {
-        c.disc([px(p.step), py(p.eval_success)], 3.0, SUCCESS_COLOUR);
-    }
-    c
+        .filter(|r| r.is_finite());
+    let lo = finite.clone().fold(f64::INFINITY, f64::min);
+    let hi = finite.fold(f64::NEG_INFINITY, f64::max);
+    // An empty or constant return still gets a drawable axis around its value.
+    let (lo, hi) = if lo.is_finite() && hi > lo {
+        (lo, hi)
+    } else if lo.is_finite() {
+        (lo - 1.0, lo + 1.0)
+    } else {
+        (0.0, 1.0)
+    };
+    let chart = LineChart {
+        title: "SAC on the virtual cube: evaluation over training".to_owned(),
+        x_label: "environment steps".to_owned(),
+        x_range: [0.0, xmax],
+        y_label: "evaluation success rate".to_owned(),
+        y_range: [0.0, 1.0],
+        right: Some(("mean evaluation return".to_owned(), [lo, hi])),
+        series: vec![
+            ChartSeries {
+                name: "success rate (left axis)".to_owned(),
+                colour: SUCCESS_COLOUR,
+                points: curve
+                    .iter()
+                    .map(|p| (p.step as f64, p.eval_success))
+                    .collect(),
+                right_axis: false,
+                markers: true,
+            },
+            ChartSeries {
+                name: "mean return (right axis)".to_owned(),
+                colour: RETURN_COLOUR,
+                points: curve
+                    .iter()
+                    .map(|p| (p.step as f64, p.eval_return))
+                    .collect(),
+                right_axis: true,
+                markers: false,
+            },
+        ],
+    };
+    line_chart_png(&chart, width, height)
 }
 
 #[cfg(test)]
@@ -107,7 +113,7 @@ mod tests {
         let lines: Vec<_> = s.lines().collect();
         assert_eq!(lines.len(), 3);
         assert_eq!(lines[1], "10,1,,0.5,-3,1,0.25");
-        let pic = curve_picture(&[p, CurvePoint { step: 20, ..p }], 200, 100);
+        let pic = curve_picture(&[p, CurvePoint { step: 20, ..p }], 200, 100).unwrap();
         assert_eq!((pic.width, pic.height, pic.pixels.len()), (200, 100, 60000));
         assert!(pic.pixels.chunks(3).any(|px| px == SUCCESS_COLOUR));
     }

@@ -28,8 +28,9 @@ pub struct Args {
     /// Exit 0 on an `inconclusive` verdict (default: 1).
     #[arg(long)]
     allow_inconclusive: bool,
-    /// Folder for the replayable counterexample files (default `counterexamples/` of the
-    /// current directory); each is also copied into the report folder.
+    /// Folder for the replayable counterexample files (default: `counterexamples/` of the
+    /// report folder, so that a certification leaves nothing outside it); given, each file
+    /// is also copied into the report folder's `counterexamples/`.
     #[arg(long, value_name = "DIR")]
     counterexamples: Option<PathBuf>,
     /// Add a policy to the goal, random and adversarial ones: `learned` runs the learned
@@ -77,7 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let cx_dir = args
         .counterexamples
         .clone()
-        .unwrap_or_else(|| PathBuf::from("counterexamples"));
+        .unwrap_or_else(|| dir.join("counterexamples"));
     check_out_dir(
         &cx_dir,
         if args.counterexamples.is_some() {
@@ -142,9 +143,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         .as_ref()
         .map(|(d, files)| gather(&solved, &text, &d.display().to_string(), files));
     // The report in memory (the counterexample files go to `--counterexamples`, default
-    // `counterexamples/`, where `cargo test --test counterexamples` and `hclbf replay`
-    // find them, with a copy in the report folder), then written: the files of the
-    // report as one set.
+    // the report folder's `counterexamples/`: a failing example certified from the
+    // repository root adds no file to the repository's own `counterexamples/`, which
+    // `cargo test --test counterexamples` replays; give `--counterexamples
+    // counterexamples` to add one there), then written: the files of the report as one
+    // set.
     let origin = format!("`hclbf certify {}`", args.scenario.display());
     let rep = report(
         &solved,

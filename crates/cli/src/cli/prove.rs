@@ -4,12 +4,12 @@
 use std::path::PathBuf;
 
 use hclbf::SolvedScenario;
-use hclbf::io::{png_bytes, svg_document};
+use hclbf::io::png_bytes;
 use hclbf::prove::{
     FilterKind, Level, MaxDt, ProveSettings, Report, Verdict, check_switches, counterexample_json,
     max_dt, proof_overlay, prove_phases, report_json,
 };
-use hclbf::render::{PictureOptions, draw_field};
+use hclbf::render::{PictureOptions, figure_png, figure_svg, overlay_figure};
 use hclbf::scenario::{FilterConfig, is_fixed_level};
 use serde_json::json;
 
@@ -373,21 +373,23 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             .find(|pp| pp.proof.counterexample.is_some() || pp.proof.unknown_count > 0)
             .or(report.phases.first());
         if let Some(pp) = pp {
-            let canvas = draw_field(
+            let title = format!(
+                "{}: {} ({}), undecided boxes outlined, counterexample marked",
+                problem.scenario.name,
+                report.verdict.name(),
+                phases[pp.phase].label()
+            );
+            let figure = overlay_figure(
                 phases[pp.phase].field(),
                 &proof_overlay(&pp.proof),
-                &PictureOptions::default(),
+                &title,
+                "undecided box or counterexample step",
             );
+            let opts = PictureOptions::default();
             let bytes = if path.extension().and_then(|e| e.to_str()) == Some("svg") {
-                let caption = format!(
-                    "{}: {} ({}), undecided boxes outlined, counterexample marked",
-                    problem.scenario.name,
-                    report.verdict.name(),
-                    phases[pp.phase].label()
-                );
-                svg_document(&canvas, &caption).into_bytes()
+                figure_svg(&figure, &opts)?.0.into_bytes()
             } else {
-                png_bytes(&canvas)
+                png_bytes(&figure_png(&figure, &opts)?.0)
             };
             write_file(path, &bytes)?;
         }

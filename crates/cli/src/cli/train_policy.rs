@@ -87,7 +87,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     write_files(&[
         (&args.out, &out.actor.to_safetensors(meta)?),
         (&csv, curve_csv(&out.curve).as_bytes()),
-        (&png, &png_bytes(&curve_picture(&out.curve, 640, 400))),
+        (&png, &png_bytes(&curve_picture(&out.curve, 640, 400)?)),
     ])?;
     let last = out.curve.last();
     println!(
