@@ -69,11 +69,20 @@ fn at(buf: &[u8], width: usize, (u, v): (usize, usize)) -> [u8; 3] {
 
 /// The share of the cells of `kind` whose centre pixel has `colour`. Arrows from free
 /// neighbours and outlines may cover a few; every other cell must show its colour.
-fn share(solved: &SolvedScenario, layout: &Layout, buf: &[u8], width: usize, kind: CellKind, colour: [u8; 3]) -> (usize, usize) {
+fn share(
+    solved: &SolvedScenario,
+    layout: &Layout,
+    buf: &[u8],
+    width: usize,
+    kind: CellKind,
+    colour: [u8; 3],
+) -> (usize, usize) {
     let field = &solved.fields()[0].field;
     let grid = field.grid();
     let area = &layout.panels[0];
-    let cells: Vec<usize> = (0..grid.len()).filter(|&i| field.kinds()[i] == kind).collect();
+    let cells: Vec<usize> = (0..grid.len())
+        .filter(|&i| field.kinds()[i] == kind)
+        .collect();
     let hits = cells
         .iter()
         .filter(|&&i| at(buf, width, pixel(area, grid.center(i))) == colour)
@@ -115,16 +124,30 @@ fn every_shipped_example_draws_what_it_says() {
         let (svg, layout) = figure_svg(&fig, &opts).unwrap();
         assert!(!svg.contains("<image"), "{name}: a raster inside the SVG");
         let t = texts(&svg);
-        for entry in ["goal cells (V = 0)", "unsafe cells (V = 1)", "start", "descent direction -grad V"] {
-            assert!(t.iter().any(|s| s == entry), "{name}: legend lacks `{entry}`: {t:?}");
+        for entry in [
+            "goal cells (V = 0)",
+            "unsafe cells (V = 1)",
+            "start",
+            "descent direction -grad V",
+        ] {
+            assert!(
+                t.iter().any(|s| s == entry),
+                "{name}: legend lacks `{entry}`: {t:?}"
+            );
         }
         assert_eq!(
             t.iter().any(|s| s.starts_with("appearing region")),
             appears,
             "{name}: the legend's appearing region against the formula"
         );
-        assert!(t.iter().any(|s| s.starts_with("colour: ")), "{name}: the shade is not stated");
-        assert!(t.iter().any(|s| s.starts_with(&sc.name)), "{name}: no title");
+        assert!(
+            t.iter().any(|s| s.starts_with("colour: ")),
+            "{name}: the shade is not stated"
+        );
+        assert!(
+            t.iter().any(|s| s.starts_with(&sc.name)),
+            "{name}: no title"
+        );
         // Tick labels at the workspace bounds (within half a cell: the labels are rounded).
         let numbers: Vec<f64> = t.iter().filter_map(|s| s.parse().ok()).collect();
         let half = 0.5 * sc.workspace.cell;
@@ -141,18 +164,27 @@ fn every_shipped_example_draws_what_it_says() {
             render::GOAL[1],
             render::GOAL[2]
         );
-        assert!(svg.contains(&goal_fill), "{name}: no rectangle in the goal colour");
+        assert!(
+            svg.contains(&goal_fill),
+            "{name}: no rectangle in the goal colour"
+        );
         assert_eq!(layout.panels.len(), fig.panels.len());
 
         let (canvas, layout) = figure_png(&fig, &opts).unwrap();
         let (buf, width) = decoded(&canvas);
-        assert_eq!((width, buf.len()), (layout.width, 3 * layout.width * layout.height));
+        assert_eq!(
+            (width, buf.len()),
+            (layout.width, 3 * layout.width * layout.height)
+        );
         for (kind, colour, min) in [
             (CellKind::Goal, render::GOAL, 0.9),
             (CellKind::Unsafe, render::UNSAFE, 0.8),
         ] {
             let (hits, n) = share(&solved, &layout, &buf, width, kind, colour);
-            assert!(n > 0 || kind == CellKind::Unsafe, "{name}: no {kind:?} cell");
+            assert!(
+                n > 0 || kind == CellKind::Unsafe,
+                "{name}: no {kind:?} cell"
+            );
             assert!(
                 hits as f64 >= min * n as f64,
                 "{name}: {hits} of {n} {kind:?} cells show their colour"
@@ -188,13 +220,25 @@ fn runs_are_drawn_by_policy_with_their_markers() {
     let opts = PictureOptions::default();
     let (svg, _) = figure_svg(&fig, &opts).unwrap();
     let t = texts(&svg);
-    for entry in ["goal policy (1 run)", "end of a run", "unsafe entry (1)", "start"] {
-        assert!(t.iter().any(|s| s == entry), "legend lacks `{entry}`: {t:?}");
+    for entry in [
+        "goal policy (1 run)",
+        "end of a run",
+        "unsafe entry (1)",
+        "start",
+    ] {
+        assert!(
+            t.iter().any(|s| s == entry),
+            "legend lacks `{entry}`: {t:?}"
+        );
     }
     let (canvas, layout) = figure_png(&fig, &opts).unwrap();
     let (buf, width) = decoded(&canvas);
     let area = &layout.panels[0];
-    assert_eq!(at(&buf, width, pixel(area, entry)), render::MARK, "the entry's cross");
+    assert_eq!(
+        at(&buf, width, pixel(area, entry)),
+        render::MARK,
+        "the entry's cross"
+    );
     // The start disc is white inside its black rim.
     assert_eq!(at(&buf, width, pixel(area, start)), [255, 255, 255]);
 }

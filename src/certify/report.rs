@@ -14,10 +14,12 @@ use super::{
 };
 use crate::check::PhaseReport;
 use crate::filter::FilterSettings;
+use crate::io::{drawn_phases, phase_panel};
 use crate::io::{json_f64, png_bytes, text_hash};
 use crate::problem::SolvedScenario;
-use crate::io::{drawn_phases, phase_panel};
-use crate::render::{Figure, PanelPath, PictureOptions, RenderError, Series, figure_png, policy_colour};
+use crate::render::{
+    Figure, PanelPath, PictureOptions, RenderError, Series, figure_png, policy_colour,
+};
 use crate::scenario::{FilterKind, Level};
 use crate::sim::Counterexample;
 
@@ -385,7 +387,7 @@ fn summary_json(
         "checks": cert.checks.iter().map(|c| json!({
             "name": c.name,
             "verdict": c.verdict,
-            "headline": c.figures.first().cloned().unwrap_or_default(),
+            "headline": headline(&c.figures),
         })).collect::<Vec<_>>(),
         "counterexamples": counterexamples.len(),
         "replay": counterexamples.first().map(|f| replay_command(&f.path)),
@@ -393,6 +395,22 @@ fn summary_json(
         "pictures": { "field": "field.png", "trajectories": "trajectories.png" },
         "regenerate": regenerate,
     })
+}
+
+/// A check's figures in one line: the first, and the next ones while the line stays
+/// within 120 characters (the figure that carries the verdict is often the second).
+fn headline(figures: &[String]) -> String {
+    let mut line = String::new();
+    for f in figures {
+        if line.is_empty() {
+            line = f.clone();
+        } else if line.chars().count() + 2 + f.chars().count() <= 120 {
+            line = format!("{line}; {f}");
+        } else {
+            break;
+        }
+    }
+    line
 }
 
 /// The summary at the top of `report.md`: the same values as [`summary_json`].
@@ -419,9 +437,11 @@ fn summary_md(md: &mut String, s: &serde_json::Value) {
     md_table(
         md,
         &["check", "verdict", "in short"],
-        s["checks"].as_array().into_iter().flatten().map(|c| {
-            vec![text(&c["name"]), text(&c["verdict"]), text(&c["headline"])]
-        }),
+        s["checks"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|c| vec![text(&c["name"]), text(&c["verdict"]), text(&c["headline"])]),
     );
     let _ = writeln!(
         md,
@@ -451,7 +471,10 @@ const REPORT_PICTURE_SIZE: usize = 640;
 /// `field.png` and `trajectories.png`: one panel per phase ([`drawn_phases`]); in the
 /// second, each run's stretch in that phase (the steps whose goal and time are the
 /// phase's), coloured by policy, starts and ends marked, every unsafe entry crossed.
-fn pictures(solved: &SolvedScenario, cert: &Certification) -> Result<(Vec<u8>, Vec<u8>), RenderError> {
+fn pictures(
+    solved: &SolvedScenario,
+    cert: &Certification,
+) -> Result<(Vec<u8>, Vec<u8>), RenderError> {
     let sc = &solved.problem().scenario;
     let opts = PictureOptions {
         size: REPORT_PICTURE_SIZE,
@@ -499,7 +522,8 @@ fn pictures(solved: &SolvedScenario, cert: &Certification) -> Result<(Vec<u8>, V
         samples.push((last.0, last.1, r.sim.final_point));
         let n = samples.len();
         for (ph, panel) in phases.iter().zip(&mut panels) {
-            let inside = |&(t, g, _): &(f64, usize, [f64; 2])| g == ph.goal && ph.t0 <= t && t <= ph.t1;
+            let inside =
+                |&(t, g, _): &(f64, usize, [f64; 2])| g == ph.goal && ph.t0 <= t && t <= ph.t1;
             let Some(first) = samples.iter().position(inside) else {
                 continue;
             };

@@ -132,12 +132,13 @@ pub fn line_chart_png(
                     .filter(|_| s.markers)
                     .map(|&p| Circle::new(p, 3, colour.filled()))
                     .collect::<Vec<_>>();
-                let legend = move |(x, y): (i32, i32)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], style)
-                };
+                let legend =
+                    move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 20, y)], style);
                 // One legend entry per series: on its first stretch only.
                 if s.right_axis {
-                    let a = c.draw_secondary_series(std::iter::once(line)).map_err(err)?;
+                    let a = c
+                        .draw_secondary_series(std::iter::once(line))
+                        .map_err(err)?;
                     if first {
                         a.label(s.name.as_str()).legend(legend);
                     }

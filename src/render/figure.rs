@@ -67,7 +67,11 @@ impl Scale {
 }
 
 fn quantise(t: f64) -> f64 {
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 1.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
     (((t * COLOUR_STEPS).floor()).min(COLOUR_STEPS - 1.0) + 0.5) / COLOUR_STEPS
 }
 
@@ -252,8 +256,12 @@ pub(crate) fn draw<DB: DrawingBackend>(
 ) -> Result<Layout, RenderError> {
     root.fill(&WHITE).map_err(err)?;
     if !fig.title.is_empty() {
-        root.draw_text(&fig.title, &(FAMILY, 22).into_font().color(&BLACK), (12, 10))
-            .map_err(err)?;
+        root.draw_text(
+            &fig.title,
+            &(FAMILY, 22).into_font().color(&BLACK),
+            (12, 10),
+        )
+        .map_err(err)?;
     }
     let scale = scale(&fig.panels, opts.shade);
     let mut areas = Vec::new();
@@ -265,9 +273,16 @@ pub(crate) fn draw<DB: DrawingBackend>(
         areas.push(draw_panel(&area, panel, fig, &scale, opts, geo)?);
     }
     let side_x = geo.cols * geo.panel_w + (geo.cols - 1) * GAP;
-    let side = root.clone().shrink((side_x, geo.top), (SIDE_W, geo.height - geo.top));
+    let side = root
+        .clone()
+        .shrink((side_x, geo.top), (SIDE_W, geo.height - geo.top));
     draw_colour_bar(&side, &scale)?;
-    draw_legend(&side.clone().shrink((0, BAR_H + 60), (SIDE_W, geo.height - geo.top - BAR_H - 60)), fig)?;
+    draw_legend(
+        &side
+            .clone()
+            .shrink((0, BAR_H + 60), (SIDE_W, geo.height - geo.top - BAR_H - 60)),
+        fig,
+    )?;
     root.present().map_err(err)?;
     Ok(Layout {
         width: geo.width as usize,
@@ -381,7 +396,10 @@ fn draw_panel<DB: DrawingBackend>(
         (Y_LABELS as i32, 4),
     )
     .map_err(err)?;
-    let body = area.clone().shrink((0, PANEL_TITLE_H), (geo.panel_w, geo.panel_h - PANEL_TITLE_H));
+    let body = area.clone().shrink(
+        (0, PANEL_TITLE_H),
+        (geo.panel_w, geo.panel_h - PANEL_TITLE_H),
+    );
     let (xt, yt) = (ticks(x0, x1), ticks(y0, y1));
     let (dx, dy) = (decimals(&xt), decimals(&yt));
     let mut chart = ChartBuilder::on(&body)
@@ -391,10 +409,7 @@ fn draw_panel<DB: DrawingBackend>(
         .margin_bottom(0)
         .x_label_area_size(X_LABELS)
         .y_label_area_size(Y_LABELS)
-        .build_cartesian_2d(
-            Ticked::new(x0..x1, xt),
-            Ticked::new(y0..y1, yt),
-        )
+        .build_cartesian_2d(Ticked::new(x0..x1, xt), Ticked::new(y0..y1, yt))
         .map_err(err)?;
     chart
         .configure_mesh()
@@ -606,12 +621,8 @@ fn draw_colour_bar<DB: DrawingBackend>(
         .map_err(err)?;
     // The sentence that states the choice, wrapped at the side column's width.
     let style = (FAMILY, 13).into_font().color(&BLACK);
-    side.draw_text(
-        if scale.log_w { "log W" } else { "V" },
-        &style,
-        (0, 4),
-    )
-    .map_err(err)?;
+    side.draw_text(if scale.log_w { "log W" } else { "V" }, &style, (0, 4))
+        .map_err(err)?;
     for (k, line) in wrap(&scale.label, 40).iter().enumerate() {
         side.draw_text(
             line,
@@ -651,30 +662,49 @@ fn draw_legend<DB: DrawingBackend>(
                 .draw(&Rectangle::new([(2, y), (22, y + 16)], rgb(c).filled()))
                 .map_err(err)?,
             LegendKey::Outline(c, w) => area
-                .draw(&Rectangle::new([(2, y + 1), (22, y + 15)], rgb(c).stroke_width(w)))
+                .draw(&Rectangle::new(
+                    [(2, y + 1), (22, y + 15)],
+                    rgb(c).stroke_width(w),
+                ))
                 .map_err(err)?,
             LegendKey::Line(c, w) => area
-                .draw(&PathElement::new(vec![(2, cy), (22, cy)], rgb(c).stroke_width(w)))
+                .draw(&PathElement::new(
+                    vec![(2, cy), (22, cy)],
+                    rgb(c).stroke_width(w),
+                ))
                 .map_err(err)?,
             LegendKey::Arrow => {
                 // White arrows are drawn on the field's colours; show one on a dark patch.
-                area.draw(&Rectangle::new([(2, y), (22, y + 16)], rgb(viridis(0.1)).filled()))
-                    .map_err(err)?;
+                area.draw(&Rectangle::new(
+                    [(2, y), (22, y + 16)],
+                    rgb(viridis(0.1)).filled(),
+                ))
+                .map_err(err)?;
                 let s = rgb(ARROW).stroke_width(1);
-                area.draw(&PathElement::new(vec![(4, cy), (20, cy)], s)).map_err(err)?;
-                area.draw(&PathElement::new(vec![(15, cy - 4), (20, cy), (15, cy + 4)], s))
+                area.draw(&PathElement::new(vec![(4, cy), (20, cy)], s))
                     .map_err(err)?;
+                area.draw(&PathElement::new(
+                    vec![(15, cy - 4), (20, cy), (15, cy + 4)],
+                    s,
+                ))
+                .map_err(err)?;
             }
             LegendKey::Start => {
-                area.draw(&Circle::new((cx, cy), 5, WHITE.filled())).map_err(err)?;
-                area.draw(&Circle::new((cx, cy), 5, BLACK.stroke_width(1))).map_err(err)?;
-            }
-            LegendKey::End => {
-                area.draw(&Rectangle::new([(cx - 4, cy - 4), (cx + 4, cy + 4)], BLACK.stroke_width(1)))
+                area.draw(&Circle::new((cx, cy), 5, WHITE.filled()))
+                    .map_err(err)?;
+                area.draw(&Circle::new((cx, cy), 5, BLACK.stroke_width(1)))
                     .map_err(err)?;
             }
+            LegendKey::End => {
+                area.draw(&Rectangle::new(
+                    [(cx - 4, cy - 4), (cx + 4, cy + 4)],
+                    BLACK.stroke_width(1),
+                ))
+                .map_err(err)?;
+            }
             LegendKey::Mark => {
-                area.draw(&Cross::new((cx, cy), 7, rgb(MARK).stroke_width(3))).map_err(err)?;
+                area.draw(&Cross::new((cx, cy), 7, rgb(MARK).stroke_width(3)))
+                    .map_err(err)?;
             }
         }
         area.draw_text(&label, &text, (30, y + 1)).map_err(err)?;

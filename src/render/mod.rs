@@ -224,13 +224,16 @@ fn prepare(fig: &Figure<'_>) -> Result<(), RenderError> {
 }
 
 /// Draws `fig` into an RGB canvas (encode it with `io::png_bytes`).
-pub fn figure_png(fig: &Figure<'_>, opts: &PictureOptions) -> Result<(Canvas, Layout), RenderError> {
+pub fn figure_png(
+    fig: &Figure<'_>,
+    opts: &PictureOptions,
+) -> Result<(Canvas, Layout), RenderError> {
     prepare(fig)?;
     let geo = figure::geometry(fig, opts);
     let mut canvas = Canvas::new(geo.width as usize, geo.height as usize, [255, 255, 255]);
     let layout = {
-        let root =
-            BitMapBackend::with_buffer(&mut canvas.pixels, (geo.width, geo.height)).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut canvas.pixels, (geo.width, geo.height))
+            .into_drawing_area();
         figure::draw(&root, fig, opts, &geo)?
     };
     Ok((canvas, layout))
@@ -238,7 +241,10 @@ pub fn figure_png(fig: &Figure<'_>, opts: &PictureOptions) -> Result<(Canvas, La
 
 /// Draws `fig` as an SVG document: every cell, line and marker a vector element, every
 /// text a `<text>` element in `sans-serif`.
-pub fn figure_svg(fig: &Figure<'_>, opts: &PictureOptions) -> Result<(String, Layout), RenderError> {
+pub fn figure_svg(
+    fig: &Figure<'_>,
+    opts: &PictureOptions,
+) -> Result<(String, Layout), RenderError> {
     prepare(fig)?;
     let geo = figure::geometry(fig, opts);
     let mut svg = String::new();

@@ -61,7 +61,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if let Some(at) = args.at {
         check_phase_args(&problem, at, args.goal)?;
     } else if args.goal != 0 {
-        anyhow::bail!("--goal {}: give it with --at (without, every phase is drawn)", args.goal);
+        anyhow::bail!(
+            "--goal {}: give it with --at (without, every phase is drawn)",
+            args.goal
+        );
     }
     let solved = SolvedScenario::solve(problem)?;
     let problem = solved.problem();
@@ -90,7 +93,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         title: format!(
             "{}: the field of {}",
             problem.scenario.name,
-            if panels.len() == 1 { "one phase".to_owned() } else { format!("each of {} phases", panels.len()) }
+            if panels.len() == 1 {
+                "one phase".to_owned()
+            } else {
+                format!("each of {} phases", panels.len())
+            }
         ),
         panels,
         series: Vec::new(),

@@ -5,6 +5,7 @@ mod bad_input;
 mod fuzz;
 mod gate;
 mod prove;
+mod report_files;
 mod train_policy;
 mod words;
 
