@@ -521,7 +521,7 @@ fn pictures(
         let last = r.sim.steps.last().map_or((0.0, 0), |s| (s.t + dt, s.goal));
         samples.push((last.0, last.1, r.sim.final_point));
         let n = samples.len();
-        for (ph, panel) in phases.iter().zip(&mut panels) {
+        for (k, (ph, panel)) in phases.iter().zip(&mut panels).enumerate() {
             let inside =
                 |&(t, g, _): &(f64, usize, [f64; 2])| g == ph.goal && ph.t0 <= t && t <= ph.t1;
             let Some(first) = samples.iter().position(inside) else {
@@ -537,9 +537,14 @@ fn pictures(
                 start_marker: first == 0,
                 end_marker: end == n,
             });
+            // Each entry once: in the first phase holding its step (phases share their
+            // end instants).
             for v in &r.sim.violations {
                 let at = samples[v.step.min(n - 1)];
-                if inside(&at) {
+                let home = phases
+                    .iter()
+                    .position(|q| at.1 == q.goal && q.t0 <= at.0 && at.0 <= q.t1);
+                if home == Some(k) {
                     panel.marks.push(v.p);
                 }
             }

@@ -291,6 +291,52 @@ pub(crate) fn draw<DB: DrawingBackend>(
     })
 }
 
+/// The pieces of a polyline inside the box `[x0, y0, x1, y1]` (Liang–Barsky per segment;
+/// consecutive visible segments join into one piece).
+pub(crate) fn clip_polyline(pts: &[(f64, f64)], b: [f64; 4]) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut open = false;
+    for w in pts.windows(2) {
+        let ((ax, ay), (bx, by)) = (w[0], w[1]);
+        let (dx, dy) = (bx - ax, by - ay);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        let mut visible = true;
+        for (p, q) in [
+            (-dx, ax - b[0]),
+            (dx, b[2] - ax),
+            (-dy, ay - b[1]),
+            (dy, b[3] - ay),
+        ] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    visible = false;
+                }
+            } else {
+                let r = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(r);
+                } else {
+                    t1 = t1.min(r);
+                }
+            }
+        }
+        // A touch at one point (t0 == t1) draws nothing.
+        if !visible || t0 >= t1 || !(t0.is_finite() && t1.is_finite()) {
+            open = false;
+            continue;
+        }
+        let a = (ax + t0 * dx, ay + t0 * dy);
+        let e = (ax + t1 * dx, ay + t1 * dy);
+        match out.last_mut() {
+            Some(piece) if open && t0 == 0.0 => piece.push(e),
+            _ => out.push(vec![a, e]),
+        }
+        // The next segment continues this piece only if this one reached its own end.
+        open = t1 == 1.0;
+    }
+    out
+}
+
 /// Tick positions along `[lo, hi]`: both bounds and the multiples of a 1-2-5 step
 /// strictly inside, none closer than 0.4 step to a bound (their labels would collide).
 pub(crate) fn ticks(lo: f64, hi: f64) -> Vec<f64> {
@@ -527,14 +573,15 @@ fn draw_panel<DB: DrawingBackend>(
     for path in &panel.paths {
         let colour = fig.series.get(path.series).map_or([0, 0, 0], |s| s.colour);
         let pts: Vec<(f64, f64)> = path.points.iter().map(|p| (p[0], p[1])).collect();
-        if pts.len() >= 2 {
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    pts.clone(),
-                    rgb(colour).mix(0.85).stroke_width(2),
-                )))
-                .map_err(err)?;
-        }
+        // Clipped to the workspace: a run that leaves it is drawn up to its edge.
+        let style = rgb(colour).mix(0.85).stroke_width(2);
+        chart
+            .draw_series(
+                clip_polyline(&pts, [x0, y0, x1, y1])
+                    .into_iter()
+                    .map(|piece| PathElement::new(piece, style)),
+            )
+            .map_err(err)?;
         if let (true, Some(&e)) = (path.end_marker, pts.last()) {
             chart
                 .draw_series(std::iter::once(
@@ -727,6 +774,22 @@ mod tests {
         assert!(t.windows(2).all(|w| w[1] - w[0] > 0.07));
         assert_eq!(decimals(&t), 3);
         assert_eq!(tick_label(-1e-17, 2), "0.00");
+    }
+
+    #[test]
+    fn polylines_are_clipped_to_the_box() {
+        let b = [0.0, 0.0, 1.0, 1.0];
+        // Inside, then out through the right edge and back in through the top.
+        let p = clip_polyline(&[(0.5, 0.5), (1.5, 0.5), (0.5, 1.5), (0.5, 0.8)], b);
+        assert_eq!(
+            p,
+            vec![vec![(0.5, 0.5), (1.0, 0.5)], vec![(0.5, 1.0), (0.5, 0.8)]]
+        );
+        assert!(clip_polyline(&[(2.0, 2.0), (3.0, 2.0)], b).is_empty());
+        assert_eq!(
+            clip_polyline(&[(0.1, 0.1), (0.2, 0.2), (0.3, 0.1)], b).len(),
+            1
+        );
     }
 
     #[test]
