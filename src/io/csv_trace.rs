@@ -1118,10 +1118,9 @@ mod tests {
             if let (Err(e), Err((_, Some(record)))) =
                 (parse_csv_trace(&g.text, "t.csv", period), reference::parse(&g.text, "t.csv", period))
                 && let Some(line) = line_named(&e)
+                && let Some(&start) = g.starts.get(record as usize)
             {
-                if let Some(&start) = g.starts.get(record as usize) {
-                    prop_assert_eq!(line, line_of_byte(&g.text, start), "{}", e);
-                }
+                prop_assert_eq!(line, line_of_byte(&g.text, start), "{}", e);
             }
         }
 
