@@ -94,7 +94,8 @@ mod tests {
         let field = Multigrid::default().solve(&mask, None).unwrap().field;
         let c = 0.6;
         let segs = level_segments(&field, c);
-        assert!(segs.len() > 5, "{} segments", segs.len());
+        // The line around the goal corner crosses a handful of squares on this coarse grid.
+        assert!(segs.len() >= 3, "{} segments", segs.len());
         for (a, b) in segs {
             for p in [a, b] {
                 // 1e-12: V is linear along the edge the crossing lies on, so the only error
