@@ -146,10 +146,11 @@ fn validate(xml: &str) -> BTreeMap<String, Vec<(String, String, String, String)>
     out
 }
 
-const CHECKS: [&str; 6] = [
+const CHECKS: [&str; 7] = [
     "field",
     "closed-loop-safety",
     "phase-changes",
+    "judge",
     "goal-reaching",
     "filter-feasibility",
     "prover",
