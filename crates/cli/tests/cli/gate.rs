@@ -239,7 +239,10 @@ fn gate_over_the_examples_writes_reports_and_valid_junit() {
         let cases = &suites[name];
         let names: Vec<&str> = cases.iter().map(|c| c.0.as_str()).collect();
         assert_eq!(names, CHECKS, "{name}");
-        let safety = &cases[1];
+        let safety = &cases[CHECKS
+            .iter()
+            .position(|c| *c == "closed-loop-safety")
+            .unwrap()];
         assert_eq!(
             (safety.1.as_str(), safety.2.as_str()),
             ("failure", "counterexample"),
@@ -256,9 +259,18 @@ fn gate_over_the_examples_writes_reports_and_valid_junit() {
             "{}",
             safety.3
         );
-        assert_eq!(cases[5].1, "failure", "{name}: the prover refutes it");
+        // By name, not position: the list of checks grows (the judge came after these).
+        let case = |check: &str| {
+            let i = CHECKS
+                .iter()
+                .position(|c| *c == check)
+                .expect("a known check");
+            &cases[i]
+        };
+        assert_eq!(case("prover").1, "failure", "{name}: the prover refutes it");
         assert_eq!(
-            cases[4].1, "ok",
+            case("filter-feasibility").1,
+            "ok",
             "{name}: feasibility is reported, not judged"
         );
     }
