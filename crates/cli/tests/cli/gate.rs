@@ -267,6 +267,11 @@ fn gate_over_the_examples_writes_reports_and_valid_junit() {
                 .expect("a known check");
             &cases[i]
         };
+        assert_eq!(
+            case("judge").1,
+            "failure",
+            "{name}: the judge, by the formula's boxes, finds the entries too"
+        );
         assert_eq!(case("prover").1, "failure", "{name}: the prover refutes it");
         assert_eq!(
             case("filter-feasibility").1,
