@@ -256,9 +256,13 @@ fn gate_over_the_examples_writes_reports_and_valid_junit() {
             "{}",
             safety.3
         );
-        assert_eq!(cases[5].1, "failure", "{name}: the prover refutes it");
         assert_eq!(
-            cases[4].1, "ok",
+            cases[3].1, "failure",
+            "{name}: the judge, by the formula's boxes, finds the entries too"
+        );
+        assert_eq!(cases[6].1, "failure", "{name}: the prover refutes it");
+        assert_eq!(
+            cases[5].1, "ok",
             "{name}: feasibility is reported, not judged"
         );
     }
