@@ -54,6 +54,21 @@ fn arb_box(n: u32) -> impl Strategy<Value = (u32, u32, u32, u32)> {
 
 /// How far (in cells) each edge of a box moves inward, off the cell edges: mostly not at
 /// all, else by up to 0.45 of a cell (so a box one cell wide keeps a width).
+/// The filters with a safety guarantee, for every suite.
+fn arb_filter() -> impl Strategy<Value = FilterKind> {
+    prop_oneof![Just(FilterKind::Barrier), Just(FilterKind::ClfCbf)]
+}
+
+/// Every nominal policy, the adversarial ones included, for every suite.
+fn arb_policy() -> impl Strategy<Value = PolicyKind> {
+    prop_oneof![
+        Just(PolicyKind::Goal),
+        Just(PolicyKind::Adversarial),
+        Just(PolicyKind::AdversarialGradient),
+        Just(PolicyKind::Random),
+    ]
+}
+
 fn arb_shift() -> impl Strategy<Value = [f64; 4]> {
     let edge = || prop_oneof![2 => Just(0.0), 1 => 0.0..0.45f64];
     (edge(), edge(), edge(), edge()).prop_map(|(a, b, c, d)| [a, b, c, d])
@@ -71,13 +86,8 @@ fn arb_case_with(shift: BoxedStrategy<[f64; 4]>, point_robot: bool) -> impl Stra
             Just(n),
             arb_box(n),
             prop::collection::vec((arb_box(n), prop_oneof![3 => Just(None), 1 => (1u32..6, 2u32..8).prop_map(Some)], shift.clone()), 1..=3),
-            prop_oneof![Just(FilterKind::Barrier), Just(FilterKind::ClfCbf)],
-            prop_oneof![
-                Just(PolicyKind::Goal),
-                Just(PolicyKind::Adversarial),
-                Just(PolicyKind::AdversarialGradient),
-                Just(PolicyKind::Random),
-            ],
+            arb_filter(),
+            arb_policy(),
             any::<u64>(),
             prop_oneof![Just(0.05), Just(0.2), 0.01..0.3f64],
             (0.02..0.98f64, 0.02..0.98f64),
@@ -140,13 +150,8 @@ fn arb_engulfing_case() -> impl Strategy<Value = Case> {
             (n / 3..n / 2, n / 3..n / 2, 3u32..8, 3u32..8),
             (0.0..1.0f64, 0.0..1.0f64),
             1.5..4.0f64,
-            prop_oneof![Just(FilterKind::Barrier), Just(FilterKind::ClfCbf)],
-            prop_oneof![
-                Just(PolicyKind::Goal),
-                Just(PolicyKind::Adversarial),
-                Just(PolicyKind::AdversarialGradient),
-                Just(PolicyKind::Random),
-            ],
+            arb_filter(),
+            arb_policy(),
             any::<u64>(),
             prop_oneof![Just(0.05), 0.02..0.2f64],
             (0.0..0.03f64, 0.1..0.5f64, 0.0..0.01f64),
