@@ -242,3 +242,76 @@ fn runs_are_drawn_by_policy_with_their_markers() {
     // The start disc is white inside its black rim.
     assert_eq!(at(&buf, width, pixel(area, start)), [255, 255, 255]);
 }
+
+/// Runs that bounce off a wall and one held still, as the paper filter draws them in
+/// `examples/failing/paper_thin_wall.toml` at dt = 2 (two of its certification's runs, to
+/// the digit): the bitmap backend joins wide polylines with unlimited miters, which drew
+/// spikes across the whole picture. Nothing of the runs' colour may lie outside the plot
+/// area but the legend's swatch (right of the area).
+#[test]
+fn a_bouncing_run_stays_inside_its_plot_area() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/failing/paper_thin_wall.toml"
+    );
+    let scenario = read_scenario(std::path::Path::new(path)).unwrap();
+    let solved = SolvedScenario::solve(Problem::new(scenario, path).unwrap()).unwrap();
+    let mut panels = phase_panels(&solved);
+    panels.truncate(1);
+    let (a, b, c) = (
+        [0.6319671158845173, 0.4099796649127341],
+        [0.6680328841154828, 0.5900203350872661],
+        [0.6287492970528632, 0.39391628161694137],
+    );
+    let held = [0.7214192000655429, 0.4434262330311046];
+    for points in [
+        vec![a, b, c, b, c, b, c],
+        vec![
+            [0.5472261399925279, 0.5814109427327765],
+            [0.703999439702174, 0.4572250639133718],
+            [0.5646459003558968, 0.5676121118505093],
+            held,
+            held,
+            held,
+        ],
+    ] {
+        panels[0].paths.push(PanelPath {
+            series: 0,
+            points,
+            start_marker: false,
+            end_marker: false,
+        });
+    }
+    // Pure blue: no other element of the picture has a blue channel far above the others.
+    let fig = Figure {
+        title: "paper_thin_wall: bouncing runs".into(),
+        panels,
+        series: vec![Series {
+            name: "bouncing (2 runs)".into(),
+            colour: [0, 0, 255],
+        }],
+    };
+    let (canvas, layout) = figure_png(&fig, &PictureOptions::default()).unwrap();
+    let (buf, width) = decoded(&canvas);
+    let height = buf.len() / (3 * width);
+    let [px0, py0, px1, py1] = layout.panels[0].pixels.map(|p| p as usize);
+    let blue = |c: [u8; 3]| c[2] > 150 && c[2] as i32 - (c[0].max(c[1]) as i32) > 100;
+    let mut outside = Vec::new();
+    for v in 0..height {
+        for u in 0..px1.min(width) {
+            let inside = (px0..=px1).contains(&u) && (py0..=py1).contains(&v);
+            if !inside && blue(at(&buf, width, (u, v))) {
+                outside.push((u, v));
+            }
+        }
+    }
+    assert!(
+        outside.is_empty(),
+        "{} pixels of the runs' colour outside the plot area, e.g. {:?}",
+        outside.len(),
+        &outside[..outside.len().min(5)]
+    );
+    // The runs themselves are drawn: the middle of the first segment.
+    let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+    assert!(blue(at(&buf, width, pixel(&layout.panels[0], mid))));
+}

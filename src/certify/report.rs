@@ -160,7 +160,7 @@ fn policy_json(cfg: &crate::scenario::PolicyConfig) -> serde_json::Value {
 
 /// The command that replays a counterexample file.
 pub fn replay_command(path: &Path) -> String {
-    format!("cargo run --release -- replay {}", path.display())
+    format!("hclbf replay {}", path.display())
 }
 
 /// The `## Prover` section of `report.md`: verdict, method, boxes and time, the largest
@@ -236,7 +236,7 @@ fn prover_section(md: &mut String, p: &ProverSummary, scenario: &str) {
     }
     let _ = writeln!(
         md,
-        "\nReproduce: `cargo run --release -- prove {scenario} --max-dt` (add `--json` for every figure).\n"
+        "\nReproduce: `hclbf prove {scenario} --max-dt` (add `--json` for every figure).\n"
     );
 }
 
@@ -632,7 +632,7 @@ pub fn report(
     let cases = ctx.options.cases;
     let seed = ctx.options.seed;
     let regenerate = format!(
-        "cargo run --release -- certify {} --cases {} --seed {}",
+        "hclbf certify {} --cases {} --seed {}",
         scenario_display, cases, seed
     );
     let summary = summary_json(
@@ -785,7 +785,7 @@ pub fn report(
     if let Some((p, _)) = &prover_cx {
         let _ = writeln!(
             md,
-            "- the prover's counterexample (a certified state and a nominal command): `{}`; replay: `cargo run --release -- replay {}` (one filter step on its phase's field).",
+            "- the prover's counterexample (a certified state and a nominal command): `{}`; replay: `hclbf replay {}` (one filter step on its phase's field).",
             p.display(),
             p.display()
         );

@@ -73,6 +73,17 @@ fn pieces(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
     out
 }
 
+/// A tick label in the shortest of the usual forms: `10000`, `0.9`, `-0.125` (plotters'
+/// default prints `10000.0`).
+fn tick_text(x: &f64) -> String {
+    if x.fract() == 0.0 && x.abs() < 1e15 {
+        format!("{}", *x as i64)
+    } else {
+        let s = format!("{x:.4}");
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    }
+}
+
 /// Draws `chart` into a `width`×`height` RGB canvas.
 pub fn line_chart_png(
     chart: &LineChart,
@@ -109,6 +120,8 @@ pub fn line_chart_png(
             .bold_line_style(RGBColor(215, 215, 215))
             .x_desc(chart.x_label.as_str())
             .y_desc(chart.y_label.as_str())
+            .x_label_formatter(&tick_text)
+            .y_label_formatter(&tick_text)
             .label_style((FAMILY, 12))
             .axis_desc_style((FAMILY, 13))
             .draw()
@@ -116,6 +129,7 @@ pub fn line_chart_png(
         if let Some((label, _)) = &chart.right {
             c.configure_secondary_axes()
                 .y_desc(label.as_str())
+                .y_label_formatter(&tick_text)
                 .label_style((FAMILY, 12))
                 .axis_desc_style((FAMILY, 13))
                 .draw()

@@ -337,6 +337,38 @@ pub(crate) fn clip_polyline(pts: &[(f64, f64)], b: [f64; 4]) -> Vec<Vec<(f64, f6
     out
 }
 
+/// A polyline cut where it turns back on itself, and without repeated points: the bitmap
+/// backend strokes a wide polyline with miter joins and no miter limit, so a reversal
+/// (a run bouncing off a wall: 0.75 → 0.95 → 0.75) draws a spike across the whole picture,
+/// and a repeated point (a run held still) a join with no direction. Pieces meet at the
+/// cut, so the drawing is the same line without the joins that turn by more than 90°.
+/// `eps` is the distance under which two consecutive points are one (world units).
+pub(crate) fn without_sharp_turns(piece: &[(f64, f64)], eps: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut pts: Vec<(f64, f64)> = Vec::with_capacity(piece.len());
+    for &p in piece {
+        match pts.last() {
+            Some(&q) if (p.0 - q.0).hypot(p.1 - q.1) <= eps => {}
+            _ => pts.push(p),
+        }
+    }
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for (i, &p) in pts.iter().enumerate() {
+        cur.push(p);
+        if let (Some(&a), Some(&b)) = (i.checked_sub(1).and_then(|j| pts.get(j)), pts.get(i + 1)) {
+            let (d1, d2) = ((p.0 - a.0, p.1 - a.1), (b.0 - p.0, b.1 - p.1));
+            // A turn of more than 90° (the directions' dot product below zero).
+            if d1.0 * d2.0 + d1.1 * d2.1 < 0.0 {
+                out.push(std::mem::replace(&mut cur, vec![p]));
+            }
+        }
+    }
+    if cur.len() >= 2 {
+        out.push(cur);
+    }
+    out
+}
+
 /// Tick positions along `[lo, hi]`: both bounds and the multiples of a 1-2-5 step
 /// strictly inside, none closer than 0.4 step to a bound (their labels would collide).
 pub(crate) fn ticks(lo: f64, hi: f64) -> Vec<f64> {
@@ -575,10 +607,12 @@ fn draw_panel<DB: DrawingBackend>(
         let pts: Vec<(f64, f64)> = path.points.iter().map(|p| (p[0], p[1])).collect();
         // Clipped to the workspace: a run that leaves it is drawn up to its edge.
         let style = rgb(colour).mix(0.85).stroke_width(2);
+        let eps = 1e-9 * (x1 - x0).max(y1 - y0);
         chart
             .draw_series(
                 clip_polyline(&pts, [x0, y0, x1, y1])
-                    .into_iter()
+                    .iter()
+                    .flat_map(|piece| without_sharp_turns(piece, eps))
                     .map(|piece| PathElement::new(piece, style)),
             )
             .map_err(err)?;
@@ -790,6 +824,29 @@ mod tests {
             clip_polyline(&[(0.1, 0.1), (0.2, 0.2), (0.3, 0.1)], b).len(),
             1
         );
+    }
+
+    #[test]
+    fn reversals_and_repeated_points_cut_the_polyline() {
+        // A run bouncing between two points (paper_thin_wall at dt = 2) and one held still.
+        let bounce = [(0.75, 0.5), (0.95, 0.5), (0.75, 0.5), (0.95, 0.5)];
+        assert_eq!(
+            without_sharp_turns(&bounce, 1e-9),
+            vec![
+                vec![(0.75, 0.5), (0.95, 0.5)],
+                vec![(0.95, 0.5), (0.75, 0.5)],
+                vec![(0.75, 0.5), (0.95, 0.5)],
+            ]
+        );
+        let held = [(0.1, 0.1), (0.2, 0.1), (0.2, 0.1), (0.2, 0.1), (0.3, 0.2)];
+        assert_eq!(
+            without_sharp_turns(&held, 1e-9),
+            vec![vec![(0.1, 0.1), (0.2, 0.1), (0.3, 0.2)]]
+        );
+        // Gentle turns stay one piece; a point alone draws nothing.
+        let arc = [(0.0, 0.0), (1.0, 0.0), (1.5, 0.5), (1.6, 1.5)];
+        assert_eq!(without_sharp_turns(&arc, 1e-9), vec![arc.to_vec()]);
+        assert!(without_sharp_turns(&[(0.5, 0.5), (0.5, 0.5)], 1e-9).is_empty());
     }
 
     #[test]

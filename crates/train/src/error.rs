@@ -29,6 +29,14 @@ pub enum TrainError {
         /// What went non-finite.
         what: &'static str,
     },
+    /// A learning-curve CSV (as [`crate::curve::curve_csv`] writes it) could not be read.
+    #[error("learning curve, line {line}: {reason}")]
+    CurveCsv {
+        /// 1-based line of the CSV text.
+        line: usize,
+        /// What is wrong there.
+        reason: String,
+    },
     /// The trained network could not be turned into an actor.
     #[error(transparent)]
     Actor(#[from] ActorError),

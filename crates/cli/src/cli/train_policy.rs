@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use hclbf::io::png_bytes;
 use hclbf::policy::{ActorSpec, LearnedPolicy};
-use hclbf_train::curve::{curve_csv, curve_picture};
+use hclbf_train::curve::{curve_csv, curve_from_csv, curve_picture};
 use hclbf_train::{TrainConfig, train};
 
 use super::{Outcome, beside, write_files};
@@ -24,7 +24,14 @@ pub struct Args {
     /// `<stem>_curve.png` beside it.
     #[arg(long)]
     out: PathBuf,
+    /// Draw `<stem>_curve.png` again from `<stem>_curve.csv` beside `--out`, without
+    /// training (the actor and the CSV are left as they are).
+    #[arg(long)]
+    redraw: bool,
 }
+
+/// The picture's size in pixels.
+const CURVE_PICTURE: (usize, usize) = (640, 400);
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("safetensors") {
@@ -32,6 +39,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             "--out {}: the actor file must end in .safetensors",
             args.out.display()
         );
+    }
+    if args.redraw {
+        return redraw(&args.out);
     }
     super::check_out_file(&args.out, "--out")?;
     let warmup = TrainConfig::default().warmup.min(args.steps / 4);
@@ -87,7 +97,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     write_files(&[
         (&args.out, &out.actor.to_safetensors(meta)?),
         (&csv, curve_csv(&out.curve).as_bytes()),
-        (&png, &png_bytes(&curve_picture(&out.curve, 640, 400)?)),
+        (
+            &png,
+            &png_bytes(&curve_picture(
+                &out.curve,
+                CURVE_PICTURE.0,
+                CURVE_PICTURE.1,
+            )?),
+        ),
     ])?;
     let last = out.curve.last();
     println!(
@@ -102,6 +119,31 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         args.out.display(),
         csv.display(),
         png.display()
+    );
+    Ok(Outcome::Ok)
+}
+
+/// `--redraw`: the picture again from the CSV a training run wrote.
+fn redraw(out: &std::path::Path) -> anyhow::Result<Outcome> {
+    let csv = beside(out, "_curve.csv");
+    let png = beside(out, "_curve.png");
+    super::check_out_file(&png, "--out")?;
+    // A curve CSV is a small trace: the trace limit bounds the read.
+    let text = hclbf::io::read_text_limited(&csv, hclbf::io::MAX_TRACE_BYTES, "learning curve")
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "--redraw reads {}: {e} (train first: the CSV is written beside --out)",
+                csv.display()
+            )
+        })?;
+    let curve = curve_from_csv(&text).map_err(|e| anyhow::anyhow!("{}: {e}", csv.display()))?;
+    let picture = curve_picture(&curve, CURVE_PICTURE.0, CURVE_PICTURE.1)?;
+    write_files(&[(&png, &png_bytes(&picture))])?;
+    println!(
+        "drew {} from {} ({} evaluations)",
+        png.display(),
+        csv.display(),
+        curve.len()
     );
     Ok(Outcome::Ok)
 }

@@ -254,8 +254,7 @@ fn gate_over_the_examples_writes_reports_and_valid_junit() {
             safety.3
         );
         assert!(
-            safety.3.contains("replay: cargo run --release -- replay ")
-                && safety.3.contains("counterexamples/"),
+            safety.3.contains("replay: hclbf replay ") && safety.3.contains("counterexamples/"),
             "{}",
             safety.3
         );

@@ -445,7 +445,7 @@ fn certify_writes_replayable_counterexamples_once() {
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     for name in &files {
         let path = cx.join(name);
-        let replay = format!("cargo run --release -- replay {}", path.display());
+        let replay = format!("hclbf replay {}", path.display());
         assert!(md.contains(&replay), "report.md shows `{replay}`");
         assert!(text(&o).contains(&replay));
         let r = hclbf(&["replay", path.to_str().unwrap()]);

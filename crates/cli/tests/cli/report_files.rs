@@ -29,7 +29,7 @@ fn a_failing_certification_writes_only_into_its_report_folder() {
     // The report names each file by its place in the folder and shows its replay.
     let md = std::fs::read_to_string(cwd.path().join("report/report.md")).unwrap();
     for name in &files {
-        let replay = format!("cargo run --release -- replay report/counterexamples/{name}");
+        let replay = format!("hclbf replay report/counterexamples/{name}");
         assert!(md.contains(&replay), "report.md lacks `{replay}`");
         let r = Command::new(env!("CARGO_BIN_EXE_hclbf"))
             .args(["replay", &format!("report/counterexamples/{name}")])

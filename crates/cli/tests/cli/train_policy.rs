@@ -43,6 +43,19 @@ fn train_policy_cli_writes_actor_and_curve() {
     let o = train(&again);
     assert!(o.status.success());
     assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&again).unwrap());
+    // --redraw: the picture again from the CSV, byte for byte, without training.
+    std::fs::remove_file(dir.path().join("a_curve.png")).unwrap();
+    let o = run(&["train-policy", "--redraw", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(dir.path().join("a_curve.png")).unwrap(), png);
+    let o = run(&[
+        "train-policy",
+        "--redraw",
+        "--out",
+        dir.path().join("none.safetensors").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("none_curve.csv"));
     let bad = run(&["train-policy", "--steps", "10", "--out", "x.bin"]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains(".safetensors"));
