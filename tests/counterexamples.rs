@@ -125,7 +125,11 @@ fn certify_write_replay(text: &str) -> Vec<PolicyKind> {
     let solved = hclbf::SolvedScenario::solve(problem).unwrap();
     let cert = certify(
         &solved,
-        &CertifyOptions { cases: 4, seed: 3 },
+        &CertifyOptions {
+            cases: 4,
+            seed: 3,
+            ..CertifyOptions::default()
+        },
         &mut |_, _| {},
     )
     .unwrap();

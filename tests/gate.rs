@@ -132,7 +132,10 @@ fn each_distinct_phase_is_solved_once_and_no_check_solves_again() {
         };
         let cert = certify(
             &solved,
-            &CertifyOptions { cases: 2, seed: 0 },
+            &CertifyOptions {
+                cases: 2,
+                ..CertifyOptions::default()
+            },
             &mut |_, _| {},
         )
         .unwrap();

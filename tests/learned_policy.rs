@@ -408,7 +408,10 @@ fn certify_with_the_learned_policy_is_certified() {
         let solved = SolvedScenario::solve(Problem::new(sc, &name).unwrap()).unwrap();
         let cert = certify(
             &solved,
-            &CertifyOptions { cases: 8, seed: 0 },
+            &CertifyOptions {
+                cases: 8,
+                ..CertifyOptions::default()
+            },
             &mut |_, _| {},
         )
         .unwrap();

@@ -2,7 +2,7 @@
 
 use hclbf::filter::FilterSettings;
 use hclbf::prove::{
-    FilterKind, ProveError, ProveSettings, SwitchVerdict, check_switch, prove_field, replay,
+    FilterKind, Limits, ProveError, ProveSettings, SwitchVerdict, check_switch, prove_field, replay,
 };
 use hclbf::{
     CellKind, Direct, Field, Grid, LaplaceSolver, Mask, Problem, Scenario, SolvedScenario,
@@ -220,12 +220,12 @@ fn removing_an_obstacle_grows_the_certified_set_and_adding_one_shrinks_it() {
     let mut without = Mask::filled(g, CellKind::Free);
     without.set_rect(5, 5, 7, 7, CellKind::Goal);
     let (a, b) = (solve(&with), solve(&without));
-    let removing = check_switch(&a, &b, 0.9, 0.9, 40);
+    let removing = check_switch(&a, &b, 0.9, 0.9, 40, &Limits::default());
     assert!(
         matches!(removing, SwitchVerdict::Proved { .. }),
         "{removing:?}"
     );
-    let adding = check_switch(&b, &a, 0.9, 0.9, 40);
+    let adding = check_switch(&b, &a, 0.9, 0.9, 40, &Limits::default());
     match adding {
         SwitchVerdict::Counterexample { p, v_from, v_to } => {
             assert!(v_from <= 0.9 && v_to > 0.9);
@@ -279,4 +279,89 @@ fn sampling_finds_the_thin_wall_crossing_too() {
         }
     }
     assert!(found);
+}
+
+/// A prover counterexample written by the library names the scenario by the hash of the
+/// text it was read from (what `hclbf replay` compares), whoever writes the file.
+#[test]
+fn library_counterexamples_carry_the_scenario_hash() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/failing/paper_thin_wall.toml"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let scenario = hclbf::io::read_scenario(std::path::Path::new(path)).unwrap();
+    // The hash by its definition (FNV-1a, 64 bit), not by the library's function.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    assert_eq!(scenario.source_hash, format!("{h:016x}"));
+    let solved = SolvedScenario::solve(Problem::new(scenario, path).unwrap()).unwrap();
+    let cfg = &solved.problem().scenario.filter;
+    let mut s = ProveSettings::new(cfg.kind, cfg.settings);
+    s.level = cfg.level;
+    let report = hclbf::prove::prove_scenario(&solved, &s).unwrap();
+    let v = hclbf::prove::report_json(path, &solved, &report);
+    let cxs: Vec<&serde_json::Value> = v["phases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p.get("counterexample").filter(|c| !c.is_null()))
+        .collect();
+    assert!(!cxs.is_empty(), "paper_thin_wall is refuted: {v}");
+    for cx in cxs {
+        assert_eq!(cx["kind"], "prove-counterexample");
+        assert_eq!(cx["scenario_hash"], format!("{h:016x}"), "{cx}");
+    }
+}
+
+/// A deadline stops every search where it is and leaves the rest undecided: never a proof,
+/// never a counterexample that was not found. The undecided measure is then the whole
+/// (p, u) space of the grid: 1.44 m² of positions (the measure of a box is its position
+/// area times the share of the command square it covers).
+#[test]
+fn a_passed_deadline_leaves_everything_undecided_and_says_so() {
+    let f = open_field();
+    let progress: &'static hclbf::prove::ProveProgress =
+        Box::leak(Box::new(hclbf::prove::ProveProgress::new()));
+    let mut s = settings(FilterKind::Barrier, 0.3, 0.9);
+    s.use_check_lemma = false;
+    s.limits = Limits {
+        deadline: Some(std::time::Instant::now()),
+        progress: Some(progress),
+    };
+    let r = prove_field(&f, &s).unwrap();
+    assert!(r.counterexample.is_none());
+    assert_eq!(r.stats.examined, 0, "no box is bounded after the deadline");
+    assert!(
+        (r.stats.unknown - 1.44).abs() < 1e-9,
+        "undecided measure {} of 1.44",
+        r.stats.unknown
+    );
+    // Every cell was visited (and counted) even so.
+    let (_, done, total) = progress.snapshot();
+    assert_eq!(
+        (done, total),
+        (f.grid().len() as u64, f.grid().len() as u64)
+    );
+    // The same without a deadline: proved (no_unsafe_cells_barrier_is_proved_for_any_period).
+    s.limits = Limits::default();
+    let r = prove_field(&f, &s).unwrap();
+    assert_eq!(r.unknown_count, 0);
+
+    // A whole scenario: `unknown`, and the report says the time limit did it.
+    let solved = wall_scenario();
+    let mut s = settings(FilterKind::Paper, 0.05, 0.9);
+    s.use_check_lemma = false;
+    s.limits.deadline = Some(std::time::Instant::now());
+    let r = hclbf::prove::prove_scenario(&solved, &s).unwrap();
+    assert_eq!(r.verdict, hclbf::prove::Verdict::Unknown, "{:?}", r.verdict);
+    assert!(r.timed_out);
+    assert!(r.phases.iter().all(|pp| pp.proof.counterexample.is_none()));
+    assert!(
+        r.switches
+            .iter()
+            .all(|sw| !matches!(sw.verdict, SwitchVerdict::Counterexample { .. }))
+    );
 }

@@ -177,6 +177,23 @@ pub struct CertifyOptions {
     pub cases: usize,
     /// Seed of the random starts and policies.
     pub seed: u64,
+    /// The prover check's time limit, counted from its start (default: none). Past it the
+    /// undecided boxes make the prover check `inconclusive`.
+    pub prover_time_limit: Option<std::time::Duration>,
+    /// Where the prover counts the cells it has done (a progress bar reads them).
+    pub prover_progress: Option<&'static crate::prove::ProveProgress>,
+}
+
+impl Default for CertifyOptions {
+    /// 16 random starts, seed 0 (as `hclbf certify`), no prover limits.
+    fn default() -> Self {
+        CertifyOptions {
+            cases: 16,
+            seed: 0,
+            prover_time_limit: None,
+            prover_progress: None,
+        }
+    }
 }
 
 /// Why a certification could not run.
@@ -490,7 +507,13 @@ pub fn certify(
             "{infeasible} infeasible steps of {steps_run} (safe fallbacks; safety is judged by the closed-loop check)"
         )],
     });
-    let (prover_check, prover) = prover::prover_check(solved);
+    let limits = crate::prove::Limits {
+        deadline: opts
+            .prover_time_limit
+            .map(|d| std::time::Instant::now() + d),
+        progress: opts.prover_progress,
+    };
+    let (prover_check, prover) = prover::prover_check(solved, limits);
     checks.push(prover_check);
     let verdict = checks
         .iter()

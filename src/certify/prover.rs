@@ -154,12 +154,13 @@ fn level_text(level: Level) -> String {
 /// its solved phases, then the largest-Δt search (at most [`MAX_DT_RUNS`] runs); returns the
 /// `prover` check and the summary. Anything the prover cannot take is an `inconclusive`
 /// check saying why.
-pub fn prover_check(solved: &SolvedScenario) -> (Check, ProverSummary) {
+pub fn prover_check(solved: &SolvedScenario, limits: prove::Limits) -> (Check, ProverSummary) {
     let problem = solved.problem();
     let cfg = &problem.scenario.filter;
     let (kind, dt, level) = (cfg.kind, cfg.settings.dt(), cfg.level);
     let mut s = ProveSettings::new(kind, cfg.settings);
     s.level = level;
+    s.limits = limits;
     if let Err(e) = s.validate() {
         return not_run(kind, dt, level, e.to_string());
     }
@@ -230,7 +231,8 @@ fn summarise(
     let cx_label = cx_phase.map(|(ph, _)| ph.label());
     let cx = cx_phase.map(|(ph, cx)| {
         let sp = s.for_field(ph.field()).unwrap_or(*s);
-        counterexample_json(scenario, &sp, &ph, cx, &solved.problem().scenario.robot)
+        let sc = &solved.problem().scenario;
+        counterexample_json(scenario, &sp, &ph, cx, &sc.robot, &sc.source_hash)
     });
     let method = if lemma {
         "sampled-data-lemma"
@@ -273,7 +275,12 @@ fn summarise(
     }
     if unknown_boxes > 0 {
         figures.push(format!(
-            "{unknown_boxes} boxes undecided (measure {unknown_measure:.3e})"
+            "{unknown_boxes} boxes undecided (measure {unknown_measure:.3e}){}",
+            if r.timed_out {
+                ": the prover's time limit was reached before they were decided; give it more time (`--time-limit`)"
+            } else {
+                ""
+            }
         ));
     }
     figures.push(format!(

@@ -613,8 +613,6 @@ pub fn report(
         // Name the scenario by the path it was read from, so `hclbf replay` finds it.
         let mut v = v.clone();
         v["scenario"] = json!(scenario_display);
-        // Its hash, so a replay against another scenario is refused.
-        v["scenario_hash"] = json!(text_hash(text));
         let body = serde_json::to_string_pretty(&v).map_err(json_err)?;
         // Beside the report, not in its `counterexamples/` (which mirrors the replayable
         // closed-loop files): it is one filter step, not a run.

@@ -44,15 +44,19 @@ pub struct GateOptions {
     /// Where the report folders go (`<out>/<scenario name>/`, the counterexample files in
     /// its `counterexamples/`); `None` writes nothing.
     pub out: Option<PathBuf>,
+    /// Time limit of each scenario's prover check, counted from its start (`None`: no
+    /// limit); past it the undecided boxes make the check `inconclusive`.
+    pub prover_time_limit: Option<std::time::Duration>,
 }
 
 impl Default for GateOptions {
-    /// 8 random starts, seed 0, no files written.
+    /// 8 random starts, seed 0, no files written, no time limit.
     fn default() -> Self {
         GateOptions {
             cases: 8,
             seed: 0,
             out: None,
+            prover_time_limit: None,
         }
     }
 }
@@ -401,6 +405,8 @@ fn check_one(loaded: Loaded, opts: &GateOptions) -> ScenarioResult {
         let copts = CertifyOptions {
             cases: opts.cases,
             seed: opts.seed,
+            prover_time_limit: opts.prover_time_limit,
+            prover_progress: None,
         };
         let cert = certify(&solved, &copts, &mut |_, _| {})
             .map_err(|e| format!("{}: cannot certify: {e}", path.display()))?;

@@ -93,8 +93,12 @@ pub enum CsvTraceError {
         time: f64,
     },
     /// The period given is not a positive finite number.
-    #[error("the period {period} is not a positive finite number of seconds")]
+    #[error(
+        "{place}: --period {period} is not a positive finite number of seconds; give the trace's sample period, e.g. --period 0.1"
+    )]
     BadPeriod {
+        /// The file the period was given for.
+        place: String,
         /// The period given.
         period: f64,
     },
@@ -162,7 +166,10 @@ pub fn parse_csv_trace(
     if let Some(p) = period
         && !(p.is_finite() && p > 0.0)
     {
-        return Err(CsvTraceError::BadPeriod { period: p });
+        return Err(CsvTraceError::BadPeriod {
+            place: name.to_owned(),
+            period: p,
+        });
     }
     let mut records = Records::new(text);
     let mut fields = Fields::default();
@@ -540,7 +547,13 @@ mod reference {
         if let Some(p) = period
             && !(p.is_finite() && p > 0.0)
         {
-            return Err((CsvTraceError::BadPeriod { period: p }, None));
+            return Err((
+                CsvTraceError::BadPeriod {
+                    place: name.to_owned(),
+                    period: p,
+                },
+                None,
+            ));
         }
         // One departure from the old reader: csv-core's DFA makes a comment that the text
         // ends in without a line break an empty record (its NFA does not); a final `\n`

@@ -13,6 +13,8 @@ pub mod picture;
 mod stale;
 pub mod trajectory;
 
+/// Re-exported where the file formats are: every file that names a scenario carries it.
+pub use crate::scenario::text_hash;
 pub use actor::{attach_actor, load_actor, load_actor_file};
 pub use atomic::{check_writable_dir, check_writable_file, write_atomic, write_atomic_all};
 pub use csv_trace::{CsvTrace, CsvTraceError, parse_csv_trace, read_csv_trace};
@@ -27,7 +29,7 @@ pub use picture::{drawn_phases, level_text, phase_panel, phase_panels, png_bytes
 pub use stale::{is_ours, remove_if_ours, remove_stale};
 pub use trajectory::{
     TRAJECTORY_FORMAT, TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory,
-    read_trajectory, read_trajectory_dir, text_hash,
+    read_trajectory, read_trajectory_dir,
 };
 
 use std::path::Path;

@@ -164,16 +164,6 @@ pub enum TrajectoryError {
     },
 }
 
-/// FNV-1a (64 bit) of `text`, as 16 hex digits: identifies the scenario a file was made with.
-pub fn text_hash(text: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.as_bytes() {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
-
 /// Reads and validates a trajectory file: at least two samples, finite, strictly increasing
 /// times. At most [`super::MAX_TRAJECTORY_BYTES`] are read.
 pub fn read_trajectory(path: &std::path::Path) -> Result<TrajectoryFile, TrajectoryError> {
@@ -318,7 +308,10 @@ mod tests {
 
     #[test]
     fn hash_is_stable() {
-        assert_eq!(text_hash(""), "cbf29ce484222325");
-        assert_ne!(text_hash("a"), text_hash("b"));
+        assert_eq!(crate::scenario::text_hash(""), "cbf29ce484222325");
+        assert_ne!(
+            crate::scenario::text_hash("a"),
+            crate::scenario::text_hash("b")
+        );
     }
 }

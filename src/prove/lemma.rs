@@ -95,7 +95,7 @@ fn search_square<'a>(
         if stop.load(Ordering::Relaxed) {
             break;
         }
-        if r.stats.examined >= COLLAR_BUDGET {
+        if r.stats.examined >= COLLAR_BUDGET || super::limits::late(&s.limits, r.stats.examined) {
             keep_unknown(&mut r, b, depth);
             while let Some((b, d)) = stack.pop() {
                 keep_unknown(&mut r, b, d);
@@ -153,6 +153,7 @@ pub fn prove_by_lemma(field: &Field, s: &ProveSettings) -> Result<FieldProof, Pr
     let unsafe_cells: Vec<usize> = (0..field.grid().len())
         .filter(|&i| field.kinds()[i] == CellKind::Unsafe)
         .collect();
+    s.limits.cells(unsafe_cells.len());
     let results: Vec<PartResult> = unsafe_cells
         .into_par_iter()
         .map_init(
@@ -160,7 +161,11 @@ pub fn prove_by_lemma(field: &Field, s: &ProveSettings) -> Result<FieldProof, Pr
                 make_filter(s.filter, s.settings, &gf)
                     .expect("built once above with the same inputs")
             },
-            |filter, idx| search_square(field, &gf, filter.as_mut(), s, idx, &stop),
+            |filter, idx| {
+                let r = search_square(field, &gf, filter.as_mut(), s, idx, &stop);
+                s.limits.step();
+                r
+            },
         )
         .collect();
     // Only the collar's counters add up: its measures are not the grid's (set below).

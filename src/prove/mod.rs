@@ -20,6 +20,7 @@ pub mod enclose;
 pub mod geometry;
 pub mod interval;
 pub mod lemma;
+mod limits;
 mod max_dt;
 mod phase;
 mod picture;
@@ -28,6 +29,7 @@ mod report;
 mod search;
 
 pub use lemma::prove_by_lemma;
+pub use limits::{Limits, ProveProgress};
 pub use max_dt::{DtRun, MaxDt, max_dt};
 pub use phase::{
     SwitchCause, SwitchCheck, SwitchSafety, SwitchVerdict, check_switch, check_switch_safety,
@@ -77,6 +79,8 @@ pub struct ProveSettings {
     /// [`lemma`]); `false` runs the 4-D box search instead (interval bounds of the
     /// clearance at the given Δt, membership still from the check's value test).
     pub use_check_lemma: bool,
+    /// Time limit and progress counters (default: neither).
+    pub limits: Limits,
 }
 
 /// Depth limit of the phase-change check (2-D boxes are cheap: 40 splits halve each side
@@ -108,6 +112,7 @@ impl ProveSettings {
             max_boxes_per_cell: MAX_BOXES_PER_CELL,
             keep_unknown: 2000,
             use_check_lemma: true,
+            limits: Limits::default(),
         }
     }
 
@@ -279,6 +284,9 @@ pub struct Report {
     /// Per region that appears: the lookahead it has and the one the robot needs to leave
     /// it. A switch that lets a certified state escape is safe only when it has enough.
     pub lookaheads: Vec<crate::sim::Lookahead>,
+    /// Whether the time limit ([`Limits::deadline`]) left boxes undecided: the verdict is
+    /// then `unknown` for want of time.
+    pub timed_out: bool,
     /// Wall-clock seconds.
     pub seconds: f64,
 }
@@ -326,7 +334,8 @@ pub fn check_switches(
     // A pair of fields is checked once, whichever phases share them.
     let mut done: Vec<((usize, usize), SwitchSafety, SwitchVerdict)> = Vec::new();
     let mut out = Vec::new();
-    for (from, to, t, cause) in pairs {
+    let n_pairs = pairs.len();
+    for (k, (from, to, t, cause)) in pairs.into_iter().enumerate() {
         let (a, b) = (&phases[from], &phases[to]);
         let (safety, verdict) = match done.iter().find(|(k, _, _)| *k == (a.slot, b.slot)) {
             Some(&(_, sf, v)) => (sf, v),
@@ -342,7 +351,15 @@ pub fn check_switches(
                 let v = if a.slot == b.slot {
                     SwitchVerdict::Proved { examined: 0 }
                 } else {
-                    check_switch(a.field(), b.field(), ca, cb, SWITCH_MAX_DEPTH)
+                    s.limits.stage(|| {
+                        format!(
+                            "phase change {} of {n_pairs}: {} -> {}",
+                            k + 1,
+                            a.label(),
+                            b.label()
+                        )
+                    });
+                    check_switch(a.field(), b.field(), ca, cb, SWITCH_MAX_DEPTH, &s.limits)
                 };
                 done.push(((a.slot, b.slot), sf, v));
                 (sf, v)
@@ -371,9 +388,18 @@ pub fn prove_phases(
     let start = Instant::now();
     let mut out = Vec::new();
     let mut verdict = Verdict::Proved;
+    let n_phases = solved.phases().count();
     for (i, ph) in solved.phases().enumerate() {
         let sp = s.for_field(ph.field())?;
         let c_star = certified_level(ph.field(), &sp.settings, &ph.label())?;
+        s.limits.stage(|| {
+            let how = if sp.use_check_lemma && sp.filter.sampled_data() {
+                "sampled-data lemma over the unsafe squares"
+            } else {
+                "box search over the cells"
+            };
+            format!("phase {} of {n_phases}: {}, {how}", i + 1, ph.label())
+        });
         let proof = prove_field(ph.field(), &sp)?;
         if proof.counterexample.is_some() {
             verdict = Verdict::Counterexample;
@@ -409,8 +435,11 @@ pub fn prove_phases(
     if lookaheads.iter().any(|l| l.has < l.needs) {
         verdict = Verdict::Counterexample;
     }
+    // Undecided boxes after the deadline: the time limit, not the depth limit, left them.
+    let timed_out = verdict == Verdict::Unknown && s.limits.out_of_time();
     Ok(Report {
         verdict,
+        timed_out,
         settings: *s,
         phases: out,
         switches: switches.to_vec(),

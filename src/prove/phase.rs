@@ -18,6 +18,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
+use super::limits::Limits;
+
 use super::enclose::{Rect, field_bounds, field_pieces, is_outside_piece};
 use super::search::quarters;
 use crate::field::Field;
@@ -150,6 +152,7 @@ fn search(
     (c_from, c_to): (f64, f64),
     depth: u32,
     stop: &AtomicBool,
+    limits: &Limits,
 ) -> Cell {
     let mut stack: Vec<(Rect, u32)> = quarters(from, idx).into_iter().map(|r| (r, 0)).collect();
     let (mut examined, mut unknown, mut area) = (0u64, 0u64, 0.0);
@@ -157,7 +160,7 @@ fn search(
         if stop.load(Ordering::Relaxed) {
             break;
         }
-        if examined >= SWITCH_BUDGET {
+        if examined >= SWITCH_BUDGET || super::limits::late(limits, examined) {
             unknown += 1 + stack.len() as u64;
             area += (r.hi[0] - r.lo[0]) * (r.hi[1] - r.lo[1]);
             area += stack
@@ -221,12 +224,25 @@ fn search(
 
 /// Checks `{V_a ≤ c_a} ⊆ {V_b ≤ c_b}` for the field `a` before a switch and `b` after it,
 /// by branch and bound over position boxes (depth limit `depth` splits per cell). Both
-/// fields are on the same grid (one scenario).
-pub fn check_switch(a: &Field, b: &Field, c_a: f64, c_b: f64, depth: u32) -> SwitchVerdict {
+/// fields are on the same grid (one scenario). Past `limits`' deadline what is left is
+/// undecided (`Unknown`).
+pub fn check_switch(
+    a: &Field,
+    b: &Field,
+    c_a: f64,
+    c_b: f64,
+    depth: u32,
+    limits: &Limits,
+) -> SwitchVerdict {
     let stop = AtomicBool::new(false);
+    limits.cells(a.grid().len());
     let cells: Vec<Cell> = (0..a.grid().len())
         .into_par_iter()
-        .map(|i| search(a, b, i, (c_a, c_b), depth, &stop))
+        .map(|i| {
+            let c = search(a, b, i, (c_a, c_b), depth, &stop, limits);
+            limits.step();
+            c
+        })
         .collect();
     let (mut examined, mut boxes, mut area) = (0u64, 0u64, 0.0);
     let mut cx = None;

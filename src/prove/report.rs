@@ -31,8 +31,10 @@ fn phase_json(ph: &SolvedPhase) -> Value {
     })
 }
 
-/// A counterexample as a self-contained JSON document: scenario, filter settings, phase,
-/// `p`, `u`, `dt`, the filter's command and successor, and the violation. Replay it with
+/// A counterexample as a self-contained JSON document: scenario (its name as given and the
+/// hash of its text, so that a replay against another scenario is refused), filter
+/// settings, phase, `p`, `u`, `dt`, the filter's command and successor, and the violation.
+/// Replay it with
 /// [`super::replay`] on the phase's field (or by running the filter at `p` with nominal
 /// `u` for one step).
 pub fn counterexample_json(
@@ -41,10 +43,12 @@ pub fn counterexample_json(
     ph: &SolvedPhase,
     cx: &Found,
     robot: &RobotModel,
+    scenario_hash: &str,
 ) -> Value {
     json!({
         "kind": "prove-counterexample",
         "scenario": scenario,
+        "scenario_hash": scenario_hash,
         "robot": robot,
         "settings": settings_json(s),
         "level_used": s.settings.level(),
@@ -94,6 +98,7 @@ pub fn report_json(scenario: &str, solved: &SolvedScenario, r: &Report) -> Value
                         ph,
                         cx,
                         &solved.problem().scenario.robot,
+                        &solved.problem().scenario.source_hash,
                     )),
             })
         })
@@ -137,6 +142,7 @@ pub fn report_json(scenario: &str, solved: &SolvedScenario, r: &Report) -> Value
     json!({
         "scenario": scenario,
         "verdict": r.verdict.name(),
+        "timed_out": r.timed_out,
         "settings": settings_json(&r.settings),
         "seconds": r.seconds,
         "phases": per_phase,

@@ -531,12 +531,15 @@ fn search_cell<'a>(
         if ctx.stop.load(Ordering::Relaxed) {
             break;
         }
-        if r.stats.examined >= s.max_boxes_per_cell {
-            // Budget spent: what is left is undecided (counted, measured, kept), after its
-            // corners are tried (a violation there is still a counterexample).
+        let late = super::limits::late(&s.limits, r.stats.examined);
+        if late || r.stats.examined >= s.max_boxes_per_cell {
+            // Budget or time spent: what is left is undecided (counted, measured, kept),
+            // after its corners are tried when only the budget is spent (a violation there
+            // is still a counterexample; past the deadline nothing more is tried).
             let left: Vec<UnknownBox> = std::iter::once(b).chain(stack.drain(..)).collect();
             if let Some(f) = left
                 .iter()
+                .filter(|_| !late)
                 .find_map(|b| probe_corners(ctx.field, b, |p, u| try_point(filter, p, u)))
             {
                 r.found = Some(f);
@@ -598,6 +601,7 @@ pub fn box_search(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveE
     // in a worker.
     make_filter(s.filter, s.settings, &gf)?;
     let stop = AtomicBool::new(false);
+    s.limits.cells(field.grid().len());
     let ctx = Ctx {
         field,
         s,
@@ -611,7 +615,11 @@ pub fn box_search(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveE
                 make_filter(s.filter, s.settings, &gf)
                     .expect("built once above with the same inputs")
             },
-            |filter, idx| search_cell(&ctx, filter.as_mut(), &gf, idx),
+            |filter, idx| {
+                let r = search_cell(&ctx, filter.as_mut(), &gf, idx);
+                s.limits.step();
+                r
+            },
         )
         .collect();
     let mut proof = merge(results, s.keep_unknown, BoxStats::add);

@@ -14,6 +14,16 @@ pub use loop_config::{
 };
 pub use robot::{RobotModel, robot_defaults, robot_model};
 
+/// FNV-1a (64 bit) of `text`, as 16 hex digits: identifies the scenario a file was made with.
+pub fn text_hash(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.as_bytes() {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
 use serde::{Deserialize, Serialize};
 
 /// The most cells a workspace may have. 2048² cells keep a solve under a few seconds and the
@@ -80,6 +90,9 @@ pub struct Scenario {
     pub policy: PolicyConfig,
     /// The `[robot]` section: the robot the certificate is about (defaults where absent).
     pub robot: RobotModel,
+    /// [`text_hash`] of the TOML text the scenario was read from: trajectory, counterexample
+    /// and report files carry it, so that a file is never checked against another scenario.
+    pub source_hash: String,
 }
 
 /// The workspace: a rectangle of world coordinates cut into square cells.
@@ -371,6 +384,7 @@ impl Scenario {
             filter,
             policy: policy_config(raw.policy.as_ref(), place)?,
             robot,
+            source_hash: text_hash(text),
         })
     }
 }

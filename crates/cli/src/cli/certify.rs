@@ -28,6 +28,10 @@ pub struct Args {
     /// Exit 0 on an `inconclusive` verdict (default: 1).
     #[arg(long)]
     allow_inconclusive: bool,
+    /// Time limit of the prover check, counted from its start: past it the undecided
+    /// boxes make the check (and the verdict) `inconclusive`. Default: no limit.
+    #[arg(long, value_name = "SECONDS", value_parser = super::parse_time_limit, allow_negative_numbers = true)]
+    time_limit: Option<std::time::Duration>,
     /// Folder for the replayable counterexample files (default: `counterexamples/` of the
     /// report folder, so that a certification leaves nothing outside it); given, each file
     /// is also copied into the report folder's `counterexamples/`.
@@ -127,16 +131,26 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let opts = CertifyOptions {
         cases: args.cases,
         seed: args.seed,
+        prover_time_limit: args.time_limit,
+        prover_progress: Some(&super::PROVE_PROGRESS),
     };
+    let mut prover_bar = None;
     let cert = certify(&solved, &opts, &mut |done, total| {
         if let Some(b) = &bar {
             b.set_length(total as u64);
             b.set_position(done as u64);
+            if done == total {
+                // The runs are done; the prover's own bar takes over.
+                b.finish_and_clear();
+                prover_bar.get_or_insert_with(super::ProverBar::start);
+            }
         }
-    })?;
+    });
+    drop(prover_bar);
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
+    let cert = cert?;
 
     // Robot evidence: the recorded episodes of this scenario, replayed.
     let evidence = evidence_files

@@ -28,6 +28,10 @@ pub struct Args {
     /// Seed of the random starts and of the random policy.
     #[arg(long, default_value_t = 0, value_parser = super::parse_seed, allow_negative_numbers = true)]
     seed: u64,
+    /// Time limit of each scenario's prover check, counted from its start: past it the
+    /// scenario is `inconclusive` (the gate fails). Default: no limit.
+    #[arg(long, value_name = "SECONDS", value_parser = super::parse_time_limit, allow_negative_numbers = true)]
+    time_limit: Option<std::time::Duration>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -40,6 +44,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         cases: args.cases,
         seed: args.seed,
         out: Some(args.out.clone()),
+        prover_time_limit: args.time_limit,
     };
     let report = gate_run(&args.dirs, &opts, &|r| println!("{}", r.line()))?;
     println!();

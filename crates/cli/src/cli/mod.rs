@@ -94,6 +94,77 @@ pub fn parse_u32_positive(s: &str) -> Result<u32, String> {
 }
 
 /// `plot --size`: 16 to 8192 pixels.
+pub fn parse_time_limit(s: &str) -> Result<std::time::Duration, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 && x <= MAX_TIME_LIMIT => {
+            Ok(std::time::Duration::from_secs_f64(x))
+        }
+        _ => Err(format!(
+            "expected a number of seconds above 0 and at most {MAX_TIME_LIMIT:e}, got `{}`",
+            shorten(s.trim())
+        )),
+    }
+}
+
+/// Largest `--time-limit` (s): a year; a longer limit is no limit.
+pub const MAX_TIME_LIMIT: f64 = 3.2e7;
+
+/// The prover's counters, which [`ProverBar`] draws.
+pub static PROVE_PROGRESS: hclbf::prove::ProveProgress = hclbf::prove::ProveProgress::new();
+
+/// The prover's limits for a command: its deadline `limit` from now, and the counters a
+/// [`ProverBar`] draws.
+pub fn prover_limits(limit: Option<std::time::Duration>) -> hclbf::prove::Limits {
+    hclbf::prove::Limits {
+        deadline: limit.map(|d| std::time::Instant::now() + d),
+        progress: Some(&PROVE_PROGRESS),
+    }
+}
+
+/// A progress bar over [`PROVE_PROGRESS`] on a terminal (nothing elsewhere), redrawn by a
+/// thread five times a second until dropped: a proof over millions of cells takes minutes.
+pub struct ProverBar {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl ProverBar {
+    /// Starts the bar when stderr is a terminal.
+    pub fn start() -> ProverBar {
+        use std::io::IsTerminal;
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let thread = std::io::stderr().is_terminal().then(|| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let bar = indicatif::ProgressBar::new(0);
+                if let Ok(style) = indicatif::ProgressStyle::with_template(
+                    "proving {msg} [{bar:30}] {pos}/{len} cells, {elapsed}",
+                ) {
+                    bar.set_style(style.progress_chars("=> "));
+                }
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    let (stage, done, total) = PROVE_PROGRESS.snapshot();
+                    bar.set_message(stage);
+                    bar.set_length(total);
+                    bar.set_position(done);
+                    std::thread::sleep(std::time::Duration::from_millis(200));
+                }
+                bar.finish_and_clear();
+            })
+        });
+        ProverBar { stop, thread }
+    }
+}
+
+impl Drop for ProverBar {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 pub fn parse_picture_size(s: &str) -> Result<usize, String> {
     whole_in(s, 16, 8192).map(|n| n as usize)
 }

@@ -80,6 +80,11 @@ pub struct Args {
     /// Draw the undecided boxes / the counterexample on the field picture (.png or .svg).
     #[arg(long)]
     picture: Option<PathBuf>,
+    /// Stop proving after this many seconds (counted from the end of the solve): what is
+    /// left is undecided and the verdict `unknown` (exit 1). Default: no limit; the
+    /// per-cell box budgets bound the work per cell, not per grid.
+    #[arg(long, value_name = "SECONDS", value_parser = super::parse_time_limit, allow_negative_numbers = true)]
+    time_limit: Option<std::time::Duration>,
 }
 
 fn parse_level(text: &str) -> anyhow::Result<Level> {
@@ -179,6 +184,11 @@ fn print_text(solved: &SolvedScenario, r: &Report) {
         r.settings.clearance,
         r.seconds
     );
+    if r.timed_out {
+        println!(
+            "  the time limit (--time-limit) was reached: the undecided boxes below were left by it, not by the depth limit; give more time to decide them"
+        );
+    }
     for pp in &r.phases {
         let ph = &phases[pp.phase];
         let st = &pp.proof.stats;
@@ -316,6 +326,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         let sp = s.for_field(ph.field())?;
         hclbf::prove::certified_level(ph.field(), &sp.settings, &ph.label())?;
     }
+    // The deadline and the progress bar start with the proof.
+    let s = ProveSettings {
+        limits: super::prover_limits(args.time_limit),
+        ..s
+    };
+    let bar = super::ProverBar::start();
     let switches = check_switches(&solved, &s)?;
     let report = prove_phases(&solved, &switches, &s)?;
     let best = if args.max_dt {
@@ -335,6 +351,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     } else {
         None
     };
+    drop(bar);
     if let Some(path) = &args.counterexample {
         let cx = report.phases.iter().find_map(|pp| {
             pp.proof.counterexample.as_ref().map(|cx| {
@@ -345,16 +362,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                     &phases[pp.phase],
                     cx,
                     &solved.problem().scenario.robot,
+                    &solved.problem().scenario.source_hash,
                 )
             })
         });
         match cx {
-            Some(mut v) => {
-                // The scenario's hash, so a replay against another scenario is refused.
-                let text = hclbf::io::read_scenario_text(&args.scenario)?;
-                v["scenario_hash"] = json!(hclbf::io::text_hash(&text));
-                write_file(path, serde_json::to_string_pretty(&v)?.as_bytes())?
-            }
+            Some(v) => write_file(path, serde_json::to_string_pretty(&v)?.as_bytes())?,
             // An earlier run's counterexample there would contradict this verdict.
             None if remove_if_ours(path, "kind", "prove-counterexample")? => {
                 eprintln!(

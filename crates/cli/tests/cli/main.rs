@@ -78,7 +78,20 @@ fn robustness_json_every_index_with_infinities() {
 fn robustness_input_errors_exit_2_and_say_where() {
     let (_d, t) = trace_file("t.csv", TRACE);
     let t = t.to_str().unwrap();
-    let cases: [(&[&str], &str); 4] = [
+    let period_message = format!("{t}: --period -1 is not a positive");
+    let cases: [(&[&str], &str); 5] = [
+        (
+            &[
+                "robustness",
+                "--formula",
+                "x > 0",
+                "--trace",
+                t,
+                "--period",
+                "-1",
+            ],
+            &period_message,
+        ),
         (
             &[
                 "robustness",

@@ -104,3 +104,52 @@ fn cli_replay_reproduces_a_prover_counterexample() {
     assert_eq!(code, Some(0), "{v}");
     assert!(v["violation"].is_null(), "{v}");
 }
+
+/// `--time-limit`: past it the verdict is `unknown` (exit 1) and the report says the time
+/// limit, not the depth limit, left the boxes; `certify` then calls the prover check
+/// inconclusive. A limit of a nanosecond has passed before the first box is bounded.
+#[test]
+fn cli_time_limit_makes_the_verdict_unknown_and_says_why() {
+    let (code, out, err) = cli_prove(
+        SMALL,
+        &["--no-check-lemma", "--time-limit", "1e-9", "--json"],
+    );
+    assert_eq!(code, 1, "{out}{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["verdict"], "unknown", "{v}");
+    assert_eq!(v["timed_out"], true);
+    let (code, out, _) = cli_prove(SMALL, &["--time-limit", "1e-9"]);
+    assert_eq!(code, 1);
+    assert!(
+        out.contains("the time limit (--time-limit) was reached"),
+        "{out}"
+    );
+    // Without a limit the same proof is done.
+    let (code, out, err) = cli_prove(SMALL, &["--json"]);
+    assert_eq!(code, 0, "{out}{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["timed_out"], false);
+    for bad in ["0", "-1", "nan", "1e30"] {
+        let (code, _, err) = cli_prove(SMALL, &["--time-limit", bad]);
+        assert_eq!(code, 2, "--time-limit {bad}: {err}");
+        assert!(err.contains("--time-limit"), "{err}");
+    }
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("small.toml");
+    std::fs::write(&path, SMALL).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hclbf"))
+        .arg("certify")
+        .arg(&path)
+        .args(["--cases", "2", "--time-limit", "1e-9", "--out"])
+        .arg(dir.path().join("report"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    let line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("prover"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(line.contains("inconclusive"), "{line}");
+}

@@ -8,8 +8,7 @@ pub enum FilterError {
     /// A setting is outside its valid range; the message names the setting and its range.
     #[error(
         "filter setting `{name}` = {value} is invalid: it must be {requirement} \
-         (a scenario's `[filter] {name}`, the command's option of that name, or \
-         `FilterSettingsBuilder::{name}` in Rust)"
+         (a scenario's `[filter] {name}`, or the command's option of that name)"
     )]
     InvalidSetting {
         /// Name of the builder method / setting.
@@ -23,7 +22,7 @@ pub enum FilterError {
     #[error(
         "barrier level c = {level} is not below the certified level c* = {c_star} minus the \
          rounding margin {margin}: choose a level below {c_star} - {margin} (a scenario's \
-         `[filter] level`, `--level`, or `FilterSettingsBuilder::level`; c* is the minimum \
+         `[filter] level` or `--level`; c* is the minimum \
          of V over the unsafe cells)"
     )]
     LevelNotCertified {
