@@ -9,6 +9,7 @@
 //! that gates its controller in CI. See `docs/ARCHITECTURE.md` for the layering.
 
 #![deny(unsafe_code)]
+#![warn(missing_docs)]
 
 pub use hclbf_core::{compile, field, filter, grid, solve, stl};
 

@@ -5,6 +5,8 @@
 //!
 //! Invariant: no file I/O; training reports progress through a callback.
 
+#![warn(missing_docs)]
+
 pub mod curve;
 mod error;
 mod net;
