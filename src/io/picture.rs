@@ -13,6 +13,10 @@ pub fn png_bytes(canvas: &Canvas) -> Vec<u8> {
         let mut enc = png::Encoder::new(&mut out, canvas.width as u32, canvas.height as u32);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        // The png crate's fast mode (its own deflate tuned for PNG): the default spent 12 %
+        // of `hclbf certify examples/tabletop.toml` compressing two pictures; the files
+        // are about a third larger, the pixels the same.
+        enc.set_compression(png::Compression::Fast);
         // Writing into a Vec cannot fail for a well-formed canvas.
         let mut writer = enc.write_header().expect("PNG header into memory");
         writer

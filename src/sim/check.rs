@@ -423,7 +423,7 @@ pub fn distance_to_unsafe(mask: &Mask, p: [f64; 2]) -> f64 {
 }
 
 /// The closed squares `(lo, hi)` of the unsafe cells of `mask`, in cell order.
-fn unsafe_squares(mask: &Mask) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
+fn unsafe_squares(mask: &Mask) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + Clone + '_ {
     let g = mask.grid();
     mask.kinds()
         .iter()
@@ -433,25 +433,46 @@ fn unsafe_squares(mask: &Mask) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '
 }
 
 /// Distance from `p` to the nearest of `squares` or to the border of `g`'s workspace.
+///
+/// Two passes, so that `hypot` runs for the few squares that can be nearest: the first
+/// finds `m`, the least larger per-axis gap `max(dx, dy)` of any square; the nearest square
+/// is within `hypot ≤ √2 m (1 + ε)` (a correctly rounded-within-2-ulp `hypot`), so a square
+/// whose gap exceeds `t = √2 m (1 + 8ε)` has `hypot ≥ gap (1 − 2ε) > t (1 − 2ε)`, above the
+/// minimum: skipping it leaves the minimum bit for bit (the same floats, minimised in any
+/// order).
 fn distance_to_squares(
     g: &Grid,
-    squares: impl Iterator<Item = ([f64; 2], [f64; 2])>,
+    squares: impl Iterator<Item = ([f64; 2], [f64; 2])> + Clone,
     p: [f64; 2],
 ) -> f64 {
     let (lo, hi) = (g.origin(), g.upper());
-    let mut d = (p[0] - lo[0])
+    let border = (p[0] - lo[0])
         .min(hi[0] - p[0])
         .min(p[1] - lo[1])
         .min(hi[1] - p[1])
         .max(0.0);
-    // A square whose larger per-axis gap already exceeds d (1 + 4ε) cannot lower d:
-    // hypot(dx, dy) ≥ max(dx, dy) (1 − 2ε) for a hypot within 2 ulp (glibc's is within 1),
-    // so skipping its hypot leaves the minimum bit for bit, and most squares are far.
-    let slack = 1.0 + 4.0 * f64::EPSILON;
-    for (a, b) in squares {
+    let gaps = |(a, b): ([f64; 2], [f64; 2])| {
         let dx = (a[0] - p[0]).max(0.0).max(p[0] - b[0]);
         let dy = (a[1] - p[1]).max(0.0).max(p[1] - b[1]);
-        if dx.max(dy) > d * slack {
+        (dx, dy)
+    };
+    let m = squares
+        .clone()
+        .map(|sq| {
+            let (dx, dy) = gaps(sq);
+            dx.max(dy)
+        })
+        .fold(f64::INFINITY, f64::min);
+    let slack = 1.0 + 4.0 * f64::EPSILON;
+    let mut d = border;
+    if m > d * slack {
+        // No square can come nearer than the border.
+        return d;
+    }
+    let t = std::f64::consts::SQRT_2 * m * (1.0 + 8.0 * f64::EPSILON);
+    for sq in squares {
+        let (dx, dy) = gaps(sq);
+        if dx.max(dy) > t.min(d * slack) {
             continue;
         }
         d = d.min(dx.hypot(dy));
