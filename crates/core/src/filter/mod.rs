@@ -327,3 +327,92 @@ fn hold(p: [f64; 2], u: [f64; 2], reason: Infeasibility, nonfinite: bool) -> Fil
         saturated: false,
     }
 }
+
+#[cfg(test)]
+mod guard_tests {
+    //! The guard every filter has before it uses the field: a non-finite value *or* a
+    //! non-finite gradient holds the position (cargo-mutants found `&&` → `||` in
+    //! `barrier`'s guard surviving: no test had a field that is finite in one and not the
+    //! other).
+
+    use super::analytic::{QuadraticField, Rect};
+    use super::*;
+
+    /// `V = ‖p‖²` (c* = 1), with the value or the gradient made non-finite at x > 0.4.
+    struct Broken {
+        inner: QuadraticField,
+        value: bool,
+    }
+
+    impl BarrierField for Broken {
+        fn value(&self, p: [f64; 2]) -> f64 {
+            if self.value && p[0] > 0.4 {
+                f64::NAN
+            } else {
+                self.inner.value(p)
+            }
+        }
+        fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+            if !self.value && p[0] > 0.4 {
+                [f64::INFINITY, 0.0]
+            } else {
+                self.inner.gradient(p)
+            }
+        }
+        fn certified_level(&self) -> f64 {
+            self.inner.certified_level()
+        }
+        fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+            self.inner.segment_max(a, b)
+        }
+        fn segment_meets_unsafe(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+            self.inner.segment_meets_unsafe(a, b)
+        }
+    }
+
+    #[test]
+    fn a_field_non_finite_in_value_or_gradient_alone_holds_the_position() {
+        for value in [true, false] {
+            let field = Broken {
+                inner: QuadraticField::radial(
+                    [0.0, 0.0],
+                    1.0,
+                    vec![Rect {
+                        lo: [1.0, -1.0],
+                        hi: [2.0, 1.0],
+                    }],
+                ),
+                value,
+            };
+            let s = FilterSettings::builder()
+                .level(0.9)
+                .dt(0.1)
+                .build()
+                .unwrap();
+            let mut filters: Vec<(&str, Box<dyn SafetyFilter<Broken>>)> = vec![
+                ("paper", Box::new(PaperFilter::new(s))),
+                ("barrier", Box::new(BarrierFilter::new(s, &field).unwrap())),
+                ("clf-cbf", Box::new(ClfCbfFilter::new(s, &field).unwrap())),
+            ];
+            for (name, f) in &mut filters {
+                // Where the field is whole the command moves the point.
+                let ok = f.filter(&field, [0.2, 0.0], [0.1, 0.0], 0.0);
+                assert_ne!(ok.command, [0.0, 0.0], "{name}");
+                let o = f.filter(&field, [0.5, 0.0], [0.1, 0.0], 0.0);
+                assert!(
+                    matches!(
+                        o.status,
+                        FilterStatus::Infeasible {
+                            reason: Infeasibility::NonFiniteField,
+                            ..
+                        }
+                    ),
+                    "{name}, non-finite {}: {:?}",
+                    if value { "value" } else { "gradient" },
+                    o.status
+                );
+                assert_eq!((o.command, o.next), ([0.0, 0.0], [0.5, 0.0]), "{name}");
+            }
+        }
+    }
+}
