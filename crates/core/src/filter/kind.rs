@@ -227,6 +227,20 @@ mod tests {
         assert!(serde_json::from_str::<FilterKind>("\"Barrier\"").is_err());
     }
 
+    /// The one-line summaries the command line shows beside each kind (`--filter` help)
+    /// name the kind's own rule.
+    #[test]
+    fn summaries_name_each_kinds_rule() {
+        for (kind, rule) in [
+            (FilterKind::Paper, "−kα V"),
+            (FilterKind::Barrier, "α (c − V)"),
+            (FilterKind::ClfCbf, "QP"),
+        ] {
+            let d = kind.def().expect("a filter kind");
+            assert!(d.summary().contains(rule), "{kind}: {}", d.summary());
+        }
+    }
+
     #[test]
     fn definitions_agree_with_the_filters_they_build() {
         use crate::grid::{CellKind, Grid, Mask};
