@@ -6,7 +6,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use hclbf::filter::analytic::{QuadraticField, Rect};
+use hclbf::filter::analytic::{AxisBox, QuadraticField};
 use hclbf::filter::{
     BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, GridField, PaperFilter,
     SafetyFilter, project_halfspace,
@@ -22,7 +22,7 @@ fn radial() -> QuadraticField {
     QuadraticField::radial(
         [0.0, 0.0],
         2.0,
-        vec![Rect {
+        vec![AxisBox {
             lo: [1.5, -0.5],
             hi: [2.5, 0.5],
         }],

@@ -2,7 +2,7 @@
 //! `barrier` and `clf-cbf` filters on analytic fields, against dense sampling of the
 //! segment (an independent reference: plain point evaluations and point-in-box tests).
 
-use hclbf::filter::analytic::{QuadraticField, Rect};
+use hclbf::filter::analytic::{AxisBox, QuadraticField};
 use hclbf::filter::segment::{bilinear, bilinear_segment_max, segment_meets_box};
 use hclbf::filter::{
     BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, FilterStatus, PaperFilter,
@@ -26,7 +26,7 @@ fn samples(a: [f64; 2], b: [f64; 2]) -> impl Iterator<Item = [f64; 2]> {
     (0..=SAMPLES).map(move |k| lerp(a, b, k as f64 / SAMPLES as f64))
 }
 
-fn in_box(p: [f64; 2], r: &Rect) -> bool {
+fn in_box(p: [f64; 2], r: &AxisBox) -> bool {
     (r.lo[0]..=r.hi[0]).contains(&p[0]) && (r.lo[1]..=r.hi[1]).contains(&p[1])
 }
 
@@ -34,8 +34,8 @@ fn vec2(r: f64) -> impl Strategy<Value = [f64; 2]> {
     [-r..r, -r..r]
 }
 
-fn rect() -> impl Strategy<Value = Rect> {
-    (vec2(3.0), 0.05..1.5f64, 0.05..1.5f64).prop_map(|(lo, w, h)| Rect {
+fn rect() -> impl Strategy<Value = AxisBox> {
+    (vec2(3.0), 0.05..1.5f64, 0.05..1.5f64).prop_map(|(lo, w, h)| AxisBox {
         lo,
         hi: [lo[0] + w, lo[1] + h],
     })
@@ -127,7 +127,7 @@ proptest! {
         if hit {
             let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
             let e = len / SAMPLES as f64 + 1e-12;
-            let fat = Rect { lo: [r.lo[0] - e, r.lo[1] - e], hi: [r.hi[0] + e, r.hi[1] + e] };
+            let fat = AxisBox { lo: [r.lo[0] - e, r.lo[1] - e], hi: [r.hi[0] + e, r.hi[1] + e] };
             prop_assert!(samples(a, b).any(|q| in_box(q, &fat)));
         }
     }
@@ -209,7 +209,7 @@ proptest! {
         let clear = samples(p, next).all(|q| {
             f.value(q) <= c - delta
                 && f.unsafe_boxes().iter().all(|r| {
-                    !in_box(q, &Rect { lo: [r.lo[0] - e, r.lo[1] - e], hi: [r.hi[0] + e, r.hi[1] + e] })
+                    !in_box(q, &AxisBox { lo: [r.lo[0] - e, r.lo[1] - e], hi: [r.hi[0] + e, r.hi[1] + e] })
                 })
         });
         let out = filt.filter(&f, p, u, 0.0);
@@ -234,7 +234,7 @@ fn ridge_scenario() -> impl Strategy<Value = (QuadraticField, [f64; 2], f64, [f6
         0.8..1.2f64,
     )
         .prop_map(|(w, k, lam, th, frac, over)| {
-            let b = Rect {
+            let b = AxisBox {
                 lo: [-w, -w],
                 hi: [w, w],
             };
@@ -273,7 +273,7 @@ proptest! {
 /// on the same state stays safe. (V = ‖p‖², unsafe box [−2, −1] × [−0.5, 0.5].)
 #[test]
 fn paper_filter_overshoots_where_barrier_does_not() {
-    let unsafe_box = Rect {
+    let unsafe_box = AxisBox {
         lo: [-2.0, -0.5],
         hi: [-1.0, 0.5],
     };

@@ -6,7 +6,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use hclbf::filter::analytic::{QuadraticField, Rect};
+use hclbf::filter::analytic::{AxisBox, QuadraticField};
 use hclbf::filter::{
     BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, FilterStatus, HalfspaceProjection,
     Infeasibility, PaperFilter, SafetyFilter, project_halfspace,
@@ -128,7 +128,7 @@ fn radial_field() -> impl Strategy<Value = QuadraticField> {
     (vec2(1.0), 0.5..3.0f64, vec2(3.0), 0.1..1.5f64, 0.1..1.5f64).prop_filter_map(
         "unsafe box must not contain the goal",
         |(o, r, lo, w, h)| {
-            let b = Rect {
+            let b = AxisBox {
                 lo,
                 hi: [lo[0] + w, lo[1] + h],
             };

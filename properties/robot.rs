@@ -5,7 +5,7 @@
 //! per-axis gap between a square and a box computed here.
 
 use hclbf::compile::Region;
-use hclbf::filter::analytic::{QuadraticField, Rect};
+use hclbf::filter::analytic::{AxisBox, QuadraticField};
 use hclbf::filter::{
     BarrierField, BarrierFilter, ClfCbfFilter, FilterSettings, PaperFilter, SafetyFilter, saturate,
 };
@@ -68,7 +68,7 @@ impl FieldCase {
         QuadraticField::radial(
             self.centre,
             self.radius,
-            vec![Rect {
+            vec![AxisBox {
                 lo,
                 hi: [lo[0] + self.box_size[0], lo[1] + self.box_size[1]],
             }],

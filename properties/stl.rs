@@ -12,7 +12,7 @@ use hclbf::stl::strategy::{
     arb_trace,
 };
 use hclbf::{
-    CmpOp, Formula, FragmentClass, Interval, SpanTree, Trace, audit, parse, parse_with_spans,
+    CmpOp, Formula, FragmentClass, SpanTree, TimeInterval, Trace, audit, parse, parse_with_spans,
     robustness, satisfied,
 };
 use proptest::prelude::*;
@@ -78,7 +78,7 @@ impl Naive for bool {
 }
 
 /// The index range `[i + a/p, i + b/p] ∩ [0, n)` (bounds here are whole multiples).
-fn window(iv: &Interval, p: f64, i: usize, n: usize) -> std::ops::Range<usize> {
+fn window(iv: &TimeInterval, p: f64, i: usize, n: usize) -> std::ops::Range<usize> {
     let lo = i + (iv.lo / p).round() as usize;
     let hi = match iv.hi {
         Some(h) => (i + (h / p).round() as usize).min(n - 1),
@@ -136,11 +136,11 @@ fn naive<V: Naive>(f: &Formula, t: &Trace) -> Vec<V> {
     }
 }
 
-fn always(iv: Interval, f: Formula) -> Formula {
+fn always(iv: TimeInterval, f: Formula) -> Formula {
     Formula::Always(iv, Box::new(f))
 }
 
-fn eventually(iv: Interval, f: Formula) -> Formula {
+fn eventually(iv: TimeInterval, f: Formula) -> Formula {
     Formula::Eventually(iv, Box::new(f))
 }
 
@@ -176,7 +176,8 @@ fn arb_rewritable() -> impl Strategy<Value = Formula> {
         1 => Just(Formula::False),
     ];
     let body = arb_boolean_over(leaf, 4, 16, 2);
-    let iv = || (0u32..=3, 0u32..=4).prop_map(|(a, w)| Interval::bounded(a.into(), (a + w).into()));
+    let iv =
+        || (0u32..=3, 0u32..=4).prop_map(|(a, w)| TimeInterval::bounded(a.into(), (a + w).into()));
     (0u8..6, iv(), iv(), body).prop_map(|(shape, iv, iv2, b)| match shape {
         0 => always(iv, b),
         1 => eventually(iv, b),
@@ -258,12 +259,12 @@ proptest! {
         unbounded in any::<bool>(),
         t in arb_trace(VARS, 1..18),
     ) {
-        let narrow = Interval::bounded(a.into(), (a + w).into());
+        let narrow = TimeInterval::bounded(a.into(), (a + w).into());
         let lo = a.saturating_sub(da);
         let wide = if unbounded {
-            Interval { lo: lo.into(), hi: None }
+            TimeInterval { lo: lo.into(), hi: None }
         } else {
-            Interval::bounded(lo.into(), (a + w + db).into())
+            TimeInterval::bounded(lo.into(), (a + w + db).into())
         };
         let (gn, gw) = (
             robustness(&always(narrow, f.clone()), &t).unwrap(),

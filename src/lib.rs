@@ -29,12 +29,16 @@ pub use compile::{CompileError, CompiledSpec, PhaseKey, Schedule, compile_formul
 pub use field::{Field, FieldError, stall_cells};
 pub use grid::{CellKind, Grid, GridError, Mask, MaskError, unreachable_free_cells};
 pub use problem::{PhaseField, Problem, ProblemError, SolvedPhase, SolvedScenario};
-pub use prove::{FilterKind, ProveError, ProveSettings, Verdict, prove_scenario};
+// Two verdicts, named apart at the root: the prover's (`proved`, `counterexample`,
+// `unknown`) and the certification's (`certified`, `counterexample`, `inconclusive`).
+pub use certify::Verdict as CertificationVerdict;
+pub use prove::Verdict as ProofVerdict;
+pub use prove::{FilterKind, ProveError, ProveSettings, prove_scenario};
 pub use scenario::{Scenario, ScenarioError};
 pub use solve::{
     Direct, LaplaceSolver, Multigrid, Solution, SolveError, SolveSettings, SolveStats, Sor,
 };
 pub use stl::{
-    Audit, CmpOp, Diagnostic, EvalError, Formula, FragmentClass, Interval, ParseError, Span,
-    SpanTree, Trace, TraceError, audit, parse, parse_with_spans, robustness, satisfied,
+    Audit, CmpOp, Diagnostic, EvalError, Formula, FragmentClass, ParseError, Span, SpanTree,
+    TimeInterval, Trace, TraceError, audit, parse, parse_with_spans, robustness, satisfied,
 };

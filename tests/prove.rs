@@ -144,12 +144,16 @@ fn the_lemma_does_not_depend_on_the_period() {
     let m = max_dt(&wall, &[], &s, 10.0, 4, 50).unwrap();
     assert!(m.dt_independent);
     assert_eq!(m.largest_proved, Some(DT_MAX));
-    assert!(m.runs.iter().all(|r| r.verdict == hclbf::Verdict::Proved));
+    assert!(
+        m.runs
+            .iter()
+            .all(|r| r.verdict == hclbf::ProofVerdict::Proved)
+    );
     // The paper filter is bracketed and bisected instead: at Δt = 3 it crosses the wall.
     let s = settings(FilterKind::Paper, 3.0, level);
     let m = max_dt(&wall, &[], &s, 3.0, 2, 50).unwrap();
     assert!(!m.dt_independent);
-    assert_eq!(m.runs[0].verdict, hclbf::Verdict::Counterexample);
+    assert_eq!(m.runs[0].verdict, hclbf::ProofVerdict::Counterexample);
     if let (Some(lo), Some(hi)) = (m.largest_proved, m.smallest_unproved) {
         assert!(lo < hi && hi <= 3.0);
     }

@@ -17,7 +17,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use hclbf::stl::{self, CmpOp, Formula, Interval, Trace};
+use hclbf::stl::{self, CmpOp, Formula, TimeInterval, Trace};
 use serde::Deserialize;
 
 /// The fewest cases the fixtures may hold: guards against an empty or truncated fixture
@@ -374,7 +374,7 @@ fn fixtures_cover_every_operator() {
     fn bump(count: &mut Counts, key: &str) {
         *count.entry(key.to_string()).or_default() += 1;
     }
-    fn window(count: &mut Counts, name: &str, iv: &Interval, n: usize, period: f64) {
+    fn window(count: &mut Counts, name: &str, iv: &TimeInterval, n: usize, period: f64) {
         match iv.hi {
             None => bump(count, &format!("{name} unbounded")),
             Some(hi) => {

@@ -25,7 +25,7 @@ use serde::Serialize;
 use crate::compile::{CompileError, SQUARE_SLACK, Schedule, compile_formula};
 use crate::grid::{CellKind, Grid};
 use crate::stl::strategy::{SPATIAL, arb_boolean_over, arb_formula, arb_op};
-use crate::stl::{Formula, FragmentClass, Interval, Trace, audit, satisfied};
+use crate::stl::{Formula, FragmentClass, TimeInterval, Trace, audit, satisfied};
 
 /// Lookahead of the schedules under test (s): keep-out regions enter the field early, so
 /// the claim is checked on phases where a region is active before its interval.
@@ -109,8 +109,8 @@ fn arb_boolean_body() -> impl Strategy<Value = Formula> {
     arb_boolean_over(arb_atom(), 3, 12, 3)
 }
 
-fn arb_interval() -> impl Strategy<Value = Interval> {
-    (0u32..=4, 1u32..=8).prop_map(|(a, w)| Interval::bounded(f64::from(a), f64::from(a + w)))
+fn arb_interval() -> impl Strategy<Value = TimeInterval> {
+    (0u32..=4, 1u32..=8).prop_map(|(a, w)| TimeInterval::bounded(f64::from(a), f64::from(a + w)))
 }
 
 /// One goal conjunct first (a specification without one is rejected by design), then one

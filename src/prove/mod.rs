@@ -35,7 +35,7 @@ pub use phase::{
     SwitchCause, SwitchCheck, SwitchSafety, SwitchVerdict, check_switch, check_switch_safety,
 };
 pub use picture::proof_overlay;
-pub use point::{Violation, check_point, make_filter, replay};
+pub use point::{StepViolation, check_point, make_filter, replay};
 pub use report::{counterexample_json, report_json};
 pub use search::{BoxStats, FieldProof, Found, UnknownBox, box_search, prove_field};
 

@@ -8,7 +8,7 @@ use crate::filter::{BarrierField, FilterOutput, FilterSettings, GridField, Safet
 
 /// How the claim fails at a point.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Violation {
+pub enum StepViolation {
     /// The successor has `V > c`.
     LeavesSet {
         /// `V(p')`.
@@ -25,17 +25,17 @@ pub enum Violation {
     NonFinite,
 }
 
-impl Violation {
+impl StepViolation {
     /// One line for reports.
     pub fn describe(&self, c: f64, e: f64) -> String {
         match *self {
-            Violation::LeavesSet { value_next } => {
+            StepViolation::LeavesSet { value_next } => {
                 format!("the successor has V = {value_next} > c = {c}")
             }
-            Violation::NearUnsafe { cell, distance } => format!(
+            StepViolation::NearUnsafe { cell, distance } => format!(
                 "the step passes at distance {distance} (clearance required: > {e}) from unsafe cell {cell}"
             ),
-            Violation::NonFinite => "the successor is not finite".to_owned(),
+            StepViolation::NonFinite => "the successor is not finite".to_owned(),
         }
     }
 }
@@ -65,7 +65,7 @@ pub fn check_point<'a>(
     u: [f64; 2],
     c: f64,
     clearance: f64,
-) -> Option<(FilterOutput, Violation)> {
+) -> Option<(FilterOutput, StepViolation)> {
     let v = gf.value(p);
     // Written so that a NaN value counts as not certified / violated.
     if v.is_nan() || v > c {
@@ -74,14 +74,14 @@ pub fn check_point<'a>(
     let out = filter.filter(gf, p, u, 0.0);
     let next = out.next;
     if !(next[0].is_finite() && next[1].is_finite()) {
-        return Some((out, Violation::NonFinite));
+        return Some((out, StepViolation::NonFinite));
     }
     let vn = gf.value(next);
     if vn.is_nan() || vn > c {
-        return Some((out, Violation::LeavesSet { value_next: vn }));
+        return Some((out, StepViolation::LeavesSet { value_next: vn }));
     }
     segment_violation(gf.field(), p, next, clearance)
-        .map(|(cell, distance)| (out, Violation::NearUnsafe { cell, distance }))
+        .map(|(cell, distance)| (out, StepViolation::NearUnsafe { cell, distance }))
 }
 
 /// Replays `(p, u)` on `field` with a fresh filter: the violation, if the claim fails there.
@@ -92,7 +92,7 @@ pub fn replay(
     clearance: f64,
     p: [f64; 2],
     u: [f64; 2],
-) -> Result<Option<(FilterOutput, Violation)>, ProveError> {
+) -> Result<Option<(FilterOutput, StepViolation)>, ProveError> {
     let gf = GridField::new(field);
     let mut f = make_filter(kind, settings, &gf)?;
     Ok(check_point(

@@ -10,7 +10,7 @@ use super::enclose::{
 };
 use super::geometry::provably_clear;
 use super::interval::Interval;
-use super::point::{Violation, check_point, make_filter};
+use super::point::{StepViolation, check_point, make_filter};
 use super::{FilterKind, ProveError, ProveSettings};
 use crate::field::Field;
 use crate::filter::{FilterOutput, GridField, SafetyFilter};
@@ -75,7 +75,7 @@ pub struct Found {
     /// The filter's output there.
     pub out: FilterOutput,
     /// How the claim fails.
-    pub violation: Violation,
+    pub violation: StepViolation,
 }
 
 /// Result of [`prove_field`].

@@ -24,6 +24,6 @@ pub use solve::{
     Direct, LaplaceSolver, Multigrid, Solution, SolveError, SolveSettings, SolveStats, Sor,
 };
 pub use stl::{
-    Audit, CmpOp, Diagnostic, EvalError, Formula, FragmentClass, Interval, ParseError, Span,
-    SpanTree, Trace, TraceError, audit, parse, parse_with_spans, robustness, satisfied,
+    Audit, CmpOp, Diagnostic, EvalError, Formula, FragmentClass, ParseError, Span, SpanTree,
+    TimeInterval, Trace, TraceError, audit, parse, parse_with_spans, robustness, satisfied,
 };

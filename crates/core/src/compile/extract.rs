@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::region::{AXES, Region};
-use crate::stl::{CmpOp, Formula, Interval};
+use crate::stl::{CmpOp, Formula, TimeInterval};
 
 /// What an always-constraint forbids.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -175,7 +175,7 @@ fn flatten_or<'a>(f: &'a Formula, out: &mut Vec<&'a Formula>) {
     }
 }
 
-fn bounded(f: &Formula, i: &Interval) -> Result<[f64; 2], CompileError> {
+fn bounded(f: &Formula, i: &TimeInterval) -> Result<[f64; 2], CompileError> {
     match i.hi {
         Some(hi) if i.lo.is_finite() && hi.is_finite() && 0.0 <= i.lo && i.lo <= hi => {
             Ok([i.lo, hi])

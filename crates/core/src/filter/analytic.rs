@@ -7,7 +7,7 @@ use super::segment::segment_meets_box;
 
 /// An axis-aligned closed box `[lo, hi]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rect {
+pub struct AxisBox {
     /// Lower-left corner.
     pub lo: [f64; 2],
     /// Upper-right corner.
@@ -20,13 +20,13 @@ pub struct QuadraticField {
     v0: f64,
     g: [f64; 2],
     h: [[f64; 2]; 2],
-    unsafe_boxes: Vec<Rect>,
+    unsafe_boxes: Vec<AxisBox>,
     c_star: f64,
 }
 
 impl QuadraticField {
     /// General quadratic; `h[0][1]` is used for both off-diagonal entries.
-    pub fn new(v0: f64, g: [f64; 2], h: [[f64; 2]; 2], unsafe_boxes: Vec<Rect>) -> Self {
+    pub fn new(v0: f64, g: [f64; 2], h: [[f64; 2]; 2], unsafe_boxes: Vec<AxisBox>) -> Self {
         let h = [[h[0][0], h[0][1]], [h[0][1], h[1][1]]];
         let mut f = QuadraticField {
             v0,
@@ -43,11 +43,11 @@ impl QuadraticField {
         f
     }
     /// `V(p) = v0 + gᵀp`.
-    pub fn linear(v0: f64, g: [f64; 2], unsafe_boxes: Vec<Rect>) -> Self {
+    pub fn linear(v0: f64, g: [f64; 2], unsafe_boxes: Vec<AxisBox>) -> Self {
         Self::new(v0, g, [[0.0; 2]; 2], unsafe_boxes)
     }
     /// `V(p) = ‖p − o‖² / R²` (a bowl around the goal `o`).
-    pub fn radial(o: [f64; 2], r: f64, unsafe_boxes: Vec<Rect>) -> Self {
+    pub fn radial(o: [f64; 2], r: f64, unsafe_boxes: Vec<AxisBox>) -> Self {
         let k = 2.0 / (r * r);
         let v0 = (o[0] * o[0] + o[1] * o[1]) / (r * r);
         Self::new(
@@ -58,7 +58,7 @@ impl QuadraticField {
         )
     }
     /// The unsafe boxes.
-    pub fn unsafe_boxes(&self) -> &[Rect] {
+    pub fn unsafe_boxes(&self) -> &[AxisBox] {
         &self.unsafe_boxes
     }
 
@@ -79,7 +79,7 @@ impl QuadraticField {
 
     /// Exact minimum over the closed box: corners, edge stationary points, interior
     /// stationary point.
-    fn min_on_box(&self, r: &Rect) -> f64 {
+    fn min_on_box(&self, r: &AxisBox) -> f64 {
         let corners = [
             [r.lo[0], r.lo[1]],
             [r.hi[0], r.lo[1]],
@@ -179,14 +179,14 @@ mod tests {
 
     #[test]
     fn certified_level_of_radial_is_squared_distance() {
-        let b = Rect {
+        let b = AxisBox {
             lo: [1.0, -0.5],
             hi: [2.0, 0.5],
         };
         let f = QuadraticField::radial([0.0, 0.0], 2.0, vec![b]);
         assert!((f.certified_level() - 0.25).abs() < 1e-15);
         // A box whose nearest point is a corner.
-        let b = Rect {
+        let b = AxisBox {
             lo: [1.0, 1.0],
             hi: [2.0, 2.0],
         };

@@ -94,14 +94,14 @@ impl super::FilterDef for BarrierDef {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::filter::analytic::{QuadraticField, Rect};
+    use crate::filter::analytic::{AxisBox, QuadraticField};
 
     fn field() -> QuadraticField {
         // V = ‖p‖², c* = 1 (box at distance 1).
         QuadraticField::radial(
             [0.0, 0.0],
             1.0,
-            vec![Rect {
+            vec![AxisBox {
                 lo: [1.0, -1.0],
                 hi: [2.0, 1.0],
             }],

@@ -169,7 +169,7 @@ impl super::FilterDef for ClfCbfDef {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::filter::analytic::{QuadraticField, Rect};
+    use crate::filter::analytic::{AxisBox, QuadraticField};
     use proptest::prelude::*;
 
     proptest! {
@@ -188,7 +188,7 @@ mod tests {
             let field = QuadraticField::radial(
                 [0.0, 0.0],
                 1.0,
-                vec![Rect { lo: [1.0, -1.0], hi: [2.0, 1.0] }],
+                vec![AxisBox { lo: [1.0, -1.0], hi: [2.0, 1.0] }],
             );
             let s = FilterSettings::builder().level(0.5).u_max(u_max).build().unwrap();
             let mut f = ClfCbfFilter::new(s, &field).unwrap();
@@ -211,7 +211,7 @@ mod tests {
         let field = QuadraticField::radial(
             [0.0, 0.0],
             1.0,
-            vec![Rect {
+            vec![AxisBox {
                 lo: [1.0, -1.0],
                 hi: [2.0, 1.0],
             }],

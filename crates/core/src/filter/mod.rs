@@ -335,7 +335,7 @@ mod guard_tests {
     //! `barrier`'s guard surviving: no test had a field that is finite in one and not the
     //! other).
 
-    use super::analytic::{QuadraticField, Rect};
+    use super::analytic::{AxisBox, QuadraticField};
     use super::*;
 
     /// `V = ‖p‖²` (c* = 1), with the value or the gradient made non-finite at x > 0.4.
@@ -377,7 +377,7 @@ mod guard_tests {
                 inner: QuadraticField::radial(
                     [0.0, 0.0],
                     1.0,
-                    vec![Rect {
+                    vec![AxisBox {
                         lo: [1.0, -1.0],
                         hi: [2.0, 1.0],
                     }],

@@ -64,22 +64,22 @@ impl CmpOp {
 
 /// A time interval `[lo, hi]` in seconds, `hi = None` meaning unbounded (`[lo, inf)`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Interval {
+pub struct TimeInterval {
     /// Lower bound in seconds, finite and `>= 0`.
     pub lo: f64,
     /// Upper bound in seconds, finite and `>= lo`, or `None` for unbounded.
     pub hi: Option<f64>,
 }
 
-impl Interval {
+impl TimeInterval {
     /// A bounded interval.
-    pub fn bounded(lo: f64, hi: f64) -> Interval {
-        Interval { lo, hi: Some(hi) }
+    pub fn bounded(lo: f64, hi: f64) -> TimeInterval {
+        TimeInterval { lo, hi: Some(hi) }
     }
 
     /// The interval `[0, inf)`, used by the unbounded operator forms.
-    pub fn unbounded() -> Interval {
-        Interval { lo: 0.0, hi: None }
+    pub fn unbounded() -> TimeInterval {
+        TimeInterval { lo: 0.0, hi: None }
     }
 }
 
@@ -108,11 +108,11 @@ pub enum Formula {
     /// `φ implies ψ`
     Implies(Box<Formula>, Box<Formula>),
     /// `always[a,b] φ`
-    Always(Interval, Box<Formula>),
+    Always(TimeInterval, Box<Formula>),
     /// `eventually[a,b] φ`
-    Eventually(Interval, Box<Formula>),
+    Eventually(TimeInterval, Box<Formula>),
     /// `φ until[a,b] ψ`
-    Until(Interval, Box<Formula>, Box<Formula>),
+    Until(TimeInterval, Box<Formula>, Box<Formula>),
 }
 
 /// A byte range `[start, end)` in the source text.

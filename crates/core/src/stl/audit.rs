@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::ast::{CmpOp, Formula, Interval, Span, SpanTree};
+use super::ast::{CmpOp, Formula, Span, SpanTree, TimeInterval};
 use super::parse::MAX_DEPTH;
 
 /// Where a formula stands relative to the paper's fragment.
@@ -241,7 +241,7 @@ fn conjunct(c: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
     }
 }
 
-fn interval(c: At<'_>, iv: &Interval, out: &mut Vec<Diagnostic>) {
+fn interval(c: At<'_>, iv: &TimeInterval, out: &mut Vec<Diagnostic>) {
     let op = if matches!(c.f, Formula::Always(..)) {
         "always"
     } else {
@@ -553,11 +553,11 @@ fn disjunction(items: Vec<Formula>) -> Option<Formula> {
 }
 
 /// `0 <= lo <= hi`, both finite.
-fn valid(iv: &Interval) -> bool {
+fn valid(iv: &TimeInterval) -> bool {
     matches!(iv.hi, Some(hi) if iv.lo.is_finite() && hi.is_finite() && iv.lo >= 0.0 && hi >= iv.lo)
 }
 
-fn good_interval(iv: &Interval) -> bool {
+fn good_interval(iv: &TimeInterval) -> bool {
     matches!(iv.hi, Some(hi) if iv.lo.is_finite() && hi.is_finite() && iv.lo >= 0.0 && hi > iv.lo)
 }
 
@@ -584,7 +584,7 @@ fn rewrite_conjunct(f: &Formula) -> Option<Formula> {
                         && valid(iv)
                         && valid(iv2)
                     {
-                        let merged = Interval::bounded(iv.lo + iv2.lo, h1 + h2);
+                        let merged = TimeInterval::bounded(iv.lo + iv2.lo, h1 + h2);
                         let inner = (**b2).clone();
                         return rewrite_conjunct(&if always {
                             Formula::Always(merged, Box::new(inner))
@@ -786,7 +786,7 @@ mod tests {
             );
         }
         let bad = Formula::Always(
-            Interval::bounded(0.0, 1.0),
+            TimeInterval::bounded(0.0, 1.0),
             Box::new(Formula::Pred {
                 var: "x".into(),
                 op: CmpOp::Gt,

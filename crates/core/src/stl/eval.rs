@@ -7,7 +7,7 @@
 
 use thiserror::Error;
 
-use super::ast::{CmpOp, Formula, Interval};
+use super::ast::{CmpOp, Formula, TimeInterval};
 use super::trace::Trace;
 use super::window::{self, Extremum, Lattice, join, meet};
 
@@ -115,7 +115,11 @@ fn to_index(bound: f64, period: f64, n: usize) -> Result<usize, EvalError> {
     Ok((k as usize).min(n))
 }
 
-pub(crate) fn index_window(iv: &Interval, period: f64, n: usize) -> Result<IndexWindow, EvalError> {
+pub(crate) fn index_window(
+    iv: &TimeInterval,
+    period: f64,
+    n: usize,
+) -> Result<IndexWindow, EvalError> {
     let bad = || EvalError::InvalidInterval {
         lo: iv.lo,
         hi: iv.hi.unwrap_or(f64::INFINITY),
@@ -369,7 +373,7 @@ mod tests {
         // Within tolerance: 0.1 * 3 is not exactly 0.3 in binary.
         let t = trace(0.1, &[0.0, 1.0, 2.0, 3.0]);
         assert_eq!(rob("F[0.3,0.3] x > 0", &t), vec![3.0, -INF, -INF, -INF]);
-        let bad = Formula::Always(Interval::bounded(2.0, 1.0), Box::new(Formula::True));
+        let bad = Formula::Always(TimeInterval::bounded(2.0, 1.0), Box::new(Formula::True));
         assert!(matches!(
             robustness(&bad, &t),
             Err(EvalError::InvalidInterval { .. })

@@ -13,7 +13,7 @@ pub mod strategy;
 pub mod trace;
 mod window;
 
-pub use ast::{CmpOp, Formula, Interval, Span, SpanTree};
+pub use ast::{CmpOp, Formula, Span, SpanTree, TimeInterval};
 pub use audit::{Audit, Diagnostic, FragmentClass, audit};
 pub use eval::{EvalError, robustness, satisfied};
 pub use parse::{ParseError, parse, parse_with_spans};

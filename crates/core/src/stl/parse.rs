@@ -6,7 +6,7 @@
 
 use std::fmt;
 
-use super::ast::{CmpOp, Formula, Interval, Span, SpanTree};
+use super::ast::{CmpOp, Formula, Span, SpanTree, TimeInterval};
 
 /// Maximum nesting of parentheses and prefix operators, and maximum tree depth.
 pub const MAX_DEPTH: usize = 256;
@@ -589,9 +589,9 @@ impl Parser<'_> {
     }
 
     /// An optional `[a,b]` / `[a:b]` (`b` may be `inf`); absent means `[0, inf)`.
-    fn interval(&mut self) -> Result<Interval, ParseError> {
+    fn interval(&mut self) -> Result<TimeInterval, ParseError> {
         if self.peek().kind != Tok::LBrack {
-            return Ok(Interval::unbounded());
+            return Ok(TimeInterval::unbounded());
         }
         self.bump();
         let lo_pos = self.pos;
@@ -632,7 +632,7 @@ impl Parser<'_> {
             return Err(self.error_at(self.pos, "`]` closing the interval"));
         }
         self.bump();
-        Ok(Interval { lo, hi })
+        Ok(TimeInterval { lo, hi })
     }
 }
 
@@ -710,7 +710,7 @@ mod tests {
         assert_eq!(
             p("always[2,inf] x > 0"),
             Formula::Always(
-                Interval { lo: 2.0, hi: None },
+                TimeInterval { lo: 2.0, hi: None },
                 Box::new(pred("x", CmpOp::Gt, 0.0))
             )
         );
@@ -732,7 +732,10 @@ mod tests {
         }
         assert_eq!(
             p("always x > 0"),
-            Formula::Always(Interval::unbounded(), Box::new(pred("x", CmpOp::Gt, 0.0)))
+            Formula::Always(
+                TimeInterval::unbounded(),
+                Box::new(pred("x", CmpOp::Gt, 0.0))
+            )
         );
     }
 

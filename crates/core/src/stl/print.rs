@@ -10,7 +10,7 @@
 
 use std::fmt;
 
-use super::ast::{Formula, Interval};
+use super::ast::{Formula, TimeInterval};
 
 /// A float in the shortest form that parses back to the same value.
 fn number(v: f64) -> String {
@@ -23,7 +23,7 @@ fn number(v: f64) -> String {
     }
 }
 
-fn interval(iv: &Interval) -> String {
+fn interval(iv: &TimeInterval) -> String {
     match iv.hi {
         None if iv.lo == 0.0 => String::new(),
         None => format!("[{},inf]", number(iv.lo)),

@@ -11,7 +11,7 @@ use std::ops::Range;
 
 use proptest::prelude::*;
 
-use super::ast::{CmpOp, Formula, Interval};
+use super::ast::{CmpOp, Formula, TimeInterval};
 use super::trace::Trace;
 
 /// A finite constant or sample value, often on a coarse grid so that ties occur.
@@ -67,19 +67,19 @@ pub fn arb_boolean_over(
 }
 
 /// A bounded interval `[a, a + w]` in whole seconds (`w = 0` included).
-pub fn arb_bounded_interval() -> impl Strategy<Value = Interval> {
+pub fn arb_bounded_interval() -> impl Strategy<Value = TimeInterval> {
     prop_oneof![
-        4 => (0u32..=5, 0u32..=6).prop_map(|(a, w)| Interval::bounded(f64::from(a), f64::from(a + w))),
-        1 => (0u32..=3, 15u32..=40).prop_map(|(a, w)| Interval::bounded(f64::from(a), f64::from(a + w))),
+        4 => (0u32..=5, 0u32..=6).prop_map(|(a, w)| TimeInterval::bounded(f64::from(a), f64::from(a + w))),
+        1 => (0u32..=3, 15u32..=40).prop_map(|(a, w)| TimeInterval::bounded(f64::from(a), f64::from(a + w))),
     ]
 }
 
 /// Any interval: bounded, `[0, inf)`, or `[a, inf)`.
-pub fn arb_interval() -> impl Strategy<Value = Interval> {
+pub fn arb_interval() -> impl Strategy<Value = TimeInterval> {
     prop_oneof![
         5 => arb_bounded_interval(),
-        1 => Just(Interval::unbounded()),
-        1 => (1u32..=4).prop_map(|a| Interval { lo: f64::from(a), hi: None }),
+        1 => Just(TimeInterval::unbounded()),
+        1 => (1u32..=4).prop_map(|a| TimeInterval { lo: f64::from(a), hi: None }),
     ]
 }
 
@@ -162,8 +162,8 @@ pub fn arb_box() -> impl Strategy<Value = Formula> {
 }
 
 /// An interval `[a, b]` with `0 <= a < b`, whole seconds.
-pub fn arb_paper_interval() -> impl Strategy<Value = Interval> {
-    (0u32..=5, 1u32..=6).prop_map(|(a, w)| Interval::bounded(f64::from(a), f64::from(a + w)))
+pub fn arb_paper_interval() -> impl Strategy<Value = TimeInterval> {
+    (0u32..=5, 1u32..=6).prop_map(|(a, w)| TimeInterval::bounded(f64::from(a), f64::from(a + w)))
 }
 
 /// A formula of the paper's fragment: a conjunction of one to four bounded `always` or
