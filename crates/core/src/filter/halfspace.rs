@@ -75,6 +75,46 @@ mod tests {
         }
     }
 
+    /// Each input non-finite on its own (the others finite, a case that would project
+    /// otherwise) gives `Empty`: cargo-mutants found every `&&`/`||` of the guard
+    /// replaceable with no test failing.
+    #[test]
+    fn any_one_non_finite_input_is_empty() {
+        let (u, a, b) = ([1.0, 2.0], [1.0, -0.5], -0.25);
+        assert!(matches!(
+            project_halfspace(u, a, b),
+            HalfspaceProjection::Projected(_)
+        ));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for k in 0..4 {
+                let (mut u, mut a) = (u, a);
+                if k < 2 {
+                    u[k] = bad;
+                } else {
+                    a[k - 2] = bad;
+                }
+                assert_eq!(
+                    project_halfspace(u, a, b),
+                    HalfspaceProjection::Empty,
+                    "input {k} = {bad}"
+                );
+            }
+        }
+        assert_eq!(
+            project_halfspace(u, a, f64::NAN),
+            HalfspaceProjection::Empty
+        );
+        // An infinite bound is a set like any other: all of R², or none of it.
+        assert_eq!(
+            project_halfspace(u, a, f64::INFINITY),
+            HalfspaceProjection::Inside(u)
+        );
+        assert_eq!(
+            project_halfspace(u, a, f64::NEG_INFINITY),
+            HalfspaceProjection::Empty
+        );
+    }
+
     #[test]
     fn zero_normal_cases() {
         assert_eq!(
