@@ -79,13 +79,13 @@ pub struct TrajectoryChecker {
 /// the clearance, and an intrusion of any physical size is still caught.
 pub const BODY_TOLERANCE: f64 = 1e-9;
 
-/// The unsafe cells of one key, with their squares listed once (in cell order) for
+/// The unsafe cells of one key, with their rectangles ([`unsafe_rects`]) listed once for
 /// [`TrajectoryChecker::distance`], which is asked at every sample.
 #[derive(Debug)]
 struct KeyMask {
     key: PhaseKey,
     mask: Mask,
-    unsafe_squares: Vec<([f64; 2], [f64; 2])>,
+    unsafe_rects: Vec<([f64; 2], [f64; 2])>,
 }
 
 impl TrajectoryChecker {
@@ -139,11 +139,11 @@ impl TrajectoryChecker {
             return &self.masks[k];
         }
         let (mask, _) = self.spec_schedule.mask_unchecked(&self.grid, &key);
-        let unsafe_squares = unsafe_squares(&mask).collect();
+        let unsafe_rects = unsafe_rects(&mask);
         self.masks.push(KeyMask {
             key,
             mask,
-            unsafe_squares,
+            unsafe_rects,
         });
         self.masks.last().expect("just pushed")
     }
@@ -152,7 +152,7 @@ impl TrajectoryChecker {
     /// workspace border counts as unsafe).
     pub fn distance(&mut self, t: f64, p: [f64; 2]) -> f64 {
         let m = self.key_mask_at(t);
-        distance_to_squares(m.mask.grid(), m.unsafe_squares.iter().copied(), p)
+        distance_to_squares(m.mask.grid(), m.unsafe_rects.iter().copied(), p)
     }
 
     /// All violations of the trajectory `(t_k, p_k)`. A segment `p_k → p_{k+1}` is checked
@@ -417,19 +417,60 @@ fn clip(p: [f64; 2], q: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> bool {
 }
 
 /// Distance from `p` to the nearest unsafe cell square of `mask` (0 inside one; the
-/// workspace border counts as unsafe). Brute force over the unsafe cells: for reports.
+/// workspace border counts as unsafe). Over the rectangles of its unsafe cells ([`unsafe_rects`]), as the checker.
 pub fn distance_to_unsafe(mask: &Mask, p: [f64; 2]) -> f64 {
-    distance_to_squares(mask.grid(), unsafe_squares(mask), p)
+    distance_to_squares(mask.grid(), unsafe_rects(mask).into_iter(), p)
 }
 
-/// The closed squares `(lo, hi)` of the unsafe cells of `mask`, in cell order.
-fn unsafe_squares(mask: &Mask) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + Clone + '_ {
+/// The unsafe cells of `mask` as few closed rectangles `(lo, hi)`: the runs of unsafe cells
+/// of each row, a run merged with the one below it when both span the same columns (a
+/// keep-out box is one rectangle, not hundreds of squares).
+///
+/// The distance to a rectangle is the least distance to its squares, bit for bit: their
+/// corners are the same floats (`cell_square` puts `origin + (i + 1) h` at both sides of a
+/// shared edge), so the rectangle's per-axis gaps are the least of its squares' gaps, every
+/// square of a row sharing the row's `dy` and every square of a column its `dx`, and a
+/// correctly rounded `hypot` is non-decreasing in each argument (the property
+/// `distance_equals_the_unpruned_minimum` checks it against every square).
+fn unsafe_rects(mask: &Mask) -> Vec<([f64; 2], [f64; 2])> {
     let g = mask.grid();
-    mask.kinds()
-        .iter()
-        .enumerate()
-        .filter(|(_, k)| **k == CellKind::Unsafe)
-        .map(|(c, _)| g.cell_square(c))
+    let (nx, ny) = (g.nx(), g.ny());
+    let unsafe_at = |i: usize, j: usize| {
+        g.index2(i, j)
+            .is_some_and(|c| mask.kind(c) == CellKind::Unsafe)
+    };
+    // (first column, last column, index in `rects`) of the runs of the row below.
+    let mut below: Vec<(usize, usize, usize)> = Vec::new();
+    let mut rects: Vec<([f64; 2], [f64; 2])> = Vec::new();
+    for j in 0..ny {
+        let mut row = Vec::new();
+        let mut i = 0;
+        while i < nx {
+            if !unsafe_at(i, j) {
+                i += 1;
+                continue;
+            }
+            let i0 = i;
+            while i + 1 < nx && unsafe_at(i + 1, j) {
+                i += 1;
+            }
+            let (lo, _) = g.cell_square(g.index2(i0, j).expect("inside"));
+            let (_, hi) = g.cell_square(g.index2(i, j).expect("inside"));
+            match below.iter().find(|&&(a, b, _)| (a, b) == (i0, i)) {
+                Some(&(_, _, r)) => {
+                    rects[r].1[1] = hi[1];
+                    row.push((i0, i, r));
+                }
+                None => {
+                    rects.push((lo, hi));
+                    row.push((i0, i, rects.len() - 1));
+                }
+            }
+            i += 1;
+        }
+        below = row;
+    }
+    rects
 }
 
 /// Distance from `p` to the nearest of `squares` or to the border of `g`'s workspace.
@@ -524,6 +565,37 @@ mod tests {
                 distance_to_unsafe(&mask, p).to_bits(),
                 brute_distance(&mask, p).to_bits()
             );
+        }
+    }
+
+    proptest! {
+        /// Keep-out boxes (rectangles of unsafe cells, overlapping at will) on a grid of
+        /// arbitrary origin and cell: the rectangles give the squares' minimum bit for bit.
+        #[test]
+        fn box_masks_give_the_squares_minimum(
+            boxes in proptest::collection::vec((0usize..30, 0usize..20, 1usize..12, 1usize..9), 0..5),
+            points in proptest::collection::vec((-0.1..1.1f64, -0.1..1.1f64), 1..20),
+            origin in (-3.0..3.0f64, -3.0..3.0f64),
+            cell in 0.001..0.7f64,
+        ) {
+            let grid = Grid::new([origin.0, origin.1], cell, [30, 20]).unwrap();
+            let mut mask = Mask::filled(grid.clone(), CellKind::Free);
+            for (i, j, w, h) in boxes {
+                for jj in j..(j + h).min(20) {
+                    for ii in i..(i + w).min(30) {
+                        mask.set(grid.index2(ii, jj).unwrap(), CellKind::Unsafe).unwrap();
+                    }
+                }
+            }
+            let (lo, hi) = (grid.origin(), grid.upper());
+            for (u, v) in points {
+                let p = [lo[0] + u * (hi[0] - lo[0]), lo[1] + v * (hi[1] - lo[1])];
+                prop_assert_eq!(
+                    distance_to_unsafe(&mask, p).to_bits(),
+                    brute_distance(&mask, p).to_bits(),
+                    "p = {:?}", p
+                );
+            }
         }
     }
 
