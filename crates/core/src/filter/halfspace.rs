@@ -115,6 +115,33 @@ mod tests {
         );
     }
 
+    /// `{x : aᵀx ≤ b}` is the same set for `(λa, λb)`, λ > 0: the projection must not
+    /// depend on λ, from gradients near underflow to near overflow (the power-of-two
+    /// scaling is what makes that hold; cargo-mutants found its divisions replaceable by
+    /// products with every test's `max|aᵢ|` in [1, 2), where the scale is 1).
+    #[test]
+    fn the_projection_does_not_depend_on_the_scale_of_the_constraint() {
+        let (u, a, b) = ([1.0, 2.0], [1.0, -0.5], -0.25);
+        let HalfspaceProjection::Projected(x) = project_halfspace(u, a, b) else {
+            panic!("projects")
+        };
+        // By hand: aᵀu − b = 0.25, ‖a‖² = 1.25, so x = u − 0.2 a = (0.8, 2.1).
+        assert!(
+            (x[0] - 0.8).abs() < 1e-15 && (x[1] - 2.1).abs() < 1e-15,
+            "{x:?}"
+        );
+        for lambda in [1e-300, 3e-200, 1e-10, 0.3, 4.0, 7.5e9, 1e200, 1e300] {
+            let y = match project_halfspace(u, [a[0] * lambda, a[1] * lambda], b * lambda) {
+                HalfspaceProjection::Projected(y) => y,
+                other => panic!("λ = {lambda}: {other:?}"),
+            };
+            assert!(
+                (y[0] - x[0]).abs() < 1e-14 && (y[1] - x[1]).abs() < 1e-14,
+                "λ = {lambda}: {y:?} vs {x:?}"
+            );
+        }
+    }
+
     #[test]
     fn zero_normal_cases() {
         assert_eq!(
