@@ -104,6 +104,12 @@ mod tests {
             project_halfspace(u, a, f64::NAN),
             HalfspaceProjection::Empty
         );
+        // A projection that overflows in one component only (the real result is
+        // (0.85e308, −2.55e308)) is refused, not half returned.
+        assert_eq!(
+            project_halfspace([1.7e308, -1.7e308], [1.0, 1.0], -1.7e308),
+            HalfspaceProjection::Empty
+        );
         // An infinite bound is a set like any other: all of R², or none of it.
         assert_eq!(
             project_halfspace(u, a, f64::INFINITY),
