@@ -91,3 +91,47 @@ impl super::FilterDef for PaperDef {
         Ok(Box::new(PaperFilter::new(settings)))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The paper's rule by hand on `V = ‖p‖²` (cargo-mutants found the rule's right-hand
+    //! side and the `intervened` flag unchecked by this crate's own tests; the property
+    //! suites check them from the root crate).
+
+    use super::*;
+    use crate::filter::analytic::{AxisBox, QuadraticField};
+
+    #[test]
+    fn the_rule_keeps_or_projects_by_hand() {
+        let field = QuadraticField::radial(
+            [0.0, 0.0],
+            1.0,
+            vec![AxisBox {
+                lo: [1.0, -1.0],
+                hi: [2.0, 1.0],
+            }],
+        );
+        let s = FilterSettings::builder()
+            .k_alpha(2.0)
+            .dt(0.1)
+            .build()
+            .unwrap();
+        let mut f = PaperFilter::new(s);
+        // At p = (0.5, 0): V = 0.25, ∇V = (1, 0); the rule is u₀ ≤ −kα V = −0.5.
+        let p = [0.5, 0.0];
+        let kept = f.filter(&field, p, [-0.6, 0.3], 0.0);
+        assert_eq!(
+            (kept.command, kept.status, kept.intervened),
+            ([-0.6, 0.3], FilterStatus::Accepted, false)
+        );
+        assert!((kept.next[0] - 0.44).abs() < 1e-15 && (kept.next[1] - 0.03).abs() < 1e-15);
+        let projected = f.filter(&field, p, [0.1, 0.3], 0.0);
+        assert_eq!(projected.status, FilterStatus::Projected);
+        assert!(projected.intervened);
+        assert!(
+            (projected.command[0] + 0.5).abs() < 1e-15 && projected.command[1] == 0.3,
+            "{:?}",
+            projected.command
+        );
+    }
+}
