@@ -191,5 +191,22 @@ mod tests {
         }
         let s = sampled_step(&Plain, [0.0, 0.0], [1.0, 0.0], 0.25, 0.5, 4);
         assert_eq!((s.halvings, s.next), (0, [0.25, 0.0]));
+        // Recovery (V = 0.7 above the level 0.5): the ceiling is V(p) itself plus the
+        // slack, so a step along the level set (V unchanged) passes whole, and one that
+        // lowers V too; one that raises V is halved down to nothing.
+        let s = sampled_step(&Plain, [0.7, 0.0], [0.0, 1.0], 0.25, 0.5, 4);
+        assert!(s.accepted, "along the level set");
+        assert_eq!((s.halvings, s.next), (0, [0.7, 0.25]));
+        let s = sampled_step(&Plain, [0.7, 0.0], [-1.0, 0.0], 0.25, 0.5, 4);
+        assert_eq!((s.halvings, s.next), (0, [0.7 - 0.25, 0.0]));
+        let s = sampled_step(&Plain, [0.7, 0.0], [1.0, 0.0], 0.25, 0.5, 4);
+        assert!(!s.accepted && s.next == [0.7, 0.0]);
+    }
+
+    /// `successor` is `p + u Δt` in both components (the loop moves to this very point).
+    #[test]
+    fn the_successor_is_p_plus_u_dt() {
+        assert_eq!(successor([1.0, 2.0], [3.0, -4.0], 0.5), [2.5, 0.0]);
+        assert_eq!(successor([-1.0, 0.25], [0.5, 0.5], 2.0), [0.0, 1.25]);
     }
 }
