@@ -168,6 +168,24 @@ mod tests {
         expect_one_halving(Trap::Unsafe);
     }
 
+    /// A halving halves both components: a diagonal step across the wall at x = 0.2 is
+    /// halved once, along the same diagonal.
+    #[test]
+    fn a_halving_halves_both_components() {
+        let s = sampled_step(
+            &Scripted(Trap::Unsafe),
+            [0.0, 0.0],
+            [1.0, 1.0],
+            0.25,
+            0.5,
+            4,
+        );
+        assert_eq!(
+            (s.accepted, s.halvings, s.command, s.next),
+            (true, 1, [0.5, 0.5], [0.125, 0.125])
+        );
+    }
+
     #[test]
     fn without_a_trap_the_full_step_passes() {
         // The same step on the plain field: the traps, not the geometry, cause the halving.
