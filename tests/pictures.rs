@@ -33,6 +33,13 @@ fn examples() -> Vec<PathBuf> {
     v
 }
 
+/// A shipped example (path below `examples/`), read and solved.
+fn solved_example(rel: &str) -> SolvedScenario {
+    let path = format!("{}/examples/{rel}", env!("CARGO_MANIFEST_DIR"));
+    let scenario = read_scenario(std::path::Path::new(&path)).unwrap();
+    SolvedScenario::solve(Problem::new(scenario, &path).unwrap()).unwrap()
+}
+
 /// Every `<text>` element's content.
 fn texts(svg: &str) -> Vec<String> {
     let doc = roxmltree::Document::parse(svg).expect("the SVG is well-formed XML");
@@ -195,9 +202,7 @@ fn every_shipped_example_draws_what_it_says() {
 
 #[test]
 fn runs_are_drawn_by_policy_with_their_markers() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/tabletop.toml");
-    let scenario = read_scenario(std::path::Path::new(path)).unwrap();
-    let solved = SolvedScenario::solve(Problem::new(scenario, path).unwrap()).unwrap();
+    let solved = solved_example("tabletop.toml");
     let mut panels = phase_panels(&solved);
     panels.truncate(1);
     // A path into the middle box, its entry marked.
@@ -250,12 +255,7 @@ fn runs_are_drawn_by_policy_with_their_markers() {
 /// area but the legend's swatch (right of the area).
 #[test]
 fn a_bouncing_run_stays_inside_its_plot_area() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/examples/failing/paper_thin_wall.toml"
-    );
-    let scenario = read_scenario(std::path::Path::new(path)).unwrap();
-    let solved = SolvedScenario::solve(Problem::new(scenario, path).unwrap()).unwrap();
+    let solved = solved_example("failing/paper_thin_wall.toml");
     let mut panels = phase_panels(&solved);
     panels.truncate(1);
     let (a, b, c) = (

@@ -157,6 +157,20 @@ impl BarrierField for QuadraticField {
     }
 }
 
+/// The unit-tests' bowl: `V = ‖p‖²` with one unsafe box `[1, 2] × [−1, 1]` at distance 1,
+/// so `c* = 1`.
+#[cfg(test)]
+pub(crate) fn unit_bowl() -> QuadraticField {
+    QuadraticField::radial(
+        [0.0, 0.0],
+        1.0,
+        vec![AxisBox {
+            lo: [1.0, -1.0],
+            hi: [2.0, 1.0],
+        }],
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

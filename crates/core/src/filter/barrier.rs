@@ -94,18 +94,11 @@ impl super::FilterDef for BarrierDef {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::filter::analytic::{AxisBox, QuadraticField};
+    use crate::filter::analytic::QuadraticField;
 
     fn field() -> QuadraticField {
         // V = ‖p‖², c* = 1 (box at distance 1).
-        QuadraticField::radial(
-            [0.0, 0.0],
-            1.0,
-            vec![AxisBox {
-                lo: [1.0, -1.0],
-                hi: [2.0, 1.0],
-            }],
-        )
+        crate::filter::analytic::unit_bowl()
     }
 
     #[test]

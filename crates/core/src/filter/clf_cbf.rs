@@ -208,14 +208,7 @@ mod tests {
     fn a_large_nominal_is_bounded_by_the_rows() {
         // ∇V = (1, 0) at V = 0.25, level 0.5: the barrier allows ∇Vᵀũ ≤ α·0.25; a nominal
         // (0, 10) far outside the box |ũᵢ| ≤ 1 is projected by the rows onto ũ₂ = 1.
-        let field = QuadraticField::radial(
-            [0.0, 0.0],
-            1.0,
-            vec![AxisBox {
-                lo: [1.0, -1.0],
-                hi: [2.0, 1.0],
-            }],
-        );
+        let field = crate::filter::analytic::unit_bowl();
         let s = FilterSettings::builder()
             .level(0.5)
             .u_max(1.0)

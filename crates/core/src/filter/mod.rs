@@ -335,7 +335,7 @@ mod guard_tests {
     //! `barrier`'s guard surviving: no test had a field that is finite in one and not the
     //! other).
 
-    use super::analytic::{AxisBox, QuadraticField};
+    use super::analytic::QuadraticField;
     use super::*;
 
     /// `V = ‖p‖²` (c* = 1), with the value or the gradient made non-finite at x > 0.4.
@@ -374,14 +374,7 @@ mod guard_tests {
     fn a_field_non_finite_in_value_or_gradient_alone_holds_the_position() {
         for value in [true, false] {
             let field = Broken {
-                inner: QuadraticField::radial(
-                    [0.0, 0.0],
-                    1.0,
-                    vec![AxisBox {
-                        lo: [1.0, -1.0],
-                        hi: [2.0, 1.0],
-                    }],
-                ),
+                inner: crate::filter::analytic::unit_bowl(),
                 value,
             };
             let s = FilterSettings::builder()

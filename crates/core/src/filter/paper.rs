@@ -99,18 +99,10 @@ mod tests {
     //! suites check them from the root crate).
 
     use super::*;
-    use crate::filter::analytic::{AxisBox, QuadraticField};
 
     #[test]
     fn the_rule_keeps_or_projects_by_hand() {
-        let field = QuadraticField::radial(
-            [0.0, 0.0],
-            1.0,
-            vec![AxisBox {
-                lo: [1.0, -1.0],
-                hi: [2.0, 1.0],
-            }],
-        );
+        let field = crate::filter::analytic::unit_bowl();
         let s = FilterSettings::builder()
             .k_alpha(2.0)
             .dt(0.1)
