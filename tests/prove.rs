@@ -369,3 +369,103 @@ fn a_passed_deadline_leaves_everything_undecided_and_says_so() {
             .all(|sw| !matches!(sw.verdict, SwitchVerdict::Counterexample { .. }))
     );
 }
+
+/// Euclidean distance from `p` to the nearest of `squares` (brute force; independent of the
+/// prover's geometry).
+fn distance_to_squares(squares: &[([f64; 2], [f64; 2])], p: [f64; 2]) -> f64 {
+    squares
+        .iter()
+        .map(|&(lo, hi)| {
+            let dx = (lo[0] - p[0]).max(p[0] - hi[0]).max(0.0);
+            let dy = (lo[1] - p[1]).max(p[1] - hi[1]).max(0.0);
+            dx.hypot(dy)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The recovery claim against the real filter: from every start the proof covers, the
+/// barrier filter with the nominal at rest reaches `V̂ ≤ c + η` within the proved number of
+/// steps (or first comes within the collar, for the claim with that exception), taking the
+/// full step with `V̂` falling at every step above `c + η`.
+#[test]
+fn recovery_time_bound_holds_for_the_real_filter() {
+    use hclbf::filter::{BarrierField, GridField};
+    use hclbf::prove::{RecoverySettings, make_filter, prove_recovery};
+    let tabletop = {
+        let sc = hclbf::io::read_scenario(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/examples/tabletop.toml"
+        )))
+        .unwrap();
+        let solved = SolvedScenario::solve(Problem::new(sc, "tabletop").unwrap()).unwrap();
+        solved.fields()[0].field.clone()
+    };
+    // (name, field, level, speed, every how many cells a start is taken)
+    for (name, f, level, speed, every) in [
+        ("open", open_field(), 0.5, 0.5, 1),
+        ("tabletop", tabletop, 0.9, 0.1, 5),
+    ] {
+        let mut s = settings(FilterKind::Barrier, 0.05, level);
+        s.settings = s.settings.to_builder().speed(speed).build().unwrap();
+        let squares: Vec<_> = (0..f.grid().len())
+            .filter(|&i| f.kinds()[i] == CellKind::Unsafe)
+            .map(|i| f.grid().cell_square(i))
+            .collect();
+        let rs = RecoverySettings::default();
+        let rec = prove_recovery(&f, &s, &rs)
+            .unwrap()
+            .expect("barrier has a recovery mode");
+        assert!(rec.covered() > 0.9, "{name}: {}", rec.describe());
+        let gf = GridField::new(&f);
+        let mut filter = make_filter(s.filter, s.settings, &gf).unwrap();
+        let (mut bounded, mut with_collar) = (0, 0);
+        let g = f.grid();
+        for idx in (0..g.len()).filter(|&i| f.kinds()[i] == CellKind::Free && i % every == 0) {
+            let (lo, hi) = g.cell_square(idx);
+            for (fx, fy) in [(0.5, 0.5), (0.2, 0.3), (0.8, 0.7)] {
+                let mut p = [lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1])];
+                let v0 = gf.value(p);
+                let floor = s.settings.level() + rs.eta;
+                let (strict, k) = match (rec.steps_from(v0), rec.steps_from_off_collar(v0)) {
+                    (Some(k), _) => (true, k),
+                    (None, Some(k)) => (false, k),
+                    (None, None) => continue,
+                };
+                if v0 <= floor {
+                    continue;
+                }
+                if strict {
+                    bounded += 1;
+                } else {
+                    with_collar += 1;
+                }
+                let mut v = v0;
+                let mut steps = 0u64;
+                while v > floor {
+                    if !strict && distance_to_squares(&squares, p) <= rec.collar {
+                        break;
+                    }
+                    assert!(
+                        steps < k,
+                        "{name}: start {:?} (V {v0}) still at V {v} after the proved {k} steps",
+                        lo
+                    );
+                    let out = filter.filter(&gf, p, [0.0, 0.0], 0.0);
+                    let vn = gf.value(out.next);
+                    assert!(
+                        out.halvings == 0 && out.next != p && vn < v,
+                        "{name}: from {p:?} (V {v}) the step was not a full descent: {out:?}, V next {vn}"
+                    );
+                    p = out.next;
+                    v = vn;
+                    steps += 1;
+                }
+            }
+        }
+        assert!(
+            bounded + with_collar > 100,
+            "{name}: only {bounded} + {with_collar} starts covered: {}",
+            rec.describe()
+        );
+    }
+}

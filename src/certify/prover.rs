@@ -290,7 +290,8 @@ fn summarise(
         sw_leave
     ));
     // What each claim covers (docs/PROVE.md, "What the claims cover"): safety from every
-    // free cell (the step check, recovery included); invariance from the certified set.
+    // free cell (the step check, recovery included); invariance from the certified set;
+    // progress from outside it where the recovery search proved it.
     let mut coverage: Vec<String> = Vec::new();
     for pp in &r.phases {
         let Some(ph) = solved.phase(pp.phase) else {
@@ -317,6 +318,44 @@ fn summarise(
         "claims cover: no unsafe entry from every free cell (100 %, recovery included); staying in the certified set from the free cells whose centre lies in it: {}",
         coverage.join(", ")
     ));
+    for pp in &r.phases {
+        let (Some(ph), Some(rec)) = (solved.phase(pp.phase), pp.recovery.as_ref()) else {
+            continue;
+        };
+        figures.push(format!("{}: {}", ph.label(), rec.describe()));
+    }
+    // The scenario's own starts, in the first phase of the first goal (where a run begins).
+    if let (Some(pp), Some(ph)) = (r.phases.first(), solved.phase(0))
+        && let Some(rec) = pp.recovery.as_ref()
+    {
+        let f = ph.field();
+        for p0 in &solved.problem().scenario.starts {
+            let v0 = f.value(*p0);
+            let what = if v0 <= pp.level {
+                "inside the certified set".to_owned()
+            } else if let Some(k) = rec.steps_from(v0) {
+                format!(
+                    "reaches V ≤ c + η within {k} steps ({:.2} s), for the nominal at rest",
+                    k as f64 * rec.dt
+                )
+            } else if v0 < rec.v_star_off_collar {
+                match rec.steps_from_off_collar(v0) {
+                    Some(k) => format!(
+                        "reaches V ≤ c + η within {k} steps ({:.2} s) unless it comes within {:.2e} m of an unsafe square first",
+                        k as f64 * rec.dt,
+                        rec.collar
+                    ),
+                    None => "no time bound proved".to_owned(),
+                }
+            } else {
+                "no time bound proved (an undecided box lies below its value)".to_owned()
+            };
+            figures.push(format!(
+                "start ({}, {}): V = {v0:.6} (c = {:.6}): {what}",
+                p0[0], p0[1], pp.level
+            ));
+        }
+    }
     for l in &r.lookaheads {
         let source = &solved.problem().schedule.spec.constraints[l.constraint].source;
         figures.push(format!(

@@ -54,7 +54,13 @@ fn with_dt(s: &ProveSettings, dt: f64) -> Result<ProveSettings, ProveError> {
             filter: s.filter.name(),
             error,
         })?;
-    Ok(ProveSettings { settings, ..*s })
+    // The search is about safety at each period; the recovery claim is the scenario's
+    // period's (and at long periods would only be slow).
+    Ok(ProveSettings {
+        settings,
+        recovery: None,
+        ..*s
+    })
 }
 
 /// The largest proved Δt. Sampled-data lemma: two runs (`s.settings.dt()` and `DT_MAX`),

@@ -25,6 +25,7 @@ mod max_dt;
 mod phase;
 mod picture;
 mod point;
+mod recovery;
 mod report;
 mod search;
 
@@ -36,6 +37,9 @@ pub use phase::{
 };
 pub use picture::proof_overlay;
 pub use point::{StepViolation, check_point, make_filter, replay};
+pub use recovery::{
+    RECOVERY_ETA, RECOVERY_MAX_DEPTH, RecoveryProof, RecoverySettings, Stuck, prove_recovery,
+};
 pub use report::{counterexample_json, report_json};
 pub use search::{BoxStats, FieldProof, Found, UnknownBox, box_search, prove_field};
 
@@ -81,6 +85,9 @@ pub struct ProveSettings {
     pub use_check_lemma: bool,
     /// Time limit and progress counters (default: neither).
     pub limits: Limits,
+    /// `barrier`/`clf-cbf`: the recovery claim (progress from outside the certified set
+    /// into `{V̂ ≤ c + η}`, [`prove_recovery`]); `None` skips that search.
+    pub recovery: Option<RecoverySettings>,
 }
 
 /// Depth limit of the phase-change check (2-D boxes are cheap: 40 splits halve each side
@@ -113,6 +120,7 @@ impl ProveSettings {
             keep_unknown: 2000,
             use_check_lemma: true,
             limits: Limits::default(),
+            recovery: Some(RecoverySettings::default()),
         }
     }
 
@@ -176,6 +184,9 @@ impl ProveSettings {
                 lo: 0.0,
                 hi: f64::MAX,
             });
+        }
+        if let Some(rs) = &self.recovery {
+            rs.validate(self.settings.level(), s.u_max())?;
         }
         if self.max_depth > 64 {
             return Err(ProveError::OutOfRange {
@@ -268,6 +279,9 @@ pub struct PhaseProof {
     pub level: f64,
     /// The search result.
     pub proof: FieldProof,
+    /// Progress from outside the certified set (`barrier`, `clf-cbf`, unless skipped):
+    /// reported beside the verdict, which is about safety.
+    pub recovery: Option<RecoveryProof>,
 }
 
 /// Everything `prove` found.
@@ -401,6 +415,19 @@ pub fn prove_phases(
             format!("phase {} of {n_phases}: {}, {how}", i + 1, ph.label())
         });
         let proof = prove_field(ph.field(), &sp)?;
+        let recovery = match sp.recovery {
+            Some(rs) if proof.counterexample.is_none() => {
+                s.limits.stage(|| {
+                    format!(
+                        "phase {} of {n_phases}: {}, recovery from outside the certified set",
+                        i + 1,
+                        ph.label()
+                    )
+                });
+                prove_recovery(ph.field(), &sp, &rs)?
+            }
+            _ => None,
+        };
         if proof.counterexample.is_some() {
             verdict = Verdict::Counterexample;
         } else if proof.unknown_count > 0 && verdict == Verdict::Proved {
@@ -411,6 +438,7 @@ pub fn prove_phases(
             c_star,
             level: sp.settings.level(),
             proof,
+            recovery,
         });
         if verdict == Verdict::Counterexample {
             break;

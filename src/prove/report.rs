@@ -77,6 +77,30 @@ fn proof_json(p: &FieldProof) -> Value {
     })
 }
 
+fn recovery_json(r: &super::RecoveryProof) -> Value {
+    json!({
+        "eta": r.settings.eta,
+        "nominal": r.settings.nominal,
+        "free_area": r.free_area,
+        "settled_area": r.settled_area,
+        "proved_area": r.proved_area,
+        "undecided_area": r.undecided_area,
+        "undecided_boxes": r.undecided_boxes,
+        "covered": r.covered(),
+        "band_decrease": r.band_decrease.iter().map(|d| json_f64(*d)).collect::<Vec<_>>(),
+        "v_star": json_f64(r.v_star),
+        "v_star_off_collar": json_f64(r.v_star_off_collar),
+        "collar": r.collar,
+        "v_top": r.v_top,
+        "steps": r.steps,
+        "time": json_f64(r.time),
+        "stuck": r.stuck.map(|s| json!({"p": s.p, "u": s.u, "value": s.value})),
+        "boxes_examined": r.examined,
+        "timed_out": r.timed_out,
+        "seconds": r.seconds,
+    })
+}
+
 /// The whole report as JSON (`r` proved on `solved`).
 pub fn report_json(scenario: &str, solved: &SolvedScenario, r: &Report) -> Value {
     let phases: Vec<SolvedPhase> = solved.phases().collect();
@@ -91,6 +115,7 @@ pub fn report_json(scenario: &str, solved: &SolvedScenario, r: &Report) -> Value
                 "c_star": pp.c_star,
                 "level": pp.level,
                 "proof": proof_json(&pp.proof),
+                "recovery": pp.recovery.as_ref().map(recovery_json),
                 "counterexample": pp.proof.counterexample.as_ref()
                     .map(|cx| counterexample_json(
                         scenario,

@@ -631,7 +631,7 @@ pub fn box_search(field: &Field, s: &ProveSettings) -> Result<FieldProof, ProveE
 /// exceeds the speed bound (`saturate` is then the identity); otherwise every saturated
 /// command `u · s`, `s ∈ [0, 1]`, lies in the hull of the box and 0, and each of its
 /// components is at most `speed` in magnitude.
-fn saturate_enclosure(x: [Interval; 2], speed: f64) -> [Interval; 2] {
+pub(super) fn saturate_enclosure(x: [Interval; 2], speed: f64) -> [Interval; 2] {
     let mag = |i: Interval| i.lo.abs().max(i.hi.abs());
     // An upper bound of the largest norm over the box, rounded up.
     let norm = mag(x[0]).hypot(mag(x[1])) * (1.0 + 4.0 * f64::EPSILON);

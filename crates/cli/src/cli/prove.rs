@@ -85,6 +85,22 @@ pub struct Args {
     /// per-cell box budgets bound the work per cell, not per grid.
     #[arg(long, value_name = "SECONDS", value_parser = super::parse_time_limit, allow_negative_numbers = true)]
     time_limit: Option<std::time::Duration>,
+    /// barrier/clf-cbf: the recovery claim's η (progress from outside the certified set into
+    /// V ≤ c + η, with a time bound; docs/PROVE.md, "Recovery").
+    #[arg(long, value_name = "ETA", default_value_t = hclbf::prove::RECOVERY_ETA, allow_negative_numbers = true)]
+    recovery_eta: f64,
+    /// barrier/clf-cbf: the recovery claim covers every nominal in [-U, U]² (m/s); 0, the
+    /// default, is the nominal at rest (no time bound holds for every nominal).
+    #[arg(
+        long,
+        value_name = "U",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    recovery_nominal: f64,
+    /// Skip the recovery search (safety and invariance only).
+    #[arg(long)]
+    no_recovery: bool,
 }
 
 fn parse_level(text: &str) -> anyhow::Result<Level> {
@@ -136,6 +152,10 @@ fn settings(a: &Args, cfg: &FilterConfig) -> anyhow::Result<ProveSettings> {
     s.clearance = a.margin;
     s.max_depth = a.max_depth;
     s.use_check_lemma = !a.no_check_lemma;
+    s.recovery = (!a.no_recovery).then_some(hclbf::prove::RecoverySettings {
+        eta: a.recovery_eta,
+        nominal: a.recovery_nominal,
+    });
     s.validate()?;
     Ok(s)
 }
@@ -221,6 +241,9 @@ fn print_text(solved: &SolvedScenario, r: &Report) {
                 cx.out.next,
                 cx.violation.describe(pp.level, r.settings.clearance)
             );
+        }
+        if let Some(rec) = &pp.recovery {
+            println!("    {}", rec.describe());
         }
         if let Some(b) = pp.proof.unknown.first() {
             println!(
