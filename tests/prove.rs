@@ -403,7 +403,7 @@ fn recovery_time_bound_holds_for_the_real_filter() {
     // (name, field, level, speed, every how many cells a start is taken)
     for (name, f, level, speed, every) in [
         ("open", open_field(), 0.5, 0.5, 1),
-        ("tabletop", tabletop, 0.9, 0.1, 5),
+        ("tabletop", tabletop, 0.9, 0.1, 3),
     ] {
         let mut s = settings(FilterKind::Barrier, 0.05, level);
         s.settings = s.settings.to_builder().speed(speed).build().unwrap();
@@ -422,7 +422,17 @@ fn recovery_time_bound_holds_for_the_real_filter() {
         let g = f.grid();
         for idx in (0..g.len()).filter(|&i| f.kinds()[i] == CellKind::Free && i % every == 0) {
             let (lo, hi) = g.cell_square(idx);
-            for (fx, fy) in [(0.5, 0.5), (0.2, 0.3), (0.8, 0.7)] {
+            // Inside the cell and hugging its sides (next to a wall the step must move away).
+            for (fx, fy) in [
+                (0.5, 0.5),
+                (0.2, 0.3),
+                (0.8, 0.7),
+                (0.001, 0.5),
+                (0.999, 0.5),
+                (0.5, 0.001),
+                (0.5, 0.999),
+                (0.001, 0.999),
+            ] {
                 let mut p = [lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1])];
                 let v0 = gf.value(p);
                 let floor = s.settings.level() + rs.eta;
@@ -462,9 +472,10 @@ fn recovery_time_bound_holds_for_the_real_filter() {
                 }
             }
         }
+        // The strict claim (no collar exception) covers most starts on both fields.
         assert!(
-            bounded + with_collar > 100,
-            "{name}: only {bounded} + {with_collar} starts covered: {}",
+            bounded > 100,
+            "{name}: only {bounded} (+ {with_collar} with the collar exception) starts covered: {}",
             rec.describe()
         );
     }

@@ -11,7 +11,7 @@ use crate::grid::CellKind;
 const MAX_SCAN: i64 = 1 << 10;
 
 /// Index range of cells whose square may come within `pad` of `[lo, hi]` on axis `k`.
-fn cell_range(field: &Field, lo: f64, hi: f64, pad: f64, k: usize) -> (i64, i64) {
+pub(super) fn cell_range(field: &Field, lo: f64, hi: f64, pad: f64, k: usize) -> (i64, i64) {
     let g = field.grid();
     let n = g.shape()[k] as i64;
     let o = g.origin()[k];

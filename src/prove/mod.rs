@@ -403,6 +403,7 @@ pub fn prove_phases(
     let mut out = Vec::new();
     let mut verdict = Verdict::Proved;
     let n_phases = solved.phases().count();
+    let mut recovered: Vec<(usize, f64, Option<RecoveryProof>)> = Vec::new();
     for (i, ph) in solved.phases().enumerate() {
         let sp = s.for_field(ph.field())?;
         let c_star = certified_level(ph.field(), &sp.settings, &ph.label())?;
@@ -415,7 +416,13 @@ pub fn prove_phases(
             format!("phase {} of {n_phases}: {}, {how}", i + 1, ph.label())
         });
         let proof = prove_field(ph.field(), &sp)?;
+        // Phases that share a field (same slot) and level share the recovery result.
+        let cached = recovered
+            .iter()
+            .find(|(slot, level, _)| *slot == ph.slot && *level == sp.settings.level())
+            .map(|(_, _, r)| r.clone());
         let recovery = match sp.recovery {
+            _ if cached.is_some() => cached.flatten(),
             Some(rs) if proof.counterexample.is_none() => {
                 s.limits.stage(|| {
                     format!(
@@ -428,6 +435,9 @@ pub fn prove_phases(
             }
             _ => None,
         };
+        if proof.counterexample.is_none() {
+            recovered.push((ph.slot, sp.settings.level(), recovery.clone()));
+        }
         if proof.counterexample.is_some() {
             verdict = Verdict::Counterexample;
         } else if proof.unknown_count > 0 && verdict == Verdict::Proved {

@@ -54,14 +54,20 @@ pub const RECOVERY_MAX_DEPTH: u32 = 8;
 /// cannot prove a box that touches an unsafe square; boxes at the depth limit are `h/32`).
 pub const RECOVERY_COLLAR_CELLS: f64 = 16.0;
 
+/// Extra splits for boxes whose step may meet an unsafe square: at an obstacle's corner the
+/// descent can point across the corner, and only boxes smaller than the distance at which
+/// `V̂` exceeds `c + η` separate the points that matter from it.
+pub const CLEARANCE_EXTRA_DEPTH: u32 = 6;
+
 /// Boxes bounded per cell before the rest of it is left undecided.
-const RECOVERY_BOXES_PER_CELL: u64 = 256;
+const RECOVERY_BOXES_PER_CELL: u64 = 512;
 
 /// At most this many bands of width `η` (so `η ≥ (1 − c)/MAX_BANDS`).
 const MAX_BANDS: usize = 100_000;
 
-/// Pieces of the step for the mean-value bound (powers of two, so `1/m` is exact).
-const T_PIECES: [usize; 2] = [4, 32];
+/// Pieces of the step for the mean-value bound (powers of two, so `1/m` is exact). More
+/// pieces (16, 32) proved 0.1 % more of the tabletop at three times the cost.
+const T_PIECES: [usize; 1] = [4];
 
 /// What the recovery claim is about.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -205,17 +211,30 @@ impl RecoveryProof {
             )
         };
         let mut line = format!(
-            "recovery ({nominal}): {:.1} % of the free area covered ({:.1} % within η = {} of c, {:.1} % proved to decrease every step); every start with V < {:.6} reaches V ≤ c + η within {} steps ({:.2} s) unless it comes within {:.2e} m of an unsafe square first (without that exception: every start with V < {:.6})",
+            "recovery ({nominal}): {:.1} % of the free area covered ({:.1} % within η = {} of c, {:.1} % proved to decrease every step); ",
             100.0 * self.covered(),
             share(self.settled_area),
             self.settings.eta,
             share(self.proved_area),
-            self.v_star_off_collar.min(1.0),
-            self.steps,
-            self.time,
-            self.collar,
-            self.v_star.min(1.0),
         );
+        if self.v_star_off_collar > self.v_star {
+            line.push_str(&format!(
+                "every start with V < {:.6} reaches V ≤ c + η within {} steps ({:.2} s) unless it comes within {:.2e} m of an unsafe square first (without that exception: every start with V < {:.6}, {} steps)",
+                self.v_star_off_collar.min(1.0),
+                self.steps,
+                self.time,
+                self.collar,
+                self.v_star.min(1.0),
+                self.steps_below(self.v_star),
+            ));
+        } else {
+            line.push_str(&format!(
+                "every start with V < {:.6} reaches V ≤ c + η within {} steps ({:.2} s)",
+                self.v_star.min(1.0),
+                self.steps,
+                self.time,
+            ));
+        }
         if self.undecided_boxes > 0 {
             line.push_str(&format!(
                 "; {} boxes undecided ({:.2e} m²){}",
@@ -264,6 +283,13 @@ enum Outcome {
         v_hi: f64,
     },
     Undecided,
+    /// Undecided where `V` is so flat that no sub-box can be proved: the largest decrease a
+    /// step could make, `speed · ‖∇V‖ · Δt`, is below the rounding the bounds resolve
+    /// (far corridors of a log-space field, where `W` underflows the gradient's bounds).
+    Flat,
+    /// Undecided because the step's hull may meet an unsafe square or leave the grid: such
+    /// boxes (next to obstacle corners) may split [`CLEARANCE_EXTRA_DEPTH`] times more.
+    NearUnsafe,
 }
 
 struct Ctx<'a> {
@@ -357,7 +383,78 @@ impl Ctx<'_> {
         }
     }
 
-    fn bound(&self, p: &Rect) -> Outcome {
+    /// Whether, for every `p ∈ P` outside the collar (every unsafe square grown by `e` on
+    /// both axes) and every displacement `d ∈ D`, the segment `[p, p + d]` stays farther
+    /// than `e` (on one axis) from every unsafe square, and `p + d` outside the collar.
+    ///
+    /// Per square `Q` near the hull: either the hull is separated from it by more than `e`,
+    /// or the step moves away from it: `P` does not reach past `Q` on the far side along an
+    /// axis `k` and `D` does not point back (then `x_k` only grows away from `Q` along the
+    /// segment), and
+    /// every point of `P` outside the collar is already farther than `e` from `Q` along
+    /// `k` — because `P`'s range on the other axis lies within `Q`'s, or within that of the
+    /// unsafe square of `P`'s own row (column) at `Q`'s column (row), or because the step
+    /// moves away from `Q` along the other axis too (the L∞ distance cannot shrink).
+    fn clear_of_unsafe(&self, idx: usize, p: &Rect, d: [Interval; 2], hull: &Rect, e: f64) -> bool {
+        let field = self.field;
+        let g = field.grid();
+        let (i0, i1) = super::geometry::cell_range(field, hull.lo[0], hull.hi[0], e, 0);
+        let (j0, j1) = super::geometry::cell_range(field, hull.lo[1], hull.hi[1], e, 1);
+        if (i1 - i0 + 1).max(0) * (j1 - j0 + 1).max(0) > 1 << 10 {
+            return false;
+        }
+        let nx = g.nx() as i64;
+        let kinds = field.kinds();
+        let unsafe_at = |i: i64, j: i64| {
+            i >= 0
+                && j >= 0
+                && i < nx
+                && j < g.ny() as i64
+                && kinds[(j * nx + i) as usize] == CellKind::Unsafe
+        };
+        let own = g.coords(idx).map(|c| c as i64);
+        let lo = [(hull.lo[0] - e).next_down(), (hull.lo[1] - e).next_down()];
+        let hi = [(hull.hi[0] + e).next_up(), (hull.hi[1] + e).next_up()];
+        // P not below Q's lower side along k and the step not pointing down (or the mirror
+        // image): along the segment x_k only grows, so its distance above Q's upper side
+        // can only grow. (Points of P inside Q's k-range are in the collar, see below.)
+        let away = |q: &Rect, k: usize| {
+            (p.lo[k] >= q.lo[k] && d[k].lo >= 0.0) || (p.hi[k] <= q.hi[k] && d[k].hi <= 0.0)
+        };
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                if !unsafe_at(i, j) {
+                    continue;
+                }
+                let q = super::geometry::unsafe_square(field, i, j);
+                if (0..2).any(|k| hi[k] < q.lo[k] || lo[k] > q.hi[k]) {
+                    continue;
+                }
+                let ok = (0..2).any(|k| {
+                    let o = 1 - k;
+                    if !away(&q, k) {
+                        return false;
+                    }
+                    let within = |r: &Rect| p.lo[o] >= r.lo[o] && p.hi[o] <= r.hi[o];
+                    let face_square = if k == 0 { (i, own[1]) } else { (own[0], j) };
+                    within(&q)
+                        || (unsafe_at(face_square.0, face_square.1)
+                            && within(&super::geometry::unsafe_square(
+                                field,
+                                face_square.0,
+                                face_square.1,
+                            )))
+                        || away(&q, o)
+                });
+                if !ok {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    fn bound(&self, idx: usize, p: &Rect) -> Outcome {
         let st = &self.s.settings;
         let Some(pieces) = field_pieces(self.field, p, true) else {
             return Outcome::Undecided;
@@ -381,6 +478,16 @@ impl Ctx<'_> {
                 gradient: fb.gradient,
             })
             .collect();
+        // No split can prove a box where even the best step's decrease is below the bounds'
+        // resolution (gradient bounds over a sub-box are never larger).
+        let g_all = pieces
+            .iter()
+            .map(|fb| mag(fb.gradient[0]).max(mag(fb.gradient[1])))
+            .fold(0.0_f64, f64::max);
+        let reach_speed = st.speed().min(2.0 * st.u_max() + self.nominal);
+        if 4.0 * g_all * reach_speed * st.dt() < RECOVERY_SLACK {
+            return Outcome::Flat;
+        }
         let m = self.nominal;
         let u = [Interval::new(-m, m); 2];
         let speed = st.speed();
@@ -424,10 +531,29 @@ impl Ctx<'_> {
         // The realised displacement fl(p + fl(cmd Δt)) − p is within 2 ulps of cmd Δt (and
         // the saturated command of σ x by an ulp per component).
         let slack = 4.0 * eps * (p_max + d_mag) + 2.0 * eps * d_mag;
-        let dr = [
-            Interval::new(d[0].lo - slack, d[0].hi + slack),
-            Interval::new(d[1].lo - slack, d[1].hi + slack),
-        ];
+        // Rounding is monotone, so a displacement of one sign is realised with that sign (or
+        // as 0): the slack never moves an end across 0.
+        // (The interval product `cmd · Δt` rounds a 0 end outward to ±5e-324; the float
+        // product keeps its sign.)
+        let widen = |x: Interval, c: Interval| {
+            let x = Interval::new(
+                if c.lo >= 0.0 { x.lo.max(0.0) } else { x.lo },
+                if c.hi <= 0.0 { x.hi.min(0.0) } else { x.hi },
+            );
+            Interval::new(
+                if x.lo >= 0.0 {
+                    (x.lo - slack).max(0.0)
+                } else {
+                    x.lo - slack
+                },
+                if x.hi <= 0.0 {
+                    (x.hi + slack).min(0.0)
+                } else {
+                    x.hi + slack
+                },
+            )
+        };
+        let dr = [widen(d[0], cmd[0]), widen(d[1], cmd[1])];
         // First-order term over the whole step: Δt · aᵀũ_σ plus the displacement rounding.
         let first = (Interval::point(first) * dt).hi + 2.0 * g_max * slack * 2.0;
         if first >= 0.0 {
@@ -436,10 +562,30 @@ impl Ctx<'_> {
         // The step's hull must stay inside the grid and clear of every unsafe square by
         // more than the segment test's inflation (its slab clipping rounds far below it).
         let pi = p.intervals();
-        let hull = Rect::from_intervals([pi[0] + dr[0], pi[1] + dr[1]]).hull(p);
+        // Every realised successor: `p + d` rounded, which keeps the side of `p` that `d`
+        // keeps (rounding is monotone), so a displacement that never points up (down) adds
+        // nothing above (below) `P`.
+        let reach = |k: usize| {
+            let lo = if dr[k].lo >= 0.0 {
+                p.lo[k]
+            } else {
+                (pi[k] + dr[k]).lo.min(p.lo[k])
+            };
+            let hi = if dr[k].hi <= 0.0 {
+                p.hi[k]
+            } else {
+                (pi[k] + dr[k]).hi.max(p.hi[k])
+            };
+            (lo, hi)
+        };
+        let (rx, ry) = (reach(0), reach(1));
+        let hull = Rect {
+            lo: [rx.0, ry.0],
+            hi: [rx.1, ry.1],
+        };
         let e = 2.0 * SQUARE_INFLATION * self.field.grid().cell();
-        if !(surely_inside(self.field, &hull) && provably_clear(self.field, &hull, e)) {
-            return Outcome::Undecided;
+        if !(surely_inside(self.field, &hull) && self.clear_of_unsafe(idx, p, dr, &hull, e)) {
+            return Outcome::NearUnsafe;
         }
         let tau = self.tau(g_max.max(
             field_bounds(self.field, &hull, true).map_or(f64::INFINITY, |fb| {
@@ -654,7 +800,7 @@ fn search_cell<'a>(
             break;
         }
         r.examined += 1;
-        match ctx.bound(&b) {
+        match ctx.bound(idx, &b) {
             Outcome::Settled => r.settled += area(&b),
             Outcome::Proved { delta, v_lo, v_hi } => {
                 r.proved += area(&b);
@@ -668,8 +814,15 @@ fn search_cell<'a>(
                     *d = d.min(delta);
                 }
             }
-            Outcome::Undecided => {
-                if depth < RECOVERY_MAX_DEPTH {
+            Outcome::Flat => undecided(&mut r, &b),
+            outcome @ (Outcome::Undecided | Outcome::NearUnsafe) => {
+                let limit = RECOVERY_MAX_DEPTH
+                    + if matches!(outcome, Outcome::NearUnsafe) {
+                        CLEARANCE_EXTRA_DEPTH
+                    } else {
+                        0
+                    };
+                if depth < limit {
                     stack.extend(split(&b).map(|s| (s, depth + 1)));
                 } else {
                     if r.stuck.is_none() {
@@ -795,10 +948,15 @@ pub fn prove_recovery(
 impl RecoverySettings {
     /// `η` in `(0, 1)` and at least `(1 − c)/100 000`; `nominal` in `[0, u_max]`.
     pub fn validate(&self, level: f64, u_max: f64) -> Result<(), ProveError> {
+        // Rounded up to 3 significant digits so the message prints a short number.
         let eta_lo = ((1.0 - level) / MAX_BANDS as f64).max(f64::MIN_POSITIVE);
+        let eta_lo = format!("{eta_lo:.2e}")
+            .parse::<f64>()
+            .unwrap_or(eta_lo)
+            .max(eta_lo);
         if !(self.eta.is_finite() && self.eta >= eta_lo && self.eta < 1.0) {
             return Err(ProveError::OutOfRange {
-                name: "recovery eta",
+                name: "the recovery eta (--recovery-eta; at least (1 - c)/100000)",
                 value: self.eta,
                 lo: eta_lo,
                 hi: 1.0,
@@ -806,7 +964,7 @@ impl RecoverySettings {
         }
         if !(self.nominal.is_finite() && (0.0..=u_max).contains(&self.nominal)) {
             return Err(ProveError::OutOfRange {
-                name: "recovery nominal (m/s)",
+                name: "the recovery nominal (--recovery-nominal, m/s; at most u_max)",
                 value: self.nominal,
                 lo: 0.0,
                 hi: u_max,
@@ -860,6 +1018,70 @@ mod tests {
         // Not covered at or above v*.
         assert_eq!(p.steps_from(0.95), None);
         assert_eq!(p.steps_from(f64::NAN), None);
+    }
+
+    /// One unsafe cell at (4, 4) of a 10 × 10 grid of 0.1 cells (square [0.4, 0.5]²), and
+    /// a box `P` in the cell to its right, hugging the shared side.
+    fn clearance_case(d: [Interval; 2], p: Rect) -> bool {
+        use crate::grid::{Grid, Mask};
+        use crate::solve::{Direct, LaplaceSolver};
+        let g = Grid::new([0.0, 0.0], 0.1, [10, 10]).unwrap();
+        let mut m = Mask::filled(g, CellKind::Free);
+        m.set_rect(0, 0, 1, 1, CellKind::Goal);
+        m.set_rect(4, 4, 5, 5, CellKind::Unsafe);
+        let field = Direct::default().solve(&m, None).unwrap().field;
+        let s = ProveSettings::new(
+            FilterKind::Barrier,
+            crate::filter::FilterSettings::builder()
+                .level(0.5)
+                .build()
+                .unwrap(),
+        );
+        let stop = AtomicBool::new(false);
+        let ctx = Ctx {
+            field: &field,
+            s: &s,
+            c: 0.5,
+            eta: 1e-3,
+            nominal: 0.0,
+            collar: 0.1 / RECOVERY_COLLAR_CELLS,
+            offset_error: 0.0,
+            stop: &stop,
+        };
+        let pi = p.intervals();
+        let hull = Rect::from_intervals([pi[0] + d[0], pi[1] + d[1]]).hull(&p);
+        let idx = field.grid().cell_of(p.centre()).unwrap();
+        ctx.clear_of_unsafe(idx, &p, d, &hull, 2e-10)
+    }
+
+    #[test]
+    fn a_step_is_clear_of_a_wall_it_moves_away_from_and_not_of_one_it_moves_into() {
+        let beside = Rect {
+            lo: [0.5, 0.42],
+            hi: [0.51, 0.45],
+        };
+        let i = Interval::new;
+        // Away along x (any y inside the square's side): clear.
+        assert!(clearance_case([i(0.0, 0.01), i(-0.01, 0.01)], beside));
+        // Into the wall: not clear.
+        assert!(!clearance_case([i(-0.01, 0.0), i(0.0, 0.0)], beside));
+        // Sideways along the wall past its corner, with no move away: not clear (the hull
+        // touches the square and nothing shows the segment keeps off it).
+        assert!(!clearance_case([i(-1e-3, 1e-3), i(0.0, 0.1)], beside));
+        // Diagonal beside the corner: away on both axes is clear, away on one axis only
+        // (while the other approaches the square's range) is not.
+        let corner = Rect {
+            lo: [0.5, 0.5],
+            hi: [0.51, 0.51],
+        };
+        assert!(clearance_case([i(0.0, 0.01), i(0.0, 0.01)], corner));
+        assert!(!clearance_case([i(0.0, 0.01), i(-0.01, 0.0)], corner));
+        // Far from the square: clear whatever the direction.
+        let far = Rect {
+            lo: [0.8, 0.8],
+            hi: [0.81, 0.81],
+        };
+        assert!(clearance_case([i(-0.01, 0.01), i(-0.01, 0.01)], far));
     }
 
     #[test]
