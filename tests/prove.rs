@@ -480,3 +480,61 @@ fn recovery_time_bound_holds_for_the_real_filter() {
         );
     }
 }
+
+/// Why the recovery claim is stated for the nominal at rest (docs/PROVE.md, "Why a bounded
+/// nominal"): a greedy adversary that, at every step, picks among 192 nominals in the
+/// command box the one whose filtered successor has the highest V holds the tabletop's
+/// barrier filter outside `{V ≤ c + η}`: it steers onto a line through cell centres (a
+/// kink of the interpolant) where every step is halved some twenty times and V falls by
+/// less than 1e-9 per step — no time bound worth the name holds for every nominal.
+#[test]
+fn an_adversarial_nominal_stalls_recovery() {
+    use hclbf::filter::{BarrierField, GridField};
+    use hclbf::prove::make_filter;
+    let sc = hclbf::io::read_scenario(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/tabletop.toml"
+    )))
+    .unwrap();
+    let solved = SolvedScenario::solve(Problem::new(sc, "tabletop").unwrap()).unwrap();
+    let f = &solved.fields()[0].field;
+    let gf = GridField::new(f);
+    let c = gf.certified_level() - 1e-6;
+    let st = FilterSettings::builder()
+        .dt(0.05)
+        .u_max(0.1)
+        .speed(0.1)
+        .level(c)
+        .build()
+        .unwrap();
+    let mut filter = make_filter(FilterKind::Barrier, st, &gf).unwrap();
+    let nominals: Vec<[f64; 2]> = (0..48)
+        .flat_map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 48.0;
+            [0.1, 0.05, 0.025, 0.0125].map(|m| [m * a.cos(), m * a.sin()])
+        })
+        .collect();
+    let mut p = [0.35, -0.1];
+    let mut values = Vec::new();
+    for _ in 0..3000 {
+        let (v, next) = nominals
+            .iter()
+            .map(|&u| {
+                let out = filter.filter(&gf, p, u, 0.0);
+                (gf.value(out.next), out.next)
+            })
+            .fold((f64::NEG_INFINITY, p), |a, b| if b.0 > a.0 { b } else { a });
+        p = next;
+        values.push(v);
+    }
+    let eta = hclbf::prove::RECOVERY_ETA;
+    let last = values[values.len() - 1];
+    assert!(last > c + eta, "the adversary let V reach {last} ≤ c + η");
+    // Over the last 1000 steps (50 s) V fell by less than 1e-6: at that rate c + η is
+    // years away.
+    let fall = values[values.len() - 1001] - last;
+    assert!(
+        (0.0..1e-6).contains(&fall),
+        "V fell by {fall} over the last 1000 steps"
+    );
+}
