@@ -14,7 +14,12 @@
 //! are split along their widest dimension (in successor displacement: position widths as
 //! they are, command widths times Δt) and their centre (at the depth limit also their 16
 //! corners) is run through the real filter on the real field: a violation there is a
-//! counterexample. `docs/PROVE.md` has the argument for each filter. Invariant: no I/O.
+//! counterexample. `docs/PROVE.md` has the argument for each filter.
+//!
+//! Progress from outside the certified set ([`prove_recovery`], reported beside the
+//! verdict): a 2-D branch and bound proving, for the nominal at rest (or a small bound),
+//! that `barrier`/`clf-cbf` take the full step and lower `V` by a proved amount, which
+//! gives a time bound into `{V ≤ c + η}` for every start below `v*`. Invariant: no I/O.
 
 pub mod enclose;
 pub mod geometry;
