@@ -1018,6 +1018,13 @@ mod tests {
         // Not covered at or above v*.
         assert_eq!(p.steps_from(0.95), None);
         assert_eq!(p.steps_from(f64::NAN), None);
+        // With the collar exception the claim reaches up to its own v* (here 0.96).
+        let mut q = p.clone();
+        q.v_star_off_collar = 0.96;
+        assert_eq!(q.steps_from(0.955), None);
+        assert_eq!(q.steps_from_off_collar(0.955), Some(16));
+        assert_eq!(q.steps_from_off_collar(0.9015), Some(12));
+        assert_eq!(q.steps_from_off_collar(0.96), None);
     }
 
     /// One unsafe cell at (4, 4) of a 10 × 10 grid of 0.1 cells (square [0.4, 0.5]²), and
