@@ -1,5 +1,6 @@
 //! Compilation soundness (docs/COMPILE.md): a point that violates an active `G` constraint
-//! lies in an unsafe cell, and every goal cell satisfies its `F` box.
+//! lies in an unsafe cell, every goal cell satisfies its `F` box, and a run that respects
+//! the phase automaton (sequences, until) satisfies the formula.
 //!
 //! The strategies and the checks live in the library (`hclbf::check::soundness`) so that
 //! `hclbf audit --self-check` runs exactly this property from the binary. Formulas are drawn
@@ -8,8 +9,8 @@
 //! semantics on a one-sample trace, not the compiler's regions.
 
 use hclbf::check::soundness::{
-    arb_accepted, arb_goal_case, arb_violation_case, check_compiles, check_goal_cells,
-    check_violations,
+    arb_accepted, arb_goal_case, arb_run_case, arb_violation_case, check_compiles,
+    check_goal_cells, check_runs, check_violations,
 };
 use proptest::prelude::*;
 
@@ -40,5 +41,12 @@ proptest! {
     #[test]
     fn goal_cells_satisfy_their_box(case in arb_goal_case()) {
         check_goal_cells(&case).map_err(|e| TestCaseError::fail(format!("{case}: {e}")))?;
+    }
+
+    /// Claim 4: a run that respects the phase automaton (cells, goal windows, releases)
+    /// satisfies the formula as written, by the STL Boolean semantics.
+    #[test]
+    fn automaton_runs_satisfy_the_formula(case in arb_run_case()) {
+        check_runs(&case).map_err(|e| TestCaseError::fail(format!("{case}: {e}")))?;
     }
 }

@@ -8,8 +8,8 @@
 //! sign of a zero, which `==` ignores). No tolerance is needed anywhere in this suite.
 
 use hclbf::stl::strategy::{
-    SPATIAL, arb_boolean_over, arb_extended_formula, arb_formula, arb_op, arb_paper_formula,
-    arb_trace,
+    SPATIAL, arb_boolean_over, arb_box, arb_extended_formula, arb_formula, arb_op,
+    arb_paper_formula, arb_trace,
 };
 use hclbf::{
     CmpOp, Formula, FragmentClass, SpanTree, TimeInterval, Trace, audit, parse, parse_with_spans,
@@ -346,17 +346,51 @@ proptest! {
         prop_assert_eq!(a.class, FragmentClass::Extended, "{}: {:?}", f, a.diagnostics);
     }
 
+    /// The audit's rewrites (what the compiler compiles) are inside the fragments and
+    /// equivalent to the formula as written, robustness included, by the naive evaluator.
     #[test]
-    fn suggestions_are_inside_and_equivalent(
+    fn rewrites_are_inside_and_equivalent(
         f in arb_rewritable(),
         t in arb_trace(VARS, 1..14),
     ) {
         let a = audit(&f, None);
-        if let Some(s) = a.diagnostics.first().and_then(|d| d.suggestion.clone()) {
-            let g = parse(&s).unwrap();
+        if let Some(g) = a.rewritten.clone() {
+            let s = g.to_string();
+            prop_assert_eq!(parse(&s).ok(), Some(g.clone()), "{} prints as {}", g, s);
             prop_assert_ne!(audit(&g, None).class, FragmentClass::Outside, "{} -> {}", f, s);
+            prop_assert_eq!(audit(&g, None).rewritten, None, "{} -> {} is not final", f, s);
             prop_assert_eq!(naive::<f64>(&g, &t), naive::<f64>(&f, &t), "{} -> {}", f, s);
             prop_assert_eq!(naive::<bool>(&g, &t), naive::<bool>(&f, &t), "{} -> {}", f, s);
+        }
+    }
+
+    /// A suggestion (a response's nearest formula inside) is stronger than the conjunct:
+    /// wherever it holds, the formula holds.
+    #[test]
+    fn suggestions_are_inside_and_stronger(
+        trigger in arb_box(),
+        goal in arb_box(),
+        a in 0u32..4, w in 1u32..6, c in 0u32..3, d in 1u32..4,
+        t in arb_trace(VARS, 1..14),
+    ) {
+        let f = Formula::Always(
+            TimeInterval::bounded(f64::from(a), f64::from(a + w)),
+            Box::new(Formula::Implies(
+                Box::new(trigger),
+                Box::new(Formula::Eventually(
+                    TimeInterval::bounded(f64::from(c), f64::from(c + d)),
+                    Box::new(goal),
+                )),
+            )),
+        );
+        let audit_f = audit(&f, None);
+        if let Some(s) = audit_f.diagnostics.first().and_then(|d| d.suggestion.clone()) {
+            let g = parse(&s).unwrap();
+            prop_assert_ne!(audit(&g, None).class, FragmentClass::Outside, "{} -> {}", f, s);
+            let (sg, sf) = (naive::<bool>(&g, &t), naive::<bool>(&f, &t));
+            for (i, (&g_i, &f_i)) in sg.iter().zip(&sf).enumerate() {
+                prop_assert!(!g_i || f_i, "{} -> {}: the suggestion holds at {} but the formula does not", f, s, i);
+            }
         }
     }
 }

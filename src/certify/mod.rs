@@ -474,14 +474,33 @@ pub fn certify(
         .iter()
         .filter(|r| r.sim.summary.goal_reached)
         .count();
+    // A run that reached every goal in its window satisfies the whole formula (claim 3 of
+    // docs/COMPILE.md): a negative robustness there is a compilation fault, an error.
+    let rho: Vec<f64> = goal_runs
+        .iter()
+        .filter(|r| r.sim.summary.goal_reached)
+        .filter_map(|r| r.judgement.robustness)
+        .collect();
+    let violated = rho.iter().filter(|&&x| x < 0.0).count();
     checks.push(Check {
         name: "goal-reaching",
-        verdict: Verdict::certified_if(reached == goal_runs.len(), Verdict::Inconclusive),
+        verdict: if violated > 0 {
+            Verdict::Counterexample
+        } else {
+            Verdict::certified_if(reached == goal_runs.len(), Verdict::Inconclusive)
+        },
         figures: {
             let mut f = vec![format!(
                 "{reached} of {} goal-policy runs reached every goal within its interval",
                 goal_runs.len()
             )];
+            if !rho.is_empty() {
+                f.push(format!(
+                    "STL robustness of the whole formula on those runs: least {:.4}, {violated} below 0 (of {} on the sampling period)",
+                    rho.iter().copied().fold(f64::INFINITY, f64::min),
+                    rho.len()
+                ));
+            }
             // The learned actor is blind to obstacles: where the filter holds it at one, it
             // does not arrive, and that says nothing about the field. Reported, not judged.
             let learned: Vec<&Run> = runs

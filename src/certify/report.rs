@@ -757,6 +757,7 @@ pub fn report(
             "infeasible",
             "min distance (m)",
             "unsafe entries",
+            "STL robustness",
         ],
         cert.runs.iter().map(|r| {
             let s = &r.sim.summary;
@@ -774,6 +775,9 @@ pub fn report(
                 s.infeasible_steps.to_string(),
                 format!("{:.4}", s.min_distance_to_unsafe),
                 s.violations.to_string(),
+                r.judgement
+                    .robustness
+                    .map_or_else(|| "not computed".to_owned(), |x| format!("{x:.4}")),
             ]
         }),
     );

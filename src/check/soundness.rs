@@ -4,7 +4,11 @@
 //! 1. whatever the audit accepts, the compiler compiles;
 //! 2. a point that violates an active `G` constraint lies in an unsafe cell (every cell
 //!    whose closed square holds it);
-//! 3. every goal cell's square (shrunk by the compiler's slack) satisfies its `F` body.
+//! 3. every goal cell's square (shrunk by the compiler's slack) satisfies its `F` body;
+//! 4. a run that respects the phase automaton — every sample in a cell its phase leaves
+//!    safe, every goal reached in a goal cell within its window (a sequence's later steps
+//!    counted from the step before), the phase following the goals reached — satisfies
+//!    the whole formula (the STL Boolean semantics on the run's sampled trace).
 //!
 //! Formulas come from the whole AST — the structured shapes the fragments name (literal
 //! conjunctions, their negations and disjunctions) and any formula of
@@ -25,7 +29,9 @@ use serde::Serialize;
 use crate::compile::{CompileError, SQUARE_SLACK, Schedule, compile_formula};
 use crate::grid::{CellKind, Grid};
 use crate::stl::strategy::{SPATIAL, arb_boolean_over, arb_formula, arb_op};
-use crate::stl::{Formula, FragmentClass, TimeInterval, Trace, audit, satisfied};
+use crate::stl::{
+    CmpOp, Formula, FragmentClass, TimeInterval, Trace, audit, normalized, satisfied,
+};
 
 /// Lookahead of the schedules under test (s): keep-out regions enter the field early, so
 /// the claim is checked on phases where a region is active before its interval.
@@ -83,22 +89,98 @@ fn arb_whole_ast() -> impl Strategy<Value = Formula> {
     arb_formula(SPATIAL, 3).prop_map(rescaled)
 }
 
-/// A body: the shapes the fragments name, drawn often enough that accepted formulas
-/// exercise every construct, and any formula of the AST.
-fn arb_body() -> impl Strategy<Value = Formula> {
+/// A box: a conjunction of one to four literals.
+fn arb_box() -> impl Strategy<Value = Formula> + Clone {
     let lit = prop_oneof![
         3 => arb_atom(),
         1 => arb_atom().prop_map(|a| Formula::Not(Box::new(a))),
     ];
-    let conj = proptest::collection::vec(lit, 1..=4).prop_map(and_all);
+    proptest::collection::vec(lit, 1..=4).prop_map(and_all)
+}
+
+/// A box with room for cells: `x` and `y` each between two bounds on the 0.125 lattice,
+/// 0.25 to 1 apart, each bound strict or not (sometimes one axis left free).
+fn arb_region_box() -> impl Strategy<Value = Formula> + Clone {
+    let axis = |var: &'static str| {
+        (-8i32..=6, 2i32..=8, any::<bool>(), any::<bool>()).prop_map(move |(lo, w, s0, s1)| {
+            let atom = |op, c| Formula::Pred {
+                var: var.to_string(),
+                op,
+                c,
+            };
+            let (a, b) = (f64::from(lo) * 0.125, f64::from(lo + w) * 0.125);
+            Formula::And(
+                Box::new(atom(if s0 { CmpOp::Gt } else { CmpOp::Ge }, a)),
+                Box::new(atom(if s1 { CmpOp::Lt } else { CmpOp::Le }, b)),
+            )
+        })
+    };
+    (axis("x"), axis("y"), 0u8..6).prop_map(|(x, y, mode)| match mode {
+        0 => x,
+        1 => y,
+        _ => Formula::And(Box::new(x), Box::new(y)),
+    })
+}
+
+fn or_all(items: Vec<Formula>) -> Formula {
+    items
+        .into_iter()
+        .reduce(|a, b| Formula::Or(Box::new(a), Box::new(b)))
+        .expect("non-empty")
+}
+
+/// A box: mostly one with room for cells, sometimes any conjunction of literals.
+fn arb_some_box() -> impl Strategy<Value = Formula> + Clone {
+    prop_oneof![3 => arb_region_box(), 1 => arb_box()]
+}
+
+/// A goal: one box or a disjunction of two or three.
+fn arb_goal_boxes() -> impl Strategy<Value = Formula> {
+    prop_oneof![
+        3 => arb_some_box(),
+        1 => proptest::collection::vec(arb_some_box(), 2..=3).prop_map(or_all),
+    ]
+}
+
+/// A sequence `F[i₁](B₁ & F[i₂](B₂ [& F[i₃] B₃]))` of two or three steps, the last one a
+/// goal (a box or a disjunction).
+fn arb_sequence() -> impl Strategy<Value = Formula> {
+    (
+        proptest::collection::vec((arb_interval(), arb_some_box()), 1..=2),
+        arb_interval(),
+        arb_goal_boxes(),
+    )
+        .prop_map(|(steps, iv, last)| {
+            steps.into_iter().rev().fold(
+                Formula::Eventually(iv, Box::new(last)),
+                |rest, (iv_k, b)| {
+                    Formula::Eventually(iv_k, Box::new(Formula::And(Box::new(b), Box::new(rest))))
+                },
+            )
+        })
+}
+
+/// `φ U[a,b] ψ` with φ an `always` body (literals and keep-out boxes) and ψ a goal.
+fn arb_until() -> impl Strategy<Value = Formula> {
+    let left = prop_oneof![
+        3 => arb_some_box().prop_map(|b| Formula::Not(Box::new(b))),
+        1 => arb_box(),
+        1 => (arb_box(), arb_some_box()).prop_map(|(a, b)| {
+            Formula::And(Box::new(a), Box::new(Formula::Not(Box::new(b))))
+        }),
+    ];
+    (left, arb_interval(), arb_goal_boxes())
+        .prop_map(|(l, iv, r)| Formula::Until(iv, Box::new(l), Box::new(r)))
+}
+
+/// A body: the shapes the fragments name, drawn often enough that accepted formulas
+/// exercise every construct, and any formula of the AST.
+fn arb_body() -> impl Strategy<Value = Formula> {
+    let conj = arb_box();
     prop_oneof![
         2 => conj.clone(),
         2 => conj.clone().prop_map(|c| Formula::Not(Box::new(c))),
-        1 => proptest::collection::vec(conj, 2..=3).prop_map(|cs| {
-            cs.into_iter()
-                .reduce(|a, b| Formula::Or(Box::new(a), Box::new(b)))
-                .expect("non-empty")
-        }),
+        1 => proptest::collection::vec(conj, 2..=3).prop_map(or_all),
         2 => arb_boolean_body(),
         1 => arb_whole_ast(),
     ]
@@ -114,7 +196,8 @@ fn arb_interval() -> impl Strategy<Value = TimeInterval> {
 }
 
 /// One goal conjunct first (a specification without one is rejected by design), then one
-/// to three more conjuncts: `G`/`F` over a body, or any formula of the AST.
+/// to three more conjuncts: `G`/`F` over a body, a sequence, an until, or any formula of
+/// the AST.
 pub fn arb_spec() -> impl Strategy<Value = Formula> {
     let temporal =
         (prop::bool::weighted(0.75), arb_interval(), arb_body()).prop_map(|(g, iv, b)| {
@@ -124,13 +207,50 @@ pub fn arb_spec() -> impl Strategy<Value = Formula> {
                 Formula::Eventually(iv, Box::new(b))
             }
         });
-    let conjunct = prop_oneof![8 => temporal, 1 => arb_whole_ast()];
-    let goal =
-        (arb_interval(), arb_body()).prop_map(|(iv, b)| Formula::Eventually(iv, Box::new(b)));
+    let conjunct = prop_oneof![
+        8 => temporal,
+        1 => arb_sequence(),
+        1 => arb_until(),
+        1 => arb_whole_ast(),
+    ];
+    let goal = prop_oneof![
+        4 => (arb_interval(), arb_body()).prop_map(|(iv, b)| Formula::Eventually(iv, Box::new(b))),
+        1 => arb_sequence(),
+        1 => arb_until(),
+    ];
     (goal, proptest::collection::vec(conjunct, 1..=3)).prop_map(|(g, rest)| {
         rest.into_iter()
             .fold(g, |acc, c| Formula::And(Box::new(acc), Box::new(c)))
     })
+}
+
+/// Specifications for claim 4: a sequence, an until or a goal first, then up to two
+/// conjuncts of every kind (`G` bodies included, so the rewrites are run too).
+pub fn arb_automaton_spec() -> impl Strategy<Value = Formula> {
+    let goal = prop_oneof![
+        2 => arb_sequence(),
+        2 => arb_until(),
+        1 => (arb_interval(), arb_goal_boxes())
+            .prop_map(|(iv, b)| Formula::Eventually(iv, Box::new(b))),
+    ];
+    let keep_out = proptest::collection::vec(arb_region_box(), 1..=2)
+        .prop_map(|bs| Formula::Not(Box::new(or_all(bs))));
+    let conjunct = prop_oneof![
+        2 => (arb_interval(), keep_out).prop_map(|(iv, b)| Formula::Always(iv, Box::new(b))),
+        1 => (arb_interval(), arb_body()).prop_map(|(iv, b)| Formula::Always(iv, Box::new(b))),
+        1 => arb_sequence(),
+        1 => arb_until(),
+        1 => (arb_interval(), arb_goal_boxes())
+            .prop_map(|(iv, b)| Formula::Eventually(iv, Box::new(b))),
+    ];
+    (goal, proptest::collection::vec(conjunct, 0..=2))
+        .prop_map(|(g, rest)| {
+            rest.into_iter()
+                .fold(g, |acc, c| Formula::And(Box::new(acc), Box::new(c)))
+        })
+        .prop_filter("outside the fragments", |f| {
+            audit(f, None).class != FragmentClass::Outside
+        })
 }
 
 /// The specifications the audit accepts.
@@ -150,6 +270,20 @@ pub fn arb_grid() -> impl Strategy<Value = Grid> {
         4usize..=24,
     )
         .prop_map(|(ox, oy, h, nx, ny)| Grid::new([ox, oy], h, [nx, ny]).expect("valid grid"))
+}
+
+/// A grid that covers the boxes of [`arb_region_box`] (`[-1, 1.5]²` at least), cells on
+/// and off their lattice, for the runs of claim 4.
+fn arb_cover_grid() -> impl Strategy<Value = Grid> {
+    (
+        prop_oneof![Just(-1.0), -1.2..-1.0f64],
+        prop_oneof![Just(-1.0), -1.2..-1.0f64],
+        prop_oneof![Just(0.125), Just(0.1), 0.06..0.15f64],
+    )
+        .prop_map(|(ox, oy, h)| {
+            let n = ((1.6 - ox.max(oy)) / h).ceil() as usize;
+            Grid::new([ox, oy], h, [n, n]).expect("valid grid")
+        })
 }
 
 /// How a probe point is chosen: anywhere in the grid, on a cell corner, on the 0.125
@@ -257,18 +391,58 @@ fn judgeable(f: &Formula) -> Result<(), String> {
     conjuncts(f, &mut parts);
     for c in &parts {
         let ok = match c {
-            Formula::Always(iv, body) | Formula::Eventually(iv, body) => {
-                iv.hi.is_some() && !is_temporal(body)
+            Formula::Always(iv, body) => iv.hi.is_some() && !is_temporal(body),
+            Formula::Eventually(iv, body) => iv.hi.is_some() && step_judgeable(body),
+            Formula::Until(iv, left, right) => {
+                iv.hi.is_some() && !is_temporal(left) && !is_temporal(right)
             }
             _ => false,
         };
         if !ok {
             return Err(format!(
-                "no reference for the accepted conjunct `{c}`: the soundness reference judges bounded `G`/`F` over state formulas; extend src/check/soundness.rs for the new construct"
+                "no reference for the accepted conjunct `{c}`: the soundness reference judges bounded `G`/`F`/`U` over state formulas and sequences of `F` steps; extend src/check/soundness.rs for the new construct"
             ));
         }
     }
     Ok(())
+}
+
+/// A state formula, or one step of a sequence: state conjuncts and one bounded `F` over a
+/// step.
+fn step_judgeable(body: &Formula) -> bool {
+    let mut parts = Vec::new();
+    conjuncts(body, &mut parts);
+    let nested: Vec<_> = parts.iter().filter(|p| is_temporal(p)).collect();
+    match nested[..] {
+        [] => true,
+        [Formula::Eventually(iv, inner)] => iv.hi.is_some() && step_judgeable(inner),
+        _ => false,
+    }
+}
+
+/// What a goal's cells must satisfy, read from the goal's own STL text: the body of an
+/// `F` (for a step of a sequence, its state conjuncts: the step's box), or the right side
+/// of a `U`.
+fn goal_body(source: &str) -> Result<Formula, String> {
+    match crate::stl::parse(source) {
+        Ok(Formula::Eventually(_, body)) => {
+            let mut parts = Vec::new();
+            conjuncts(&body, &mut parts);
+            if parts.iter().any(is_temporal) {
+                parts.retain(|p| !is_temporal(p));
+                Ok(parts
+                    .into_iter()
+                    .reduce(|a, b| Formula::And(Box::new(a), Box::new(b)))
+                    .unwrap_or(Formula::True))
+            } else {
+                Ok(*body)
+            }
+        }
+        Ok(Formula::Until(_, _, right)) => Ok(*right),
+        _ => Err(format!(
+            "goal source `{source}` is not an eventually or an until"
+        )),
+    }
 }
 
 /// Every cell whose closed square (as the grid computes it) contains `p`.
@@ -360,9 +534,12 @@ pub fn arb_violation_case() -> impl Strategy<Value = ViolationCase> {
         })
 }
 
-/// Claim 2: points that violate an active `G` body lie in unsafe cells.
+/// Claim 2: points that violate an active `G` body lie in unsafe cells. The bodies are
+/// those of the formula the compiler compiles, after the audit's equivalence rewrites
+/// (their equivalence is a property of its own, `properties/stl.rs`, against a naive
+/// evaluator; claim 4 judges the formula as written).
 pub fn check_violations(case: &ViolationCase) -> Result<(), String> {
-    let f = &case.formula;
+    let f = &normalized(&case.formula);
     judgeable(f)?;
     let spec = compile_formula(f).map_err(|e| format!("accepted `{f}` does not compile: {e}"))?;
     let schedule = Schedule::new(spec, LOOKAHEAD);
@@ -377,11 +554,28 @@ pub fn check_violations(case: &ViolationCase) -> Result<(), String> {
             continue; // outside the grid: unsafe by the border convention
         }
         for c in &parts {
-            let Formula::Always(iv, body) = c else {
-                continue;
+            // `G[a,b] φ`: φ during [a, b]. `φ U[a,b] ψ`: φ during [0, b] while ψ's goal is
+            // current or ahead (found by its own text among the goals).
+            let (lo, hi, body) = match c {
+                Formula::Always(iv, body) => {
+                    (iv.lo, iv.hi.expect("judgeable intervals are bounded"), body)
+                }
+                Formula::Until(iv, left, _) => {
+                    let printed = c.to_string();
+                    let mine = schedule
+                        .spec
+                        .goals
+                        .iter()
+                        .rposition(|g| g.source == printed)
+                        .ok_or_else(|| format!("no goal of the until `{c}` was compiled"))?;
+                    if key.goal > mine {
+                        continue;
+                    }
+                    (0.0, iv.hi.expect("judgeable intervals are bounded"), left)
+                }
+                _ => continue,
             };
-            let hi = iv.hi.expect("judgeable intervals are bounded");
-            if !(iv.lo <= case.t && case.t <= hi) || holds(body, p) {
+            if !(lo <= case.t && case.t <= hi) || holds(body, p) {
                 continue;
             }
             for idx in cells_containing(&case.grid, p) {
@@ -446,17 +640,14 @@ pub fn arb_goal_case() -> impl Strategy<Value = GoalCase> {
 }
 
 /// Claim 3: every goal cell's square, shrunk by the slack, satisfies its `F` body (its
-/// corners and the probes).
+/// corners and the probes); the goals of the formula after the rewrites, as in claim 2.
 pub fn check_goal_cells(case: &GoalCase) -> Result<(), String> {
-    judgeable(&case.formula)?;
+    judgeable(&normalized(&case.formula))?;
     let spec = compile_formula(&case.formula)
         .map_err(|e| format!("accepted `{}` does not compile: {e}", case.formula))?;
     let schedule = Schedule::new(spec, LOOKAHEAD);
     let key = schedule.key_at(case.t, case.goal);
-    let source = &schedule.spec.goals[key.goal].source;
-    let Ok(Formula::Eventually(_, body)) = crate::stl::parse(source) else {
-        return Err(format!("goal source `{source}` is not an eventually"));
-    };
+    let body = goal_body(&schedule.spec.goals[key.goal].source)?;
     let mask = match schedule.mask(&case.grid, &key, case.t) {
         Ok((m, _)) => m,
         Err(CompileError::EmptyGoal { .. }) => return Ok(()),
@@ -479,6 +670,168 @@ pub fn check_goal_cells(case: &GoalCase) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// A case of claim 4: a formula, a grid, a sampling period and the choices that make a run
+/// (one per sample, reused cyclically).
+#[derive(Clone, Debug)]
+pub struct RunCase {
+    /// The formula (accepted by the audit).
+    pub formula: Formula,
+    /// The grid.
+    pub grid: Grid,
+    /// The sampling period (s): divides every interval bound of the generators (integers).
+    pub dt: f64,
+    /// Per sample: whether to reach the current goal now (if its window is open; it is
+    /// reached at the window's last sample anyway), and where, as fractions that pick a
+    /// cell and a point inside it.
+    pub choices: Vec<(bool, f64, f64)>,
+}
+
+impl fmt::Display for RunCase {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "formula `{}`, grid {:?} cell {} shape {:?}, period {} s, choices {:?}",
+            self.formula,
+            self.grid.origin(),
+            self.grid.cell(),
+            self.grid.shape(),
+            self.dt,
+            self.choices
+        )
+    }
+}
+
+/// Cases of claim 4.
+pub fn arb_run_case() -> impl Strategy<Value = RunCase> {
+    (
+        arb_automaton_spec(),
+        arb_cover_grid(),
+        prop_oneof![Just(0.5), Just(0.25), Just(1.0)],
+        proptest::collection::vec((prop::bool::weighted(0.3), 0.0..1.0f64, 0.0..1.0f64), 1..64),
+    )
+        .prop_map(|(formula, grid, dt, choices)| RunCase {
+            formula,
+            grid,
+            dt,
+            choices,
+        })
+}
+
+/// What [`run_of`] made of a case.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunOutcome {
+    /// A run that respects the automaton, with its samples.
+    Run(Vec<[f64; 2]>),
+    /// No such run from these choices (why): a phase with no cell to stand in, or a goal
+    /// with no goal cell left; nothing to judge.
+    Vacuous(String),
+}
+
+/// A point of cell `idx` from the fractions `(u, v)`: inside the square shrunk by `inset`
+/// (as a fraction of the side), so that it lies in no other cell's closed square.
+fn point_of_cell(grid: &Grid, idx: usize, u: f64, v: f64, inset: f64) -> [f64; 2] {
+    let (lo, hi) = grid.cell_square(idx);
+    let side = |k: usize, w: f64| {
+        let d = hi[k] - lo[k];
+        lo[k] + inset * d + w * (1.0 - 2.0 * inset) * d
+    };
+    [side(0, u), side(1, v)]
+}
+
+/// The run a case's choices make, by the automaton the compiler built: at each sample
+/// `t = k·Δt` up to the horizon, the phase of `t` for the current goal; when the current
+/// goal's window (counted from the step before, for a sequence) is open and the choice
+/// says so, or at its last sample, a point of one of its goal cells (shrunk by the goal
+/// slack), which reaches it; otherwise a point inside a cell the phase leaves safe.
+pub fn run_of(case: &RunCase) -> Result<RunOutcome, String> {
+    let f = &case.formula;
+    let spec = compile_formula(f).map_err(|e| format!("accepted `{f}` does not compile: {e}"))?;
+    let schedule = Schedule::new(spec, LOOKAHEAD);
+    let grid = &case.grid;
+    let n_goals = schedule.spec.goals.len();
+    let samples = (schedule.spec.horizon() / case.dt).ceil() as usize + 1;
+    let goal_inset = 4.0 * SQUARE_SLACK;
+    let mut reached: Vec<Option<f64>> = vec![None; n_goals];
+    let mut goal = 0;
+    let mut points = Vec::with_capacity(samples + 1);
+    for k in 0..=samples {
+        let t = k as f64 * case.dt;
+        let (now, u, v) = case.choices[k % case.choices.len()];
+        let key = schedule.key_at(t, goal);
+        let (mask, _) = schedule.mask_unchecked(grid, &key);
+        let pending = reached[goal].is_none();
+        let window = schedule.spec.goal_window(goal, &reached);
+        if pending && window.is_none_or(|[_, b]| t > b) {
+            return Ok(RunOutcome::Vacuous(format!(
+                "goal {goal} was not reached in time"
+            )));
+        }
+        let reach =
+            pending && window.is_some_and(|[a, b]| a <= t && t <= b && (now || t + case.dt > b));
+        let cells: Vec<usize> = (0..grid.len())
+            .filter(|&i| {
+                if reach {
+                    mask.kind(i) == CellKind::Goal
+                } else {
+                    mask.kind(i) != CellKind::Unsafe
+                }
+            })
+            .collect();
+        if cells.is_empty() {
+            return Ok(RunOutcome::Vacuous(format!(
+                "no {} cell at t = {t} for goal {goal}",
+                if reach { "goal" } else { "safe" }
+            )));
+        }
+        let pick = ((u * cells.len() as f64) as usize).min(cells.len() - 1);
+        let frac = (u * cells.len() as f64).fract();
+        let p = if reach {
+            point_of_cell(grid, cells[pick], frac, v, goal_inset)
+        } else {
+            point_of_cell(grid, cells[pick], frac, v, 0.01)
+        };
+        if reach {
+            reached[goal] = Some(t);
+            if goal + 1 < n_goals {
+                goal += 1;
+            }
+        }
+        points.push(p);
+    }
+    if reached.iter().any(Option::is_none) {
+        return Ok(RunOutcome::Vacuous(
+            "a goal was not reached by the horizon".into(),
+        ));
+    }
+    Ok(RunOutcome::Run(points))
+}
+
+/// Claim 4: a run that respects the automaton ([`run_of`]) satisfies the formula as
+/// written (before the audit's rewrites), by the STL Boolean semantics at `t = 0` on its
+/// sampled trace.
+pub fn check_runs(case: &RunCase) -> Result<(), String> {
+    judgeable(&normalized(&case.formula))?;
+    let RunOutcome::Run(points) = run_of(case)? else {
+        return Ok(());
+    };
+    let trace = Trace::new(
+        case.dt,
+        vec![
+            ("x".into(), points.iter().map(|p| p[0]).collect()),
+            ("y".into(), points.iter().map(|p| p[1]).collect()),
+        ],
+    )
+    .map_err(|e| format!("the run is not a trace: {e}"))?;
+    let sat = satisfied(&case.formula, &trace).map_err(|e| e.to_string())?;
+    if sat[0] {
+        Ok(())
+    } else {
+        Err(format!(
+            "the run respects the automaton but violates the formula: {points:?}"
+        ))
+    }
 }
 
 /// Settings of [`self_check`].
@@ -588,7 +941,7 @@ impl fmt::Display for Printed {
     }
 }
 
-/// Runs the three soundness properties over `settings.cases` generated cases each and
+/// Runs the four soundness properties over `settings.cases` generated cases each and
 /// returns their outcomes, with the shrunk counterexample of a failure.
 pub fn self_check(settings: &SelfCheckSettings) -> SelfCheckReport {
     let properties = vec![
@@ -616,6 +969,14 @@ pub fn self_check(settings: &SelfCheckSettings) -> SelfCheckReport {
             arb_goal_case(),
             check_goal_cells,
         ),
+        run_property(
+            "automaton-runs-satisfy-the-formula",
+            "a run that respects the phase automaton satisfies the formula",
+            settings,
+            4,
+            arb_run_case(),
+            check_runs,
+        ),
     ];
     SelfCheckReport {
         cases: settings.cases,
@@ -628,6 +989,7 @@ pub fn self_check(settings: &SelfCheckSettings) -> SelfCheckReport {
 mod tests {
     use super::*;
     use crate::stl::parse;
+    use proptest::strategy::ValueTree;
 
     fn grid() -> Grid {
         Grid::new([-1.0, -1.0], 0.125, [4, 4]).unwrap()
@@ -694,12 +1056,54 @@ mod tests {
         assert!(!holds(&body, [0.5, 0.0]), "closed bound");
     }
 
+    /// Claim 4 judges real runs: most cases make a run that reaches every goal, and the
+    /// generator draws sequences and untils.
+    #[test]
+    fn most_automaton_cases_make_a_run() {
+        let mut runner = TestRunner::new_with_rng(
+            config(400),
+            TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]),
+        );
+        let strategy = arb_run_case();
+        let (mut runs, mut sequences, mut untils) = (0, 0, 0);
+        for _ in 0..400 {
+            let case = strategy.new_tree(&mut runner).unwrap().current();
+            let printed = case.formula.to_string();
+            if let RunOutcome::Run(_) = run_of(&case).unwrap() {
+                runs += 1;
+                sequences += usize::from(printed.contains("and (eventually"));
+                untils += usize::from(printed.contains("until"));
+            }
+        }
+        assert!(runs >= 200, "{runs} of 400 cases made a run");
+        assert!(
+            sequences >= 40 && untils >= 40,
+            "{sequences} sequences, {untils} untils"
+        );
+    }
+
+    /// The claim-4 judge catches a run that ignores the until: it enters the box before
+    /// the goal is reached.
+    #[test]
+    fn a_run_that_ignores_the_until_violates_it() {
+        let f = parse("!(x >= 0 & x <= 0.5) U[0,2] (x <= -0.5)").unwrap();
+        let trace = |xs: Vec<f64>| {
+            Trace::new(
+                1.0,
+                vec![("y".into(), vec![0.0; xs.len()]), ("x".into(), xs)],
+            )
+            .unwrap()
+        };
+        assert!(satisfied(&f, &trace(vec![0.75, -0.75, 0.25])).unwrap()[0]);
+        assert!(!satisfied(&f, &trace(vec![0.25, -0.75, 0.25])).unwrap()[0]);
+    }
+
     #[test]
     fn self_check_runs_and_is_reproducible() {
         let s = SelfCheckSettings { cases: 8, seed: 5 };
         let a = self_check(&s);
         assert!(a.passed(), "{:?}", a.properties);
-        assert_eq!(a.properties.len(), 3);
+        assert_eq!(a.properties.len(), 4);
         assert!(a.properties.iter().all(|p| p.passed == 8));
         assert_eq!(self_check(&s), a);
     }

@@ -120,12 +120,7 @@ impl Problem {
             place: place.clone(),
             error,
         })?;
-        let horizon = spec
-            .goals
-            .iter()
-            .map(|g| g.interval[1])
-            .chain(spec.constraints.iter().map(|c| c.interval[1]))
-            .fold(0.0, f64::max);
+        let horizon = spec.horizon();
         if scenario.spec.lookahead > horizon {
             return Err(ProblemError::Lookahead {
                 place,

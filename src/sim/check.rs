@@ -71,6 +71,9 @@ pub struct TrajectoryChecker {
     masks: Vec<KeyMask>,
     /// The robot's clearance (footprint plus tracking bound); 0: a point, no body check.
     body: f64,
+    /// Per constraint, the time its goal released it (the left side of a `U` once the
+    /// right side is reached); `None`: never released, active over its whole window.
+    releases: Vec<Option<f64>>,
 }
 
 /// Tolerance of the body judge (m): a segment counts as meeting a region when its computed
@@ -97,6 +100,7 @@ impl TrajectoryChecker {
             grid: grid.clone(),
             masks: Vec::new(),
             body: 0.0,
+            releases: vec![None; schedule.spec.constraints.len()],
         }
     }
 
@@ -109,6 +113,7 @@ impl TrajectoryChecker {
             grid: grid.clone(),
             masks: Vec::new(),
             body: 0.0,
+            releases: vec![None; schedule.spec.constraints.len()],
         }
     }
 
@@ -123,18 +128,49 @@ impl TrajectoryChecker {
         self
     }
 
+    /// Releases the constraints of each `φ U[a,b] ψ` at the time its goal ψ was reached
+    /// (`reached[g]`, as the loop recorded it): a sample counts against such a constraint
+    /// up to that time, a segment when it starts before it. Without it (and for goals not
+    /// reached) the constraint is judged over its whole window, which is stronger than the
+    /// formula: never an entry missed.
+    pub fn with_goal_times(mut self, reached: &[Option<f64>]) -> TrajectoryChecker {
+        for (r, c) in self
+            .releases
+            .iter_mut()
+            .zip(&self.spec_schedule.spec.constraints)
+        {
+            *r = c
+                .released_by
+                .and_then(|g| reached.get(g).copied().flatten());
+        }
+        self
+    }
+
+    /// Whether constraint `k` is released for a sample at `t` (`segment`: for a segment
+    /// that starts at `t`).
+    fn released(&self, k: usize, t: f64, segment: bool) -> bool {
+        self.releases[k].is_some_and(|r| if segment { r <= t } else { r < t })
+    }
+
     /// Whether `p` lies in a closed square that is unsafe at `t`, or outside the workspace.
     pub fn point_unsafe(&mut self, t: f64, p: [f64; 2]) -> bool {
         self.point_hit(t, p).is_some()
     }
 
-    /// The unsafe cells at time `t` (goal-independent: goals do not change unsafe cells).
-    fn mask_at(&mut self, t: f64) -> &Mask {
-        &self.key_mask_at(t).mask
+    /// The unsafe cells at time `t`, for a sample (`release = (t, false)`) or a segment
+    /// starting at `release.0` (`(t₀, true)`): goal-independent but for the released
+    /// constraints ([`TrajectoryChecker::with_goal_times`]).
+    fn mask_at(&mut self, t: f64, release: (f64, bool)) -> &Mask {
+        &self.key_mask_at(t, release).mask
     }
 
-    fn key_mask_at(&mut self, t: f64) -> &KeyMask {
-        let key = self.spec_schedule.key_at(t, 0);
+    fn key_mask_at(&mut self, t: f64, (rt, segment): (f64, bool)) -> &KeyMask {
+        let mut key = self.spec_schedule.key_at(t, 0);
+        for k in 0..key.active.len() {
+            if self.released(k, rt, segment) {
+                key.active[k] = false;
+            }
+        }
         if let Some(k) = self.masks.iter().position(|m| m.key == key) {
             return &self.masks[k];
         }
@@ -151,7 +187,7 @@ impl TrajectoryChecker {
     /// Distance from `p` to the nearest square that is unsafe at `t` (0 inside one; the
     /// workspace border counts as unsafe).
     pub fn distance(&mut self, t: f64, p: [f64; 2]) -> f64 {
-        let m = self.key_mask_at(t);
+        let m = self.key_mask_at(t, (t, false));
         distance_to_squares(m.mask.grid(), m.unsafe_rects.iter().copied(), p)
     }
 
@@ -177,8 +213,8 @@ impl TrajectoryChecker {
             if k + 1 < points.len().min(times.len()) {
                 let q = points[k + 1];
                 let hit = self
-                    .segment_hit(t, p, q)
-                    .or_else(|| self.segment_hit(times[k + 1], p, q));
+                    .segment_hit(t, p, q, (t, true))
+                    .or_else(|| self.segment_hit(times[k + 1], p, q, (t, true)));
                 if let Some(cell) = hit {
                     out.push(Violation {
                         step: k,
@@ -232,7 +268,7 @@ impl TrajectoryChecker {
             for (i, c) in self.spec_schedule.spec.constraints.iter().enumerate() {
                 let [a, b] = c.interval;
                 let active = |t: f64| a <= t && t <= b;
-                if !(active(t0) || active(t1)) {
+                if !(active(t0) || active(t1)) || self.released(i, t0, n > 1) {
                     continue;
                 }
                 let (lo, hi) = raw_box(&c.region);
@@ -272,7 +308,7 @@ impl TrajectoryChecker {
         for (k, c) in self.spec_schedule.spec.constraints.iter().enumerate() {
             let [a, b] = c.interval;
             let active = |t: f64| a <= t && t <= b;
-            if !(active(t0) || active(t1)) {
+            if !(active(t0) || active(t1)) || self.released(k, t0, true) {
                 continue;
             }
             let (lo, hi) = raw_box(&c.region);
@@ -292,17 +328,23 @@ impl TrajectoryChecker {
     /// `Some(cell)` if `p` is in an unsafe cell's closed square at `t` (`Some(None)` outside
     /// the workspace or for a non-finite point).
     fn point_hit(&mut self, t: f64, p: [f64; 2]) -> Option<Option<usize>> {
-        self.segment_hit(t, p, p)
+        self.segment_hit(t, p, p, (t, false))
     }
 
-    fn segment_hit(&mut self, t: f64, p: [f64; 2], q: [f64; 2]) -> Option<Option<usize>> {
+    fn segment_hit(
+        &mut self,
+        t: f64,
+        p: [f64; 2],
+        q: [f64; 2],
+        release: (f64, bool),
+    ) -> Option<Option<usize>> {
         let grid = self.grid.clone();
         let (lo, hi) = (grid.origin(), grid.upper());
         let inside = |a: [f64; 2]| (0..2).all(|k| a[k] >= lo[k] && a[k] <= hi[k]);
         if !(inside(p) && inside(q)) {
             return Some(None);
         }
-        let mask = self.mask_at(t);
+        let mask = self.mask_at(t, release);
         let h = grid.cell();
         let [nx, ny] = grid.shape();
         // Candidate cells: the index box of the segment's bounding box, one cell wider.
@@ -676,7 +718,7 @@ mod tests {
         let (mut c, grid) = unit_checker("x >= 0.53 & x <= 0.6 & y >= 0 & y <= 1");
         let (t, p) = ([0.0, 0.05], [[0.4375, 0.5625], [0.6875, 0.5625]]);
         let unsafe_cells = (0..grid.len())
-            .filter(|&i| c.mask_at(0.0).kind(i) == CellKind::Unsafe)
+            .filter(|&i| c.mask_at(0.0, (0.0, false)).kind(i) == CellKind::Unsafe)
             .count();
         assert_eq!(unsafe_cells, 8, "one column");
         assert_eq!(

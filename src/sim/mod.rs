@@ -157,12 +157,7 @@ impl Nominal {
 
 /// The time by which the specification is decided: the latest interval end.
 pub fn horizon(problem: &Problem) -> f64 {
-    let spec = &problem.schedule.spec;
-    spec.goals
-        .iter()
-        .map(|g| g.interval[1])
-        .chain(spec.constraints.iter().map(|c| c.interval[1]))
-        .fold(0.0, f64::max)
+    problem.schedule.spec.horizon()
 }
 
 /// Loop settings.
@@ -497,15 +492,19 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     }
 
     /// Records the position `p` at time `t`: a goal counts when `p` is in one of its cells
-    /// (of the field of the phase of the previous step) within its interval; a goal whose
-    /// deadline passed is missed and the next one takes over. Then the phase of `t` becomes
-    /// current.
+    /// (of the field of the phase of the previous step) within its window (for a later step
+    /// of a sequence, counted from the time the step before it was reached); a goal whose
+    /// deadline passed (or whose previous step was missed) is missed and the next one takes
+    /// over. Then the phase of `t` becomes current.
     pub fn observe(&mut self, p: [f64; 2], t: f64) {
         let spec = &self.problem.schedule.spec;
         if let Some(idx) = self.pending.take() {
             let pf = &self.solved.fields()[idx];
             let goal = self.goal;
-            let [a, b] = spec.goals[goal].interval;
+            // A step whose previous step was missed can no longer be met: missed at once.
+            let [a, b] = spec
+                .goal_window(goal, &self.goals_reached)
+                .unwrap_or([f64::INFINITY, f64::NEG_INFINITY]);
             if self.goals_reached[goal].is_none()
                 && pf.field.kind_at(p) == CellKind::Goal
                 && a <= t
@@ -797,7 +796,8 @@ pub fn simulate(
     // The run is the filter's reference: its tube (footprint plus tracking bound) must keep
     // clear of the regions (docs/FILTERS.md, "The robot").
     let mut checker = TrajectoryChecker::new(&problem.schedule, &problem.grid)
-        .with_body(problem.scenario.robot.clearance());
+        .with_body(problem.scenario.robot.clearance())
+        .with_goal_times(&goals_reached);
     let violations = checker.check(&times, &points);
     let min_distance_to_unsafe = times
         .iter()

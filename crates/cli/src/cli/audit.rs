@@ -103,6 +103,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         "fragment": report.class,
         "diagnostics": report.diagnostics,
     });
+    if let Some(r) = &report.rewritten {
+        out["rewritten"] = json!(r.to_string());
+    }
     let mut text = format_audit(&src, &formula.to_string(), &report);
     let mut problem_found = report.class == FragmentClass::Outside;
     if let (Some(path), false) = (&args.scenario, problem_found) {
@@ -122,9 +125,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             spec.goals.len()
         );
         for c in &spec.constraints {
+            let kind = match c.kind {
+                hclbf::compile::ConstraintKind::KeepOut => "keep out of",
+                hclbf::compile::ConstraintKind::KeepIn => "keep inside",
+            };
+            let until = c
+                .released_by
+                .map(|g| format!(", until goal {g} is reached"))
+                .unwrap_or_default();
             text += &format!(
-                "  {:?} {} during [{}, {}] (in the field from {})\n",
-                c.kind,
+                "  {kind} {} during [{}, {}]{until} (in the field from {})\n",
                 c.region,
                 c.interval[0],
                 c.interval[1],
@@ -133,8 +143,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         for (k, g) in spec.goals.iter().enumerate() {
             let boxes: Vec<String> = g.regions.iter().map(|r| r.to_string()).collect();
+            let after = if g.relative && k > 0 {
+                format!(" s after goal {} is reached", k - 1)
+            } else {
+                String::new()
+            };
             text += &format!(
-                "  goal {k}: {} within [{}, {}]\n",
+                "  goal {k}: {} within [{}, {}]{after}\n",
                 boxes.join(" or "),
                 g.interval[0],
                 g.interval[1]
@@ -195,9 +210,15 @@ fn format_audit(src: &str, printed: &str, report: &Audit) -> String {
     let class = match report.class {
         FragmentClass::Paper => "paper (the paper's fragment)",
         FragmentClass::Extended => "extended (our audited extensions)",
+        FragmentClass::Automaton => {
+            "automaton (goals and constraints that switch on the trajectory: sequences, until)"
+        }
         FragmentClass::Outside => "outside (cannot be compiled to a field)",
     };
     let mut text = format!("formula:  {printed}\nfragment: {class}\n");
+    if let Some(r) = &report.rewritten {
+        text += &format!("compiled as the equivalent formula:\n          {r}\n");
+    }
     for d in &report.diagnostics {
         text += &render_diagnostic(src, d);
     }
@@ -226,7 +247,10 @@ fn render_diagnostic(src: &str, d: &Diagnostic) -> String {
         );
     }
     if let Some(s) = &d.suggestion {
-        out += &format!("  equivalent inside the fragment: {s}\n");
+        out += &format!(
+            "  nearest formula inside the fragments (stronger, not equivalent: a run that \
+             satisfies it satisfies this conjunct): {s}\n"
+        );
     }
     out
 }

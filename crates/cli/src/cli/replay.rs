@@ -358,6 +358,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         .collect();
     let spec = &problem.schedule.spec;
     let mut goal = 0usize;
+    let mut reached: Vec<Option<f64>> = vec![None; spec.goals.len()];
     let mut barrier_breaks = Vec::new();
     let mut inside_steps = 0usize;
     for k in 0..points.len() - 1 {
@@ -375,13 +376,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                     .push(json!({"step": k, "t": times[k], "v": v0, "v_next": v1, "level": c}));
             }
         }
-        let [a, b] = spec.goals[goal].interval;
+        let [a, b] = spec
+            .goal_window(goal, &reached)
+            .unwrap_or([f64::INFINITY, f64::NEG_INFINITY]);
         let f = &solved.fields()[idx].field;
         if f.kind_at(refs[k + 1]) == CellKind::Goal
             && a <= times[k + 1]
             && times[k + 1] <= b
             && goal + 1 < spec.goals.len()
         {
+            reached[goal] = Some(times[k + 1]);
             goal += 1;
         }
     }

@@ -166,8 +166,31 @@ fn audit_formula_outside_the_fragment_points_at_the_subformula() {
     let t = text(&o);
     assert!(t.contains("outside"), "{t}");
     assert!(t.contains("^^^"), "a caret line under the span: {t}");
-    assert!(t.contains("equivalent inside the fragment"), "{t}");
     assert!(t.contains("`z`"), "{t}");
+    // The disjunctive keep-out is rewritten, not reported: only `z` is outside.
+    assert!(!t.contains("disjunction under"), "{t}");
+    let r = hclbf(&[
+        "audit",
+        "--formula",
+        "G[0,5] !(x > 1 | y < 2) & F[0,3](x < 1)",
+        "--json",
+    ]);
+    assert_eq!(code(&r), 0, "{}", text(&r));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(v["fragment"], "paper");
+    assert_eq!(
+        v["rewritten"],
+        "(always[0,5] (x <= 1 and y >= 2)) and (eventually[0,3] x < 1)"
+    );
+    let t = text(&hclbf(&[
+        "audit",
+        "--formula",
+        "G[0,30]((x > 0 & x < 1) -> F[0,5] y > 1) & F[0,3](x < 1)",
+    ]));
+    assert!(
+        t.contains("nearest formula inside the fragments (stronger"),
+        "{t}"
+    );
     let ok = hclbf(&["audit", "--formula", "F[0,3](x > 0 & y < 1)", "--json"]);
     assert_eq!(code(&ok), 0);
     let v: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
@@ -614,11 +637,11 @@ fn audit_self_check_runs_the_soundness_property() {
     let o = hclbf(&["audit", "--self-check", "--cases", "16", "--seed", "3"]);
     assert_eq!(code(&o), 0, "{}", text(&o));
     let t = text(&o);
-    assert_eq!(t.matches("  ok  ").count(), 3, "{t}");
+    assert_eq!(t.matches("  ok  ").count(), 4, "{t}");
     assert!(t.contains("16 cases per property, seed 3"), "{t}");
     let j = hclbf(&["audit", "--self-check", "--cases", "4", "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&j.stdout).expect("JSON");
-    assert_eq!(v["properties"].as_array().unwrap().len(), 3);
+    assert_eq!(v["properties"].as_array().unwrap().len(), 4);
     assert!(
         v["properties"]
             .as_array()

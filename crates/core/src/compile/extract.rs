@@ -1,5 +1,7 @@
-//! From a formula of the (extended) fragment to timed regions: keep-out and keep-in
-//! constraints from `G`, goal regions from `F`.
+//! From a formula of the fragments to timed regions: keep-out and keep-in constraints from
+//! `G` (and from the left side of `U`, released when its goal is reached), goal regions
+//! from `F` (and from the right side of `U`), the steps of a sequence as goals whose
+//! windows count from the previous step.
 
 use serde::Serialize;
 
@@ -27,26 +29,74 @@ pub struct Constraint {
     pub interval: [f64; 2],
     /// The conjunct as printed STL.
     pub source: String,
+    /// For the left side of `φ U[a,b] ψ`: the index (into [`CompiledSpec::goals`]) of the
+    /// goal ψ whose reaching releases the constraint (it is active while that goal or an
+    /// earlier one is current). `None`: active over its whole interval.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub released_by: Option<usize>,
 }
 
-/// One `F[a,b]` conjunct: reach one of the boxes at some time in `[a, b]`.
+/// One `F[a,b]` conjunct (or one step of a sequence, or the right side of a `U`): reach
+/// one of the boxes at some time in `[a, b]`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Goal {
     /// The alternative boxes (a disjunction under `F`).
     pub regions: Vec<Region>,
-    /// `[a, b]` in seconds.
+    /// `[a, b]` in seconds; counted from the time the previous goal was reached when
+    /// `relative`.
     pub interval: [f64; 2],
-    /// The conjunct as printed STL.
+    /// The conjunct as printed STL (for a later step of a sequence: that step,
+    /// `F[c,d](...)`).
     pub source: String,
+    /// A later step of a sequence `F[a,b](A & F[c,d] B)`: the window `[c, d]` counts from
+    /// the time the previous goal (this one's index − 1, the step before it) was reached.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub relative: bool,
 }
 
-/// The regions of a specification; goals in the order they are visited (by deadline).
+/// The regions of a specification; goals in the order they are visited: by deadline, the
+/// steps of a sequence one after the other at the place of its first step.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CompiledSpec {
     /// Always-constraints.
     pub constraints: Vec<Constraint>,
-    /// Eventually-goals, sorted by deadline `b` (ties keep formula order).
+    /// Eventually-goals, sorted by deadline `b` (ties keep formula order); a sequence's
+    /// steps in order, at the place of its first step's deadline.
     pub goals: Vec<Goal>,
+}
+
+impl CompiledSpec {
+    /// The latest time goal `k` can be reached: its deadline, plus the deadlines of the
+    /// steps before it when it is a later step of a sequence.
+    pub fn latest_deadline(&self, k: usize) -> f64 {
+        let g = &self.goals[k];
+        if g.relative && k > 0 {
+            self.latest_deadline(k - 1) + g.interval[1]
+        } else {
+            g.interval[1]
+        }
+    }
+
+    /// The time by which the specification is decided: the latest interval end over every
+    /// constraint and every goal (sequences summed along their steps).
+    pub fn horizon(&self) -> f64 {
+        (0..self.goals.len())
+            .map(|k| self.latest_deadline(k))
+            .chain(self.constraints.iter().map(|c| c.interval[1]))
+            .fold(0.0, f64::max)
+    }
+
+    /// The window of goal `k` in absolute time, given the time each goal was reached so far
+    /// (`reached[j]`): `None` for a later step of a sequence whose previous step was not
+    /// reached (it can no longer be met).
+    pub fn goal_window(&self, k: usize, reached: &[Option<f64>]) -> Option<[f64; 2]> {
+        let g = &self.goals[k];
+        if !g.relative || k == 0 {
+            return Some(g.interval);
+        }
+        let t = reached.get(k - 1).copied().flatten()?;
+        Some([t + g.interval[0], t + g.interval[1]])
+    }
 }
 
 /// Why a formula cannot be compiled into regions.
@@ -86,73 +136,161 @@ fn unsupported(f: &Formula, reason: &str) -> CompileError {
     }
 }
 
-/// Compiles a formula: a conjunction of `G[a,b]` and `F[a,b]` conjuncts over boxes.
+/// Compiles a formula: a conjunction of `G[a,b]`, `F[a,b]` (sequences included) and
+/// `φ U[a,b] ψ` conjuncts over boxes, after the audit's equivalence rewrites
+/// ([`crate::stl::audit::normalized`]).
 pub fn compile_formula(f: &Formula) -> Result<CompiledSpec, CompileError> {
+    let f = crate::stl::audit::normalized(f);
     let mut conjuncts = Vec::new();
-    flatten_and(f, &mut conjuncts);
+    flatten_and(&f, &mut conjuncts);
     let mut constraints = Vec::new();
-    let mut goals = Vec::new();
+    // Goals as chains (a sequence's steps; one goal otherwise), sorted by the first
+    // step's deadline below; `released` names a chain for the until constraints.
+    let mut chains: Vec<Vec<Goal>> = Vec::new();
+    let mut released: Vec<(usize, usize)> = Vec::new();
     for c in conjuncts {
         match c {
             Formula::True => {}
             Formula::Always(i, body) => {
                 let interval = bounded(c, i)?;
-                // `G[a,b](l₁ ∧ … ∧ ¬B₁ ∧ …)` is `G[a,b](l₁ ∧ …) ∧ G[a,b] ¬B₁ ∧ …`: the
-                // literals make one keep-in box, each negated box a keep-out box.
-                let mut parts = Vec::new();
-                flatten_and(body, &mut parts);
-                let mut literals = Region::everything();
-                let mut any_literal = false;
-                for part in parts {
-                    match add_literals(part, &mut literals) {
-                        Ok(()) => any_literal = true,
-                        Err(literal_err) => match part {
-                            Formula::Not(inner) => constraints.push(Constraint {
-                                kind: ConstraintKind::KeepOut,
-                                region: literal_box(inner).map_err(|_| literal_err)?,
-                                interval,
-                                source: c.to_string(),
-                            }),
-                            _ => return Err(literal_err),
-                        },
-                    }
-                }
-                if any_literal {
-                    constraints.push(Constraint {
-                        kind: ConstraintKind::KeepIn,
-                        region: literals,
-                        interval,
-                        source: c.to_string(),
-                    });
-                }
+                always_constraints(c, body, interval, &mut constraints)?;
             }
             Formula::Eventually(i, body) => {
                 let interval = bounded(c, i)?;
-                let mut alternatives = Vec::new();
-                flatten_or(body, &mut alternatives);
-                let regions = alternatives
-                    .into_iter()
-                    .map(literal_box)
-                    .collect::<Result<Vec<_>, _>>()?;
-                goals.push(Goal {
-                    regions,
-                    interval,
+                let mut chain = Vec::new();
+                sequence(c, body, interval, false, &mut chain)?;
+                chains.push(chain);
+            }
+            Formula::Until(i, left, right) => {
+                let [a, b] = bounded(c, i)?;
+                let first = constraints.len();
+                // The left side holds from 0 (the formula's time) until the goal is met.
+                always_constraints(c, left, [0.0, b], &mut constraints)?;
+                released.extend((first..constraints.len()).map(|k| (k, chains.len())));
+                chains.push(vec![Goal {
+                    regions: boxes(right)?,
+                    interval: [a, b],
                     source: c.to_string(),
-                });
+                    relative: false,
+                }]);
             }
             _ => {
                 return Err(unsupported(
                     c,
-                    "each conjunct must be one bounded G[a,b] or F[a,b] over boxes",
+                    "each conjunct must be one bounded G[a,b], F[a,b] or U[a,b] over boxes",
                 ));
             }
         }
     }
-    if goals.is_empty() {
+    if chains.is_empty() {
         return Err(CompileError::NoGoal);
     }
-    goals.sort_by(|a, b| a.interval[1].total_cmp(&b.interval[1]));
+    let mut order: Vec<usize> = (0..chains.len()).collect();
+    order.sort_by(|&a, &b| chains[a][0].interval[1].total_cmp(&chains[b][0].interval[1]));
+    // Where each chain's last step lands once flattened: reaching it releases the chain's
+    // until constraints.
+    let mut last_index = vec![0; chains.len()];
+    let mut goals = Vec::new();
+    for &ci in &order {
+        goals.extend(chains[ci].iter().cloned());
+        last_index[ci] = goals.len() - 1;
+    }
+    for (k, ci) in released {
+        constraints[k].released_by = Some(last_index[ci]);
+    }
     Ok(CompiledSpec { constraints, goals })
+}
+
+/// The constraints of a `G` body (or of the left side of a `U`): the literals make one
+/// keep-in box, each negated box a keep-out box (`G(l₁ ∧ … ∧ ¬B₁ ∧ …)` is
+/// `G(l₁ ∧ …) ∧ G ¬B₁ ∧ …`).
+fn always_constraints(
+    c: &Formula,
+    body: &Formula,
+    interval: [f64; 2],
+    constraints: &mut Vec<Constraint>,
+) -> Result<(), CompileError> {
+    let mut parts = Vec::new();
+    flatten_and(body, &mut parts);
+    let mut literals = Region::everything();
+    let mut any_literal = false;
+    for part in parts {
+        match add_literals(part, &mut literals) {
+            Ok(()) => any_literal = true,
+            Err(literal_err) => match part {
+                Formula::Not(inner) => constraints.push(Constraint {
+                    kind: ConstraintKind::KeepOut,
+                    region: literal_box(inner).map_err(|_| literal_err)?,
+                    interval,
+                    source: c.to_string(),
+                    released_by: None,
+                }),
+                _ => return Err(literal_err),
+            },
+        }
+    }
+    if any_literal {
+        constraints.push(Constraint {
+            kind: ConstraintKind::KeepIn,
+            region: literals,
+            interval,
+            source: c.to_string(),
+            released_by: None,
+        });
+    }
+    Ok(())
+}
+
+/// The goals of an `F[a,b]` body: a disjunction of boxes, or one step of a sequence, a
+/// box and one nested `F[c,d]` whose goals follow it with windows relative to it.
+fn sequence(
+    c: &Formula,
+    body: &Formula,
+    interval: [f64; 2],
+    relative: bool,
+    chain: &mut Vec<Goal>,
+) -> Result<(), CompileError> {
+    let mut parts = Vec::new();
+    flatten_and(body, &mut parts);
+    let (nested, literals): (Vec<&Formula>, Vec<&Formula>) = parts
+        .into_iter()
+        .partition(|p| matches!(p, Formula::Eventually(..)));
+    match nested[..] {
+        [] => {
+            chain.push(Goal {
+                regions: boxes(body)?,
+                interval,
+                source: c.to_string(),
+                relative,
+            });
+            Ok(())
+        }
+        [next @ Formula::Eventually(i, rest)] => {
+            let mut region = Region::everything();
+            for l in literals {
+                add_literals(l, &mut region)?;
+            }
+            chain.push(Goal {
+                regions: vec![region],
+                interval,
+                source: c.to_string(),
+                relative,
+            });
+            let inner = bounded(next, i)?;
+            sequence(next, rest, inner, true, chain)
+        }
+        _ => Err(unsupported(
+            body,
+            "a step of a sequence is one box and at most one nested F[c,d]",
+        )),
+    }
+}
+
+/// A goal's boxes: a disjunction of boxes.
+fn boxes(body: &Formula) -> Result<Vec<Region>, CompileError> {
+    let mut alternatives = Vec::new();
+    flatten_or(body, &mut alternatives);
+    alternatives.into_iter().map(literal_box).collect()
 }
 
 fn flatten_and<'a>(f: &'a Formula, out: &mut Vec<&'a Formula>) {
@@ -266,6 +404,69 @@ mod tests {
     }
 
     #[test]
+    fn a_sequence_is_a_chain_of_relative_goals() {
+        let c = compile(
+            "F[0,40] (x > 0.9) & F[0,20] (x < 0.1 & F[2,10] (y > 0.5 & F[0,5] (y < -0.5)))",
+        )
+        .unwrap();
+        // The chain sorts by its first step's deadline (20 < 40) and keeps its order.
+        let windows: Vec<_> = c.goals.iter().map(|g| (g.interval, g.relative)).collect();
+        assert_eq!(
+            windows,
+            [
+                ([0.0, 20.0], false),
+                ([2.0, 10.0], true),
+                ([0.0, 5.0], true),
+                ([0.0, 40.0], false)
+            ]
+        );
+        assert!(c.goals[0].regions[0].contains([0.0, 7.0]));
+        assert!(!c.goals[0].regions[0].contains([0.2, 0.0]));
+        assert!(c.goals[1].regions[0].contains([3.0, 0.6]));
+        assert!(c.goals[2].regions[0].contains([3.0, -0.6]));
+        assert_eq!(c.latest_deadline(2), 35.0);
+        assert_eq!(c.horizon(), 40.0);
+        assert_eq!(
+            c.goal_window(1, &[Some(4.0), None, None, None]),
+            Some([6.0, 14.0])
+        );
+        assert_eq!(c.goal_window(1, &[None, None, None, None]), None);
+        assert_eq!(
+            c.goal_window(3, &[None, None, None, None]),
+            Some([0.0, 40.0])
+        );
+    }
+
+    #[test]
+    fn until_constraints_are_released_by_their_goal() {
+        let c = compile(
+            "F[0,5] (x > 0.9) & !(x > 0.4 & x < 0.6) U[1,15] (y > 0.5 | y < -0.5) & G[0,30] !(y > 2)",
+        )
+        .unwrap();
+        assert_eq!(c.goals.len(), 2);
+        assert_eq!(c.goals[1].regions.len(), 2);
+        assert_eq!(c.goals[1].interval, [1.0, 15.0]);
+        let until = &c.constraints[0];
+        assert_eq!(until.kind, ConstraintKind::KeepOut);
+        assert_eq!(until.interval, [0.0, 15.0]);
+        assert_eq!(until.released_by, Some(1));
+        assert_eq!(c.constraints[1].released_by, None);
+    }
+
+    #[test]
+    fn rewrites_are_compiled() {
+        // `G !(A | B)` is two keep-out boxes.
+        let c =
+            compile("F[0,5] (x > 0.9) & G[0,5] !((x > 0 & x < 0.1) | (y > 0 & y < 0.1))").unwrap();
+        assert_eq!(c.constraints.len(), 2);
+        assert!(
+            c.constraints
+                .iter()
+                .all(|k| k.kind == ConstraintKind::KeepOut)
+        );
+    }
+
+    #[test]
     fn rejections() {
         assert_eq!(
             compile("G[0,5] !(x > 1)").unwrap_err(),
@@ -274,8 +475,8 @@ mod tests {
         for s in [
             "F[0,5](z > 1)",
             "F[0,5] G[0,1] (x > 1)",
+            "F[0,5] (x > 1 & F[0,1] (y > 1) & F[0,1] (y < 0))",
             "G (x > 1) & F[0,1](x > 2)",
-            "G[0,5](x > 1 | y > 1) & F[0,1](x > 2)",
             "x > 1 & F[0,1](x > 2)",
         ] {
             assert!(

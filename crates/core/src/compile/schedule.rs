@@ -77,21 +77,37 @@ impl Schedule {
         [(a - self.lookahead).max(0.0), b]
     }
 
-    /// The phase key at time `t` with goal `goal` current (clamped to the last goal).
+    /// The phase key at time `t` with goal `goal` current (clamped to the last goal): a
+    /// constraint is active inside its window, unless the goal that releases it (the
+    /// right side of its `U`) is behind the current one.
     pub fn key_at(&self, t: f64, goal: usize) -> PhaseKey {
+        let goal = goal.min(self.spec.goals.len() - 1);
         PhaseKey {
-            active: (0..self.spec.constraints.len())
-                .map(|k| {
-                    let [lo, hi] = self.window(k);
-                    lo <= t && t <= hi
-                })
+            active: self
+                .in_windows(t)
+                .into_iter()
+                .zip(&self.spec.constraints)
+                .map(|(on, c)| on && c.released_by.is_none_or(|g| goal <= g))
                 .collect(),
-            goal: goal.min(self.spec.goals.len() - 1),
+            goal,
         }
+    }
+
+    /// Which constraints' windows contain `t` (whatever the goal).
+    fn in_windows(&self, t: f64) -> Vec<bool> {
+        (0..self.spec.constraints.len())
+            .map(|k| {
+                let [lo, hi] = self.window(k);
+                lo <= t && t <= hi
+            })
+            .collect()
     }
 
     /// The distinct active sets over `[0, ∞)`, as maximal stretches, for goal `goal`.
     /// Window ends are closed, so a stretch may be a single instant (`t0 == t1`).
+    /// Stretches are cut where any window opens or closes, even one the goal's released
+    /// constraints ignore, so the stretches of any two goals coincide or are disjoint (a
+    /// goal change is a change of goal over one stretch).
     pub fn phases(&self, goal: usize) -> Vec<Phase> {
         let mut cuts: Vec<f64> = vec![0.0];
         for k in 0..self.spec.constraints.len() {
@@ -112,12 +128,15 @@ impl Schedule {
             samples.push((c, next, mid));
         }
         let mut phases: Vec<Phase> = Vec::new();
+        let mut last_windows = Vec::new();
         for (t0, t1, probe) in samples {
             let key = self.key_at(probe, goal);
+            let windows = self.in_windows(probe);
             match phases.last_mut() {
-                Some(last) if last.key == key => last.t1 = t1,
+                Some(last) if last.key == key && last_windows == windows => last.t1 = t1,
                 _ => phases.push(Phase { t0, t1, key }),
             }
+            last_windows = windows;
         }
         phases
     }
@@ -389,6 +408,23 @@ mod tests {
         assert_eq!(m.count(CellKind::Unsafe), 9 * 9);
         // The goal [0.5, inf) x [0.5, inf) holds whole cells 12..16 on each axis.
         assert_eq!(stats.goal_cells_requested, 16);
+    }
+
+    #[test]
+    fn an_until_constraint_is_released_once_its_goal_is_behind() {
+        // Goal 0: the until's goal (deadline 15, before 20); goal 1: the plain one.
+        let f = parse("!(x > 0.4 & x < 0.6) U[0,15] (y > 0.5) & F[0,20] (y < -0.5)").unwrap();
+        let s = Schedule::new(compile_formula(&f).unwrap(), 1.0);
+        assert_eq!(s.spec.constraints[0].released_by, Some(0));
+        assert_eq!(s.key_at(3.0, 0).active, [true]);
+        assert_eq!(s.key_at(3.0, 1).active, [false]);
+        assert_eq!(s.key_at(16.0, 0).active, [false]);
+        // The stretches of both goals coincide (cut at 15 for goal 1 as well), so a goal
+        // change is a change of goal over one stretch.
+        let cuts = |g| s.phases(g).iter().map(|p| (p.t0, p.t1)).collect::<Vec<_>>();
+        assert_eq!(cuts(0), cuts(1));
+        assert_eq!(s.phases(1).len(), 2);
+        assert!(s.phases(1).iter().all(|p| p.key.active == [false]));
     }
 
     /// A box as STL text: random strict or non-strict bounds, one side sometimes left open

@@ -3,11 +3,13 @@
 //! outside, where, why, and what equivalent formula would be inside.
 //!
 //! The classes and every reason are listed in `docs/STL.md`. The audit is syntactic: it
-//! judges the formula as written; rewrites that would bring it inside are offered as
-//! suggestions, never applied silently. Every suggestion is equivalent to the conjunct
-//! it replaces in both semantics, robustness included, because it is built only from
-//! lattice identities (De Morgan, distributivity, `¬(x ≥ c) ≡ x < c`, `¬G ≡ F¬`,
-//! `G[a,b] G[c,d] ≡ G[a+c,b+d]`); no tautology or absorption is simplified away.
+//! judges the formula as written, and a conjunct that is outside as written but has an
+//! equivalent formula inside is rewritten; the rewritten formula is returned
+//! ([`Audit::rewritten`]), printed by `hclbf audit`, and it is what the compiler compiles
+//! ([`normalized`]). Every rewrite is equivalent to the conjunct it replaces in both
+//! semantics, robustness included, because it is built only from lattice identities (De
+//! Morgan, distributivity, `¬(x ≥ c) ≡ x < c`, `¬G ≡ F¬`, `G[a,b] G[c,d] ≡ G[a+c,b+d]`,
+//! `a → b ≡ ¬a ∨ b`); no tautology or absorption is simplified away.
 
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +25,11 @@ pub enum FragmentClass {
     Paper,
     /// Additionally keep-out boxes `G[a,b] not (box)` and goal unions `F[a,b] (box or box)`.
     Extended,
+    /// Additionally goals and constraints that switch on the trajectory, compiled into a
+    /// phase automaton: sequences `F[a,b](box & F[c,d] (...))` (the next goal's window counts
+    /// from the time the previous one is reached) and `φ U[a,b] (box or box)` with `φ` an
+    /// `always` body (its constraints hold until the goal is reached).
+    Automaton,
     /// Anything else; the diagnostics say why.
     Outside,
 }
@@ -33,6 +40,7 @@ impl FragmentClass {
         match self {
             FragmentClass::Paper => "paper",
             FragmentClass::Extended => "extended",
+            FragmentClass::Automaton => "automaton",
             FragmentClass::Outside => "outside",
         }
     }
@@ -47,18 +55,30 @@ pub struct Diagnostic {
     pub subformula: String,
     /// Why it is outside the fragment.
     pub reason: String,
-    /// An equivalent formula inside the fragment that replaces the enclosing top-level
-    /// conjunct, when one exists (given on the conjunct's first diagnostic only).
+    /// The nearest formula inside the fragments, when one is known (given on the
+    /// conjunct's first diagnostic only). It is *stronger* than the conjunct (it implies
+    /// it, so a run that satisfies it satisfies the conjunct), never equivalent: an
+    /// equivalent one would have been applied as a rewrite.
     pub suggestion: Option<String>,
 }
 
 /// The result of [`audit`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Audit {
-    /// The class of the whole formula.
+    /// The class of the whole formula (after the rewrites).
     pub class: FragmentClass,
     /// Empty unless `class` is `Outside`.
     pub diagnostics: Vec<Diagnostic>,
+    /// The formula with every conjunct that is outside as written replaced by an
+    /// equivalent one inside (`None`: no conjunct needed it, or the formula is outside).
+    /// This is the formula the compiler compiles.
+    pub rewritten: Option<Formula>,
+}
+
+/// The formula the compiler compiles: `f` with the audit's equivalence rewrites applied
+/// ([`Audit::rewritten`]), or `f` itself.
+pub fn normalized(f: &Formula) -> Formula {
+    audit(f, None).rewritten.unwrap_or_else(|| f.clone())
 }
 
 /// The spatial coordinates the fragment's atoms may read.
@@ -80,26 +100,39 @@ pub fn audit(f: &Formula, spans: Option<&SpanTree>) -> Audit {
                 reason: format!("the formula is nested deeper than {MAX_DEPTH} levels"),
                 suggestion: None,
             }],
+            rewritten: None,
         };
     }
     let mut class = FragmentClass::Paper;
     let mut diagnostics = Vec::new();
+    let mut parts = Vec::new();
+    let mut any_rewrite = false;
     for c in flatten(root, Kind::And) {
         let mut diags = Vec::new();
         let level = conjunct(c, &mut diags);
-        if !diags.is_empty()
-            && let Some(r) = rewrite_conjunct(c.f)
-        {
-            diags[0].suggestion = Some(r.to_string());
-        }
-        class = class.max(if diags.is_empty() {
-            level
+        if diags.is_empty() {
+            class = class.max(level);
+            parts.push(c.f.clone());
+        } else if let Some((r, level)) = rewrite_conjunct(c.f) {
+            class = class.max(level);
+            parts.push(r);
+            any_rewrite = true;
         } else {
-            FragmentClass::Outside
-        });
-        diagnostics.extend(diags);
+            if let Some(s) = strengthen(c.f) {
+                diags[0].suggestion = Some(s.to_string());
+            }
+            class = FragmentClass::Outside;
+            diagnostics.extend(diags);
+        }
     }
-    Audit { class, diagnostics }
+    let rewritten = (any_rewrite && class != FragmentClass::Outside)
+        .then(|| conjunction(parts))
+        .flatten();
+    Audit {
+        class,
+        diagnostics,
+        rewritten,
+    }
 }
 
 fn child(f: &Formula, k: usize) -> Option<&Formula> {
@@ -194,9 +227,18 @@ fn conjunct(c: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
                 eventually_body(c.child(0), out)
             }
         }
-        Formula::Until(..) => {
-            out.push(c.diag("`until` is outside the fragment (only `always` and `eventually`)"));
-            FragmentClass::Outside
+        Formula::Until(iv, _, _) => {
+            // `φ U[a,b] ψ`: φ compiles as an `always` body that holds from 0 until ψ is
+            // reached, ψ as a goal (one box or a disjunction of boxes, no sequence).
+            interval(c, iv, out);
+            let before = out.len();
+            always_body(c.child(0), out);
+            goal_boxes(c.child(1), out);
+            if out.len() == before {
+                FragmentClass::Automaton
+            } else {
+                FragmentClass::Outside
+            }
         }
         Formula::Not(a) if matches!(**a, Formula::Always(..) | Formula::Eventually(..)) => {
             out.push(c.diag(
@@ -242,10 +284,10 @@ fn conjunct(c: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
 }
 
 fn interval(c: At<'_>, iv: &TimeInterval, out: &mut Vec<Diagnostic>) {
-    let op = if matches!(c.f, Formula::Always(..)) {
-        "always"
-    } else {
-        "eventually"
+    let op = match c.f {
+        Formula::Always(..) => "always",
+        Formula::Until(..) => "until",
+        _ => "eventually",
     };
     match iv.hi {
         None => out.push(c.diag(format!(
@@ -289,8 +331,42 @@ fn always_body(body: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
     class
 }
 
-/// `F` body: one box (paper) or a disjunction of boxes (extended).
+/// `F` body: one box (paper), a disjunction of boxes (extended), or one step of a
+/// sequence, a box and one nested `F[c,d]` over the rest of the sequence (automaton).
 fn eventually_body(body: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
+    let items = flatten(body, Kind::And);
+    if items.iter().any(|i| matches!(i.f, Formula::Eventually(..))) {
+        let before = out.len();
+        let mut nested = 0;
+        for item in items {
+            match item.f {
+                Formula::Eventually(iv, _) => {
+                    nested += 1;
+                    if nested > 1 {
+                        out.push(item.diag(
+                            "two `eventually` in one step of a sequence: a step is one box and \
+                             at most one `eventually[c,d]`; nest the later steps inside it",
+                        ));
+                        continue;
+                    }
+                    interval(item, iv, out);
+                    eventually_body(item.child(0), out);
+                }
+                f if literal_ok(f) => {}
+                _ => offence(item, Context::Box, out),
+            }
+        }
+        return if out.len() == before {
+            FragmentClass::Automaton
+        } else {
+            FragmentClass::Outside
+        };
+    }
+    goal_boxes(body, out)
+}
+
+/// A goal: one box (paper) or a disjunction of boxes (extended).
+fn goal_boxes(body: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
     let boxes = flatten(body, Kind::Or);
     for b in &boxes {
         for lit in flatten(*b, Kind::And) {
@@ -350,12 +426,11 @@ fn offence(at: At<'_>, ctx: Context, out: &mut Vec<Diagnostic>) {
             )));
             descend(at.child(0), out);
         }
-        Formula::Always(..) | Formula::Eventually(..) => {
-            out.push(at.diag("nested temporal operator: temporal operators may not be nested"))
-        }
-        Formula::Until(..) => out.push(
-            at.diag("`until` is outside the fragment, and temporal operators may not be nested"),
-        ),
+        Formula::Always(..) | Formula::Eventually(..) | Formula::Until(..) => out.push(at.diag(
+            "nested temporal operator: the only nesting compiled is a sequence \
+             `eventually[a,b] (box and eventually[c,d] (...))`; `always`, `until` and \
+             `eventually` elsewhere must be top-level conjuncts",
+        )),
         Formula::Or(..) => {
             let reason = if ctx == Context::Always {
                 "disjunction under `always` (a keep-out box is written `not (a and b)`)"
@@ -561,19 +636,41 @@ fn good_interval(iv: &TimeInterval) -> bool {
     matches!(iv.hi, Some(hi) if iv.lo.is_finite() && hi.is_finite() && iv.lo >= 0.0 && hi > iv.lo)
 }
 
-/// An equivalent formula for a top-level conjunct that is inside the fragment.
-fn rewrite_conjunct(f: &Formula) -> Option<Formula> {
+/// A stronger formula inside the fragments for a conjunct that is outside, when one is
+/// known: `G[a,b](box → ψ)` with a temporal `ψ` (a response) is implied by `G[a,b] ¬box`
+/// (never entering the box leaves nothing to respond to).
+fn strengthen(f: &Formula) -> Option<Formula> {
+    let Formula::Always(iv, body) = f else {
+        return None;
+    };
+    let Formula::Implies(trigger, _) = &**body else {
+        return None;
+    };
+    let r = Formula::Always(*iv, Box::new(Formula::Not(trigger.clone())));
+    let mut scratch = Vec::new();
+    let level = conjunct(At { f: &r, s: None }, &mut scratch);
+    if scratch.is_empty() && level != FragmentClass::Outside {
+        return Some(r);
+    }
+    rewrite_conjunct(&r).map(|(r, _)| r)
+}
+
+/// An equivalent formula for a top-level conjunct that is inside the fragment, with its
+/// class.
+fn rewrite_conjunct(f: &Formula) -> Option<(Formula, FragmentClass)> {
     let r = match f {
-        Formula::Not(a) => match &**a {
-            Formula::Always(iv, b) => {
-                rewrite_conjunct(&Formula::Eventually(*iv, Box::new(Formula::Not(b.clone()))))
-            }
-            Formula::Eventually(iv, b) => {
-                rewrite_conjunct(&Formula::Always(*iv, Box::new(Formula::Not(b.clone()))))
-            }
-            Formula::Not(b) => rewrite_conjunct(b),
-            _ => None,
-        },
+        Formula::Not(a) => {
+            return match &**a {
+                Formula::Always(iv, b) => {
+                    rewrite_conjunct(&Formula::Eventually(*iv, Box::new(Formula::Not(b.clone()))))
+                }
+                Formula::Eventually(iv, b) => {
+                    rewrite_conjunct(&Formula::Always(*iv, Box::new(Formula::Not(b.clone()))))
+                }
+                Formula::Not(b) => rewrite_conjunct(b),
+                _ => None,
+            };
+        }
         Formula::Always(iv, b) | Formula::Eventually(iv, b) => {
             let always = matches!(f, Formula::Always(..));
             // G[a,b] G[c,d] φ = G[a+c, b+d] φ, also at the end of a finite trace, since
@@ -631,12 +728,13 @@ fn rewrite_conjunct(f: &Formula) -> Option<Formula> {
         }
         _ => None,
     }?;
-    // Offer only what the audit itself accepts.
+    // Apply only what the audit itself accepts.
     let mut scratch = Vec::new();
-    let ok = flatten(At { f: &r, s: None }, Kind::And)
-        .into_iter()
-        .all(|c| conjunct(c, &mut scratch) != FragmentClass::Outside && scratch.is_empty());
-    ok.then_some(r)
+    let mut class = FragmentClass::Paper;
+    for c in flatten(At { f: &r, s: None }, Kind::And) {
+        class = class.max(conjunct(c, &mut scratch));
+    }
+    (class != FragmentClass::Outside && scratch.is_empty()).then_some((r, class))
 }
 
 #[cfg(test)]
@@ -696,55 +794,82 @@ mod tests {
         }
     }
 
-    #[test]
-    fn outside_with_spans_reasons_and_suggestions() {
-        let src = "G[0,5] !((x > 1 & x < 2) | (y > 1 & y < 2))";
+    /// The rewritten formula of `src`, parsed from `want`.
+    fn rewritten(src: &str, want: &str) {
         let a = run(src);
+        assert!(a.diagnostics.is_empty(), "{src}: {:?}", a.diagnostics);
+        assert_eq!(a.rewritten, Some(parse(want).unwrap()), "{src}");
+        assert_eq!(normalized(&parse(src).unwrap()), parse(want).unwrap());
+    }
+
+    #[test]
+    fn equivalent_rewrites_are_applied() {
+        rewritten(
+            "G[0,5] !((x > 1 & x < 2) | (y > 1 & y < 2))",
+            "G[0,5] !(x > 1 & x < 2) & G[0,5] !(y > 1 & y < 2)",
+        );
+        rewritten("G[0,5] (x > 1 | y > 2)", "G[0,5] !(x <= 1 & y <= 2)");
+        rewritten(
+            "!(G[0,2] x > 1) & F[0,1] x > 2",
+            "F[0,2] x <= 1 & F[0,1] x > 2",
+        );
+        rewritten("G[0,2] x != 1", "G[0,2] !(x == 1)");
+        rewritten("G[0,1] G[2,3] x > 0", "G[2,4] x > 0");
+        // An implication between boxes is a keep-out box: `a → b ≡ ¬(a ∧ ¬b)`.
+        rewritten("G[0,3] (x > 1 -> y > 2)", "G[0,3] !(x > 1 & y <= 2)");
+        // Conjuncts inside as written are kept as written.
+        let a = run("F[0,1] x > 2 & G[0,5] !(x > 1 | y > 1)");
+        assert_eq!(
+            a.rewritten,
+            Some(parse("F[0,1] x > 2 & G[0,5] (x <= 1 & y <= 1)").unwrap())
+        );
+        assert_eq!(a.class, FragmentClass::Paper);
+        assert_eq!(run("F[0,1] x > 2").rewritten, None);
+    }
+
+    #[test]
+    fn sequences_and_until_are_automaton() {
+        for src in [
+            "F[0,20] (x > 1 & x < 2 & F[0,10] (y > 1 & y < 2))",
+            "F[0,20] (x > 1 & F[1,10] (y > 1 & F[0,5] (x < 0 | y < 0)))",
+            "!(x > 1 & x < 2) U[0,15] (y > 1 & y < 2)",
+            "(x > -1 & !(x > 1 & y > 1)) U[2,15] (y > 1 | y < -1) & G[0,3] x < 5",
+        ] {
+            let a = run(src);
+            assert_eq!(a.class, FragmentClass::Automaton, "{src}: {a:?}");
+        }
+        for (src, reason) in [
+            (
+                "F[0,20] (x > 1 & F[0,10] y > 1 & F[0,10] y < 0)",
+                "two `eventually`",
+            ),
+            ("F[0,20] (x > 1 | F[0,10] y > 1)", "nested temporal"),
+            ("F[0,20] (x > 1 & G[0,10] y > 1)", "nested temporal"),
+            ("x > 0 U y > 0", "unbounded interval"),
+            ("F[0,1] x > 0 U[0,1] y > 0", "nested temporal"),
+            ("x > 0 U[0,1] (y > 0 & F[0,1] x > 1)", "nested temporal"),
+        ] {
+            let a = run(src);
+            assert_eq!(a.class, FragmentClass::Outside, "{src}");
+            assert!(
+                a.diagnostics.iter().any(|d| d.reason.contains(reason)),
+                "{src}: {:?}",
+                a.diagnostics
+            );
+        }
+    }
+
+    #[test]
+    fn a_response_is_outside_with_a_stronger_suggestion() {
+        let a = run("G[0,30] ((x > 1 & x < 2) -> F[0,5] y > 1)");
         assert_eq!(a.class, FragmentClass::Outside);
-        assert_eq!(a.diagnostics.len(), 1);
-        let d = &a.diagnostics[0];
-        assert!(d.reason.contains("negation of a non-atom"), "{d:?}");
-        let span = d.span.unwrap();
-        assert_eq!(
-            &src[span.start..span.end],
-            "!((x > 1 & x < 2) | (y > 1 & y < 2))"
-        );
-        let s = parse(d.suggestion.as_ref().unwrap()).unwrap();
-        assert_eq!(
-            s,
-            parse("G[0,5] !(x > 1 & x < 2) & G[0,5] !(y > 1 & y < 2)").unwrap()
-        );
-
-        let a = run("G[0,5] (x > 1 | y > 2)");
-        assert!(
-            a.diagnostics[0]
-                .reason
-                .contains("disjunction under `always`")
-        );
+        assert!(a.diagnostics[0].reason.contains("implication"));
         assert_eq!(
             parse(a.diagnostics[0].suggestion.as_ref().unwrap()).unwrap(),
-            parse("G[0,5] !(x <= 1 & y <= 2)").unwrap()
+            parse("G[0,30] !(x > 1 & x < 2)").unwrap()
         );
-
-        let a = run("!(G[0,2] x > 1)");
-        assert_eq!(
-            parse(a.diagnostics[0].suggestion.as_ref().unwrap()).unwrap(),
-            parse("F[0,2] x <= 1").unwrap()
-        );
-
-        let a = run("G[0,2] x != 1");
-        assert!(a.diagnostics[0].reason.contains("`!=`"));
-        assert_eq!(
-            parse(a.diagnostics[0].suggestion.as_ref().unwrap()).unwrap(),
-            parse("G[0,2] !(x == 1)").unwrap()
-        );
-
-        let a = run("G[0,1] G[2,3] x > 0");
-        assert!(a.diagnostics[0].reason.contains("nested temporal"));
-        assert_eq!(
-            parse(a.diagnostics[0].suggestion.as_ref().unwrap()).unwrap(),
-            parse("G[2,4] x > 0").unwrap()
-        );
+        let (f, _) = parse_with_spans("G[0,30] ((x > 1 & x < 2) -> F[0,5] y > 1)").unwrap();
+        assert_eq!(normalized(&f), f, "an outside formula is not rewritten");
     }
 
     #[test]
@@ -755,8 +880,8 @@ mod tests {
             ("G x > 1", "unbounded interval"),
             ("F[2,2] x > 1", "point interval"),
             ("G[0,1] z > 1", "variable `z`"),
-            ("x > 0 U[0,1] y > 0", "`until`"),
-            ("G[0,1] (x > 0 -> y > 0)", "implication"),
+            ("x > 0 U[0,1] y > 0 U[0,1] x > 1", "nested temporal"),
+            ("G[0,1] (x > 0 -> F[0,1] y > 0)", "implication"),
             ("x > 0 -> G[0,1] y > 0", "implication"),
             (
                 "G[0,1] x > 0 | F[0,1] y > 0",
@@ -764,16 +889,16 @@ mod tests {
             ),
             ("G[0,1] (x > 0 & F[0,1] y > 0)", "nested temporal"),
             (
-                "F[0,1] (x > 0 & (y > 0 | y < -1))",
+                "F[0,1] (z > 0 & (y > 0 | y < -1))",
                 "disjunction inside a box",
             ),
-            ("F[0,1] !(x > 0 & y > 0)", "negation of a non-atom"),
+            ("F[0,1] !(z > 0 & y > 0)", "negation of a non-atom"),
             ("G[0,1] true", "constant"),
             (
-                "G[0,1] !(x > 0 & (y > 0 | y < -1))",
+                "G[0,1] !(z > 0 & (y > 0 | y < -1))",
                 "disjunction inside a box",
             ),
-            ("G[0,1] !!(x > 0)", "negation of a non-atom"),
+            ("G[0,1] !!(z > 0)", "negation of a non-atom"),
             ("!(x > 0 & y > 0)", "negation of a non-atom"),
         ];
         for (src, reason) in cases {

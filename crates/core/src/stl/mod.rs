@@ -14,7 +14,7 @@ pub mod trace;
 mod window;
 
 pub use ast::{CmpOp, Formula, Span, SpanTree, TimeInterval};
-pub use audit::{Audit, Diagnostic, FragmentClass, audit};
+pub use audit::{Audit, Diagnostic, FragmentClass, audit, normalized};
 pub use eval::{EvalError, robustness, satisfied};
 pub use parse::{ParseError, parse, parse_with_spans};
 pub use trace::{Trace, TraceError};
