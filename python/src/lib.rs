@@ -266,7 +266,9 @@ impl Scenario {
 
     /// The compiled regions: `{"kind": "keep-out" | "keep-in" | "goal", "box": [x0, x1, y0,
     /// y1], "interval": [a, b], "goal": index (goals only), "source": STL}`; boxes clipped
-    /// to the workspace.
+    /// to the workspace. A later step of a sequence has `"relative": True` (its interval
+    /// counts from the time the goal before it was reached); the left side of an until has
+    /// `"released_by"`: the goal whose reaching releases it.
     fn regions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let w = &self.data.problem().scenario.workspace;
         let (lo, hi) = (w.origin, w.upper());
@@ -279,6 +281,9 @@ impl Scenario {
             };
             let d = region_dict(py, kind, &c.region, c.interval, lo, hi)?;
             d.set_item("source", &c.source)?;
+            if let Some(g) = c.released_by {
+                d.set_item("released_by", g)?;
+            }
             out.append(d)?;
         }
         for (k, g) in spec.goals.iter().enumerate() {
@@ -286,6 +291,9 @@ impl Scenario {
                 let d = region_dict(py, "goal", r, g.interval, lo, hi)?;
                 d.set_item("goal", k)?;
                 d.set_item("source", &g.source)?;
+                if g.relative {
+                    d.set_item("relative", true)?;
+                }
                 out.append(d)?;
             }
         }

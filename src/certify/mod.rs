@@ -214,6 +214,16 @@ impl From<SimError> for CertifyError {
 }
 
 /// `1 run`, `2 runs`.
+/// A robustness in metres, readable at any size: four decimals from 1e-3 m on, three
+/// significant digits below it (so a tiny positive margin does not print as 0.0000).
+pub fn robustness_text(r: f64) -> String {
+    if r == 0.0 || !r.is_finite() || r.abs() >= 1e-3 {
+        format!("{r:.4}")
+    } else {
+        format!("{r:.2e}")
+    }
+}
+
 fn plural(n: usize, one: &str, many: &str) -> String {
     format!("{n} {}", if n == 1 { one } else { many })
 }
@@ -482,9 +492,16 @@ pub fn certify(
         .filter_map(|r| r.judgement.robustness)
         .collect();
     let violated = rho.iter().filter(|&&x| x < 0.0).count();
+    // A deadline no run can meet at the speed bound (the audit's `deadline` errors): the
+    // specification is refused, whatever the runs did.
+    let impossible = field
+        .findings
+        .iter()
+        .filter(|f| f.check == "deadline")
+        .count();
     checks.push(Check {
         name: "goal-reaching",
-        verdict: if violated > 0 {
+        verdict: if violated > 0 || impossible > 0 {
             Verdict::Counterexample
         } else {
             Verdict::certified_if(reached == goal_runs.len(), Verdict::Inconclusive)
@@ -494,10 +511,16 @@ pub fn certify(
                 "{reached} of {} goal-policy runs reached every goal within its interval",
                 goal_runs.len()
             )];
+            if impossible > 0 {
+                f.push(format!(
+                    "{} no run can meet at the robot's top speed (the field audit's `deadline` errors name each)",
+                    plural(impossible, "goal deadline", "goal deadlines")
+                ));
+            }
             if !rho.is_empty() {
                 f.push(format!(
-                    "STL robustness of the whole formula on those runs: least {:.4}, {violated} below 0 (of {} on the sampling period)",
-                    rho.iter().copied().fold(f64::INFINITY, f64::min),
+                    "STL robustness of the whole formula on those runs: least {}, {violated} below 0 (of {} on the sampling period)",
+                    robustness_text(rho.iter().copied().fold(f64::INFINITY, f64::min)),
                     rho.len()
                 ));
             }

@@ -777,7 +777,7 @@ pub fn report(
                 s.violations.to_string(),
                 r.judgement
                     .robustness
-                    .map_or_else(|| "not computed".to_owned(), |x| format!("{x:.4}")),
+                    .map_or_else(|| "not computed".to_owned(), super::robustness_text),
             ]
         }),
     );

@@ -196,6 +196,8 @@ pub fn audit_fields(scenario: &SolvedScenario) -> FieldAudit {
     }
     // Regions that appear: the lookahead each has against the one the robot needs.
     findings.extend(super::lookahead::lookahead_findings(scenario).1);
+    // Goals no run can reach in time at the speed bound.
+    findings.extend(super::deadline::deadline_findings(scenario));
     findings.sort_by_key(|f| std::cmp::Reverse(f.severity));
     FieldAudit {
         stall_cells: phases.iter().map(|p| p.stall_cells.len()).sum(),

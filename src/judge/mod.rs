@@ -18,7 +18,14 @@
 //!   outside of `B` or outside it (depth `< r`; on the boundary is inside for the point);
 //! - every sample is also judged alone at its own time, and a sample that is not a finite
 //!   point is an entry;
-//! - the workspace (when given) is a keep-in box for the point at all times.
+//! - the workspace (when given) is a keep-in box for the point at all times;
+//! - the left side of `φ U[a,b] ψ` is read like a `G[0,b]` body, up to the first sample in
+//!   `[a, b]` strictly inside one of ψ's boxes (the earliest witness of the until: the
+//!   weakest requirement the formula makes of φ; on a boundary counts as not yet, so a
+//!   release is never early); after it, its boxes are free;
+//! - the boxes are read from the formula with the audit's equivalence rewrites applied
+//!   (`stl::normalized`: `G !(A | B)` is two keep-out boxes), and the robustness is that of
+//!   the formula as written.
 //!
 //! The cell checker may report more than the judge (cells round every box outward by up to
 //! a cell, and it holds each step's whole segment against the regions active at either of
@@ -59,6 +66,36 @@ pub struct JudgeRegion {
     pub interval: [f64; 2],
     /// The conjunct as printed STL (`workspace` for the workspace).
     pub source: String,
+    /// For the left side of an until: its index among the untils, whose goal's first
+    /// sample releases the box.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub until: Option<usize>,
+}
+
+/// The goal of an until, as the judge reads it: its closed boxes and its window.
+#[derive(Clone, Debug, PartialEq)]
+struct UntilGoal {
+    boxes: Vec<([f64; 2], [f64; 2])>,
+    window: [f64; 2],
+}
+
+impl UntilGoal {
+    /// The first sample time in the window strictly inside one of the boxes (∞: none).
+    fn release(&self, times: &[f64], points: &[[f64; 2]]) -> f64 {
+        let [a, b] = self.window;
+        times
+            .iter()
+            .zip(points)
+            .find(|&(&t, p)| {
+                a <= t
+                    && t <= b
+                    && self
+                        .boxes
+                        .iter()
+                        .any(|(lo, hi)| (0..2).all(|j| lo[j] < p[j] && p[j] < hi[j]))
+            })
+            .map_or(f64::INFINITY, |(&t, _)| t)
+    }
 }
 
 impl JudgeRegion {
@@ -228,17 +265,21 @@ pub struct Disagreement {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Judge {
     regions: Vec<JudgeRegion>,
+    untils: Vec<UntilGoal>,
     formula: Formula,
     safety: Option<Formula>,
 }
 
 impl Judge {
-    /// Reads the `G` conjuncts of `formula` into boxes; `F` conjuncts and `true` are left
-    /// to the robustness.
+    /// Reads the `G` conjuncts of `formula` (and the left sides of its untils) into boxes,
+    /// after the audit's equivalence rewrites; `F` conjuncts and `true` are left to the
+    /// robustness.
     pub fn new(formula: &Formula) -> Result<Judge, JudgeError> {
+        let normal = crate::stl::normalized(formula);
         let mut conjuncts = Vec::new();
-        conjunction(formula, &mut conjuncts);
+        conjunction(&normal, &mut conjuncts);
         let mut regions = Vec::new();
+        let mut untils = Vec::new();
         let mut safety: Option<Formula> = None;
         for c in conjuncts {
             let unsupported = |reason: &str| JudgeError::Unsupported {
@@ -249,49 +290,44 @@ impl Judge {
                 Formula::True | Formula::Eventually(..) => continue,
                 Formula::Always(i, body) => {
                     let interval = [i.lo, i.hi.unwrap_or(f64::INFINITY)];
-                    let mut parts = Vec::new();
-                    conjunction(body, &mut parts);
-                    let mut keep_in = Bounds::everything();
-                    let mut any_literal = false;
-                    for part in parts {
-                        if keep_in.literal(part).map_err(|r| unsupported(&r))? {
-                            any_literal = true;
-                            continue;
-                        }
-                        let Formula::Not(inner) = part else {
-                            return Err(unsupported(&format!(
-                                "`{part}` is neither a literal nor a negated box"
-                            )));
-                        };
-                        let mut b = Bounds::everything();
-                        let mut inner_parts = Vec::new();
-                        conjunction(inner, &mut inner_parts);
-                        for l in inner_parts {
-                            if !b.literal(l).map_err(|r| unsupported(&r))? {
-                                return Err(unsupported(&format!(
-                                    "`{l}` inside a negated box is not an atom on x or y"
-                                )));
-                            }
-                        }
-                        regions.push(b.region(JudgeRegionKind::KeepOut, interval, c));
-                    }
-                    if any_literal {
-                        regions.push(keep_in.region(JudgeRegionKind::KeepIn, interval, c));
-                    }
+                    read_body(c, body, interval, None, &mut regions)
+                        .map_err(|r| unsupported(&r))?;
                     safety = Some(match safety {
                         None => c.clone(),
                         Some(s) => Formula::And(Box::new(s), Box::new(c.clone())),
                     });
                 }
+                Formula::Until(i, left, right) => {
+                    let b = i.hi.unwrap_or(f64::INFINITY);
+                    let mut alternatives = Vec::new();
+                    disjunction(right, &mut alternatives);
+                    let mut boxes = Vec::new();
+                    for alt in alternatives {
+                        let mut bx = Bounds::everything();
+                        if !bx.literal(alt).map_err(|r| unsupported(&r))? {
+                            return Err(unsupported(&format!(
+                                "the goal `{alt}` of the until is not a box"
+                            )));
+                        }
+                        boxes.push((bx.lo, bx.hi));
+                    }
+                    read_body(c, left, [0.0, b], Some(untils.len()), &mut regions)
+                        .map_err(|r| unsupported(&r))?;
+                    untils.push(UntilGoal {
+                        boxes,
+                        window: [i.lo, b],
+                    });
+                }
                 _ => {
                     return Err(unsupported(
-                        "each conjunct must be one G[a,b] or F[a,b] (or true)",
+                        "each conjunct must be one G[a,b], F[a,b] or U[a,b] (or true)",
                     ));
                 }
             }
         }
         Ok(Judge {
             regions,
+            untils,
             formula: formula.clone(),
             safety,
         })
@@ -306,6 +342,7 @@ impl Judge {
             empty: false,
             interval: [f64::NEG_INFINITY, f64::INFINITY],
             source: "workspace".to_owned(),
+            until: None,
         });
         self
     }
@@ -319,6 +356,23 @@ impl Judge {
     pub fn judge(&self, times: &[f64], points: &[[f64; 2]], radius: f64) -> Judgement {
         let n = times.len().min(points.len());
         let finite = |p: [f64; 2]| p[0].is_finite() && p[1].is_finite();
+        // The until boxes end at their goal's first sample.
+        let releases: Vec<f64> = self
+            .untils
+            .iter()
+            .map(|u| u.release(&times[..n], &points[..n]))
+            .collect();
+        let regions: Vec<JudgeRegion> = self
+            .regions
+            .iter()
+            .map(|r| {
+                let mut r = r.clone();
+                if let Some(u) = r.until {
+                    r.interval[1] = r.interval[1].min(releases[u]);
+                }
+                r
+            })
+            .collect();
         let mut entries = Vec::new();
         for k in 0..n {
             let (t, p) = (times[k], points[k]);
@@ -333,7 +387,7 @@ impl Judge {
                 continue;
             }
             if let Some((region, distance)) =
-                self.first_met(radius, |r| r.active(t).then_some((p, p)))
+                first_met(&regions, radius, |r| r.active(t).then_some((p, p)))
             {
                 entries.push(Entry {
                     step: k,
@@ -346,7 +400,7 @@ impl Judge {
             if k + 1 < n && finite(points[k + 1]) {
                 let (t1, q) = (times[k + 1], points[k + 1]);
                 if let Some((region, distance)) =
-                    self.first_met(radius, |r| active_part(r, t, t1, p, q))
+                    first_met(&regions, radius, |r| active_part(r, t, t1, p, q))
                 {
                     entries.push(Entry {
                         step: k,
@@ -366,20 +420,6 @@ impl Judge {
             safety_robustness,
             note,
         }
-    }
-
-    /// The first region whose active part of a step (`part`: `None` when the region is not
-    /// active during it) the body of `radius` meets, with its distance (depth).
-    fn first_met(
-        &self,
-        radius: f64,
-        part: impl Fn(&JudgeRegion) -> Option<([f64; 2], [f64; 2])>,
-    ) -> Option<(usize, f64)> {
-        self.regions.iter().enumerate().find_map(|(i, r)| {
-            let (a, b) = part(r)?;
-            let (d, met) = measure(r, a, b, radius);
-            met.then_some((i, d))
-        })
     }
 
     /// The robustness of the formula and of its safety conjuncts at t = 0, when the samples
@@ -527,6 +567,70 @@ impl Judge {
             }
         }
         out
+    }
+}
+
+/// The first of `regions` whose active part of a step (`part`: `None` when the region is not
+/// active during it) the body of `radius` meets, with its distance (depth).
+fn first_met(
+    regions: &[JudgeRegion],
+    radius: f64,
+    part: impl Fn(&JudgeRegion) -> Option<([f64; 2], [f64; 2])>,
+) -> Option<(usize, f64)> {
+    regions.iter().enumerate().find_map(|(i, r)| {
+        let (a, b) = part(r)?;
+        let (d, met) = measure(r, a, b, radius);
+        met.then_some((i, d))
+    })
+}
+
+/// Reads a `G` body (or an until's left side) into keep-in and keep-out boxes, active
+/// during `interval` (released by `until`'s goal when given).
+fn read_body(
+    c: &Formula,
+    body: &Formula,
+    interval: [f64; 2],
+    until: Option<usize>,
+    regions: &mut Vec<JudgeRegion>,
+) -> Result<(), String> {
+    let mut parts = Vec::new();
+    conjunction(body, &mut parts);
+    let mut keep_in = Bounds::everything();
+    let mut any_literal = false;
+    for part in parts {
+        if keep_in.literal(part)? {
+            any_literal = true;
+            continue;
+        }
+        let Formula::Not(inner) = part else {
+            return Err(format!("`{part}` is neither a literal nor a negated box"));
+        };
+        let mut b = Bounds::everything();
+        let mut inner_parts = Vec::new();
+        conjunction(inner, &mut inner_parts);
+        for l in inner_parts {
+            if !b.literal(l)? {
+                return Err(format!(
+                    "`{l}` inside a negated box is not an atom on x or y"
+                ));
+            }
+        }
+        regions.push(b.region(JudgeRegionKind::KeepOut, interval, c, until));
+    }
+    if any_literal {
+        regions.push(keep_in.region(JudgeRegionKind::KeepIn, interval, c, until));
+    }
+    Ok(())
+}
+
+/// The operands of a (nested) disjunction.
+fn disjunction<'a>(f: &'a Formula, out: &mut Vec<&'a Formula>) {
+    match f {
+        Formula::Or(a, b) => {
+            disjunction(a, out);
+            disjunction(b, out);
+        }
+        _ => out.push(f),
     }
 }
 
@@ -694,7 +798,13 @@ impl Bounds {
         })
     }
 
-    fn region(&self, kind: JudgeRegionKind, interval: [f64; 2], source: &Formula) -> JudgeRegion {
+    fn region(
+        &self,
+        kind: JudgeRegionKind,
+        interval: [f64; 2],
+        source: &Formula,
+        until: Option<usize>,
+    ) -> JudgeRegion {
         JudgeRegion {
             kind,
             lo: self.lo,
@@ -702,6 +812,7 @@ impl Bounds {
             empty: self.empty(),
             interval,
             source: source.to_string(),
+            until,
         }
     }
 }

@@ -35,12 +35,68 @@ fn reads_keep_out_and_keep_in_boxes_from_the_text() {
     assert!(!judge("G[0,1] !(x >= 1 & x <= 1) & F[0,1](x >= 0)").regions()[0].empty);
 }
 
+/// The boxes come from the formula after the audit's equivalence rewrites: a disjunctive
+/// keep-out is two boxes, a disjunction under `G` one keep-out box.
+#[test]
+fn reads_the_rewritten_formula() {
+    let j = judge("G[0,1] !((x >= 0 & x <= 1) | (y >= 2 & y <= 3)) & F[0,1](x >= 5)");
+    let r = j.regions();
+    assert_eq!(r.len(), 2);
+    assert!(r.iter().all(|r| r.kind == JudgeRegionKind::KeepOut));
+    assert_eq!((r[0].lo[0], r[0].hi[0]), (0.0, 1.0));
+    assert_eq!((r[1].lo[1], r[1].hi[1]), (2.0, 3.0));
+    // `G (x > 1 | y > 1)` is `G !(x <= 1 & y <= 1)`.
+    let j = judge("G[0,1](x > 1 | y > 1) & F[0,1](x >= 5)");
+    assert_eq!(j.regions()[0].kind, JudgeRegionKind::KeepOut);
+    assert_eq!(j.regions()[0].hi, [1.0, 1.0]);
+    // The robustness is the formula's as written.
+    assert_eq!(
+        j.judge(&[0.0], &[[2.0, 0.0]], 0.0).robustness,
+        Some(-3.0),
+        "min(F[0,1](x >= 5), G …) on a one-sample trace at x = 2"
+    );
+}
+
+/// The left side of an until holds up to the goal's first sample strictly inside its box,
+/// and is free after it.
+#[test]
+fn an_until_box_is_released_by_its_goal() {
+    let j =
+        judge("!(x >= 1 & x <= 2 & y >= 0 & y <= 1) U[0,10] (x >= 4 & x <= 5 & y >= 0 & y <= 1)");
+    assert_eq!(j.regions().len(), 1);
+    assert_eq!(j.regions()[0].until, Some(0));
+    assert_eq!(j.regions()[0].interval, [0.0, 10.0]);
+    // A hop across the box before the goal: a segment entry, which the samples' robustness
+    // cannot see.
+    let hop = j.judge(&[0.0, 1.0, 2.0], &[[0.5, 0.5], [2.5, 0.5], [4.5, 0.5]], 0.0);
+    assert_eq!(hop.entries.len(), 1, "{hop:?}");
+    assert_eq!(
+        (hop.entries[0].step, hop.entries[0].kind),
+        (0, EntryKind::Segment)
+    );
+    assert!(hop.robustness.unwrap() > 0.0);
+    // A sample in the box before the goal: entries, and the formula is violated.
+    let inside = j.judge(&[0.0, 1.0, 2.0], &[[0.5, 0.5], [1.5, 0.5], [4.5, 0.5]], 0.0);
+    assert_eq!(inside.entries[0].step, 0, "{inside:?}");
+    assert!(inside.robustness.unwrap() < 0.0);
+    // The goal first, then back through the box: no entry, and the formula holds.
+    let after = j.judge(
+        &[0.0, 1.0, 2.0, 3.0],
+        &[[4.5, 2.5], [4.5, 0.5], [1.5, 0.5], [0.5, 0.5]],
+        0.0,
+    );
+    assert!(after.entries.is_empty(), "{after:?}");
+    assert!(after.robustness.unwrap() > 0.0);
+    // On the goal box's boundary is not yet inside: the box is not released.
+    let edge = j.judge(&[0.0, 1.0], &[[4.0, 0.5], [1.5, 0.5]], 0.0);
+    assert_eq!(edge.entries.len(), 2, "{edge:?}");
+}
+
 #[test]
 fn refuses_what_it_cannot_read() {
     for f in [
-        "G[0,1](x > 1 | y > 1)",
-        "G[0,1] !(x > 1 | y > 1)",
         "G[0,1](z > 1)",
+        "G[0,1] !(z > 1 | y > 1)",
         "G[0,1](x > 1) | F[0,1](y > 1)",
     ] {
         let e = Judge::new(&parse(f).unwrap()).unwrap_err();

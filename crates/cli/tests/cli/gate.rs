@@ -201,7 +201,7 @@ fn gate_over_the_examples_writes_reports_and_valid_junit() {
     }
     assert!(
         t.contains(
-            "10 scenarios: 6 certified, 0 inconclusive, 2 counterexample, 2 error; the gate fails"
+            "14 scenarios: 9 certified, 0 inconclusive, 3 counterexample, 2 error; the gate fails"
         ),
         "{t}"
     );
@@ -233,6 +233,15 @@ fn gate_over_the_examples_writes_reports_and_valid_junit() {
         assert_eq!(names, CHECKS, "{name}");
         assert!(cases.iter().all(|c| c.1 == "ok"), "{name}: {cases:?}");
     }
+    // The sequence whose deadline is too short for the speed bound: refused by the
+    // goal-reaching check, which names the deadline no run can meet.
+    let soon = &suites["place_too_soon"];
+    let goal = &soon[CHECKS.iter().position(|c| *c == "goal-reaching").unwrap()];
+    assert_eq!(
+        (goal.1.as_str(), goal.2.as_str()),
+        ("failure", "counterexample")
+    );
+    assert!(goal.3.contains("no run can meet"), "{}", goal.3);
     // The scenarios meant to fail: the safety check fails as a counterexample, with the
     // figures and a replay command.
     for name in ["paper_thin_wall", "appear_too_late"] {
@@ -289,7 +298,13 @@ fn gate_over_the_examples_writes_reports_and_valid_junit() {
     // The duplicate is a second suite named `tabletop`, an error.
     assert_eq!(xml.matches("<testsuite name=\"tabletop\"").count(), 2);
     assert!(xml.contains("share the report folder"), "{xml}");
-    assert_eq!(suites.len(), shipped.len() + 3);
+    let failing_files = std::fs::read_dir(&failing)
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension() == Some("toml".as_ref()))
+        .count();
+    // The shipped and the failing scenarios, and `broken` (the duplicate `tabletop` shares
+    // its suite name with the shipped one).
+    assert_eq!(suites.len(), shipped.len() + failing_files + 1);
     assert_eq!(xml.matches("<error ").count(), 2, "{xml}");
 }
 
