@@ -94,6 +94,9 @@ pub fn deadline_findings(solved: &SolvedScenario) -> Vec<Finding> {
             } else {
                 ((earliest + travel).max(g.interval[0]), g.interval[1])
             };
+            // A patrol's first visit is checked like a goal's; it ends no earlier than
+            // its last visit, at or after `until`.
+            let done = g.patrol.map_or(reach, |p| reach.max(p.until));
             // A relative window that cannot be met is reported above, once.
             if reach > deadline && !g.relative {
                 findings.push(Finding {
@@ -106,7 +109,7 @@ pub fn deadline_findings(solved: &SolvedScenario) -> Vec<Finding> {
                 });
                 break;
             }
-            earliest = reach;
+            earliest = done;
         }
     }
     findings

@@ -26,7 +26,7 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestError, TestRng, TestRunner};
 use serde::Serialize;
 
-use crate::compile::{CompileError, SQUARE_SLACK, Schedule, compile_formula};
+use crate::compile::{CompileError, Progress, SQUARE_SLACK, Schedule, compile_formula};
 use crate::grid::{CellKind, Grid};
 use crate::stl::strategy::{SPATIAL, arb_boolean_over, arb_formula, arb_op};
 use crate::stl::{
@@ -160,6 +160,12 @@ fn arb_sequence() -> impl Strategy<Value = Formula> {
         })
 }
 
+/// A patrol `G[i₁] F[i₂] (goal)`.
+fn arb_patrol() -> impl Strategy<Value = Formula> {
+    (arb_interval(), arb_interval(), arb_goal_boxes())
+        .prop_map(|(i1, i2, g)| Formula::Always(i1, Box::new(Formula::Eventually(i2, Box::new(g)))))
+}
+
 /// `φ U[a,b] ψ` with φ an `always` body (literals and keep-out boxes) and ψ a goal.
 fn arb_until() -> impl Strategy<Value = Formula> {
     let left = prop_oneof![
@@ -211,12 +217,14 @@ pub fn arb_spec() -> impl Strategy<Value = Formula> {
         8 => temporal,
         1 => arb_sequence(),
         1 => arb_until(),
+        1 => arb_patrol(),
         1 => arb_whole_ast(),
     ];
     let goal = prop_oneof![
         4 => (arb_interval(), arb_body()).prop_map(|(iv, b)| Formula::Eventually(iv, Box::new(b))),
         1 => arb_sequence(),
         1 => arb_until(),
+        1 => arb_patrol(),
     ];
     (goal, proptest::collection::vec(conjunct, 1..=3)).prop_map(|(g, rest)| {
         rest.into_iter()
@@ -230,6 +238,7 @@ pub fn arb_automaton_spec() -> impl Strategy<Value = Formula> {
     let goal = prop_oneof![
         2 => arb_sequence(),
         2 => arb_until(),
+        2 => arb_patrol(),
         1 => (arb_interval(), arb_goal_boxes())
             .prop_map(|(iv, b)| Formula::Eventually(iv, Box::new(b))),
     ];
@@ -240,6 +249,7 @@ pub fn arb_automaton_spec() -> impl Strategy<Value = Formula> {
         1 => (arb_interval(), arb_body()).prop_map(|(iv, b)| Formula::Always(iv, Box::new(b))),
         1 => arb_sequence(),
         1 => arb_until(),
+        1 => arb_patrol(),
         1 => (arb_interval(), arb_goal_boxes())
             .prop_map(|(iv, b)| Formula::Eventually(iv, Box::new(b))),
     ];
@@ -391,7 +401,14 @@ fn judgeable(f: &Formula) -> Result<(), String> {
     conjuncts(f, &mut parts);
     for c in &parts {
         let ok = match c {
-            Formula::Always(iv, body) => iv.hi.is_some() && !is_temporal(body),
+            Formula::Always(iv, body) => {
+                iv.hi.is_some()
+                    && match &**body {
+                        // A patrol: `G[a,b] F[c,d]` over a state formula.
+                        Formula::Eventually(iv2, goal) => iv2.hi.is_some() && !is_temporal(goal),
+                        other => !is_temporal(other),
+                    }
+            }
             Formula::Eventually(iv, body) => iv.hi.is_some() && step_judgeable(body),
             Formula::Until(iv, left, right) => {
                 iv.hi.is_some() && !is_temporal(left) && !is_temporal(right)
@@ -439,6 +456,12 @@ fn goal_body(source: &str) -> Result<Formula, String> {
             }
         }
         Ok(Formula::Until(_, _, right)) => Ok(*right),
+        Ok(Formula::Always(_, body)) => match *body {
+            Formula::Eventually(_, goal) => Ok(*goal),
+            _ => Err(format!(
+                "goal source `{source}` is an always without a patrol"
+            )),
+        },
         _ => Err(format!(
             "goal source `{source}` is not an eventually or an until"
         )),
@@ -557,6 +580,8 @@ pub fn check_violations(case: &ViolationCase) -> Result<(), String> {
             // `G[a,b] φ`: φ during [a, b]. `φ U[a,b] ψ`: φ during [0, b] while ψ's goal is
             // current or ahead (found by its own text among the goals).
             let (lo, hi, body) = match c {
+                // A patrol makes no cell unsafe.
+                Formula::Always(_, body) if is_temporal(body) => continue,
                 Formula::Always(iv, body) => {
                     (iv.lo, iv.hi.expect("judgeable intervals are bounded"), body)
                 }
@@ -750,19 +775,18 @@ pub fn run_of(case: &RunCase) -> Result<RunOutcome, String> {
     let spec = compile_formula(f).map_err(|e| format!("accepted `{f}` does not compile: {e}"))?;
     let schedule = Schedule::new(spec, LOOKAHEAD);
     let grid = &case.grid;
-    let n_goals = schedule.spec.goals.len();
     let samples = (schedule.spec.horizon() / case.dt).ceil() as usize + 1;
     let goal_inset = 4.0 * SQUARE_SLACK;
-    let mut reached: Vec<Option<f64>> = vec![None; n_goals];
-    let mut goal = 0;
+    let mut progress = Progress::new(&schedule.spec);
     let mut points = Vec::with_capacity(samples + 1);
     for k in 0..=samples {
         let t = k as f64 * case.dt;
         let (now, u, v) = case.choices[k % case.choices.len()];
+        let goal = progress.goal();
         let key = schedule.key_at(t, goal);
         let (mask, _) = schedule.mask_unchecked(grid, &key);
-        let pending = reached[goal].is_none();
-        let window = schedule.spec.goal_window(goal, &reached);
+        let pending = progress.reached()[goal].is_none();
+        let window = progress.window(&schedule.spec);
         if pending && window.is_none_or(|[_, b]| t > b) {
             return Ok(RunOutcome::Vacuous(format!(
                 "goal {goal} was not reached in time"
@@ -787,20 +811,13 @@ pub fn run_of(case: &RunCase) -> Result<RunOutcome, String> {
         }
         let pick = ((u * cells.len() as f64) as usize).min(cells.len() - 1);
         let frac = (u * cells.len() as f64).fract();
-        let p = if reach {
-            point_of_cell(grid, cells[pick], frac, v, goal_inset)
-        } else {
-            point_of_cell(grid, cells[pick], frac, v, 0.01)
-        };
-        if reach {
-            reached[goal] = Some(t);
-            if goal + 1 < n_goals {
-                goal += 1;
-            }
-        }
+        let inset = if reach { goal_inset } else { 0.01 };
+        let p = point_of_cell(grid, cells[pick], frac, v, inset);
+        // As the loop does: a sample in one of the current goal's cells is a visit.
+        progress.observe(&schedule.spec, t, mask.kind(cells[pick]) == CellKind::Goal);
         points.push(p);
     }
-    if reached.iter().any(Option::is_none) {
+    if !progress.done() {
         return Ok(RunOutcome::Vacuous(
             "a goal was not reached by the horizon".into(),
         ));
@@ -1041,7 +1058,7 @@ mod tests {
     /// The reference refuses what it cannot judge instead of passing it.
     #[test]
     fn temporal_bodies_have_no_reference() {
-        let f = parse("F[0,1] (x >= 0) & G[0,2] F[0,1] (y >= 0)").unwrap();
+        let f = parse("F[0,1] (x >= 0) & G[0,2] (x >= 0 & F[0,1] (y >= 0))").unwrap();
         assert!(judgeable(&f).unwrap_err().contains("no reference"));
         let f = parse("F[0,1] (x >= 0) & G[0,2] !(y >= 0 & x <= 0.5)").unwrap();
         judgeable(&f).unwrap();
@@ -1065,7 +1082,7 @@ mod tests {
             TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]),
         );
         let strategy = arb_run_case();
-        let (mut runs, mut sequences, mut untils) = (0, 0, 0);
+        let (mut runs, mut sequences, mut untils, mut patrols) = (0, 0, 0, 0);
         for _ in 0..400 {
             let case = strategy.new_tree(&mut runner).unwrap().current();
             let printed = case.formula.to_string();
@@ -1073,12 +1090,13 @@ mod tests {
                 runs += 1;
                 sequences += usize::from(printed.contains("and (eventually"));
                 untils += usize::from(printed.contains("until"));
+                patrols += usize::from(printed.contains("] eventually["));
             }
         }
         assert!(runs >= 200, "{runs} of 400 cases made a run");
         assert!(
-            sequences >= 40 && untils >= 40,
-            "{sequences} sequences, {untils} untils"
+            sequences >= 40 && untils >= 40 && patrols >= 40,
+            "{sequences} sequences, {untils} untils, {patrols} patrols"
         );
     }
 

@@ -287,7 +287,9 @@ impl Judge {
                 reason: reason.to_owned(),
             };
             match c {
+                // Goals, and patrols `G F` (liveness), are left to the robustness.
                 Formula::True | Formula::Eventually(..) => continue,
+                Formula::Always(_, body) if matches!(**body, Formula::Eventually(..)) => continue,
                 Formula::Always(i, body) => {
                     let interval = [i.lo, i.hi.unwrap_or(f64::INFINITY)];
                     read_body(c, body, interval, None, &mut regions)

@@ -12,6 +12,12 @@ use crate::scenario::{Scenario, short_number};
 use crate::solve::SolveError;
 use crate::stl::{Audit, Formula, FragmentClass, ParseError, audit, parse_with_spans};
 
+/// The most distinct phases (fields) a scenario may have.
+pub const MAX_PHASES: usize = 256;
+
+/// The most cells over all phases of a scenario (2²⁵: 8 phases of the largest grid, 2048²).
+pub const MAX_PHASE_CELLS: usize = 1 << 25;
+
 /// Why a scenario could not be taken through the pipeline.
 #[derive(Debug, thiserror::Error)]
 pub enum ProblemError {
@@ -51,6 +57,20 @@ pub enum ProblemError {
         lookahead: f64,
         /// The latest interval end of the formula (s).
         horizon: f64,
+    },
+    /// The phase automaton has more distinct phases than [`MAX_PHASES`], or more cells
+    /// over all of them than [`MAX_PHASE_CELLS`]: each is a field solved and kept.
+    #[error(
+        "{place}: the specification makes {phases} distinct phases of {cells} cells each ({} cells in all); the limit is {} phases and {} cells over all phases (each phase is a field solved and held in memory): use fewer constraints with distinct intervals or fewer goals, or a coarser `workspace.cell`",
+        phases * cells, MAX_PHASES, MAX_PHASE_CELLS
+    )]
+    TooManyPhases {
+        /// The scenario file.
+        place: String,
+        /// Distinct phase keys of the schedule.
+        phases: usize,
+        /// Cells of the grid.
+        cells: usize,
     },
     /// The workspace does not make a valid grid.
     #[error("{place}: the workspace is not a valid grid: {error}")]
@@ -137,6 +157,23 @@ impl Problem {
         // "The robot").
         let schedule =
             Schedule::new(spec, scenario.spec.lookahead).with_clearance(scenario.robot.clearance());
+        // Bounded work and memory before any solve: every distinct key is a field.
+        let mut keys = std::collections::HashSet::new();
+        for goal in 0..schedule.spec.goals.len() {
+            for ph in schedule.phases(goal) {
+                keys.insert(ph.key);
+                if keys.len() > MAX_PHASES {
+                    break;
+                }
+            }
+        }
+        if keys.len() > MAX_PHASES || keys.len() * grid.len() > MAX_PHASE_CELLS {
+            return Err(ProblemError::TooManyPhases {
+                place,
+                phases: keys.len(),
+                cells: grid.len(),
+            });
+        }
         let problem = Problem {
             scenario,
             place,

@@ -21,7 +21,7 @@ use std::borrow::BorrowMut;
 
 use serde::Serialize;
 
-use crate::compile::PhaseKey;
+use crate::compile::{PhaseKey, Progress};
 use crate::filter::{
     BarrierField, FilterError, FilterOutput, FilterSettings, FilterStatus, GridField,
 };
@@ -391,8 +391,8 @@ pub struct ClosedLoop<'a, N: BorrowMut<Nominal>> {
     /// The goal points of each phase (its field and its goal's boxes fix them), computed
     /// when the loop first enters the phase: a pass over every cell, too slow per step.
     targets: Vec<Option<Vec<[f64; 2]>>>,
-    goals_reached: Vec<Option<f64>>,
-    goal: usize,
+    /// The phase automaton's state: the current goal, the goals reached.
+    progress: Progress,
     key: PhaseKey,
     /// `solved.index(&key)`, kept with it: the key changes only at a cut of the schedule or
     /// a goal change, and looking it up is not free at every step.
@@ -438,8 +438,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             escape_on: problem.scenario.robot != crate::scenario::RobotModel::IDEAL_POINT,
             nearest: (0..n).map(|_| None).collect(),
             targets: vec![None; n],
-            goals_reached: vec![None; problem.schedule.spec.goals.len()],
-            goal: 0,
+            progress: Progress::new(&problem.schedule.spec),
             key: first_key.clone(),
             idx: solved
                 .index(&first_key)
@@ -453,8 +452,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     /// Back to the first goal and the phase of `t = 0` (cached filters are kept: they are
     /// stateless apart from their counters; so are the goal points of each phase).
     pub fn reset(&mut self) {
-        self.goals_reached.iter_mut().for_each(|g| *g = None);
-        self.goal = 0;
+        self.progress = Progress::new(&self.problem.schedule.spec);
         self.set_key(self.problem.schedule.key_at(0.0, 0));
         self.pending = None;
         self.observed_at = None;
@@ -473,17 +471,17 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
 
     /// Time each goal was reached so far.
     pub fn goals_reached(&self) -> &[Option<f64>] {
-        &self.goals_reached
+        self.progress.reached()
     }
 
     /// Whether every goal has been reached.
     pub fn done(&self) -> bool {
-        self.goals_reached.iter().all(Option::is_some)
+        self.progress.done()
     }
 
     /// The current goal index.
     pub fn goal(&self) -> usize {
-        self.goal
+        self.progress.goal()
     }
 
     /// The velocity applied at the last step (zero before the first).
@@ -491,35 +489,19 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         self.last_command
     }
 
-    /// Records the position `p` at time `t`: a goal counts when `p` is in one of its cells
-    /// (of the field of the phase of the previous step) within its window (for a later step
-    /// of a sequence, counted from the time the step before it was reached); a goal whose
-    /// deadline passed (or whose previous step was missed) is missed and the next one takes
-    /// over. Then the phase of `t` becomes current.
+    /// Records the position `p` at time `t`: the automaton ([`Progress`]) counts a visit
+    /// when `p` is in one of the current goal's cells (of the field of the phase of the
+    /// previous step) within its window (for a later step of a sequence, counted from the
+    /// time the step before it was reached; for a patrol, after its last visit); a goal
+    /// whose window passed is missed (reported) and the next one takes over. Then the phase
+    /// of `t` becomes current.
     pub fn observe(&mut self, p: [f64; 2], t: f64) {
         let spec = &self.problem.schedule.spec;
         if let Some(idx) = self.pending.take() {
-            let pf = &self.solved.fields()[idx];
-            let goal = self.goal;
-            // A step whose previous step was missed can no longer be met: missed at once.
-            let [a, b] = spec
-                .goal_window(goal, &self.goals_reached)
-                .unwrap_or([f64::INFINITY, f64::NEG_INFINITY]);
-            if self.goals_reached[goal].is_none()
-                && pf.field.kind_at(p) == CellKind::Goal
-                && a <= t
-                && t <= b
-            {
-                self.goals_reached[goal] = Some(t);
-                if goal + 1 < spec.goals.len() {
-                    self.goal += 1;
-                }
-            } else if self.goals_reached[goal].is_none() && t > b && goal + 1 < spec.goals.len() {
-                // The deadline passed: the goal is missed (reported), the next one takes over.
-                self.goal += 1;
-            }
+            let in_goal = self.solved.fields()[idx].field.kind_at(p) == CellKind::Goal;
+            self.progress.observe(spec, t, in_goal);
         }
-        self.set_key(self.problem.schedule.key_at(t, self.goal));
+        self.set_key(self.problem.schedule.key_at(t, self.progress.goal()));
         self.observed_at = Some(t);
     }
 
@@ -535,7 +517,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
 
     /// Index of the field of the phase active at `t` for the current goal.
     pub fn phase_at(&self, t: f64) -> usize {
-        let key = self.problem.schedule.key_at(t, self.goal);
+        let key = self.problem.schedule.key_at(t, self.progress.goal());
         self.solved
             .index(&key)
             .expect("a SolvedScenario holds every key the schedule produces")
@@ -746,7 +728,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
                 v: value,
                 intervened: f.intervened,
                 status: f.status,
-                goal: self.goal,
+                goal: self.progress.goal(),
                 phase: idx,
                 halvings: f.halvings,
             },

@@ -143,7 +143,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         for (k, g) in spec.goals.iter().enumerate() {
             let boxes: Vec<String> = g.regions.iter().map(|r| r.to_string()).collect();
-            let after = if g.relative && k > 0 {
+            let after = if let Some(p) = g.patrol {
+                format!(
+                    " (a patrol: the first visit; then every {} s at most, until one at t >= {})",
+                    p.every, p.until
+                )
+            } else if g.relative && k > 0 {
                 format!(" s after goal {} is reached", k - 1)
             } else {
                 String::new()

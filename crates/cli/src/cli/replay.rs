@@ -357,12 +357,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         .map(|f| GridField::new(&f.field))
         .collect();
     let spec = &problem.schedule.spec;
-    let mut goal = 0usize;
-    let mut reached: Vec<Option<f64>> = vec![None; spec.goals.len()];
+    let mut progress = hclbf::compile::Progress::new(spec);
     let mut barrier_breaks = Vec::new();
     let mut inside_steps = 0usize;
     for k in 0..points.len() - 1 {
-        let key = problem.schedule.key_at(times[k], goal);
+        let key = problem.schedule.key_at(times[k], progress.goal());
         let Some(idx) = solved.index(&key) else {
             continue;
         };
@@ -376,18 +375,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                     .push(json!({"step": k, "t": times[k], "v": v0, "v_next": v1, "level": c}));
             }
         }
-        let [a, b] = spec
-            .goal_window(goal, &reached)
-            .unwrap_or([f64::INFINITY, f64::NEG_INFINITY]);
         let f = &solved.fields()[idx].field;
-        if f.kind_at(refs[k + 1]) == CellKind::Goal
-            && a <= times[k + 1]
-            && times[k + 1] <= b
-            && goal + 1 < spec.goals.len()
-        {
-            reached[goal] = Some(times[k + 1]);
-            goal += 1;
-        }
+        progress.observe(spec, times[k + 1], f.kind_at(refs[k + 1]) == CellKind::Goal);
     }
     let ok = report.ok() && barrier_breaks.is_empty();
     if args.json {

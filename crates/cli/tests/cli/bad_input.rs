@@ -419,6 +419,35 @@ fn work_is_bounded_and_numbers_in_messages_are_short() {
         &["--cases", "1000000 is above 10000"],
         "--cases",
     );
+    // An automaton of more phases than the limit: refused before any solve.
+    let boxes: String = (0..200)
+        .map(|k| {
+            let t = f64::from(k) * 0.5;
+            format!(
+                " & G[{t},{}] !(x >= 0.4 & x <= 0.5 & y >= 0.4 & y <= 0.5)",
+                t + 0.25
+            )
+        })
+        .collect();
+    let body = SMALL.replace(
+        "formula = \"F[0,10](x >= 0.7 & x <= 0.9 & y >= 0.7 & y <= 0.9)",
+        &format!("formula = \"F[0,200](x >= 0.7 & x <= 0.9 & y >= 0.7 & y <= 0.9){boxes}"),
+    );
+    assert_ne!(body, SMALL);
+    let (_p, p) = scenario_file(&body);
+    for cmd in ["audit", "certify", "solve"] {
+        let t = Instant::now();
+        refused(
+            &hclbf(&[cmd, &p]),
+            &["distinct phases", "the limit is 256 phases"],
+            cmd,
+        );
+        assert!(
+            t.elapsed() < Duration::from_secs(2),
+            "{cmd}: {:?}",
+            t.elapsed()
+        );
+    }
 }
 
 #[test]

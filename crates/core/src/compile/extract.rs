@@ -52,6 +52,20 @@ pub struct Goal {
     /// the time the previous goal (this one's index − 1, the step before it) was reached.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub relative: bool,
+    /// A patrol `G[a,b] F[c,d] B`: `interval` is the first visit's window `[a + c, a + d]`,
+    /// and the visits go on (each within `every` of the one before) until one at or after
+    /// `until`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub patrol: Option<Patrol>,
+}
+
+/// The recurrence of a patrol `G[a,b] F[c,d] B`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Patrol {
+    /// The longest gap between two visits, `d − c` (s).
+    pub every: f64,
+    /// The patrol is complete at its first visit at or after `b + c` (s).
+    pub until: f64,
 }
 
 /// The regions of a specification; goals in the order they are visited: by deadline, the
@@ -70,7 +84,10 @@ impl CompiledSpec {
     /// steps before it when it is a later step of a sequence.
     pub fn latest_deadline(&self, k: usize) -> f64 {
         let g = &self.goals[k];
-        if g.relative && k > 0 {
+        if let Some(p) = g.patrol {
+            // The last visit is at or after `until`, within `every` of the one before it.
+            p.until + p.every
+        } else if g.relative && k > 0 {
             self.latest_deadline(k - 1) + g.interval[1]
         } else {
             g.interval[1]
@@ -152,8 +169,23 @@ pub fn compile_formula(f: &Formula) -> Result<CompiledSpec, CompileError> {
         match c {
             Formula::True => {}
             Formula::Always(i, body) => {
-                let interval = bounded(c, i)?;
-                always_constraints(c, body, interval, &mut constraints)?;
+                let [a, b] = bounded(c, i)?;
+                if let Formula::Eventually(j, goal) = &**body {
+                    // A patrol: visits of the goal that meet every window [t + c, t + d].
+                    let [c0, d0] = bounded(body, j)?;
+                    chains.push(vec![Goal {
+                        regions: boxes(goal)?,
+                        interval: [a + c0, a + d0],
+                        source: c.to_string(),
+                        relative: false,
+                        patrol: Some(Patrol {
+                            every: d0 - c0,
+                            until: b + c0,
+                        }),
+                    }]);
+                } else {
+                    always_constraints(c, body, [a, b], &mut constraints)?;
+                }
             }
             Formula::Eventually(i, body) => {
                 let interval = bounded(c, i)?;
@@ -172,6 +204,7 @@ pub fn compile_formula(f: &Formula) -> Result<CompiledSpec, CompileError> {
                     interval: [a, b],
                     source: c.to_string(),
                     relative: false,
+                    patrol: None,
                 }]);
             }
             _ => {
@@ -262,6 +295,7 @@ fn sequence(
                 interval,
                 source: c.to_string(),
                 relative,
+                patrol: None,
             });
             Ok(())
         }
@@ -275,6 +309,7 @@ fn sequence(
                 interval,
                 source: c.to_string(),
                 relative,
+                patrol: None,
             });
             let inner = bounded(next, i)?;
             sequence(next, rest, inner, true, chain)
@@ -451,6 +486,24 @@ mod tests {
         assert_eq!(until.interval, [0.0, 15.0]);
         assert_eq!(until.released_by, Some(1));
         assert_eq!(c.constraints[1].released_by, None);
+    }
+
+    #[test]
+    fn a_patrol_is_one_recurring_goal() {
+        let c = compile("G[10,30] F[2,5] (x > 0.5 | y > 0.5) & F[0,4] (x < 0)").unwrap();
+        assert_eq!(c.goals.len(), 2);
+        let p = &c.goals[1];
+        assert_eq!(p.interval, [12.0, 15.0], "the first visit: [a + c, a + d]");
+        assert_eq!(
+            p.patrol,
+            Some(Patrol {
+                every: 3.0,
+                until: 32.0
+            })
+        );
+        assert_eq!(p.regions.len(), 2);
+        assert!(c.constraints.is_empty(), "a patrol makes no cell unsafe");
+        assert_eq!(c.latest_deadline(1), 35.0);
     }
 
     #[test]

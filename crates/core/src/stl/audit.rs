@@ -27,8 +27,9 @@ pub enum FragmentClass {
     Extended,
     /// Additionally goals and constraints that switch on the trajectory, compiled into a
     /// phase automaton: sequences `F[a,b](box & F[c,d] (...))` (the next goal's window counts
-    /// from the time the previous one is reached) and `φ U[a,b] (box or box)` with `φ` an
-    /// `always` body (its constraints hold until the goal is reached).
+    /// from the time the previous one is reached), `φ U[a,b] (box or box)` with `φ` an
+    /// `always` body (its constraints hold until the goal is reached), and patrols
+    /// `G[a,b] F[c,d] (box or box)` (visits at least every `d − c`).
     Automaton,
     /// Anything else; the diagnostics say why.
     Outside,
@@ -218,14 +219,26 @@ fn literal_ok(f: &Formula) -> bool {
 /// Classifies one top-level conjunct, pushing a diagnostic per offending subformula.
 fn conjunct(c: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
     match c.f {
-        Formula::Always(iv, _) | Formula::Eventually(iv, _) => {
-            let always = matches!(c.f, Formula::Always(..));
+        Formula::Always(iv, body) => {
             interval(c, iv, out);
-            if always {
-                always_body(c.child(0), out)
+            if let Formula::Eventually(iv2, _) = &**body {
+                // A patrol `G[a,b] F[c,d] (goal)`: visits of the goal at least every d − c.
+                let before = out.len();
+                let inner = c.child(0);
+                interval(inner, iv2, out);
+                goal_boxes(inner.child(0), out);
+                if out.len() == before {
+                    FragmentClass::Automaton
+                } else {
+                    FragmentClass::Outside
+                }
             } else {
-                eventually_body(c.child(0), out)
+                always_body(c.child(0), out)
             }
+        }
+        Formula::Eventually(iv, _) => {
+            interval(c, iv, out);
+            eventually_body(c.child(0), out)
         }
         Formula::Until(iv, _, _) => {
             // `φ U[a,b] ψ`: φ compiles as an `always` body that holds from 0 until ψ is
@@ -427,9 +440,10 @@ fn offence(at: At<'_>, ctx: Context, out: &mut Vec<Diagnostic>) {
             descend(at.child(0), out);
         }
         Formula::Always(..) | Formula::Eventually(..) | Formula::Until(..) => out.push(at.diag(
-            "nested temporal operator: the only nesting compiled is a sequence \
-             `eventually[a,b] (box and eventually[c,d] (...))`; `always`, `until` and \
-             `eventually` elsewhere must be top-level conjuncts",
+            "nested temporal operator: the nestings compiled are a sequence \
+             `eventually[a,b] (box and eventually[c,d] (...))` and a patrol \
+             `always[a,b] eventually[c,d] (box)`; `always`, `until` and `eventually` \
+             elsewhere must be top-level conjuncts",
         )),
         Formula::Or(..) => {
             let reason = if ctx == Context::Always {
@@ -833,6 +847,8 @@ mod tests {
             "F[0,20] (x > 1 & x < 2 & F[0,10] (y > 1 & y < 2))",
             "F[0,20] (x > 1 & F[1,10] (y > 1 & F[0,5] (x < 0 | y < 0)))",
             "!(x > 1 & x < 2) U[0,15] (y > 1 & y < 2)",
+            "G[0,60] F[0,20] (x > 1 & x < 2)",
+            "G[0,60] F[5,20] ((x > 1 & x < 2) | y > 3)",
             "(x > -1 & !(x > 1 & y > 1)) U[2,15] (y > 1 | y < -1) & G[0,3] x < 5",
         ] {
             let a = run(src);
@@ -845,6 +861,8 @@ mod tests {
             ),
             ("F[0,20] (x > 1 | F[0,10] y > 1)", "nested temporal"),
             ("F[0,20] (x > 1 & G[0,10] y > 1)", "nested temporal"),
+            ("G[0,20] F[0,10] (x > 1 & F[0,1] y > 1)", "nested temporal"),
+            ("G[0,20] F[3,3] (x > 1)", "point interval"),
             ("x > 0 U y > 0", "unbounded interval"),
             ("F[0,1] x > 0 U[0,1] y > 0", "nested temporal"),
             ("x > 0 U[0,1] (y > 0 & F[0,1] x > 1)", "nested temporal"),
