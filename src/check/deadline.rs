@@ -55,6 +55,25 @@ pub fn deadline_findings(solved: &SolvedScenario) -> Vec<Finding> {
     let spec = &problem.schedule.spec;
     let v = top_speed(solved);
     let mut findings = Vec::new();
+    for g in spec.goals.iter().filter(|g| g.response.is_some()) {
+        let trigger = &g.response.as_ref().expect("filtered").trigger;
+        let d = g
+            .regions
+            .iter()
+            .map(|r| box_distance(trigger, r))
+            .fold(f64::INFINITY, f64::min);
+        let needs = d / v;
+        if needs > g.interval[1] {
+            findings.push(Finding {
+                severity: Severity::Error,
+                check: "deadline",
+                message: format!(
+                    "`{}` must answer within {} s of every sample in its trigger box, but its goal box lies {d:.4} m from it: at least {needs:.3} s at the robot's top speed {v} m/s; widen the window, move the boxes closer or raise `robot.speed`",
+                    g.source, g.interval[1]
+                ),
+            });
+        }
+    }
     for k in 1..spec.goals.len() {
         let g = &spec.goals[k];
         if !g.relative {
@@ -76,7 +95,7 @@ pub fn deadline_findings(solved: &SolvedScenario) -> Vec<Finding> {
     for &start in &problem.scenario.starts {
         // The earliest time each goal can be reached from `start`, visiting them in order.
         let mut earliest = 0.0f64;
-        for k in 0..spec.goals.len() {
+        for k in 0..spec.ordered_goals() {
             let g = &spec.goals[k];
             let travel = if k == 0 {
                 g.regions

@@ -160,6 +160,25 @@ fn arb_sequence() -> impl Strategy<Value = Formula> {
         })
 }
 
+/// A response `G[i₁](A -> F[i₂] (goal))`.
+fn arb_response() -> impl Strategy<Value = Formula> {
+    (
+        arb_interval(),
+        arb_some_box(),
+        arb_interval(),
+        arb_goal_boxes(),
+    )
+        .prop_map(|(i1, a, i2, g)| {
+            Formula::Always(
+                i1,
+                Box::new(Formula::Implies(
+                    Box::new(a),
+                    Box::new(Formula::Eventually(i2, Box::new(g))),
+                )),
+            )
+        })
+}
+
 /// A patrol `G[i₁] F[i₂] (goal)`.
 fn arb_patrol() -> impl Strategy<Value = Formula> {
     (arb_interval(), arb_interval(), arb_goal_boxes())
@@ -218,6 +237,7 @@ pub fn arb_spec() -> impl Strategy<Value = Formula> {
         1 => arb_sequence(),
         1 => arb_until(),
         1 => arb_patrol(),
+        1 => arb_response(),
         1 => arb_whole_ast(),
     ];
     let goal = prop_oneof![
@@ -250,6 +270,7 @@ pub fn arb_automaton_spec() -> impl Strategy<Value = Formula> {
         1 => arb_sequence(),
         1 => arb_until(),
         1 => arb_patrol(),
+        3 => arb_response(),
         1 => (arb_interval(), arb_goal_boxes())
             .prop_map(|(iv, b)| Formula::Eventually(iv, Box::new(b))),
     ];
@@ -406,6 +427,13 @@ fn judgeable(f: &Formula) -> Result<(), String> {
                     && match &**body {
                         // A patrol: `G[a,b] F[c,d]` over a state formula.
                         Formula::Eventually(iv2, goal) => iv2.hi.is_some() && !is_temporal(goal),
+                        // A response: `G[a,b](A -> F[c,d] B)` over state formulas.
+                        Formula::Implies(trigger, then) => match &**then {
+                            Formula::Eventually(iv2, goal) => {
+                                iv2.hi.is_some() && !is_temporal(trigger) && !is_temporal(goal)
+                            }
+                            _ => false,
+                        },
                         other => !is_temporal(other),
                     }
             }
@@ -458,6 +486,12 @@ fn goal_body(source: &str) -> Result<Formula, String> {
         Ok(Formula::Until(_, _, right)) => Ok(*right),
         Ok(Formula::Always(_, body)) => match *body {
             Formula::Eventually(_, goal) => Ok(*goal),
+            Formula::Implies(_, then) => match *then {
+                Formula::Eventually(_, goal) => Ok(*goal),
+                _ => Err(format!(
+                    "goal source `{source}` is an implication without a response"
+                )),
+            },
             _ => Err(format!(
                 "goal source `{source}` is an always without a patrol"
             )),
@@ -814,7 +848,12 @@ pub fn run_of(case: &RunCase) -> Result<RunOutcome, String> {
         let inset = if reach { goal_inset } else { 0.01 };
         let p = point_of_cell(grid, cells[pick], frac, v, inset);
         // As the loop does: a sample in one of the current goal's cells is a visit.
-        progress.observe(&schedule.spec, t, mask.kind(cells[pick]) == CellKind::Goal);
+        progress.observe(
+            &schedule.spec,
+            t,
+            p,
+            mask.kind(cells[pick]) == CellKind::Goal,
+        );
         points.push(p);
     }
     if !progress.done() {
@@ -1082,7 +1121,7 @@ mod tests {
             TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]),
         );
         let strategy = arb_run_case();
-        let (mut runs, mut sequences, mut untils, mut patrols) = (0, 0, 0, 0);
+        let (mut runs, mut sequences, mut untils, mut patrols, mut responses) = (0, 0, 0, 0, 0);
         for _ in 0..400 {
             let case = strategy.new_tree(&mut runner).unwrap().current();
             let printed = case.formula.to_string();
@@ -1091,12 +1130,13 @@ mod tests {
                 sequences += usize::from(printed.contains("and (eventually"));
                 untils += usize::from(printed.contains("until"));
                 patrols += usize::from(printed.contains("] eventually["));
+                responses += usize::from(printed.contains("implies"));
             }
         }
         assert!(runs >= 200, "{runs} of 400 cases made a run");
         assert!(
-            sequences >= 40 && untils >= 40 && patrols >= 40,
-            "{sequences} sequences, {untils} untils, {patrols} patrols"
+            sequences >= 40 && untils >= 40 && patrols >= 40 && responses >= 40,
+            "{sequences} sequences, {untils} untils, {patrols} patrols, {responses} responses"
         );
     }
 

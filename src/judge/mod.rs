@@ -289,7 +289,7 @@ impl Judge {
             match c {
                 // Goals, and patrols `G F` (liveness), are left to the robustness.
                 Formula::True | Formula::Eventually(..) => continue,
-                Formula::Always(_, body) if matches!(**body, Formula::Eventually(..)) => continue,
+                Formula::Always(_, body) if liveness(body) => continue,
                 Formula::Always(i, body) => {
                     let interval = [i.lo, i.hi.unwrap_or(f64::INFINITY)];
                     read_body(c, body, interval, None, &mut regions)
@@ -623,6 +623,16 @@ fn read_body(
         regions.push(keep_in.region(JudgeRegionKind::KeepIn, interval, c, until));
     }
     Ok(())
+}
+
+/// A patrol's or a response's body (`F`, or `A -> F`): liveness, which the robustness
+/// judges.
+fn liveness(body: &Formula) -> bool {
+    match body {
+        Formula::Eventually(..) => true,
+        Formula::Implies(_, then) => matches!(**then, Formula::Eventually(..)),
+        _ => false,
+    }
 }
 
 /// The operands of a (nested) disjunction.

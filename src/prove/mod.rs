@@ -332,8 +332,10 @@ pub fn check_switches(
     s: &ProveSettings,
 ) -> Result<Vec<SwitchCheck>, ProveError> {
     let phases: Vec<_> = solved.phases().collect();
-    // (from, to, t, cause): consecutive phases of one goal, and the phases of goal g and
-    // goal g + 1 over the same stretch of time (the goal may change at any time of it).
+    // (from, to, t, cause): consecutive phases of one goal, and the phases of goals g and h
+    // over the same stretch of time for every goal change g -> h the automaton can make
+    // (`CompiledSpec::goal_changes`: the next goal, or to and from a response); the goal may
+    // change at any time of the stretch.
     // Which constraints are active does not depend on the goal, so every goal's phases cut
     // time at the same instants: stretches either coincide or are disjoint. Comparing the
     // end points would pair `[0, 40]` with `(40, inf)`, which never hold at once.
@@ -343,9 +345,10 @@ pub fn check_switches(
             pairs.push((w, w + 1, pair[0].t1, SwitchCause::Time));
         }
     }
+    let changes = solved.problem().schedule.spec.goal_changes();
     for (i, a) in phases.iter().enumerate() {
         for (j, b) in phases.iter().enumerate() {
-            if b.goal == a.goal + 1 && a.t0 == b.t0 && a.t1 == b.t1 {
+            if changes.contains(&(a.goal, b.goal)) && a.t0 == b.t0 && a.t1 == b.t1 {
                 pairs.push((i, j, a.t0, SwitchCause::Goal));
             }
         }

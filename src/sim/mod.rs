@@ -499,7 +499,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         let spec = &self.problem.schedule.spec;
         if let Some(idx) = self.pending.take() {
             let in_goal = self.solved.fields()[idx].field.kind_at(p) == CellKind::Goal;
-            self.progress.observe(spec, t, in_goal);
+            self.progress.observe(spec, t, p, in_goal);
         }
         self.set_key(self.problem.schedule.key_at(t, self.progress.goal()));
         self.observed_at = Some(t);

@@ -143,7 +143,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         for (k, g) in spec.goals.iter().enumerate() {
             let boxes: Vec<String> = g.regions.iter().map(|r| r.to_string()).collect();
-            let after = if let Some(p) = g.patrol {
+            let after = if let Some(r) = &g.response {
+                format!(
+                    " s after every sample in {} during [{}, {}] (a response)",
+                    r.trigger, r.window[0], r.window[1]
+                )
+            } else if let Some(p) = g.patrol {
                 format!(
                     " (a patrol: the first visit; then every {} s at most, until one at t >= {})",
                     p.every, p.until

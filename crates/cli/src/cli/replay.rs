@@ -376,7 +376,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             }
         }
         let f = &solved.fields()[idx].field;
-        progress.observe(spec, times[k + 1], f.kind_at(refs[k + 1]) == CellKind::Goal);
+        let in_goal = f.kind_at(refs[k + 1]) == CellKind::Goal;
+        progress.observe(spec, times[k + 1], refs[k + 1], in_goal);
     }
     let ok = report.ok() && barrier_breaks.is_empty();
     if args.json {

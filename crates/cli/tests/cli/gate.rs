@@ -201,7 +201,7 @@ fn gate_over_the_examples_writes_reports_and_valid_junit() {
     }
     assert!(
         t.contains(
-            "15 scenarios: 10 certified, 0 inconclusive, 3 counterexample, 2 error; the gate fails"
+            "16 scenarios: 11 certified, 0 inconclusive, 3 counterexample, 2 error; the gate fails"
         ),
         "{t}"
     );

@@ -185,7 +185,7 @@ fn audit_formula_outside_the_fragment_points_at_the_subformula() {
     let t = text(&hclbf(&[
         "audit",
         "--formula",
-        "G[0,30]((x > 0 & x < 1) -> F[0,5] y > 1) & F[0,3](x < 1)",
+        "G[0,30]((x > 0 & x < 1) -> G[0,5] y > 1) & F[0,3](x < 1)",
     ]));
     assert!(
         t.contains("nearest formula inside the fragments (stronger"),

@@ -13,39 +13,64 @@
 //!   visit at or after `b + c`.
 //!
 //! A goal whose window has passed is missed, and the next one becomes current.
+//!
+//! A response `G[a,b](A → F[c,d] B)` is outside that order: every sample in `A` during
+//! `[a, b]` is a trigger that obliges a visit to `B` within `[τ + c, τ + d]` of it. While an
+//! obligation is pending the response interrupts the ordered goal (the response due first,
+//! if several); a visit discharges every trigger it meets the window of; a trigger whose
+//! window passes is a missed obligation, and the response is not pursued again.
 
 use super::extract::CompiledSpec;
 
 /// Where a run stands in the automaton.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Progress {
-    goal: usize,
+    /// The current goal among those pursued in order.
+    ordered: usize,
+    /// The response being served, which interrupts the ordered goal.
+    interrupt: Option<usize>,
     reached: Vec<Option<f64>>,
     /// The current patrol's last visit.
     last_visit: Option<f64>,
+    /// Per response, the times of its pending triggers (samples in the trigger box).
+    triggers: Vec<Vec<f64>>,
+    /// Per response, whether an obligation was missed.
+    failed: Vec<bool>,
 }
 
 impl Progress {
-    /// The start of a run: goal 0 current, nothing reached.
+    /// The start of a run: goal 0 current, nothing reached (a response holds, with no
+    /// obligation yet).
     pub fn new(spec: &CompiledSpec) -> Progress {
+        let n = spec.goals.len();
         Progress {
-            goal: 0,
-            reached: vec![None; spec.goals.len()],
+            ordered: 0,
+            interrupt: None,
+            reached: spec
+                .goals
+                .iter()
+                .map(|g| g.response.as_ref().map(|_| 0.0))
+                .collect(),
             last_visit: None,
+            triggers: vec![Vec::new(); n],
+            failed: vec![false; n],
         }
     }
 
-    /// The current goal (the last one once every goal is reached or missed).
+    /// The current goal: the response being served, else the ordered goal (the last one
+    /// once every ordered goal is reached or missed).
     pub fn goal(&self) -> usize {
-        self.goal
+        self.interrupt.unwrap_or(self.ordered)
     }
 
-    /// The time each goal was reached (a patrol: completed), `None` if not (yet).
+    /// The time each goal was reached (a patrol: completed; a response: the time its last
+    /// obligation was met, 0 before any), `None` if not (yet), or for a response with a
+    /// pending or missed obligation.
     pub fn reached(&self) -> &[Option<f64>] {
         &self.reached
     }
 
-    /// Whether every goal has been reached.
+    /// Whether every goal has been reached and no response is pending.
     pub fn done(&self) -> bool {
         self.reached.iter().all(Option::is_some)
     }
@@ -53,9 +78,14 @@ impl Progress {
     /// The window in which a visit to the current goal counts now, `None` when it can no
     /// longer be met (a later step of a sequence whose step before was missed) or is
     /// reached. A patrol's window after a visit excludes that visit's time (the next visit
-    /// is a later sample).
+    /// is a later sample); a response's counts from its earliest pending trigger.
     pub fn window(&self, spec: &CompiledSpec) -> Option<[f64; 2]> {
-        let k = self.goal;
+        if let Some(r) = self.interrupt {
+            let [c, d] = spec.goals[r].interval;
+            let first = self.triggers[r].first()?;
+            return Some([first + c, first + d]);
+        }
+        let k = self.ordered;
         if self.reached[k].is_some() {
             return None;
         }
@@ -66,15 +96,68 @@ impl Progress {
         spec.goal_window(k, &self.reached)
     }
 
-    /// Records the run at time `t`, `in_goal`: whether it is in one of the current goal's
-    /// cells. Returns whether the current goal changed.
-    pub fn observe(&mut self, spec: &CompiledSpec, t: f64, in_goal: bool) -> bool {
-        let k = self.goal;
+    /// Records the run at point `p` and time `t`, `in_goal`: whether it is in one of the
+    /// current goal's cells. Returns whether the current goal changed.
+    pub fn observe(&mut self, spec: &CompiledSpec, t: f64, p: [f64; 2], in_goal: bool) -> bool {
+        let before = self.goal();
+        match self.interrupt {
+            Some(r) => {
+                if in_goal {
+                    let [c, d] = spec.goals[r].interval;
+                    self.triggers[r].retain(|&tau| !(tau + c <= t && t <= tau + d));
+                }
+                // The ordered goal's window may pass meanwhile.
+                self.observe_ordered(spec, t, false);
+            }
+            None => self.observe_ordered(spec, t, in_goal),
+        }
+        for (r, g) in spec.goals.iter().enumerate() {
+            let Some(resp) = &g.response else { continue };
+            if self.failed[r] {
+                continue;
+            }
+            let [a, b] = resp.window;
+            if a <= t && t <= b && resp.trigger.contains(p) {
+                self.triggers[r].push(t);
+            }
+            let d = g.interval[1];
+            if self.triggers[r].iter().any(|&tau| tau + d < t) {
+                self.failed[r] = true;
+                self.triggers[r].clear();
+            }
+            self.reached[r] = if self.failed[r] || !self.triggers[r].is_empty() {
+                None
+            } else {
+                Some(self.reached[r].unwrap_or(t))
+            };
+        }
+        if self.interrupt.is_some_and(|r| self.triggers[r].is_empty()) {
+            self.interrupt = None;
+        }
+        if self.interrupt.is_none() {
+            // The pending response due first (ties: the first one).
+            self.interrupt = (0..spec.goals.len())
+                .filter(|&r| !self.triggers[r].is_empty())
+                .min_by(|&x, &y| {
+                    let due = |r: usize| self.triggers[r][0] + spec.goals[r].interval[1];
+                    due(x).total_cmp(&due(y))
+                });
+        }
+        self.goal() != before
+    }
+
+    /// The ordered goals: a visit in the window, or the window passing.
+    fn observe_ordered(&mut self, spec: &CompiledSpec, t: f64, in_goal: bool) {
+        let k = self.ordered;
         if self.reached[k].is_some() {
-            return false;
+            return;
         }
         let g = &spec.goals[k];
-        let window = self.window(spec);
+        let window = if let (Some(p), Some(last)) = (&g.patrol, self.last_visit) {
+            Some([last, last + p.every])
+        } else {
+            spec.goal_window(k, &self.reached)
+        };
         let open = window.is_some_and(|[a, b]| {
             let after_last = self.last_visit.is_none_or(|last| t > last);
             a <= t && t <= b && after_last
@@ -83,20 +166,17 @@ impl Progress {
             match &g.patrol {
                 Some(p) if t < p.until => {
                     self.last_visit = Some(t);
-                    return false;
+                    return;
                 }
                 _ => self.reached[k] = Some(t),
             }
         } else if window.is_some_and(|[_, b]| t <= b) {
-            return false;
+            return;
         }
         // Reached, or missed (the window passed, or it can no longer open): the next goal.
-        if k + 1 < spec.goals.len() {
-            self.goal += 1;
+        if k + 1 < spec.ordered_goals() {
+            self.ordered += 1;
             self.last_visit = None;
-            true
-        } else {
-            false
         }
     }
 }
@@ -111,16 +191,58 @@ mod tests {
         compile_formula(&parse(s).unwrap()).unwrap()
     }
 
+    impl Progress {
+        /// `observe` at a point in no trigger box.
+        fn observe_at(&mut self, spec: &CompiledSpec, t: f64, in_goal: bool) -> bool {
+            self.observe(spec, t, [1e9, 1e9], in_goal)
+        }
+    }
+
+    #[test]
+    fn a_response_interrupts_and_hands_back() {
+        // Goal 0: reach x > 5 by 30; the response: after x in [0, 1], reach y > 5 within 4 s.
+        let s = spec("F[0,30] (x > 5) & G[0,20] ((x >= 0 & x <= 1) -> F[0,4] (y > 5))");
+        assert_eq!(s.ordered_goals(), 1);
+        let mut p = Progress::new(&s);
+        assert!(!p.done() && p.reached()[1] == Some(0.0));
+        assert!(
+            p.observe(&s, 1.0, [0.5, 0.0], false),
+            "a trigger: the response is current"
+        );
+        assert_eq!(p.goal(), 1);
+        assert_eq!(p.window(&s), Some([1.0, 5.0]));
+        assert!(
+            !p.observe(&s, 2.0, [0.5, 0.0], false),
+            "a second trigger at 2"
+        );
+        assert!(
+            p.observe(&s, 3.0, [2.0, 6.0], true),
+            "met: both triggers discharged"
+        );
+        assert_eq!(p.goal(), 0);
+        assert_eq!(p.reached()[1], Some(3.0));
+        p.observe(&s, 4.0, [6.0, 6.0], true);
+        assert!(p.done());
+        // A trigger whose window passes is a missed obligation.
+        let mut q = Progress::new(&s);
+        q.observe(&s, 1.0, [0.5, 0.0], false);
+        q.observe(&s, 5.5, [2.0, 0.0], false);
+        assert_eq!(q.reached()[1], None);
+        assert_eq!(q.goal(), 0, "not pursued again");
+        q.observe(&s, 6.0, [6.0, 0.0], true);
+        assert!(!q.done());
+    }
+
     #[test]
     fn a_sequence_counts_its_later_step_from_the_step_before() {
         let s = spec("F[0,10] (x > 0 & F[2,4] (y > 0))");
         let mut p = Progress::new(&s);
-        assert!(!p.observe(&s, 1.0, false));
-        assert!(p.observe(&s, 3.0, true), "step 0 reached at 3");
+        assert!(!p.observe_at(&s, 1.0, false));
+        assert!(p.observe_at(&s, 3.0, true), "step 0 reached at 3");
         assert_eq!(p.window(&s), Some([5.0, 7.0]));
-        assert!(!p.observe(&s, 4.0, true), "too early for step 1");
+        assert!(!p.observe_at(&s, 4.0, true), "too early for step 1");
         assert!(!p.done());
-        p.observe(&s, 6.0, true);
+        p.observe_at(&s, 6.0, true);
         assert_eq!(p.reached(), &[Some(3.0), Some(6.0)]);
         assert!(p.done());
     }
@@ -129,12 +251,12 @@ mod tests {
     fn a_missed_step_misses_the_rest_of_its_sequence() {
         let s = spec("F[0,2] (x > 0 & F[0,1] (y > 0)) & F[0,9] (x < 0)");
         let mut p = Progress::new(&s);
-        assert!(p.observe(&s, 2.5, false), "step 0 missed");
+        assert!(p.observe_at(&s, 2.5, false), "step 0 missed");
         assert_eq!(p.goal(), 1);
         assert_eq!(p.window(&s), None);
-        assert!(p.observe(&s, 3.0, true), "step 1 can no longer be met");
+        assert!(p.observe_at(&s, 3.0, true), "step 1 can no longer be met");
         assert_eq!(p.goal(), 2);
-        p.observe(&s, 3.5, true);
+        p.observe_at(&s, 3.5, true);
         assert_eq!(p.reached(), &[None, None, Some(3.5)]);
         assert!(!p.done());
     }
@@ -145,20 +267,23 @@ mod tests {
         let s = spec("G[0,10] F[0,4] (x > 0)");
         let mut p = Progress::new(&s);
         assert_eq!(p.window(&s), Some([0.0, 4.0]));
-        assert!(!p.observe(&s, 3.0, true));
+        assert!(!p.observe_at(&s, 3.0, true));
         assert_eq!(p.window(&s), Some([3.0, 7.0]));
-        assert!(!p.observe(&s, 3.0, true), "the same time is no new visit");
-        assert!(!p.observe(&s, 6.5, true));
-        assert!(!p.observe(&s, 9.0, true));
+        assert!(
+            !p.observe_at(&s, 3.0, true),
+            "the same time is no new visit"
+        );
+        assert!(!p.observe_at(&s, 6.5, true));
+        assert!(!p.observe_at(&s, 9.0, true));
         assert!(!p.done());
-        p.observe(&s, 10.0, true);
+        p.observe_at(&s, 10.0, true);
         assert_eq!(p.reached(), &[Some(10.0)]);
         // A gap longer than 4 s misses it.
         let mut q = Progress::new(&s);
-        q.observe(&s, 1.0, true);
-        q.observe(&s, 5.5, false);
+        q.observe_at(&s, 1.0, true);
+        q.observe_at(&s, 5.5, false);
         assert!(!q.done());
-        q.observe(&s, 10.0, true);
+        q.observe_at(&s, 10.0, true);
         assert!(!q.done());
     }
 }

@@ -57,6 +57,20 @@ pub struct Goal {
     /// `until`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub patrol: Option<Patrol>,
+    /// A response `G[a,b](A → F[c,d] B)`: `interval` is `[c, d]`, counted from each time
+    /// the run is in the trigger box `A` during `[a, b]`. Responses come after every other
+    /// goal in [`CompiledSpec::goals`] and interrupt them while an obligation is pending.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub response: Option<Response>,
+}
+
+/// The trigger of a response `G[a,b](A → F[c,d] B)`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Response {
+    /// The box `A` whose every sample (during `window`) obliges a visit to the goal.
+    pub trigger: Region,
+    /// `[a, b]`: when a sample in `A` is a trigger.
+    pub window: [f64; 2],
 }
 
 /// The recurrence of a patrol `G[a,b] F[c,d] B`.
@@ -80,11 +94,41 @@ pub struct CompiledSpec {
 }
 
 impl CompiledSpec {
+    /// How many goals are pursued in order (the rest are responses).
+    pub fn ordered_goals(&self) -> usize {
+        self.goals
+            .iter()
+            .take_while(|g| g.response.is_none())
+            .count()
+    }
+
+    /// Every goal change the automaton can make: from one ordered goal to the next, and
+    /// between any goal and a response (a response interrupts whatever is current, and
+    /// hands back to it).
+    pub fn goal_changes(&self) -> Vec<(usize, usize)> {
+        let n = self.ordered_goals();
+        let mut out: Vec<(usize, usize)> = (1..n).map(|g| (g - 1, g)).collect();
+        for r in n..self.goals.len() {
+            for g in 0..self.goals.len() {
+                if g != r {
+                    out.push((g, r));
+                    out.push((r, g));
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
     /// The latest time goal `k` can be reached: its deadline, plus the deadlines of the
     /// steps before it when it is a later step of a sequence.
     pub fn latest_deadline(&self, k: usize) -> f64 {
         let g = &self.goals[k];
-        if let Some(p) = g.patrol {
+        if let Some(r) = &g.response {
+            // The last trigger, at the end of its window, plus the delay.
+            r.window[1] + g.interval[1]
+        } else if let Some(p) = g.patrol {
             // The last visit is at or after `until`, within `every` of the one before it.
             p.until + p.every
         } else if g.relative && k > 0 {
@@ -108,6 +152,10 @@ impl CompiledSpec {
     /// reached (it can no longer be met).
     pub fn goal_window(&self, k: usize, reached: &[Option<f64>]) -> Option<[f64; 2]> {
         let g = &self.goals[k];
+        if g.response.is_some() {
+            // Counted from its triggers, which only the run knows (`Progress`).
+            return None;
+        }
         if !g.relative || k == 0 {
             return Some(g.interval);
         }
@@ -165,6 +213,7 @@ pub fn compile_formula(f: &Formula) -> Result<CompiledSpec, CompileError> {
     // step's deadline below; `released` names a chain for the until constraints.
     let mut chains: Vec<Vec<Goal>> = Vec::new();
     let mut released: Vec<(usize, usize)> = Vec::new();
+    let mut responses: Vec<Goal> = Vec::new();
     for c in conjuncts {
         match c {
             Formula::True => {}
@@ -182,7 +231,23 @@ pub fn compile_formula(f: &Formula) -> Result<CompiledSpec, CompileError> {
                             every: d0 - c0,
                             until: b + c0,
                         }),
+                        response: None,
                     }]);
+                } else if let Formula::Implies(trigger, then) = &**body
+                    && let Formula::Eventually(j, goal) = &**then
+                {
+                    // A response: every sample in the trigger box obliges a visit.
+                    responses.push(Goal {
+                        regions: boxes(goal)?,
+                        interval: bounded(then, j)?,
+                        source: c.to_string(),
+                        relative: false,
+                        patrol: None,
+                        response: Some(Response {
+                            trigger: literal_box(trigger)?,
+                            window: [a, b],
+                        }),
+                    });
                 } else {
                     always_constraints(c, body, [a, b], &mut constraints)?;
                 }
@@ -205,6 +270,7 @@ pub fn compile_formula(f: &Formula) -> Result<CompiledSpec, CompileError> {
                     source: c.to_string(),
                     relative: false,
                     patrol: None,
+                    response: None,
                 }]);
             }
             _ => {
@@ -217,6 +283,12 @@ pub fn compile_formula(f: &Formula) -> Result<CompiledSpec, CompileError> {
     }
     if chains.is_empty() {
         return Err(CompileError::NoGoal);
+    }
+    if !responses.is_empty() && !released.is_empty() {
+        return Err(CompileError::Unsupported {
+            subformula: f.to_string(),
+            reason: "an until and a response in one specification are not compiled yet (a response interrupts the goals, which would release the until's constraints)".into(),
+        });
     }
     let mut order: Vec<usize> = (0..chains.len()).collect();
     order.sort_by(|&a, &b| chains[a][0].interval[1].total_cmp(&chains[b][0].interval[1]));
@@ -231,6 +303,7 @@ pub fn compile_formula(f: &Formula) -> Result<CompiledSpec, CompileError> {
     for (k, ci) in released {
         constraints[k].released_by = Some(last_index[ci]);
     }
+    goals.extend(responses);
     Ok(CompiledSpec { constraints, goals })
 }
 
@@ -296,6 +369,7 @@ fn sequence(
                 source: c.to_string(),
                 relative,
                 patrol: None,
+                response: None,
             });
             Ok(())
         }
@@ -310,6 +384,7 @@ fn sequence(
                 source: c.to_string(),
                 relative,
                 patrol: None,
+                response: None,
             });
             let inner = bounded(next, i)?;
             sequence(next, rest, inner, true, chain)

@@ -13,7 +13,7 @@ mod schedule;
 
 pub use automaton::Progress;
 pub use extract::{
-    CompileError, CompiledSpec, Constraint, ConstraintKind, Goal, Patrol, compile_formula,
+    CompileError, CompiledSpec, Constraint, ConstraintKind, Goal, Patrol, Response, compile_formula,
 };
 pub use region::{AXES, AxisRange, End, Region, SQUARE_SLACK};
 pub use schedule::{MaskStats, Phase, PhaseKey, Schedule};

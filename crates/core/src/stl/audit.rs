@@ -126,6 +126,20 @@ pub fn audit(f: &Formula, spans: Option<&SpanTree>) -> Audit {
             diagnostics.extend(diags);
         }
     }
+    // A response interrupts the goals, which the until's release cannot follow yet.
+    let is_response = |f: &Formula| matches!(f, Formula::Always(_, b) if matches!(&**b, Formula::Implies(_, t) if matches!(**t, Formula::Eventually(..))));
+    if class == FragmentClass::Automaton
+        && parts.iter().any(|f| matches!(f, Formula::Until(..)))
+        && let Some(c) = flatten(root, Kind::And)
+            .into_iter()
+            .find(|c| is_response(c.f))
+    {
+        diagnostics.push(c.diag(
+            "a response and an until in one specification are not compiled yet (a response \
+             interrupts the goals, and the until's constraints are released by goal order)",
+        ));
+        class = FragmentClass::Outside;
+    }
     let rewritten = (any_rewrite && class != FragmentClass::Outside)
         .then(|| conjunction(parts))
         .flatten();
@@ -221,7 +235,26 @@ fn conjunct(c: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
     match c.f {
         Formula::Always(iv, body) => {
             interval(c, iv, out);
-            if let Formula::Eventually(iv2, _) = &**body {
+            if let Formula::Implies(_, then) = &**body
+                && let Formula::Eventually(iv2, _) = &**then
+            {
+                // A response `G[a,b](box -> F[c,d] (goal))`.
+                let before = out.len();
+                let imp = c.child(0);
+                for lit in flatten(imp.child(0), Kind::And) {
+                    if !literal_ok(lit.f) {
+                        offence(lit, Context::Box, out);
+                    }
+                }
+                let then_at = imp.child(1);
+                interval(then_at, iv2, out);
+                goal_boxes(then_at.child(0), out);
+                if out.len() == before {
+                    FragmentClass::Automaton
+                } else {
+                    FragmentClass::Outside
+                }
+            } else if let Formula::Eventually(iv2, _) = &**body {
                 // A patrol `G[a,b] F[c,d] (goal)`: visits of the goal at least every d − c.
                 let before = out.len();
                 let inner = c.child(0);
@@ -878,15 +911,27 @@ mod tests {
     }
 
     #[test]
-    fn a_response_is_outside_with_a_stronger_suggestion() {
-        let a = run("G[0,30] ((x > 1 & x < 2) -> F[0,5] y > 1)");
+    fn a_response_is_automaton_and_a_harder_one_gets_a_stronger_suggestion() {
+        for src in [
+            "G[0,30] ((x > 1 & x < 2) -> F[0,5] y > 1) & F[0,9] x > 3",
+            "G[0,30] (x > 1 -> F[0,5] (y > 1 | y < -1)) & F[0,9] x > 3",
+        ] {
+            assert_eq!(run(src).class, FragmentClass::Automaton, "{src}");
+        }
+        let a = run("G[0,30] (x > 1 -> F[0,5] y > 1) & !(x > 2) U[0,5] y > 3");
+        assert_eq!(a.class, FragmentClass::Outside);
+        assert!(
+            a.diagnostics[0].reason.contains("a response and an until"),
+            "{a:?}"
+        );
+        let a = run("G[0,30] ((x > 1 & x < 2) -> G[0,5] y > 1)");
         assert_eq!(a.class, FragmentClass::Outside);
         assert!(a.diagnostics[0].reason.contains("implication"));
         assert_eq!(
             parse(a.diagnostics[0].suggestion.as_ref().unwrap()).unwrap(),
             parse("G[0,30] !(x > 1 & x < 2)").unwrap()
         );
-        let (f, _) = parse_with_spans("G[0,30] ((x > 1 & x < 2) -> F[0,5] y > 1)").unwrap();
+        let (f, _) = parse_with_spans("G[0,30] ((x > 1 & x < 2) -> G[0,5] y > 1)").unwrap();
         assert_eq!(normalized(&f), f, "an outside formula is not rewritten");
     }
 
@@ -899,7 +944,7 @@ mod tests {
             ("F[2,2] x > 1", "point interval"),
             ("G[0,1] z > 1", "variable `z`"),
             ("x > 0 U[0,1] y > 0 U[0,1] x > 1", "nested temporal"),
-            ("G[0,1] (x > 0 -> F[0,1] y > 0)", "implication"),
+            ("G[0,1] (x > 0 -> G[0,1] y > 0)", "implication"),
             ("x > 0 -> G[0,1] y > 0", "implication"),
             (
                 "G[0,1] x > 0 | F[0,1] y > 0",
