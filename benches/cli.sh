@@ -11,6 +11,8 @@
 #   - trace1e6.csv: `time,x`, 10^6 samples of the AR(1) walk of benches/stl.rs and
 #     benches/rtamt_baseline.py (SplitMix64, seed 0x5EED, period 1 s), x written with 17
 #     significant digits (Python's repr), 27 MB;
+#   - automaton6.toml: a three-step sequence and a keep-out box on 80 x 80 cells, 6 phases
+#     (issue 21's target: compile and solve in <= 50 ms whole process);
 #   - the formulas of benches/stl.rs: `(x<0.5) and (x>-0.5)` and
 #     `G[0,1000]((x>0.5) -> F[0,100](x<0.0))`.
 # Ours: median (and min) wall time and CPU time (user + sys of the process) over RUNS.
@@ -46,6 +48,13 @@ terms += [f"G[0,30] !(x >= {a:.3f} & x <= {b:.3f} & y >= {c:.3f} & y <= {e:.3f})
 with open(os.path.join(d, "scenario1024.toml"), "w") as f:
     f.write('name = "bench1024"\n\n[workspace]\nx = [0.0, 1.0]\ny = [0.0, 1.0]\ncell = 0.0009765625\n\n')
     f.write('[spec]\nformula = """\n' + "\n& ".join(terms) + '\n"""\n\n[[start]]\nx = 0.05\ny = 0.05\n')
+# Issue 21's automaton: a three-step sequence beside a keep-out box, 3 goals x 2 stretches
+# = 6 phases on 80 x 80 cells.
+with open(os.path.join(d, "automaton6.toml"), "w") as f:
+    f.write('name = "automaton6"\n\n[workspace]\nx = [-0.40, 0.40]\ny = [-0.40, 0.40]\ncell = 0.01\n\n')
+    f.write('[spec]\nformula = """\n'
+            'F[0,15]((x >= -0.30 & x <= -0.20 & y >= 0.20 & y <= 0.30) & F[0,20]((x >= 0.20 & x <= 0.30 & y >= -0.30 & y <= -0.20) & F[0,20](x >= 0.20 & x <= 0.30 & y >= 0.20 & y <= 0.30)))\n'
+            '& G[0,50] !(x >= -0.08 & x <= 0.08 & y >= -0.08 & y <= 0.08)\n"""\n\n[[start]]\nx = -0.30\ny = -0.30\n')
 csv = os.path.join(d, "trace1e6.csv")
 if not os.path.exists(csv):
     SEED, MASK = 0x5EED, (1 << 64) - 1
@@ -81,6 +90,7 @@ cases = [
     ("rob-all", "robustness 10⁶, simple, --all", [bin, "robustness", "--formula", simple, "--trace", tr, "--all"]),
     ("rob-all-json", "robustness 10⁶, simple, --all --json", [bin, "robustness", "--formula", simple, "--trace", tr, "--all", "--json"]),
     ("rob-nested-all-json", "robustness 10⁶, G/F, --all --json", [bin, "robustness", "--formula", nested, "--trace", tr, "--all", "--json"]),
+    ("automaton", "solve a 6-phase automaton, 80², no output", [bin, "solve", f"{d}/automaton6.toml"]),
     ("certify", "certify examples/tabletop.toml", [bin, "certify", "examples/tabletop.toml", "--out", f"{d}/reports", "--counterexamples", f"{d}/cx"]),
 ]
 for key, label, cmd in cases:

@@ -539,6 +539,65 @@ def encode(v):
     return v
 
 
+def automaton_cases(seed, count):
+    """The shapes the phase automaton compiles (issue 21; docs/STL.md, the fragment table),
+    over `x` and `y`, on traces that visit the formula's boxes often, so that both
+    satisfied and violated cases occur: a sequence F(A & F B), an until !C U A, a patrol
+    G F A, a response G(A -> F B) and a disjunctive keep-out G !(A | B), each beside a goal.
+    Intervals in samples, short (RTAMT's until is slow in Python)."""
+    r = random.Random(seed)
+
+    def box():
+        def axis(var):
+            lo = r.randint(-6, 4) * GRID_STEP
+            hi = lo + r.randint(1, 3) * GRID_STEP
+            ops = (r.choice([">=", ">"]), r.choice(["<=", "<"]))
+            return {"k": "and", "a": pred(var, ops[0], lo, False), "b": pred(var, ops[1], hi, False)}
+
+        return {"k": "and", "a": axis("x"), "b": axis("y")}
+
+    def iv():
+        lo = r.randint(0, 3)
+        return (lo, lo + r.randint(1, 5))
+
+    def f(kind, iv_, a):
+        return {"k": kind, "iv": iv_, "a": a}
+
+    shapes = ["sequence", "until", "patrol", "response", "keep-out"]
+    cases = []
+    for i in range(count):
+        shape = shapes[i % len(shapes)]
+        boxes = [box() for _ in range(3)]
+        a, b, c = boxes
+        if shape == "sequence":
+            tree = f("eventually", iv(), {"k": "and", "a": a, "b": f("eventually", iv(), b)})
+        elif shape == "until":
+            tree = {"k": "until", "iv": iv(), "a": {"k": "not", "a": c}, "b": a}
+        elif shape == "patrol":
+            tree = f("always", iv(), f("eventually", iv(), a))
+        elif shape == "response":
+            tree = f("always", iv(), {"k": "implies", "a": a, "b": f("eventually", iv(), b)})
+        else:
+            tree = f("always", iv(), {"k": "not", "a": {"k": "or", "a": a, "b": c}})
+        tree = {"k": "and", "a": tree, "b": f("eventually", iv(), b)}
+        n = r.randint(12, 30)
+        period = r.choice(["1", "0.5"])
+        xs, ys = [], []
+        for _ in range(n):
+            if r.random() < 0.45:
+                bx = r.choice(boxes)
+                lo = [bx["a"]["a"]["c"], bx["b"]["a"]["c"]]
+                hi = [bx["a"]["b"]["c"], bx["b"]["b"]["c"]]
+                # on the lattice, edges included: strict bounds and ties get exercised
+                xs.append(r.choice([lo[0], hi[0], round(r.uniform(lo[0], hi[0]), 3)]))
+                ys.append(r.choice([lo[1], hi[1], round(r.uniform(lo[1], hi[1]), 3)]))
+            else:
+                xs.append(r.randint(-GRID_K, GRID_K) * GRID_STEP)
+                ys.append(r.randint(-GRID_K, GRID_K) * GRID_STEP)
+        cases.append({"id": f"auto-{shape}-{i:03}", "tree": tree, "period": period, "cols": {"x": xs, "y": ys}})
+    return cases
+
+
 def build():
     gen = Gen(SEED)
     groups = {
@@ -550,6 +609,8 @@ def build():
         # own generator stream, so adding this group left the other files unchanged
         "long": random_cases(LongGen(SEED + 1), "long", 24, [2, 3, 3], BOOL + TEMPORAL * 2, 0.2),
         "precedence": precedence_cases(),
+        # own generator stream, so adding this group left the other files unchanged
+        "automaton": automaton_cases(SEED + 2, 60),
     }
     all_cases = [c for cs in groups.values() for c in cs]
     coverage = check_coverage(all_cases)

@@ -456,3 +456,41 @@ fn fixtures_cover_every_operator() {
         "too few one-sample traces: {lengths:?}"
     );
 }
+
+/// `automaton.json` holds the shapes the phase automaton compiles (sequences, untils,
+/// patrols, responses, disjunctive keep-outs, each beside a goal) on traces that visit their
+/// boxes: our robustness of each agrees with RTAMT's (the test above), and each is inside
+/// the compiled fragments, so the semantics claim 3 of docs/COMPILE.md judges by is RTAMT's
+/// on exactly these constructs.
+#[test]
+fn automaton_shapes_are_compiled_and_agree_with_rtamt() {
+    let cases: Vec<Loaded> = load()
+        .into_iter()
+        .filter(|l| l.file == "automaton.json")
+        .collect();
+    assert!(cases.len() >= 60, "{} automaton cases", cases.len());
+    let mut shapes = std::collections::BTreeSet::new();
+    let mut satisfied = 0;
+    for l in &cases {
+        let f = stl::parse(&l.case.formula).unwrap();
+        let a = stl::audit(&f, None);
+        assert_ne!(
+            a.class,
+            stl::FragmentClass::Outside,
+            "{}: {} is outside: {:?}",
+            l.case.id,
+            l.case.formula,
+            a.diagnostics
+        );
+        hclbf::compile_formula(&f).unwrap_or_else(|e| panic!("{}: {e}", l.case.id));
+        shapes.insert(l.case.id.split('-').nth(1).unwrap().to_owned());
+        satisfied += usize::from(l.expected[0] >= 0.0);
+    }
+    assert_eq!(shapes.len(), 5, "{shapes:?}");
+    // Both outcomes occur, so agreement is not only on violations.
+    assert!(
+        satisfied >= 5 && satisfied <= cases.len() - 5,
+        "{satisfied} of {}",
+        cases.len()
+    );
+}
