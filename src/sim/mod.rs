@@ -155,6 +155,26 @@ impl Nominal {
     }
 }
 
+/// The time each goal was reached along a recorded run `(t_k, p_k)` (the positions the
+/// filter ran on), advanced as the closed loop advances it: the sample `p_{k+1}` is judged
+/// against the goal cells of the field of the phase of `t_k` for the current goal. For a
+/// replay's checker ([`TrajectoryChecker::with_goal_times`]: an until's constraints are
+/// released at their goal).
+pub fn goal_times(solved: &SolvedScenario, times: &[f64], points: &[[f64; 2]]) -> Vec<Option<f64>> {
+    let problem = solved.problem();
+    let spec = &problem.schedule.spec;
+    let mut progress = Progress::new(spec);
+    for k in 0..times.len().min(points.len()).saturating_sub(1) {
+        let key = problem.schedule.key_at(times[k], progress.goal());
+        let Some(idx) = solved.index(&key) else {
+            break;
+        };
+        let in_goal = solved.fields()[idx].field.kind_at(points[k + 1]) == CellKind::Goal;
+        progress.observe(spec, times[k + 1], points[k + 1], in_goal);
+    }
+    progress.reached().to_vec()
+}
+
 /// The time by which the specification is decided: the latest interval end.
 pub fn horizon(problem: &Problem) -> f64 {
     problem.schedule.spec.horizon()

@@ -603,6 +603,9 @@ pub fn replay(
     let points: Vec<[f64; 2]> = file.steps.iter().map(|s| s.p).collect();
     let refs: Vec<[f64; 2]> = file.steps.iter().map(|s| s.q.unwrap_or(s.p)).collect();
     let n = points.len();
+    // When each goal was reached on the positions the filter ran on: an until's constraints
+    // are released there, as the loop released them.
+    let goals = super::goal_times(solved, &times, &refs);
 
     // Safety, by the independent checker. The recorded positions against the
     // specification's unsafe cells (and the body's radius): the judge of a point loop. On
@@ -611,8 +614,9 @@ pub fn replay(
     // its body (radius) meets no active box of the formula, by exact distances; the cells
     // round every box outward by up to one cell, which the arm, allowed `tracking` from its
     // reference, may touch without coming near the box (reported as `cell_entries`).
-    let mut checker =
-        TrajectoryChecker::new(&problem.schedule, &problem.grid).with_body(robot.radius);
+    let mut checker = TrajectoryChecker::new(&problem.schedule, &problem.grid)
+        .with_body(robot.radius)
+        .with_goal_times(&goals);
     let cell_violations = checker.check(&times, &points);
     let cell_entries = cell_violations.len();
     let violations = if reference_loop {
@@ -867,8 +871,9 @@ pub fn replay(
                 }
             }
         }
-        let mut judge =
-            TrajectoryChecker::new(&problem.schedule, &problem.grid).with_body(model.clearance());
+        let mut judge = TrajectoryChecker::new(&problem.schedule, &problem.grid)
+            .with_body(model.clearance())
+            .with_goal_times(&goals);
         rc.reference_violations = judge.check(&times, &refs);
         rc
     });

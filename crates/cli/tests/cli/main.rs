@@ -371,6 +371,48 @@ fn bad_scenarios_are_input_errors_naming_the_key() {
     }
 }
 
+/// The phase automaton's scenarios replay as they ran: the until's tray is free once its
+/// goal is reached (the replay's checker releases it at the same sample as the loop), the
+/// sequence's and the response's goals are reached again in the replay.
+#[test]
+fn automaton_scenarios_simulate_and_replay_alike() {
+    let d = tempfile::tempdir().unwrap();
+    for (name, start) in [
+        ("keep_out_until", "0.3,0.3"),
+        ("pick_then_place", "0.3,0.3"),
+        ("respond", "-0.3,-0.3"),
+        ("patrol", "0.3,0.3"),
+    ] {
+        let scenario = format!("{}/../../examples/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let out = d.path().join(format!("{name}.json"));
+        let o = hclbf(&[
+            "simulate",
+            &scenario,
+            "--policy",
+            "goal",
+            "--start",
+            start,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code(&o), 0, "{name}: {}", text(&o));
+        let r = hclbf(&[
+            "replay",
+            out.to_str().unwrap(),
+            "--scenario",
+            &scenario,
+            "--json",
+        ]);
+        assert_eq!(code(&r), 0, "{name}: {}", text(&r));
+        let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        assert!(
+            v["unsafe_entries"].as_array().unwrap().is_empty(),
+            "{name}: {v}"
+        );
+        assert!(v["robustness"].as_f64().unwrap() >= 0.0, "{name}: {v}");
+    }
+}
+
 #[test]
 fn simulate_and_replay_agree_and_catch_unfiltered_entries() {
     let d = tempfile::tempdir().unwrap();
