@@ -379,11 +379,7 @@ fn prepare(case: &Case) -> Result<Prepared, TestCaseError> {
         hclbf::Problem::new(scenario, "case").map_err(|e| TestCaseError::reject(e.to_string()))?;
     let solved =
         SolvedScenario::solve(problem).map_err(|e| TestCaseError::reject(e.to_string()))?;
-    let field = solved
-        .field_at(0.0, 0)
-        .expect("phase at t = 0")
-        .field
-        .clone();
+    let field = Field::clone(&solved.field_at(0.0, 0).expect("phase at t = 0").field);
     let starts = connected_free_cells(field.kinds(), case.n);
     if starts.is_empty() {
         return Err(TestCaseError::reject("no free cell is joined to the goal"));

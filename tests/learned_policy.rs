@@ -165,7 +165,7 @@ fn cases() -> Vec<Case> {
         let sc = hclbf::io::read_scenario(&path).unwrap();
         let solved = SolvedScenario::solve(Problem::new(sc, file).unwrap()).unwrap();
         let problem = solved.problem();
-        let field = solved.field_at(at, 0).unwrap().field.clone();
+        let field = (*solved.field_at(at, 0).unwrap().field).clone();
         let g = field.grid();
         let goals: Vec<[f64; 2]> = (0..g.len())
             .filter(|&i| field.kinds()[i] == CellKind::Goal)

@@ -398,7 +398,7 @@ fn recovery_time_bound_holds_for_the_real_filter() {
         )))
         .unwrap();
         let solved = SolvedScenario::solve(Problem::new(sc, "tabletop").unwrap()).unwrap();
-        solved.fields()[0].field.clone()
+        (*solved.fields()[0].field).clone()
     };
     // (name, field, level, speed, every how many cells a start is taken)
     for (name, f, level, speed, every) in [

@@ -6,9 +6,12 @@
 //! schedule, a key not solved yet is solved, warm-started from the field solved last (the
 //! first cold). A warm start changes the last bits of a field (the solve stops at a
 //! tolerance, not at the exact solution), so this order is part of every result: closed-loop
-//! runs, counterexample files and replays are bit for bit those of this order.
+//! runs, counterexample files and replays are bit for bit those of this order. A key whose
+//! mask is cell for cell that of a key solved before (a goal the automaton visits twice, a
+//! region that changes no cell) is not solved again: it shares that field.
 
 use std::cell::Cell;
+use std::sync::Arc;
 
 use super::{Problem, ProblemError};
 use crate::compile::{MaskStats, PhaseKey};
@@ -26,8 +29,9 @@ thread_local! {
 pub struct PhaseField {
     /// The phase.
     pub key: PhaseKey,
-    /// The field.
-    pub field: Field,
+    /// The field, shared with every other key whose mask is the same cell for cell (a
+    /// goal visited twice, a region that changes no cell): solved once.
+    pub field: Arc<Field>,
     /// How the solve went.
     pub stats: SolveStats,
     /// Goal-cell counts of the mask.
@@ -106,8 +110,20 @@ fn solve_phase(
     t: f64,
     warm: Option<&Field>,
 ) -> Result<PhaseField, ProblemError> {
-    SOLVES_ON_THIS_THREAD.with(|n| n.set(n.get() + 1));
     let (mask, mask_stats) = problem.mask(key, t)?;
+    solve_mask(problem, key, t, mask, mask_stats, warm)
+}
+
+/// Solves a phase whose mask is built.
+fn solve_mask(
+    problem: &Problem,
+    key: &PhaseKey,
+    t: f64,
+    mask: crate::grid::Mask,
+    mask_stats: MaskStats,
+    warm: Option<&Field>,
+) -> Result<PhaseField, ProblemError> {
+    SOLVES_ON_THIS_THREAD.with(|n| n.set(n.get() + 1));
     let solution =
         Multigrid::default()
             .solve(&mask, warm)
@@ -118,7 +134,7 @@ fn solve_phase(
             })?;
     Ok(PhaseField {
         key: key.clone(),
-        field: solution.field,
+        field: Arc::new(solution.field),
         stats: solution.stats,
         mask_stats,
     })
@@ -185,31 +201,54 @@ fn solve_escape(
     };
     let field = match fields.iter().position(|f| f.key == stay) {
         Some(i) => EscapeField::Phase(i),
-        None => EscapeField::Own(Box::new(solve_phase(problem, &stay, t, None)?.field)),
+        None => EscapeField::Own(Box::new(Arc::unwrap_or_clone(
+            solve_phase(problem, &stay, t, None)?.field,
+        ))),
     };
     Ok(Some(Escape { mask, exits, field }))
 }
 
 impl SolvedScenario {
-    /// Solves every phase of every goal of `problem`: each distinct key once, in schedule
+    /// Solves every phase of every goal of `problem`: each distinct mask once, in schedule
     /// order, warm-started from the field solved last.
     pub fn solve(problem: Problem) -> Result<SolvedScenario, ProblemError> {
         let mut fields: Vec<PhaseField> = Vec::new();
         let mut phases = Vec::new();
         let mut solves = 0;
         let mut first_t0 = Vec::new();
+        let mut last_solved: Option<Arc<Field>> = None;
         for goal in 0..problem.schedule.spec.goals.len() {
             for (index, ph) in problem.schedule.phases(goal).into_iter().enumerate() {
                 let slot = match fields.iter().position(|f| f.key == ph.key) {
                     Some(slot) => slot,
                     None => {
-                        // From the field solved last, not the one used last: a repeated key
-                        // does not change the start of the next solve.
-                        let warm = fields.last().map(|f| &f.field);
-                        let solved = solve_phase(&problem, &ph.key, ph.t0, warm)?;
-                        solves += 1;
+                        let (mask, mask_stats) = problem.mask(&ph.key, ph.t0)?;
+                        // A key whose mask an earlier key has, cell for cell, shares that
+                        // key's field: the same Laplace problem, solved once.
+                        let same = fields
+                            .iter()
+                            .find(|f| f.field.kinds() == mask.kinds())
+                            .map(|f| (Arc::clone(&f.field), f.stats.clone()));
+                        let pf = match same {
+                            Some((field, stats)) => PhaseField {
+                                key: ph.key.clone(),
+                                field,
+                                stats,
+                                mask_stats,
+                            },
+                            None => {
+                                // From the field solved last, not the one used last: a
+                                // repeated key does not change the start of the next solve.
+                                let warm = last_solved.as_deref();
+                                let solved =
+                                    solve_mask(&problem, &ph.key, ph.t0, mask, mask_stats, warm)?;
+                                solves += 1;
+                                last_solved = Some(Arc::clone(&solved.field));
+                                solved
+                            }
+                        };
                         first_t0.push(ph.t0);
-                        fields.push(solved);
+                        fields.push(pf);
                         fields.len() - 1
                     }
                 };
@@ -341,6 +380,34 @@ F[0,30](x >= 0.25 & x <= 0.35 & y >= -0.05 & y <= 0.05)
 & G[0,30] !(x >= -0.25 & x <= -0.15 & y >= 0.15 & y <= 0.35)
 """
 "#;
+
+    /// A goal visited twice (a sequence back to its first box) has two keys and one mask:
+    /// solved once, the field shared.
+    #[test]
+    fn keys_with_the_same_mask_share_one_solve() {
+        let sc = Scenario::from_toml(
+            r#"name = "back"
+[workspace]
+x = [-0.4, 0.4]
+y = [-0.4, 0.4]
+cell = 0.02
+[spec]
+formula = "F[0,20]((x >= -0.3 & x <= -0.2 & y >= 0.2 & y <= 0.3) & F[0,20]((x >= 0.2 & x <= 0.3 & y >= -0.3 & y <= -0.2) & F[0,20](x >= -0.3 & x <= -0.2 & y >= 0.2 & y <= 0.3)))"
+"#,
+            "back",
+        )
+        .unwrap();
+        let problem = Problem::new(sc, "back").unwrap();
+        let before = SolvedScenario::solves_on_this_thread();
+        let solved = SolvedScenario::solve(problem).unwrap();
+        assert_eq!(solved.fields().len(), 3, "one key per goal");
+        assert_eq!(solved.solves(), 2);
+        assert_eq!(SolvedScenario::solves_on_this_thread() - before, 2);
+        let f = solved.fields();
+        assert!(Arc::ptr_eq(&f[0].field, &f[2].field));
+        assert_eq!(f[2].key.goal, 2);
+        assert!(!Arc::ptr_eq(&f[0].field, &f[1].field));
+    }
 
     #[test]
     fn every_key_solved_once_in_schedule_order_warm_from_the_last_solved() {
