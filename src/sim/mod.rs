@@ -163,7 +163,7 @@ impl Nominal {
 pub fn goal_times(solved: &SolvedScenario, times: &[f64], points: &[[f64; 2]]) -> Vec<Option<f64>> {
     let problem = solved.problem();
     let spec = &problem.schedule.spec;
-    let mut progress = Progress::new(spec);
+    let mut progress = Progress::new(spec).with_trigger_margin(problem.scenario.robot.tracking);
     for k in 0..times.len().min(points.len()).saturating_sub(1) {
         let key = problem.schedule.key_at(times[k], progress.goal());
         let Some(idx) = solved.index(&key) else {
@@ -458,7 +458,8 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             escape_on: problem.scenario.robot != crate::scenario::RobotModel::IDEAL_POINT,
             nearest: (0..n).map(|_| None).collect(),
             targets: vec![None; n],
-            progress: Progress::new(&problem.schedule.spec),
+            progress: Progress::new(&problem.schedule.spec)
+                .with_trigger_margin(problem.scenario.robot.tracking),
             key: first_key.clone(),
             idx: solved
                 .index(&first_key)
@@ -472,7 +473,8 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     /// Back to the first goal and the phase of `t = 0` (cached filters are kept: they are
     /// stateless apart from their counters; so are the goal points of each phase).
     pub fn reset(&mut self) {
-        self.progress = Progress::new(&self.problem.schedule.spec);
+        self.progress = Progress::new(&self.problem.schedule.spec)
+            .with_trigger_margin(self.problem.scenario.robot.tracking);
         self.set_key(self.problem.schedule.key_at(0.0, 0));
         self.pending = None;
         self.observed_at = None;

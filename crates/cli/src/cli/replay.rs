@@ -357,7 +357,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         .map(|f| GridField::new(&f.field))
         .collect();
     let spec = &problem.schedule.spec;
-    let mut progress = hclbf::compile::Progress::new(spec);
+    let mut progress =
+        hclbf::compile::Progress::new(spec).with_trigger_margin(problem.scenario.robot.tracking);
     let mut barrier_breaks = Vec::new();
     let mut inside_steps = 0usize;
     for k in 0..points.len() - 1 {

@@ -36,6 +36,9 @@ pub struct Progress {
     triggers: Vec<Vec<f64>>,
     /// Per response, whether an obligation was missed.
     failed: Vec<bool>,
+    /// How far from a trigger box a position still counts as in it (m): the robot's
+    /// tracking bound, since the arm may be that far from the position the loop observes.
+    trigger_margin: f64,
 }
 
 impl Progress {
@@ -54,7 +57,17 @@ impl Progress {
             last_visit: None,
             triggers: vec![Vec::new(); n],
             failed: vec![false; n],
+            trigger_margin: 0.0,
         }
+    }
+
+    /// The same start, with a position within `margin` metres of a response's trigger box
+    /// (on every axis) counted as in it: the arm tracks the observed position to within
+    /// `margin`, so it may be in the box when the position is not. Never fewer triggers
+    /// than the STL semantics of the box at the position (`margin = 0`: exactly those).
+    pub fn with_trigger_margin(mut self, margin: f64) -> Progress {
+        self.trigger_margin = margin;
+        self
     }
 
     /// The current goal: the response being served, else the ordered goal (the last one
@@ -117,7 +130,13 @@ impl Progress {
                 continue;
             }
             let [a, b] = resp.window;
-            if a <= t && t <= b && resp.trigger.contains(p) {
+            let in_trigger = if self.trigger_margin > 0.0 {
+                resp.trigger
+                    .meets_square_within(p, p, 0.0, self.trigger_margin)
+            } else {
+                resp.trigger.contains(p)
+            };
+            if a <= t && t <= b && in_trigger {
                 self.triggers[r].push(t);
             }
             let d = g.interval[1];
@@ -231,6 +250,17 @@ mod tests {
         assert_eq!(q.goal(), 0, "not pursued again");
         q.observe(&s, 6.0, [6.0, 0.0], true);
         assert!(!q.done());
+    }
+
+    #[test]
+    fn a_trigger_margin_counts_positions_near_the_box() {
+        let s = spec("F[0,30] (x > 5) & G[0,20] ((x >= 0 & x <= 1) -> F[0,4] (y > 5))");
+        let mut exact = Progress::new(&s);
+        exact.observe(&s, 1.0, [1.004, 0.0], false);
+        assert_eq!(exact.goal(), 0, "outside the box: no trigger");
+        let mut near = Progress::new(&s).with_trigger_margin(0.005);
+        near.observe(&s, 1.0, [1.004, 0.0], false);
+        assert_eq!(near.goal(), 1, "within the tracking bound: a trigger");
     }
 
     #[test]
