@@ -23,8 +23,10 @@ class Region(TypedDict, total=False):
     kind: Literal["keep-out", "keep-in", "goal"]
     box: list[float]  # [x0, x1, y0, y1], clipped to the workspace
     interval: list[float]  # [a, b] seconds
-    goal: int  # goals only: index of the F conjunct
+    goal: int  # goals only: index of the goal (F, a sequence's step, an until's, a patrol, a response)
     source: str  # the conjunct as printed STL
+    relative: bool  # a later step of a sequence: the interval counts from the step before
+    released_by: int  # the left side of an until: the goal whose reaching releases it
 
 class FilterResult(TypedDict):
     nominal: npt.NDArray[np.float64]  # (2,) the nominal velocity (policy after admittance, or yours)
