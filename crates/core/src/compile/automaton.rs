@@ -252,6 +252,42 @@ mod tests {
         assert!(!q.done());
     }
 
+    /// A delay `c > 0`: a visit before `τ + c` discharges nothing, one at `τ + d` does, and
+    /// the obligation is missed only after `τ + d` (killed the survivors of docs/MUTANTS.md).
+    #[test]
+    fn a_response_with_a_delay_counts_from_tau_plus_c_to_tau_plus_d() {
+        let s = spec("F[0,30] (x > 5) & G[0,20] ((x >= 0 & x <= 1) -> F[2,4] (y > 5))");
+        let mut p = Progress::new(&s);
+        p.observe(&s, 1.0, [0.5, 0.0], false);
+        assert_eq!(p.window(&s), Some([3.0, 5.0]));
+        p.observe(&s, 2.0, [2.0, 6.0], true);
+        assert_eq!(
+            (p.goal(), p.reached()[1]),
+            (1, None),
+            "too early: still pending"
+        );
+        p.observe(&s, 5.0, [2.0, 0.0], false);
+        assert_eq!(
+            (p.goal(), p.reached()[1]),
+            (1, None),
+            "at tau + d: not yet missed"
+        );
+        p.observe(&s, 5.5, [2.0, 0.0], false);
+        assert_eq!(
+            (p.goal(), p.reached()[1]),
+            (0, None),
+            "after tau + d: missed"
+        );
+        let mut q = Progress::new(&s);
+        q.observe(&s, 1.0, [0.5, 0.0], false);
+        q.observe(&s, 5.0, [2.0, 6.0], true);
+        assert_eq!(
+            (q.goal(), q.reached()[1]),
+            (0, Some(5.0)),
+            "a visit at tau + d counts"
+        );
+    }
+
     #[test]
     fn a_trigger_margin_counts_positions_near_the_box() {
         let s = spec("F[0,30] (x > 5) & G[0,20] ((x >= 0 & x <= 1) -> F[0,4] (y > 5))");
