@@ -46,6 +46,27 @@ pub fn top_speed(solved: &SolvedScenario) -> f64 {
     s.speed().min(std::f64::consts::SQRT_2 * s.u_max())
 }
 
+/// The error finding of a goal that must follow an event (`after`) within `window` s but
+/// lies `d` m away from where the event happens: `None` when `d / v` fits the window.
+fn too_far(
+    source: &str,
+    window: f64,
+    d: f64,
+    v: f64,
+    after: &str,
+    lies: &str,
+    from: &str,
+) -> Option<Finding> {
+    let needs = d / v;
+    (needs > window).then(|| Finding {
+        severity: Severity::Error,
+        check: "deadline",
+        message: format!(
+            "`{source}` must be reached within {window} s of {after}, but {lies} {d:.4} m {from}: at least {needs:.3} s at the robot's top speed {v} m/s; widen the window, move the boxes closer or raise `robot.speed`"
+        ),
+    })
+}
+
 /// One error finding per goal that cannot be met: a later step of a sequence whose box
 /// lies farther from the step before than its window allows, or a goal that, from a
 /// scenario start and visiting the goals before it in order, cannot be reached by its
@@ -62,17 +83,15 @@ pub fn deadline_findings(solved: &SolvedScenario) -> Vec<Finding> {
             .iter()
             .map(|r| box_distance(trigger, r))
             .fold(f64::INFINITY, f64::min);
-        let needs = d / v;
-        if needs > g.interval[1] {
-            findings.push(Finding {
-                severity: Severity::Error,
-                check: "deadline",
-                message: format!(
-                    "`{}` must answer within {} s of every sample in its trigger box, but its goal box lies {d:.4} m from it: at least {needs:.3} s at the robot's top speed {v} m/s; widen the window, move the boxes closer or raise `robot.speed`",
-                    g.source, g.interval[1]
-                ),
-            });
-        }
+        findings.extend(too_far(
+            &g.source,
+            g.interval[1],
+            d,
+            v,
+            "every sample in its trigger box",
+            "its goal box lies",
+            "from it",
+        ));
     }
     for k in 1..spec.goals.len() {
         let g = &spec.goals[k];
@@ -80,17 +99,15 @@ pub fn deadline_findings(solved: &SolvedScenario) -> Vec<Finding> {
             continue;
         }
         let d = goal_distance(spec, k - 1, k);
-        let needs = d / v;
-        if needs > g.interval[1] {
-            findings.push(Finding {
-                severity: Severity::Error,
-                check: "deadline",
-                message: format!(
-                    "`{}` must be reached within {} s of the step before it, but its box lies {d:.4} m from that step's box: at least {needs:.3} s at the robot's top speed {v} m/s; widen the window, move the boxes closer or raise `robot.speed`",
-                    g.source, g.interval[1]
-                ),
-            });
-        }
+        findings.extend(too_far(
+            &g.source,
+            g.interval[1],
+            d,
+            v,
+            "the step before it",
+            "its box lies",
+            "from that step's box",
+        ));
     }
     for &start in &problem.scenario.starts {
         // The earliest time each goal can be reached from `start`, visiting them in order.

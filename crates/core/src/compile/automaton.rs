@@ -98,6 +98,11 @@ impl Progress {
             let first = self.triggers[r].first()?;
             return Some([first + c, first + d]);
         }
+        self.ordered_window(spec)
+    }
+
+    /// The current ordered goal's window (a patrol's after its last visit).
+    fn ordered_window(&self, spec: &CompiledSpec) -> Option<[f64; 2]> {
         let k = self.ordered;
         if self.reached[k].is_some() {
             return None;
@@ -172,11 +177,7 @@ impl Progress {
             return;
         }
         let g = &spec.goals[k];
-        let window = if let (Some(p), Some(last)) = (&g.patrol, self.last_visit) {
-            Some([last, last + p.every])
-        } else {
-            spec.goal_window(k, &self.reached)
-        };
+        let window = self.ordered_window(spec);
         let open = window.is_some_and(|[a, b]| {
             let after_last = self.last_visit.is_none_or(|last| t > last);
             a <= t && t <= b && after_last

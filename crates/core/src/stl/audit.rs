@@ -246,25 +246,15 @@ fn conjunct(c: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
                         offence(lit, Context::Box, out);
                     }
                 }
-                let then_at = imp.child(1);
-                interval(then_at, iv2, out);
-                goal_boxes(then_at.child(0), out);
+                let class = timed_goal(imp.child(1), iv2, out);
                 if out.len() == before {
-                    FragmentClass::Automaton
+                    class
                 } else {
                     FragmentClass::Outside
                 }
             } else if let Formula::Eventually(iv2, _) = &**body {
                 // A patrol `G[a,b] F[c,d] (goal)`: visits of the goal at least every d − c.
-                let before = out.len();
-                let inner = c.child(0);
-                interval(inner, iv2, out);
-                goal_boxes(inner.child(0), out);
-                if out.len() == before {
-                    FragmentClass::Automaton
-                } else {
-                    FragmentClass::Outside
-                }
+                timed_goal(c.child(0), iv2, out)
             } else {
                 always_body(c.child(0), out)
             }
@@ -409,6 +399,19 @@ fn eventually_body(body: At<'_>, out: &mut Vec<Diagnostic>) -> FragmentClass {
         };
     }
     goal_boxes(body, out)
+}
+
+/// `F[c,d] (goal)` nested in an automaton construct (a patrol's, a response's): its interval
+/// and its boxes; `Automaton` when both are fine.
+fn timed_goal(at: At<'_>, iv: &TimeInterval, out: &mut Vec<Diagnostic>) -> FragmentClass {
+    let before = out.len();
+    interval(at, iv, out);
+    goal_boxes(at.child(0), out);
+    if out.len() == before {
+        FragmentClass::Automaton
+    } else {
+        FragmentClass::Outside
+    }
 }
 
 /// A goal: one box (paper) or a disjunction of boxes (extended).
