@@ -132,9 +132,9 @@ fn recorded_episodes_replay_as_evidence() {
             .unwrap_or_else(|e| panic!("{e}"));
         let policy = file
             .policy
-            .get("kind")
-            .and_then(serde_json::Value::as_str)
-            .unwrap_or("-")
+            .as_ref()
+            .and_then(|p| p.kind)
+            .map_or("-", |k| k.name())
             .to_string();
         let start = file.steps[0].q.unwrap_or(file.steps[0].p);
         let near = near_appearing(sc, start);

@@ -13,14 +13,12 @@ use super::{
     counterexamples,
 };
 use crate::check::PhaseReport;
-use crate::filter::FilterSettings;
+use crate::io::{FilterRecord, json_f64, png_bytes, text_hash};
 use crate::io::{drawn_phases, phase_panel};
-use crate::io::{json_f64, png_bytes, text_hash};
 use crate::problem::SolvedScenario;
 use crate::render::{
     Figure, PanelPath, PictureOptions, RenderError, Series, figure_png, policy_colour,
 };
-use crate::scenario::{FilterKind, Level};
 use crate::sim::Counterexample;
 
 /// Where a report goes and what it says about how it was made.
@@ -132,19 +130,6 @@ pub fn phase_cells(p: &PhaseReport) -> String {
         "t in [{}, {}]: {} free, {} goal ({} overruled), {} unsafe",
         p.t0, p.t1, p.free_cells, p.goal_cells, p.goal_cells_overruled, p.unsafe_cells
     )
-}
-
-/// The `[filter]` record of trajectory files and `report.json`.
-pub fn filter_json(kind: FilterKind, s: &FilterSettings, level: Level) -> serde_json::Value {
-    json!({
-        "kind": kind.name(),
-        "k_alpha": s.k_alpha(),
-        "alpha": s.alpha(),
-        "dt": s.dt(),
-        "u_max": s.u_max(),
-        "rho": s.rho(),
-        "level": match level { Level::Auto => json!("auto"), Level::Fixed(c) => json!(c) },
-    })
 }
 
 /// The `[policy]` record of report.json; the learned keys only when the learned policy ran.
@@ -647,7 +632,7 @@ pub fn report(
         "scenario": { "name": sc.name, "path": scenario_display, "hash": text_hash(text) },
         "formula": problem.formula.to_string(),
         "fragment": problem.audit.class,
-        "filter": filter_json(cert.filter, &sc.filter.settings, sc.filter.level),
+        "filter": FilterRecord::new(cert.filter, &sc.filter.settings, sc.filter.level),
         "robot": sc.robot,
         "policy": policy_json(&sc.policy),
         "cases": cases,

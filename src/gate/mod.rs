@@ -478,7 +478,7 @@ pub fn write_report(report: &Report) -> Result<Vec<PathBuf>, GateError> {
     .map_err(removed)?;
     let pcx = report.dir.join("prover_counterexample.json");
     if report.prover_counterexample.is_none()
-        && remove_if_ours(&pcx, "kind", "prove-counterexample").map_err(removed)?
+        && remove_if_ours(&pcx, "kind", crate::io::PROVE_COUNTEREXAMPLE_KIND).map_err(removed)?
     {
         stale.push(pcx);
     }

@@ -10,6 +10,7 @@ pub mod csv_trace;
 pub mod field_out;
 pub mod limits;
 pub mod picture;
+pub mod records;
 mod stale;
 pub mod trajectory;
 
@@ -26,6 +27,10 @@ pub use limits::{
     read_text_limited,
 };
 pub use picture::{drawn_phases, level_text, phase_panel, phase_panels, png_bytes};
+pub use records::{
+    ActorRecord, ActorSpecRecord, FilterRecord, Float, LearnedRecord, PROVE_COUNTEREXAMPLE_KIND,
+    PhaseRecord, PolicyRecord, ProveCounterexampleFile, ProveSettingsRecord,
+};
 pub use stale::{is_ours, remove_if_ours, remove_stale};
 pub use trajectory::{
     TRAJECTORY_FORMAT, TrajectoryError, TrajectoryFile, TrajectoryStep, parse_trajectory,

@@ -106,12 +106,14 @@ pub struct TrajectoryFile {
     /// The recorder's setup (tool, versions, robot, map, seed, start), free-form.
     #[serde(default, skip_serializing_if = "serde_json::Value::is_null")]
     pub recorder: serde_json::Value,
-    /// Filter settings (free-form; `hclbf replay` recomputes the filter from them).
+    /// The filter the run was made with (`hclbf replay` recomputes the filter from it; keys
+    /// left out keep the scenario's values).
     #[serde(default)]
-    pub filter: serde_json::Value,
-    /// Policy settings (free-form, for the record).
+    pub filter: Option<super::FilterRecord>,
+    /// The policy the run was made with (`hclbf replay` recomputes the loop's nominal from
+    /// it; keys left out keep the scenario's values).
     #[serde(default)]
-    pub policy: serde_json::Value,
+    pub policy: Option<super::PolicyRecord>,
     /// The robot model the run was made with; absent in files written before robot models
     /// existed, which replay with `RobotModel::IDEAL_POINT` (the loop they were made with).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -45,7 +45,7 @@ pub use point::{StepViolation, check_point, make_filter, replay};
 pub use recovery::{
     RECOVERY_ETA, RECOVERY_MAX_DEPTH, RecoveryProof, RecoverySettings, Stuck, prove_recovery,
 };
-pub use report::{counterexample_json, report_json};
+pub use report::{counterexample_file, counterexample_json, report_json};
 pub use search::{BoxStats, FieldProof, Found, UnknownBox, box_search, prove_field};
 
 use std::time::Instant;

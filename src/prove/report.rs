@@ -3,40 +3,80 @@
 use serde_json::{Value, json};
 
 use super::search::{FieldProof, Found};
-use super::{Level, ProveSettings, Report, SwitchCause, SwitchSafety, SwitchVerdict};
-use crate::io::json_f64;
+use super::{ProveSettings, Report, SwitchCause, SwitchSafety, SwitchVerdict};
+use crate::io::{
+    Float, PROVE_COUNTEREXAMPLE_KIND, PhaseRecord, ProveCounterexampleFile, ProveSettingsRecord,
+    json_f64,
+};
 use crate::problem::{SolvedPhase, SolvedScenario};
 use crate::scenario::RobotModel;
 
-fn settings_json(s: &ProveSettings) -> Value {
+fn settings_record(s: &ProveSettings) -> ProveSettingsRecord {
     let st = &s.settings;
-    json!({
-        "filter": s.filter.name(),
-        "k_alpha": st.k_alpha(), "alpha": st.alpha(), "dt": st.dt(), "u_max": st.u_max(),
-        "speed": json_f64(st.speed()),
-        "level": match s.level {
-            Level::Auto => json!("auto"),
-            Level::Fixed(c) => json!(c),
-        },
-        "rho": st.rho(), "max_halvings": st.max_halvings(),
-        "filter_margin": st.margin(), "clearance": s.clearance, "max_depth": s.max_depth,
-        "use_check_lemma": s.use_check_lemma,
-    })
+    ProveSettingsRecord {
+        filter: s.filter,
+        k_alpha: st.k_alpha(),
+        alpha: st.alpha(),
+        dt: st.dt(),
+        u_max: st.u_max(),
+        speed: Float(st.speed()),
+        level: s.level,
+        rho: st.rho(),
+        max_halvings: st.max_halvings(),
+        filter_margin: st.margin(),
+        clearance: s.clearance,
+        max_depth: s.max_depth,
+        use_check_lemma: s.use_check_lemma,
+    }
+}
+
+fn settings_json(s: &ProveSettings) -> Value {
+    json!(settings_record(s))
+}
+
+fn phase_record(ph: &SolvedPhase) -> PhaseRecord {
+    PhaseRecord {
+        goal: ph.goal,
+        index: ph.index,
+        t0: Float(ph.t0),
+        t1: Float(ph.t1),
+        active: ph.key().active.clone(),
+    }
 }
 
 fn phase_json(ph: &SolvedPhase) -> Value {
-    json!({
-        "goal": ph.goal, "index": ph.index, "t0": json_f64(ph.t0), "t1": json_f64(ph.t1),
-        "active": ph.key().active,
-    })
+    json!(phase_record(ph))
 }
 
-/// A counterexample as a self-contained JSON document: scenario (its name as given and the
-/// hash of its text, so that a replay against another scenario is refused), filter
-/// settings, phase, `p`, `u`, `dt`, the filter's command and successor, and the violation.
-/// Replay it with
+/// A counterexample as a self-contained file ([`ProveCounterexampleFile`]): replay it with
 /// [`super::replay`] on the phase's field (or by running the filter at `p` with nominal
-/// `u` for one step).
+/// `u` for one step), or `hclbf replay FILE`.
+pub fn counterexample_file(
+    scenario: &str,
+    s: &ProveSettings,
+    ph: &SolvedPhase,
+    cx: &Found,
+    robot: &RobotModel,
+    scenario_hash: &str,
+) -> ProveCounterexampleFile {
+    ProveCounterexampleFile {
+        kind: PROVE_COUNTEREXAMPLE_KIND.to_owned(),
+        scenario: scenario.to_owned(),
+        scenario_hash: Some(scenario_hash.to_owned()),
+        robot: Some(*robot),
+        settings: settings_record(s),
+        level_used: s.settings.level(),
+        phase: phase_record(ph),
+        p: cx.p,
+        u: cx.u,
+        dt: s.settings.dt(),
+        command: cx.out.command,
+        next: cx.out.next.map(Float),
+        violation: cx.violation.describe(s.settings.level(), s.clearance),
+    }
+}
+
+/// [`counterexample_file`] as the JSON document the file holds (keys sorted, as written).
 pub fn counterexample_json(
     scenario: &str,
     s: &ProveSettings,
@@ -45,18 +85,14 @@ pub fn counterexample_json(
     robot: &RobotModel,
     scenario_hash: &str,
 ) -> Value {
-    json!({
-        "kind": "prove-counterexample",
-        "scenario": scenario,
-        "scenario_hash": scenario_hash,
-        "robot": robot,
-        "settings": settings_json(s),
-        "level_used": s.settings.level(),
-        "phase": phase_json(ph),
-        "p": cx.p, "u": cx.u, "dt": s.settings.dt(),
-        "command": cx.out.command, "next": cx.out.next.map(json_f64),
-        "violation": cx.violation.describe(s.settings.level(), s.clearance),
-    })
+    json!(counterexample_file(
+        scenario,
+        s,
+        ph,
+        cx,
+        robot,
+        scenario_hash
+    ))
 }
 
 fn proof_json(p: &FieldProof) -> Value {

@@ -26,10 +26,10 @@
 use serde::Serialize;
 
 use super::{ClosedLoop, Nominal, SimError, SimOptions, TrajectoryChecker, Violation};
-use crate::filter::{BarrierField, FilterError, FilterSettings};
+use crate::filter::{BarrierField, FilterError};
 use crate::io::{TrajectoryFile, text_hash};
 use crate::problem::{Problem, SolvedScenario};
-use crate::scenario::{FilterKind, Level, PolicyKind, RobotModel};
+use crate::scenario::{FilterKind, PolicyKind, RobotModel};
 use crate::stl::{Trace, robustness, satisfied};
 
 /// Largest difference allowed between a recorded command and the recomputed one (m/s,
@@ -376,10 +376,6 @@ pub enum Strictness {
     Episode,
 }
 
-fn num(v: &serde_json::Value, key: &str) -> Option<f64> {
-    v.get(key).and_then(serde_json::Value::as_f64)
-}
-
 /// The loop options and nominal a file's `filter` and `policy` records describe, on top of
 /// the scenario's own sections (keys the file leaves out keep the scenario's values).
 fn recorded_loop(
@@ -393,72 +389,22 @@ fn recorded_loop(
         section,
         message,
     };
-    let f = &file.filter;
-    let kind = match f.get("kind").and_then(serde_json::Value::as_str) {
-        None => sc.filter.kind,
-        Some(name) => name
-            .parse::<FilterKind>()
-            .map_err(|e| bad("filter", e.to_string()))?,
-    };
-    let mut b = sc.filter.settings.to_builder();
-    if let Some(x) = num(f, "k_alpha") {
-        b = b.k_alpha(x);
-    }
-    if let Some(x) = num(f, "alpha") {
-        b = b.alpha(x);
-    }
-    if let Some(x) = num(f, "dt").or(file.dt) {
-        b = b.dt(x);
-    }
-    if let Some(x) = num(f, "u_max") {
-        b = b.u_max(x);
-    }
-    if let Some(x) = num(f, "rho") {
-        b = b.rho(x);
-    }
-    let level = match f.get("level") {
-        None => sc.filter.level,
-        Some(serde_json::Value::String(s)) if s == "auto" => Level::Auto,
-        Some(v) => match v.as_f64() {
-            Some(c) => Level::Fixed(c),
-            None => {
-                return Err(bad(
-                    "filter",
-                    format!("level {v} is neither a number nor \"auto\""),
-                ));
-            }
-        },
-    };
-    if let Level::Fixed(c) = level {
-        b = b.level(c);
-    }
-    let settings: FilterSettings = b
-        .build()
+    let f = file.filter.clone().unwrap_or_default();
+    let kind = f.kind.unwrap_or(sc.filter.kind);
+    let level = f.level.unwrap_or(sc.filter.level);
+    let settings = f
+        .settings_over(&sc.filter.settings, file.dt, level)
         .map_err(|e: FilterError| bad("filter", e.to_string()))?;
-    let p = &file.policy;
+    let p = file.policy.clone().unwrap_or_default();
     let mut pcfg = sc.policy.clone();
-    if let Some(name) = p.get("kind").and_then(serde_json::Value::as_str) {
-        pcfg.kind = name
-            .parse::<PolicyKind>()
-            .map_err(|e| bad("policy", e.to_string()))?;
-    }
-    if let Some(x) = num(p, "k") {
-        pcfg.k = x;
-    }
-    if let Some(x) = num(p, "d") {
-        pcfg.d = x;
-    }
-    if let Some(x) = num(p, "f_max") {
-        pcfg.f_max = x;
-    }
-    if let Some(x) = num(p, "admittance") {
-        pcfg.admittance = x;
-    }
-    if let Some(x) = p.get("seed").and_then(serde_json::Value::as_u64) {
-        pcfg.seed = x;
-    }
+    pcfg.kind = p.kind.unwrap_or(pcfg.kind);
+    pcfg.k = p.k.unwrap_or(pcfg.k);
+    pcfg.d = p.d.unwrap_or(pcfg.d);
+    pcfg.f_max = p.f_max.unwrap_or(pcfg.f_max);
+    pcfg.admittance = p.admittance.unwrap_or(pcfg.admittance);
+    pcfg.seed = p.seed.unwrap_or(pcfg.seed);
     if pcfg.kind == PolicyKind::Learned {
-        recorded_actor(&mut pcfg, p).map_err(|m| bad("policy", m))?;
+        recorded_actor(&mut pcfg, &p).map_err(|m| bad("policy", m))?;
     }
     let nominal = Nominal::from_config(&pcfg).map_err(|e| bad("policy", e.to_string()))?;
     // The learned policy's α is its `learned.admittance`, else the actor's training α.
@@ -472,22 +418,12 @@ fn recorded_loop(
 /// neither is refused rather than replayed with another network.
 fn recorded_actor(
     pcfg: &mut crate::scenario::PolicyConfig,
-    p: &serde_json::Value,
+    p: &crate::io::PolicyRecord,
 ) -> Result<(), String> {
-    let learned = p.get("learned");
-    if let Some(l) = learned {
-        match l.get("admittance") {
-            None | Some(serde_json::Value::Null) => pcfg.learned.admittance = None,
-            Some(v) => match v.as_f64() {
-                Some(x) => pcfg.learned.admittance = Some(x),
-                None => return Err(format!("learned.admittance {v} is not a number")),
-            },
-        }
+    if let Some(l) = &p.learned {
+        pcfg.learned.admittance = l.admittance;
     }
-    let hash = learned
-        .and_then(|l| l.get("actor"))
-        .and_then(|a| a.get("hash"))
-        .and_then(serde_json::Value::as_str);
+    let hash = p.actor_hash();
     let candidates = [
         pcfg.learned.actor.clone(),
         Some(crate::policy::Actor::shipped()),
@@ -549,10 +485,10 @@ pub fn replay(
         _ => {}
     }
     if strict {
-        if file.filter.is_null() {
+        if file.filter.is_none() {
             return Err(missing("file".into(), "filter"));
         }
-        if file.policy.is_null() {
+        if file.policy.is_none() {
             return Err(missing("file".into(), "policy"));
         }
         for (k, s) in file.steps[..file.steps.len() - 1].iter().enumerate() {
@@ -676,7 +612,7 @@ pub fn replay(
     };
 
     // The filter and the loop, recomputed.
-    let has_settings = !file.filter.is_null();
+    let has_settings = file.filter.is_some();
     let (commands, closed_loop, start_certified) = if has_settings {
         let (opts, nominal) = recorded_loop(problem, file, path)?;
         let loop_err = |e: SimError| ReplayError::Loop {
@@ -776,7 +712,11 @@ pub fn replay(
         max_error_within_bound: 0.0,
         min_margin_within_bound: f64::INFINITY,
     };
-    let u_max = num(&file.filter, "u_max").unwrap_or(problem.scenario.filter.settings.u_max());
+    let u_max = file
+        .filter
+        .as_ref()
+        .and_then(|f| f.u_max)
+        .unwrap_or(problem.scenario.filter.settings.u_max());
     for k in 0..n - 1 {
         let Some(target) = file.steps[k].target else {
             continue;
@@ -807,12 +747,12 @@ pub fn replay(
     let robot_check = file.robot.map(|model| {
         let filter_kind = file
             .filter
-            .get("kind")
-            .and_then(serde_json::Value::as_str)
-            .unwrap_or(problem.scenario.filter.kind.name());
+            .as_ref()
+            .and_then(|f| f.kind)
+            .unwrap_or(problem.scenario.filter.kind);
         let mut rc = RobotCheck {
             model,
-            judged: filter_kind != FilterKind::None.name(),
+            judged: filter_kind != FilterKind::None,
             reference_loop,
             max_speed: 0.0,
             speed_excesses: 0,
@@ -879,16 +819,11 @@ pub fn replay(
     });
     Ok(EpisodeReport {
         samples: n,
-        filter: file
-            .filter
-            .get("kind")
-            .and_then(serde_json::Value::as_str)
-            .unwrap_or(if has_settings {
-                problem.scenario.filter.kind.name()
-            } else {
-                "unknown"
-            })
-            .to_owned(),
+        filter: match &file.filter {
+            Some(f) => f.kind.unwrap_or(problem.scenario.filter.kind).name(),
+            None => "unknown",
+        }
+        .to_owned(),
         violations,
         cell_entries,
         engulfed_at,

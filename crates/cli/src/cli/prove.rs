@@ -392,7 +392,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         match cx {
             Some(v) => write_file(path, serde_json::to_string_pretty(&v)?.as_bytes())?,
             // An earlier run's counterexample there would contradict this verdict.
-            None if remove_if_ours(path, "kind", "prove-counterexample")? => {
+            None if remove_if_ours(path, "kind", hclbf::io::PROVE_COUNTEREXAMPLE_KIND)? => {
                 eprintln!(
                     "no counterexample: {} not written (an earlier run's file there was removed)",
                     path.display()

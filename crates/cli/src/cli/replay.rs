@@ -7,7 +7,7 @@ use anyhow::Context;
 
 use hclbf::CellKind;
 use hclbf::filter::{BarrierField, GridField};
-use hclbf::io::{json_f64, read_trajectory};
+use hclbf::io::{PROVE_COUNTEREXAMPLE_KIND, ProveCounterexampleFile, json_f64, read_trajectory};
 use hclbf::scenario::loop_defaults;
 use hclbf::sim::{
     COMMAND_TOLERANCE, COUNTEREXAMPLE_FORMAT, Counterexample, Expectation, Strictness, replay,
@@ -152,68 +152,25 @@ fn replay_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
 /// when the violation is reproduced, 0 when the step is now safe.
 fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcome> {
     let path = args.trajectory.display();
-    let v: serde_json::Value = serde_json::from_str(text)?;
-    let num = |key: &str, obj: &serde_json::Value| -> anyhow::Result<f64> {
-        obj.get(key)
-            .and_then(serde_json::Value::as_f64)
-            .with_context(|| format!("{path}: `{key}` missing or not a number"))
-    };
-    let pair = |key: &str| -> anyhow::Result<[f64; 2]> {
-        serde_json::from_value(v.get(key).cloned().unwrap_or_default())
-            .with_context(|| format!("{path}: `{key}` must be a pair of numbers"))
-    };
-    let st = v
-        .get("settings")
-        .with_context(|| format!("{path}: `settings` missing"))?;
-    let filter: hclbf::scenario::FilterKind =
-        serde_json::from_value(st.get("filter").cloned().unwrap_or_default())
-            .with_context(|| format!("{path}: `settings.filter` is not a filter name"))?;
-    let halvings = st
-        .get("max_halvings")
-        .and_then(serde_json::Value::as_u64)
-        .with_context(|| format!("{path}: `settings.max_halvings` missing"))?;
-    let settings = hclbf::filter::FilterSettings::builder()
-        .k_alpha(num("k_alpha", st)?)
-        .alpha(num("alpha", st)?)
-        .dt(num("dt", st)?)
-        .u_max(num("u_max", st)?)
-        .rho(num("rho", st)?)
-        .margin(num("filter_margin", st)?)
-        // The speed bound (a file written before robot models: none).
-        .speed(match st.get("speed") {
-            None => f64::INFINITY,
-            Some(serde_json::Value::String(s)) if s == "inf" => f64::INFINITY,
-            Some(v) => v
-                .as_f64()
-                .with_context(|| format!("{path}: `settings.speed` is not a number"))?,
-        })
-        .max_halvings(u32::try_from(halvings).context("`settings.max_halvings` too large")?)
-        .level(num("level_used", &v)?)
-        .build()
+    let cx: ProveCounterexampleFile = serde_json::from_str(text)
+        .with_context(|| format!("{path}: not a counterexample of `hclbf prove`"))?;
+    let st = &cx.settings;
+    let filter = st.filter;
+    let settings = st
+        .filter_settings(cx.level_used)
         .with_context(|| format!("{path}: invalid filter settings"))?;
-    let clearance = num("clearance", st)?;
-    let (p, u) = (pair("p")?, pair("u")?);
-    let phase = v
-        .get("phase")
-        .with_context(|| format!("{path}: `phase` missing"))?;
-    let goal = num("goal", phase)? as usize;
-    let index = num("index", phase)? as usize;
+    let clearance = st.clearance;
+    let (p, u) = (cx.p, cx.u);
+    let (goal, index) = (cx.phase.goal, cx.phase.index);
     let scenario = match &args.scenario {
         Some(s) => s.clone(),
-        None => PathBuf::from(
-            v.get("scenario")
-                .and_then(serde_json::Value::as_str)
-                .with_context(|| format!("{path}: `scenario` missing; pass --scenario FILE"))?,
-        ),
+        None => PathBuf::from(&cx.scenario),
     };
     // The scenario the file was made with (its hash; files written before it was recorded
     // have none): a replay on another scenario would judge another field.
-    if let Some(recorded) = v.get("scenario_hash") {
-        let recorded = recorded
-            .as_str()
-            .with_context(|| format!("{path}: `scenario_hash` is not a string"))?;
+    if let Some(recorded) = &cx.scenario_hash {
         let now = hclbf::io::text_hash(&hclbf::io::read_scenario_text(&scenario)?);
-        if now != recorded {
+        if now != *recorded {
             anyhow::bail!(
                 "{path}: made with a scenario of hash {recorded}, but {} has hash {now} (another scenario, or the file changed since); replay with the scenario it was made with",
                 scenario.display()
@@ -221,11 +178,7 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
         }
     }
     // The prover's robot model (a file written before robot models: the ideal point).
-    let robot: hclbf::scenario::RobotModel = match v.get("robot") {
-        None => hclbf::scenario::RobotModel::IDEAL_POINT,
-        Some(r) => serde_json::from_value(r.clone())
-            .with_context(|| format!("{path}: `robot` is not a robot model"))?,
-    };
+    let robot = cx.robot.unwrap_or(hclbf::scenario::RobotModel::IDEAL_POINT);
     let solved = load_solved_for(&scenario, robot)?;
     let ph = solved
         .phases()
@@ -237,7 +190,7 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
             )
         })?;
     let found = hclbf::prove::replay(ph.field(), filter, settings, clearance, p, u)?;
-    let recorded = v.get("violation").and_then(serde_json::Value::as_str);
+    let recorded = cx.violation.as_str();
     let now = found
         .as_ref()
         .map(|(_, viol)| viol.describe(settings.level(), clearance));
@@ -270,12 +223,9 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
                 o.command,
                 o.next,
                 now.as_deref().unwrap_or(""),
-                recorded.unwrap_or("?")
+                recorded
             ),
-            None => println!(
-                "  the step is now safe (recorded: {})",
-                recorded.unwrap_or("?")
-            ),
+            None => println!("  the step is now safe (recorded: {})", recorded),
         }
     }
     Ok(if found.is_some() {
@@ -301,7 +251,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let kind = serde_json::from_str::<serde_json::Value>(&raw)
         .ok()
         .and_then(|v| v.get("kind").and_then(|f| f.as_str()).map(str::to_owned));
-    if kind.as_deref() == Some("prove-counterexample") {
+    if kind.as_deref() == Some(PROVE_COUNTEREXAMPLE_KIND) {
         return replay_prove_counterexample(&args, &raw);
     }
     let Some(scenario) = &args.scenario else {

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use hclbf::Problem;
 use hclbf::SolvedScenario;
 use hclbf::filter::FilterSettings;
-use hclbf::io::{TRAJECTORY_FORMAT, TrajectoryFile, TrajectoryStep, text_hash};
+use hclbf::io::{
+    FilterRecord, PolicyRecord, TRAJECTORY_FORMAT, TrajectoryFile, TrajectoryStep, text_hash,
+};
 use hclbf::scenario::{FilterKind, PolicyKind};
 use hclbf::sim::{Nominal, SimOptions, Simulation, horizon, simulate, steps_for};
 use serde_json::json;
@@ -99,14 +101,12 @@ pub fn with_dt(s: &FilterSettings, dt: f64) -> anyhow::Result<FilterSettings> {
         .map_err(|e| anyhow::anyhow!("--dt {dt}: {e}"))
 }
 
-pub use hclbf::certify::report::filter_json;
-
 /// A simulation as a trajectory file.
 pub fn trajectory_file(
     problem: &Problem,
     scenario_text: &str,
-    filter: serde_json::Value,
-    policy: serde_json::Value,
+    filter: FilterRecord,
+    policy: PolicyRecord,
     sim: &Simulation,
     dt: f64,
 ) -> TrajectoryFile {
@@ -137,8 +137,8 @@ pub fn trajectory_file(
         scenario_path: None,
         dt: Some(dt),
         recorder: serde_json::Value::Null,
-        filter,
-        policy,
+        filter: Some(filter),
+        policy: Some(policy),
         robot: Some(problem.scenario.robot),
         steps,
         summary: json!({ "summary": sim.summary, "violations": sim.violations }),
@@ -266,8 +266,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         let file = trajectory_file(
             problem,
             &text,
-            filter_json(kind, &settings, sc.filter.level),
-            json!(pcfg),
+            FilterRecord::new(kind, &settings, sc.filter.level),
+            PolicyRecord::new(&pcfg),
             &sim,
             dt,
         );
