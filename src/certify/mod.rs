@@ -347,72 +347,148 @@ pub fn certify(
     let problem = solved.problem();
     let sc = &problem.scenario;
     let field = audit_fields(solved);
-    let dt = sc.filter.settings.dt();
-    let steps = steps_for(horizon(problem), dt)?;
-    let mut starts: Vec<([f64; 2], bool)> = sc.starts.iter().map(|&s| (s, true)).collect();
-    starts.extend(
-        random_starts(solved, opts.cases, opts.seed)
-            .into_iter()
-            .map(|s| (s, false)),
-    );
-    let mut policies = vec![
-        PolicyKind::Goal,
-        PolicyKind::Random,
-        PolicyKind::Adversarial,
-        PolicyKind::AdversarialGradient,
-    ];
-    // A scenario whose policy is learned certifies the filter around that actor too.
-    if sc.policy.kind == PolicyKind::Learned {
-        policies.push(PolicyKind::Learned);
-    }
-    let judge = Judge::new(&problem.formula)
-        .map_err(CertifyError::Judge)?
-        .with_workspace(problem.grid.origin(), problem.grid.upper());
-    let total = starts.len() * policies.len();
-    let mut runs = Vec::with_capacity(total);
-    for (k, &(start, scenario_start)) in starts.iter().enumerate() {
-        for (j, &kind) in policies.iter().enumerate() {
-            let cfg = PolicyConfig {
-                kind,
-                seed: opts.seed.wrapping_add(k as u64),
-                ..sc.policy.clone()
-            };
-            let mut nominal = Nominal::from_config(&cfg).map_err(SimError::from)?;
-            let stop_at_goal = matches!(kind, PolicyKind::Goal | PolicyKind::Learned);
-            let sim_opts = SimOptions {
-                filter: sc.filter.kind,
-                settings: sc.filter.settings,
-                level: sc.filter.level,
-                admittance: cfg.alpha(kind),
-                steps,
-                stop_at_goal,
-            };
-            let sim = simulate(solved, &sim_opts, &mut nominal, start)?;
-            let engulfed_at = engulfment(problem, &sim, dt)
-                .filter(|&k| sim.violations.first().is_none_or(|v| k <= v.step + 1));
-            let (judgement, disagreements) = judge_run(&judge, problem, &sim, dt);
-            runs.push(Run {
-                engulfed_at,
-                judgement,
-                disagreements,
-                start,
-                scenario_start,
-                policy: kind.name().to_string(),
-                kind,
-                stop_at_goal,
-                seed: cfg.seed,
-                sim,
-            });
-            progress(k * policies.len() + j + 1, total);
+    let plan = RunPlan::new(solved, opts)?;
+    let runs = plan.run(solved, opts.seed, progress)?;
+    let mut checks = vec![field_check(&field)];
+    checks.extend(safety_checks(&runs, &plan));
+    checks.push(judge_check(&runs, problem.scenario.robot.clearance()));
+    checks.push(goal_check(&runs, &field));
+    checks.push(feasibility_check(&runs));
+    let limits = crate::prove::Limits {
+        deadline: opts
+            .prover_time_limit
+            .map(|d| std::time::Instant::now() + d),
+        progress: opts.prover_progress,
+    };
+    let (prover_check, prover) = prover::prover_check(solved, limits);
+    checks.push(prover_check);
+    let verdict = checks
+        .iter()
+        .map(|c| c.verdict)
+        .max()
+        .unwrap_or(Verdict::Certified);
+    Ok(Certification {
+        verdict,
+        filter: sc.filter.kind,
+        checks,
+        field,
+        runs,
+        prover,
+    })
+}
+
+/// The closed-loop runs of a certification: every start (the scenario's, then the random
+/// ones) with every policy, to the horizon.
+struct RunPlan {
+    /// Start points, and whether each is one of the scenario's.
+    starts: Vec<([f64; 2], bool)>,
+    /// The policies, in the order of the runs of one start.
+    policies: Vec<PolicyKind>,
+    /// Control steps of a run at most (the horizon).
+    steps: usize,
+    /// The control period (s).
+    dt: f64,
+}
+
+impl RunPlan {
+    fn new(solved: &SolvedScenario, opts: &CertifyOptions) -> Result<RunPlan, CertifyError> {
+        let problem = solved.problem();
+        let sc = &problem.scenario;
+        let dt = sc.filter.settings.dt();
+        let steps = steps_for(horizon(problem), dt)?;
+        let mut starts: Vec<([f64; 2], bool)> = sc.starts.iter().map(|&s| (s, true)).collect();
+        starts.extend(
+            random_starts(solved, opts.cases, opts.seed)
+                .into_iter()
+                .map(|s| (s, false)),
+        );
+        let mut policies = vec![
+            PolicyKind::Goal,
+            PolicyKind::Random,
+            PolicyKind::Adversarial,
+            PolicyKind::AdversarialGradient,
+        ];
+        // A scenario whose policy is learned certifies the filter around that actor too.
+        if sc.policy.kind == PolicyKind::Learned {
+            policies.push(PolicyKind::Learned);
         }
+        Ok(RunPlan {
+            starts,
+            policies,
+            steps,
+            dt,
+        })
     }
-    let mut checks = Vec::new();
+
+    /// Runs the plan, each run judged by the judge too; `progress(done, total)` after each.
+    fn run(
+        &self,
+        solved: &SolvedScenario,
+        seed: u64,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Vec<Run>, CertifyError> {
+        let problem = solved.problem();
+        let sc = &problem.scenario;
+        let RunPlan {
+            starts,
+            policies,
+            steps,
+            dt,
+        } = self;
+        let (steps, dt) = (*steps, *dt);
+        let judge = Judge::new(&problem.formula)
+            .map_err(CertifyError::Judge)?
+            .with_workspace(problem.grid.origin(), problem.grid.upper());
+        let total = starts.len() * policies.len();
+        let mut runs = Vec::with_capacity(total);
+        for (k, &(start, scenario_start)) in starts.iter().enumerate() {
+            for (j, &kind) in policies.iter().enumerate() {
+                let cfg = PolicyConfig {
+                    kind,
+                    seed: seed.wrapping_add(k as u64),
+                    ..sc.policy.clone()
+                };
+                let mut nominal = Nominal::from_config(&cfg).map_err(SimError::from)?;
+                let stop_at_goal = matches!(kind, PolicyKind::Goal | PolicyKind::Learned);
+                let sim_opts = SimOptions {
+                    filter: sc.filter.kind,
+                    settings: sc.filter.settings,
+                    level: sc.filter.level,
+                    admittance: cfg.alpha(kind),
+                    steps,
+                    stop_at_goal,
+                };
+                let sim = simulate(solved, &sim_opts, &mut nominal, start)?;
+                let engulfed_at = engulfment(problem, &sim, dt)
+                    .filter(|&k| sim.violations.first().is_none_or(|v| k <= v.step + 1));
+                let (judgement, disagreements) = judge_run(&judge, problem, &sim, dt);
+                runs.push(Run {
+                    engulfed_at,
+                    judgement,
+                    disagreements,
+                    start,
+                    scenario_start,
+                    policy: kind.name().to_string(),
+                    kind,
+                    stop_at_goal,
+                    seed: cfg.seed,
+                    sim,
+                });
+                progress(k * policies.len() + j + 1, total);
+            }
+        }
+        Ok(runs)
+    }
+}
+
+/// The `field` check: the field audit's error findings (each named).
+fn field_check(field: &FieldAudit) -> Check {
     let field_errors = field
         .findings
         .iter()
         .filter(|f| f.severity == Severity::Error)
         .count();
-    checks.push(Check {
+    Check {
         name: "field",
         verdict: Verdict::certified_if(field_errors == 0, Verdict::Inconclusive),
         figures: vec![
@@ -438,7 +514,12 @@ pub fn certify(
                 .map(|f| format!("error [{}]: {}", f.check, f.message)),
         )
         .collect(),
-    });
+    }
+}
+
+/// The `closed-loop-safety` check (no run enters an unsafe square) and the
+/// `phase-changes` check (no run is still inside a region that appeared over it).
+fn safety_checks(runs: &[Run], plan: &RunPlan) -> [Check; 2] {
     let engulfed = runs.iter().filter(|r| r.engulfed_at.is_some()).count();
     let unsafe_runs: Vec<&Run> = runs
         .iter()
@@ -448,16 +529,17 @@ pub fn certify(
         .iter()
         .map(|r| r.sim.summary.min_distance_to_unsafe)
         .fold(f64::INFINITY, f64::min);
-    checks.push(Check {
+    let safety = Check {
         name: "closed-loop-safety",
         verdict: Verdict::certified_if(unsafe_runs.is_empty(), Verdict::Counterexample),
         figures: vec![
             format!(
-                "{} ({} x {}), {} of {dt} s at most",
+                "{} ({} x {}), {} of {} s at most",
                 plural(runs.len(), "run", "runs"),
-                plural(starts.len(), "start", "starts"),
-                plural(policies.len(), "policy", "policies"),
-                plural(steps, "step", "steps")
+                plural(plan.starts.len(), "start", "starts"),
+                plural(plan.policies.len(), "policy", "policies"),
+                plural(plan.steps, "step", "steps"),
+                plan.dt
             ),
             format!(
                 "{} with an unsafe entry (points and segments)",
@@ -465,20 +547,25 @@ pub fn certify(
             ),
             format!("minimum distance to an unsafe square: {min_dist:.4} m"),
         ],
-    });
+    };
     let engulfed_unsafe = runs
         .iter()
         .filter(|r| r.engulfed_at.is_some() && !r.sim.violations.is_empty())
         .count();
-    checks.push(Check {
+    let phases = Check {
         name: "phase-changes",
         verdict: Verdict::certified_if(engulfed_unsafe == 0, Verdict::Counterexample),
         figures: vec![format!(
             "{} where a region appeared in the field over the point, {engulfed_unsafe} of them still inside it (or within the robot's clearance of it) when it opened (docs/FILTERS.md, \"Regions that appear\"; the audit gives the lookahead each region needs)",
             plural(engulfed, "run", "runs")
         )],
-    });
-    checks.push(judge_check(&runs, problem.scenario.robot.clearance()));
+    };
+    [safety, phases]
+}
+
+/// The `goal-reaching` check: every goal-policy run reaches every goal within its window,
+/// with a non-negative robustness of the whole formula, and no deadline is out of reach.
+fn goal_check(runs: &[Run], field: &FieldAudit) -> Check {
     let goal_runs: Vec<&Run> = runs.iter().filter(|r| r.policy == "goal").collect();
     let reached = goal_runs
         .iter()
@@ -499,7 +586,7 @@ pub fn certify(
         .iter()
         .filter(|f| f.check == "deadline")
         .count();
-    checks.push(Check {
+    Check {
         name: "goal-reaching",
         verdict: if violated > 0 || impossible > 0 {
             Verdict::Counterexample
@@ -539,35 +626,18 @@ pub fn certify(
             }
             f
         },
-    });
+    }
+}
+
+/// The `filter-feasibility` check: infeasible steps, reported (the fallbacks are safe).
+fn feasibility_check(runs: &[Run]) -> Check {
     let infeasible: usize = runs.iter().map(|r| r.sim.summary.infeasible_steps).sum();
     let steps_run: usize = runs.iter().map(|r| r.sim.summary.steps).sum();
-    checks.push(Check {
+    Check {
         name: "filter-feasibility",
         verdict: Verdict::Certified,
         figures: vec![format!(
             "{infeasible} infeasible steps of {steps_run} (safe fallbacks; safety is judged by the closed-loop check)"
         )],
-    });
-    let limits = crate::prove::Limits {
-        deadline: opts
-            .prover_time_limit
-            .map(|d| std::time::Instant::now() + d),
-        progress: opts.prover_progress,
-    };
-    let (prover_check, prover) = prover::prover_check(solved, limits);
-    checks.push(prover_check);
-    let verdict = checks
-        .iter()
-        .map(|c| c.verdict)
-        .max()
-        .unwrap_or(Verdict::Certified);
-    Ok(Certification {
-        verdict,
-        filter: sc.filter.kind,
-        checks,
-        field,
-        runs,
-        prover,
-    })
+    }
 }

@@ -17,13 +17,12 @@
 //! - `proved` → `certified`.
 
 use serde::Serialize;
-use serde_json::Value;
 
 use super::{Check, Verdict};
 use crate::problem::SolvedScenario;
 use crate::prove::{
     self, FilterKind, Level, MaxDt, ProveError, ProveSettings, SwitchSafety, SwitchVerdict,
-    check_switches, counterexample_json, max_dt, prove_phases,
+    check_switches, counterexample_file, max_dt, prove_phases,
 };
 
 /// Prover runs the `--max-dt` search may make inside a certification (keeps `certify`
@@ -112,7 +111,7 @@ pub struct ProverSummary {
     pub phase_change_unknown: usize,
     /// The first counterexample, replayable (`prove::replay`; `kind:
     /// prove-counterexample`).
-    pub counterexample: Option<Value>,
+    pub counterexample: Option<crate::io::ProveCounterexampleFile>,
     /// The largest proved Δt.
     pub max_dt: Option<MaxDtSummary>,
 }
@@ -232,7 +231,7 @@ fn summarise(
     let cx = cx_phase.map(|(ph, cx)| {
         let sp = s.for_field(ph.field()).unwrap_or(*s);
         let sc = &solved.problem().scenario;
-        counterexample_json(scenario, &sp, &ph, cx, &sc.robot, &sc.source_hash)
+        counterexample_file(scenario, &sp, &ph, cx, &sc.robot, &sc.source_hash)
     });
     let method = if lemma {
         "sampled-data-lemma"
@@ -268,9 +267,10 @@ fn summarise(
         figures.push(format!(
             "counterexample in {}: p = {}, u = {}: {}",
             cx_label.as_deref().unwrap_or("a phase"),
-            v["p"],
-            v["u"],
-            v["violation"].as_str().unwrap_or("")
+            // As the JSON of the file writes them (`[x,y]`).
+            serde_json::json!(v.p),
+            serde_json::json!(v.u),
+            v.violation
         ));
     }
     if unknown_boxes > 0 {
@@ -289,9 +289,57 @@ fn summarise(
         sw_cx,
         sw_leave
     ));
-    // What each claim covers (docs/PROVE.md, "What the claims cover"): safety from every
-    // free cell (the step check, recovery included); invariance from the certified set;
-    // progress from outside it where the recovery search proved it.
+    figures.push(coverage_figure(solved, r));
+    for pp in &r.phases {
+        let (Some(ph), Some(rec)) = (solved.phase(pp.phase), pp.recovery.as_ref()) else {
+            continue;
+        };
+        figures.push(format!("{}: {}", ph.label(), rec.describe()));
+    }
+    figures.extend(start_figures(solved, r));
+    for l in &r.lookaheads {
+        let source = &solved.problem().schedule.spec.constraints[l.constraint].source;
+        figures.push(format!(
+            "`{source}` (opens at t = {}): lookahead {:.3} s, the escape needs {:.3} s{}",
+            l.opens,
+            l.has,
+            l.needs,
+            if l.has < l.needs { ": too short" } else { "" }
+        ));
+    }
+    let max_dt = best.map(MaxDtSummary::from);
+    figures.push(max_dt_figure(max_dt.as_ref()));
+    let summary = ProverSummary {
+        verdict: r.verdict.name(),
+        reason: None,
+        filter: s.filter.name(),
+        dt: s.settings.dt(),
+        level: level_text(s.level),
+        method,
+        boxes,
+        seconds: r.seconds,
+        unknown_boxes,
+        unknown_measure,
+        phase_changes: r.switches.len(),
+        phase_change_counterexamples: sw_cx,
+        phase_change_unknown: sw_unknown,
+        counterexample: cx,
+        max_dt,
+    };
+    (
+        Check {
+            name: "prover",
+            verdict,
+            figures,
+        },
+        summary,
+    )
+}
+
+/// What each claim covers (docs/PROVE.md, "What the claims cover"): safety from every free
+/// cell (the step check, recovery included); invariance from the certified set; progress
+/// from outside it where the recovery search proved it.
+fn coverage_figure(solved: &SolvedScenario, r: &prove::Report) -> String {
     let mut coverage: Vec<String> = Vec::new();
     for pp in &r.phases {
         let Some(ph) = solved.phase(pp.phase) else {
@@ -314,17 +362,16 @@ fn summarise(
         };
         coverage.push(format!("{} {pct:.1} %", ph.label()));
     }
-    figures.push(format!(
+    format!(
         "claims cover: no unsafe entry from every free cell (100 %, recovery included); staying in the certified set from the free cells whose centre lies in it: {}",
         coverage.join(", ")
-    ));
-    for pp in &r.phases {
-        let (Some(ph), Some(rec)) = (solved.phase(pp.phase), pp.recovery.as_ref()) else {
-            continue;
-        };
-        figures.push(format!("{}: {}", ph.label(), rec.describe()));
-    }
-    // The scenario's own starts, in the first phase of the first goal (where a run begins).
+    )
+}
+
+/// The bound that applies to each of the scenario's own starts, in the first phase of the
+/// first goal (where a run begins).
+fn start_figures(solved: &SolvedScenario, r: &prove::Report) -> Vec<String> {
+    let mut figures = Vec::new();
     if let (Some(pp), Some(ph)) = (r.phases.first(), solved.phase(0))
         && let Some(rec) = pp.recovery.as_ref()
     {
@@ -356,18 +403,12 @@ fn summarise(
             ));
         }
     }
-    for l in &r.lookaheads {
-        let source = &solved.problem().schedule.spec.constraints[l.constraint].source;
-        figures.push(format!(
-            "`{source}` (opens at t = {}): lookahead {:.3} s, the escape needs {:.3} s{}",
-            l.opens,
-            l.has,
-            l.needs,
-            if l.has < l.needs { ": too short" } else { "" }
-        ));
-    }
-    let max_dt = best.map(MaxDtSummary::from);
-    figures.push(match &max_dt {
+    figures
+}
+
+/// The largest proved Δt, in words.
+fn max_dt_figure(max_dt: Option<&MaxDtSummary>) -> String {
+    match max_dt {
         Some(m) => match (m.largest_proved, m.dt_independent) {
             (Some(x), true) => format!(
                 "largest proved dt: every dt in [{}, {x}] s (the lemma does not depend on dt)",
@@ -397,30 +438,5 @@ fn summarise(
             ),
         },
         None => "largest proved dt: the search could not run".to_owned(),
-    });
-    let summary = ProverSummary {
-        verdict: r.verdict.name(),
-        reason: None,
-        filter: s.filter.name(),
-        dt: s.settings.dt(),
-        level: level_text(s.level),
-        method,
-        boxes,
-        seconds: r.seconds,
-        unknown_boxes,
-        unknown_measure,
-        phase_changes: r.switches.len(),
-        phase_change_counterexamples: sw_cx,
-        phase_change_unknown: sw_unknown,
-        counterexample: cx,
-        max_dt,
-    };
-    (
-        Check {
-            name: "prover",
-            verdict,
-            figures,
-        },
-        summary,
-    )
+    }
 }

@@ -212,11 +212,12 @@ fn prover_section(md: &mut String, p: &ProverSummary, scenario: &str) {
         let _ = writeln!(
             md,
             "- counterexample in {}: p = {}, u = {}, next = {}: {}",
-            v["phase"],
-            v["p"],
-            v["u"],
-            v["next"],
-            v["violation"].as_str().unwrap_or("")
+            // As the JSON of the file writes them (`[x,y]`, the phase's record).
+            json!(v.phase),
+            json!(v.p),
+            json!(v.u),
+            json!(v.next),
+            v.violation
         );
     }
     let _ = writeln!(
@@ -567,42 +568,16 @@ pub fn report(
     cert: &Certification,
     ctx: &ReportContext<'_>,
 ) -> Result<Report, ReportError> {
-    let problem = solved.problem();
-    let sc = &problem.scenario;
-    let text = ctx.scenario_text;
+    let sc = &solved.problem().scenario;
     let scenario_display = ctx.scenario_path.display().to_string();
     let json_err = |source| ReportError::Json {
         scenario: scenario_display.clone(),
         source,
     };
     let dir = ctx.dir;
-
-    // Counterexamples: a replayable file for the first unsafe run of each policy, with a
-    // copy in the report folder.
-    let mut cx_files = Vec::new();
-    for cx in counterexamples(cert, sc, text, ctx.origin) {
-        let name = counterexample_file_name(&sc.name, &cx);
-        let body = serde_json::to_string_pretty(&cx).map_err(json_err)?;
-        cx_files.push(CounterexampleFile {
-            path: ctx.counterexamples_dir.join(&name),
-            name,
-            text: body,
-            counterexample: cx,
-        });
-    }
-
-    // The prover's counterexample (a certified state and a nominal command whose filtered
-    // step violates the claim), replayable with `hclbf::prove::replay`.
-    let mut prover_cx = None;
-    if let Some(v) = &cert.prover.counterexample {
-        // Name the scenario by the path it was read from, so `hclbf replay` finds it.
-        let mut v = v.clone();
-        v["scenario"] = json!(scenario_display);
-        let body = serde_json::to_string_pretty(&v).map_err(json_err)?;
-        // Beside the report, not in its `counterexamples/` (which mirrors the replayable
-        // closed-loop files): it is one filter step, not a run.
-        prover_cx = Some((dir.join("prover_counterexample.json"), body));
-    }
+    let cx_files = counterexample_files(solved, cert, ctx).map_err(json_err)?;
+    let prover_cx = prover_counterexample(cert, &scenario_display, dir).map_err(json_err)?;
+    let prover_path = prover_cx.as_ref().map(|(p, _)| p.as_path());
 
     // Pictures: the field of every phase, and every run over the phases it lived in.
     let picture_err = |source| ReportError::Picture {
@@ -611,32 +586,112 @@ pub fn report(
     };
     let (field_png, trajectories_png) = pictures(solved, cert).map_err(picture_err)?;
 
-    let evidence = ctx.evidence;
-    let cases = ctx.options.cases;
-    let seed = ctx.options.seed;
     let regenerate = format!(
         "hclbf certify {} --cases {} --seed {}",
-        scenario_display, cases, seed
+        scenario_display, ctx.options.cases, ctx.options.seed
     );
     let summary = summary_json(
         cert,
         &scenario_display,
         &sc.name,
         &cx_files,
-        prover_cx.as_ref().map(|(p, _)| p.as_path()),
+        prover_path,
         &regenerate,
     );
-    let report_json = json!({
+    let report_json = report_document(solved, cert, ctx, summary, &cx_files, prover_path);
+    let mut md = String::new();
+    let _ = writeln!(md, "# Certification report: `{}`\n", sc.name);
+    summary_md(&mut md, &report_json["summary"]);
+    scenario_md(&mut md, solved, cert, ctx);
+    checks_md(&mut md, cert);
+    let _ = writeln!(md, "\n![trajectories](trajectories.png)\n");
+    prover_section(&mut md, &cert.prover, &scenario_display);
+    counterexamples_md(&mut md, &cx_files, prover_path, dir);
+    if let Some(ev) = ctx.evidence {
+        evidence_md(&mut md, ev, cert.filter.name());
+    }
+    let _ = writeln!(md, "\nRegenerate: `{regenerate}`");
+    let json_text = serde_json::to_string_pretty(&report_json).map_err(json_err)?;
+    Ok(Report {
+        dir: dir.to_path_buf(),
+        counterexamples: cx_files,
+        prover_counterexample: prover_cx,
+        json: report_json,
+        json_text,
+        markdown: md,
+        field_png,
+        trajectories_png,
+    })
+}
+
+/// Counterexamples: a replayable file for the first unsafe run of each policy (written to
+/// the counterexample folder, with a copy in the report folder).
+fn counterexample_files(
+    solved: &SolvedScenario,
+    cert: &Certification,
+    ctx: &ReportContext<'_>,
+) -> Result<Vec<CounterexampleFile>, serde_json::Error> {
+    let sc = &solved.problem().scenario;
+    let mut cx_files = Vec::new();
+    for cx in counterexamples(cert, sc, ctx.scenario_text, ctx.origin) {
+        let name = counterexample_file_name(&sc.name, &cx);
+        let body = serde_json::to_string_pretty(&cx)?;
+        cx_files.push(CounterexampleFile {
+            path: ctx.counterexamples_dir.join(&name),
+            name,
+            text: body,
+            counterexample: cx,
+        });
+    }
+    Ok(cx_files)
+}
+
+/// The prover's counterexample (a certified state and a nominal command whose filtered step
+/// violates the claim), replayable with `hclbf::prove::replay`: its path and text.
+fn prover_counterexample(
+    cert: &Certification,
+    scenario_display: &str,
+    dir: &Path,
+) -> Result<Option<(PathBuf, String)>, serde_json::Error> {
+    let Some(v) = &cert.prover.counterexample else {
+        return Ok(None);
+    };
+    // Name the scenario by the path it was read from, so `hclbf replay` finds it.
+    let mut v = v.clone();
+    v.scenario = scenario_display.to_owned();
+    // Through a `Value`: the file's keys sorted, as it was always written.
+    let body = serde_json::to_string_pretty(&json!(v))?;
+    // Beside the report, not in its `counterexamples/` (which mirrors the replayable
+    // closed-loop files): it is one filter step, not a run.
+    Ok(Some((dir.join("prover_counterexample.json"), body)))
+}
+
+/// `report.json` (docs/REPORT.md documents every key).
+fn report_document(
+    solved: &SolvedScenario,
+    cert: &Certification,
+    ctx: &ReportContext<'_>,
+    summary: serde_json::Value,
+    cx_files: &[CounterexampleFile],
+    prover_cx: Option<&Path>,
+) -> serde_json::Value {
+    let problem = solved.problem();
+    let sc = &problem.scenario;
+    json!({
         "summary": summary,
         "verdict": cert.verdict,
-        "scenario": { "name": sc.name, "path": scenario_display, "hash": text_hash(text) },
+        "scenario": {
+            "name": sc.name,
+            "path": ctx.scenario_path.display().to_string(),
+            "hash": text_hash(ctx.scenario_text),
+        },
         "formula": problem.formula.to_string(),
         "fragment": problem.audit.class,
         "filter": FilterRecord::new(cert.filter, &sc.filter.settings, sc.filter.level),
         "robot": sc.robot,
         "policy": policy_json(&sc.policy),
-        "cases": cases,
-        "seed": seed,
+        "cases": ctx.options.cases,
+        "seed": ctx.options.seed,
         "checks": cert.checks,
         "field": {
             "phases": cert.field.phases.len(),
@@ -658,13 +713,20 @@ pub fn report(
             "replay": replay_command(&f.path),
         })).collect::<Vec<_>>(),
         "prover": cert.prover,
-        "prover_counterexample": prover_cx.as_ref().map(|(p, _)| p.display().to_string()),
-        "evidence": evidence.map(evidence_json),
-    });
+        "prover_counterexample": prover_cx.map(|p| p.display().to_string()),
+        "evidence": ctx.evidence.map(evidence_json),
+    })
+}
 
-    let mut md = String::new();
-    let _ = writeln!(md, "# Certification report: `{}`\n", sc.name);
-    summary_md(&mut md, &report_json["summary"]);
+/// The `## Scenario` and `## Specification` sections of `report.md`.
+fn scenario_md(
+    md: &mut String,
+    solved: &SolvedScenario,
+    cert: &Certification,
+    ctx: &ReportContext<'_>,
+) {
+    let problem = solved.problem();
+    let sc = &problem.scenario;
     let _ = writeln!(md, "## Scenario\n");
     let _ = writeln!(
         md,
@@ -674,11 +736,11 @@ pub fn report(
     let _ = writeln!(
         md,
         "Scenario `{}` (hash `{}`), filter `{}`, {} random starts (seed {}).\n",
-        scenario_display,
-        text_hash(text),
+        ctx.scenario_path.display(),
+        text_hash(ctx.scenario_text),
         cert.filter.name(),
-        cases,
-        seed
+        ctx.options.cases,
+        ctx.options.seed
     );
     if sc.policy.kind == crate::scenario::PolicyKind::Learned
         && let Some(a) = &sc.policy.learned.actor
@@ -703,9 +765,13 @@ pub fn report(
         problem.grid.origin()[0],
         problem.grid.origin()[1]
     );
+}
+
+/// The `## Checks`, `## Field` and `## Closed loop` sections of `report.md`.
+fn checks_md(md: &mut String, cert: &Certification) {
     let _ = writeln!(md, "## Checks\n");
     md_table(
-        &mut md,
+        md,
         &["check", "verdict", "figures"],
         cert.checks.iter().map(|c| {
             vec![
@@ -732,7 +798,7 @@ pub fn report(
     }
     let _ = writeln!(md, "\n![field](field.png)\n\n## Closed loop\n");
     md_table(
-        &mut md,
+        md,
         &[
             "start",
             "policy",
@@ -766,10 +832,17 @@ pub fn report(
             ]
         }),
     );
-    let _ = writeln!(md, "\n![trajectories](trajectories.png)\n");
-    prover_section(&mut md, &cert.prover, &scenario_display);
+}
+
+/// The `## Counterexamples` section of `report.md`.
+fn counterexamples_md(
+    md: &mut String,
+    cx_files: &[CounterexampleFile],
+    prover_cx: Option<&Path>,
+    dir: &Path,
+) {
     let _ = writeln!(md, "## Counterexamples\n");
-    if let Some((p, _)) = &prover_cx {
+    if let Some(p) = prover_cx {
         let _ = writeln!(
             md,
             "- the prover's counterexample (a certified state and a nominal command): `{}`; replay: `hclbf replay {}` (one filter step on its phase's field).",
@@ -785,7 +858,7 @@ pub fn report(
             "Each file is self-contained (the scenario inline, the filter, the policy, its seed, the start and the steps; a learned actor inline) and replays to the same violation.\n"
         );
     }
-    for f in &cx_files {
+    for f in cx_files {
         let (p, name, cx) = (&f.path, &f.name, &f.counterexample);
         let v = cx.violation.as_ref();
         // The file itself when it is in this folder, else where it is and the copy here.
@@ -808,19 +881,4 @@ pub fn report(
             replay_command(p)
         );
     }
-    if let Some(ev) = evidence {
-        evidence_md(&mut md, ev, cert.filter.name());
-    }
-    let _ = writeln!(md, "\nRegenerate: `{regenerate}`");
-    let json_text = serde_json::to_string_pretty(&report_json).map_err(json_err)?;
-    Ok(Report {
-        dir: dir.to_path_buf(),
-        counterexamples: cx_files,
-        prover_counterexample: prover_cx,
-        json: report_json,
-        json_text,
-        markdown: md,
-        field_png,
-        trajectories_png,
-    })
 }

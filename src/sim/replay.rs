@@ -460,6 +460,58 @@ pub fn replay(
 ) -> Result<EpisodeReport, ReplayError> {
     let problem = solved.problem();
     let strict = strictness == Strictness::Episode;
+    let reference_loop = check_file(problem, scenario_text, file, path, strict)?;
+    let run = Samples::of(file, reference_loop);
+    // When each goal was reached on the positions the filter ran on: an until's constraints
+    // are released there, as the loop released them.
+    let goals = super::goal_times(solved, &run.times, &run.refs);
+    let mut safety = judge_positions(problem, &run, &goals);
+    let (robustness, satisfied) = stl_on(problem, file, &run, strict, path)?;
+    let recomputed = if file.filter.is_some() {
+        Some(recompute_loop(solved, file, &run, path)?)
+    } else {
+        None
+    };
+    let (commands, closed_loop, start_certified) = match recomputed {
+        Some((c, l, s)) => (c, Some(l), s),
+        None => (None, None, None),
+    };
+    let tracking = tracking(problem, file, &run, &mut safety.checker);
+    let robot = file
+        .robot
+        .map(|model| robot_check(problem, file, &run, &goals, model));
+    Ok(EpisodeReport {
+        samples: run.n(),
+        filter: match &file.filter {
+            Some(f) => f.kind.unwrap_or(problem.scenario.filter.kind).name(),
+            None => "unknown",
+        }
+        .to_owned(),
+        violations: safety.violations,
+        cell_entries: safety.cell_entries,
+        engulfed_at: safety.engulfed_at,
+        start_certified,
+        min_clearance: safety.min_clearance,
+        robustness,
+        satisfied,
+        commands,
+        closed_loop,
+        tracking,
+        robot,
+    })
+}
+
+/// The file against the scenario before any check: its name and hash, the keys a robot
+/// episode must record, its robot model, and a reference recorded at every step or none.
+/// Returns whether the file is on the reference loop (R1: the filter ran on `q`, the arm
+/// was measured at `p`).
+fn check_file(
+    problem: &Problem,
+    scenario_text: &str,
+    file: &TrajectoryFile,
+    path: &str,
+    strict: bool,
+) -> Result<bool, ReplayError> {
     let missing = |place: String, key: &'static str| ReplayError::Missing {
         path: path.to_owned(),
         place,
@@ -523,7 +575,6 @@ pub fn replay(
             ),
         });
     }
-    // The reference loop (R1): the filter ran on `q`, the arm was measured at `p`.
     let first_q = file.steps.iter().position(|s| s.q.is_some());
     if let Some(first) = first_q
         && let Some(step) = file.steps.iter().position(|s| s.q.is_none())
@@ -534,46 +585,93 @@ pub fn replay(
             first,
         });
     }
-    let reference_loop = first_q.is_some();
-    let times: Vec<f64> = file.steps.iter().map(|s| s.t).collect();
-    let points: Vec<[f64; 2]> = file.steps.iter().map(|s| s.p).collect();
-    let refs: Vec<[f64; 2]> = file.steps.iter().map(|s| s.q.unwrap_or(s.p)).collect();
-    let n = points.len();
-    // When each goal was reached on the positions the filter ran on: an until's constraints
-    // are released there, as the loop released them.
-    let goals = super::goal_times(solved, &times, &refs);
+    Ok(first_q.is_some())
+}
 
-    // Safety, by the independent checker. The recorded positions against the
-    // specification's unsafe cells (and the body's radius): the judge of a point loop. On
-    // the reference loop the filter's point is the reference, judged below with the
-    // clearance (R3), and the measured arm is judged by what the body theorem claims for it:
-    // its body (radius) meets no active box of the formula, by exact distances; the cells
-    // round every box outward by up to one cell, which the arm, allowed `tracking` from its
-    // reference, may touch without coming near the box (reported as `cell_entries`).
+/// The recorded samples: times, measured positions, and the positions the filter ran on
+/// (the reference on the reference loop, else the measured positions).
+struct Samples {
+    times: Vec<f64>,
+    points: Vec<[f64; 2]>,
+    refs: Vec<[f64; 2]>,
+    reference_loop: bool,
+}
+
+impl Samples {
+    fn of(file: &TrajectoryFile, reference_loop: bool) -> Samples {
+        Samples {
+            times: file.steps.iter().map(|s| s.t).collect(),
+            points: file.steps.iter().map(|s| s.p).collect(),
+            refs: file.steps.iter().map(|s| s.q.unwrap_or(s.p)).collect(),
+            reference_loop,
+        }
+    }
+
+    fn n(&self) -> usize {
+        self.points.len()
+    }
+}
+
+/// What the independent checker found on the measured positions.
+struct Safety {
+    checker: TrajectoryChecker,
+    violations: Vec<Violation>,
+    cell_entries: usize,
+    min_clearance: f64,
+    engulfed_at: Option<usize>,
+}
+
+/// Safety, by the independent checker. The recorded positions against the specification's
+/// unsafe cells (and the body's radius): the judge of a point loop. On the reference loop
+/// the filter's point is the reference, judged by [`robot_check`] with the clearance (R3),
+/// and the measured arm is judged by what the body theorem claims for it: its body
+/// (radius) meets no active box of the formula, by exact distances; the cells round every
+/// box outward by up to one cell, which the arm, allowed `tracking` from its reference, may
+/// touch without coming near the box (reported as `cell_entries`).
+fn judge_positions(problem: &Problem, run: &Samples, goals: &[Option<f64>]) -> Safety {
+    let radius = problem.scenario.robot.radius;
+    let (times, points, refs) = (&run.times, &run.points, &run.refs);
     let mut checker = TrajectoryChecker::new(&problem.schedule, &problem.grid)
-        .with_body(robot.radius)
-        .with_goal_times(&goals);
-    let cell_violations = checker.check(&times, &points);
+        .with_body(radius)
+        .with_goal_times(goals);
+    let cell_violations = checker.check(times, points);
     let cell_entries = cell_violations.len();
-    let violations = if reference_loop {
-        checker.body_entries(&times, &points, robot.radius)
+    let violations = if run.reference_loop {
+        checker.body_entries(times, points, radius)
     } else {
         cell_violations
     };
     let min_clearance = times
         .iter()
-        .zip(&points)
+        .zip(points)
         .map(|(&t, &q)| checker.distance(t, q))
         .fold(f64::INFINITY, f64::min);
     let first_entry = violations.iter().map(|v| v.step).min();
     let engulfed_at = first_entry.and_then(|first| {
         let mut seen = TrajectoryChecker::with_lookahead(&problem.schedule, &problem.grid);
-        (1..n).take_while(|&k| k <= first + 1).find(|&k| {
+        (1..run.n()).take_while(|&k| k <= first + 1).find(|&k| {
             seen.point_unsafe(times[k], refs[k]) && !seen.point_unsafe(times[k - 1], refs[k])
         })
     });
+    Safety {
+        checker,
+        violations,
+        cell_entries,
+        min_clearance,
+        engulfed_at,
+    }
+}
 
-    // STL on the measured trajectory, which must be uniformly sampled.
+/// STL robustness and satisfaction at t = 0 on the measured trajectory, which must be
+/// uniformly sampled (`None`, `None` when it is not and the file is not held to it).
+fn stl_on(
+    problem: &Problem,
+    file: &TrajectoryFile,
+    run: &Samples,
+    strict: bool,
+    path: &str,
+) -> Result<(Option<f64>, Option<bool>), ReplayError> {
+    let (times, points, n) = (&run.times, &run.points, run.n());
     let dt = file
         .dt
         .unwrap_or((times[n - 1] - times[0]) / (n - 1) as f64);
@@ -582,16 +680,14 @@ pub fn replay(
         // Times are finite (checked when the file was parsed).
         (t - expect).abs() > UNIFORM_SPACING * dt * (k.max(1) as f64)
     });
-    let (rho, sat) = match off_grid {
-        Some((k, &t)) if strict => {
-            return Err(ReplayError::Spacing {
-                path: path.to_owned(),
-                step: k,
-                t,
-                dt,
-            });
-        }
-        Some(_) => (None, None),
+    match off_grid {
+        Some((k, &t)) if strict => Err(ReplayError::Spacing {
+            path: path.to_owned(),
+            step: k,
+            t,
+            dt,
+        }),
+        Some(_) => Ok((None, None)),
         None => {
             let stl_err = |e: &dyn std::fmt::Display| ReplayError::Stl {
                 path: path.to_owned(),
@@ -607,102 +703,154 @@ pub fn replay(
             .map_err(|e| stl_err(&e))?;
             let rho = robustness(&problem.formula, &trace).map_err(|e| stl_err(&e))?[0];
             let sat = satisfied(&problem.formula, &trace).map_err(|e| stl_err(&e))?[0];
-            (Some(rho), Some(sat))
+            Ok((Some(rho), Some(sat)))
         }
-    };
+    }
+}
 
-    // The filter and the loop, recomputed.
-    let has_settings = file.filter.is_some();
-    let (commands, closed_loop, start_certified) = if has_settings {
-        let (opts, nominal) = recorded_loop(problem, file, path)?;
-        let loop_err = |e: SimError| ReplayError::Loop {
-            path: path.to_owned(),
-            source: Box::new(e),
+/// The filter and the loop recomputed from the file's `filter` and `policy` records: the
+/// filter alone on the recorded inputs and phase, then the whole loop; and whether the
+/// start lay in the certified set (filters with a level).
+fn recompute_loop(
+    solved: &SolvedScenario,
+    file: &TrajectoryFile,
+    run: &Samples,
+    path: &str,
+) -> Result<(Option<CommandCheck>, LoopCheck, Option<bool>), ReplayError> {
+    let (opts, nominal) = recorded_loop(solved.problem(), file, path)?;
+    let loop_err = |e: SimError| ReplayError::Loop {
+        path: path.to_owned(),
+        source: Box::new(e),
+    };
+    let mut lp = ClosedLoop::new(solved, &opts, nominal).map_err(loop_err)?;
+    let start_certified = opts.filter.uses_level().then(|| {
+        let gf = lp.grid_field(lp.phase_at(run.times[0]));
+        gf.value(run.refs[0]) <= opts.level.for_certified_level(gf.certified_level())
+    });
+    let commands = filter_alone(solved, &mut lp, file, run, path)?;
+    let closed_loop = whole_loop(&mut lp, file, run, path)?;
+    Ok((
+        Some(commands).filter(|c| c.steps > 0),
+        closed_loop,
+        start_certified,
+    ))
+}
+
+/// Step 1: the filter alone on the recorded inputs and phase must give the recorded
+/// command.
+fn filter_alone(
+    solved: &SolvedScenario,
+    lp: &mut ClosedLoop<'_, Nominal>,
+    file: &TrajectoryFile,
+    run: &Samples,
+    path: &str,
+) -> Result<CommandCheck, ReplayError> {
+    let mut cmd = CommandCheck {
+        steps: 0,
+        max_error: 0.0,
+        mismatches: 0,
+        first_mismatch: None,
+    };
+    for (k, s) in file.steps[..run.n() - 1].iter().enumerate() {
+        let (Some(un), Some(u), Some(phase)) = (s.u_nominal, s.u, s.phase) else {
+            continue;
         };
-        let mut lp = ClosedLoop::new(solved, &opts, nominal).map_err(loop_err)?;
-        let start_certified = opts.filter.uses_level().then(|| {
-            let gf = lp.grid_field(lp.phase_at(times[0]));
-            gf.value(refs[0]) <= opts.level.for_certified_level(gf.certified_level())
-        });
-        let external = matches!(lp.nominal(), Nominal::External);
-        let mut cmd = CommandCheck {
-            steps: 0,
-            max_error: 0.0,
-            mismatches: 0,
-            first_mismatch: None,
-        };
-        let mut lc = LoopCheck {
-            steps: 0,
-            max_nominal_error: 0.0,
-            phase_mismatches: 0,
-            goal_mismatches: 0,
-            goal_reached: false,
-            policy_checked: !external,
-            next_mismatches: 0,
-        };
-        // Step 1: the filter alone on the recorded inputs and phase.
-        for (k, s) in file.steps[..n - 1].iter().enumerate() {
-            let (Some(un), Some(u), Some(phase)) = (s.u_nominal, s.u, s.phase) else {
-                continue;
-            };
-            if phase >= solved.fields().len() {
-                return Err(ReplayError::Phase {
+        if phase >= solved.fields().len() {
+            return Err(ReplayError::Phase {
+                path: path.to_owned(),
+                step: k,
+                phase,
+                count: solved.fields().len(),
+            });
+        }
+        let again = lp
+            .filter_in(phase, run.refs[k], un, s.t)
+            .map_err(|e| ReplayError::Loop {
+                path: path.to_owned(),
+                source: Box::new(e),
+            })?;
+        let e = sup(again.command, u);
+        cmd.steps += 1;
+        cmd.max_error = cmd.max_error.max(e);
+        // Both commands are finite (parsed file; filter output), so the test decides.
+        if !command_matches(again.command, u) {
+            cmd.mismatches += 1;
+            cmd.first_mismatch.get_or_insert(k);
+        }
+    }
+    Ok(cmd)
+}
+
+/// Step 2: the whole loop on the positions the filter ran on (the reference, else the
+/// measured positions); the policy's velocity is the recorded `v_policy` (a robot's
+/// measured motion), else the previous command. An external policy's recorded nominal is
+/// the loop's input.
+fn whole_loop(
+    lp: &mut ClosedLoop<'_, Nominal>,
+    file: &TrajectoryFile,
+    run: &Samples,
+    path: &str,
+) -> Result<LoopCheck, ReplayError> {
+    let loop_err = |e: SimError| ReplayError::Loop {
+        path: path.to_owned(),
+        source: Box::new(e),
+    };
+    let external = matches!(lp.nominal(), Nominal::External);
+    let mut lc = LoopCheck {
+        steps: 0,
+        max_nominal_error: 0.0,
+        phase_mismatches: 0,
+        goal_mismatches: 0,
+        goal_reached: false,
+        policy_checked: !external,
+        next_mismatches: 0,
+    };
+    let (refs, n) = (&run.refs, run.n());
+    let mut v = [0.0, 0.0];
+    for (k, s) in file.steps[..n - 1].iter().enumerate() {
+        let out = if external {
+            let Some(un) = s.u_nominal else {
+                return Err(ReplayError::Missing {
                     path: path.to_owned(),
-                    step: k,
-                    phase,
-                    count: solved.fields().len(),
+                    place: format!("step {k}"),
+                    key: "u_nominal",
                 });
-            }
-            let again = lp.filter_in(phase, refs[k], un, s.t).map_err(loop_err)?;
-            let e = sup(again.command, u);
-            cmd.steps += 1;
-            cmd.max_error = cmd.max_error.max(e);
-            // Both commands are finite (parsed file; filter output), so the test decides.
-            if !command_matches(again.command, u) {
-                cmd.mismatches += 1;
-                cmd.first_mismatch.get_or_insert(k);
-            }
-        }
-        // Step 2: the whole loop on the positions the filter ran on (the reference, else
-        // the measured positions); the policy's velocity is the recorded `v_policy` (a
-        // robot's measured motion), else the previous command. An external policy's
-        // recorded nominal is the loop's input.
-        let mut v = [0.0, 0.0];
-        for (k, s) in file.steps[..n - 1].iter().enumerate() {
-            let out = if external {
-                let Some(un) = s.u_nominal else {
-                    return Err(missing(format!("step {k}"), "u_nominal"));
-                };
-                lp.step_external(refs[k], un, s.t).map_err(loop_err)?
-            } else {
-                lp.step(refs[k], s.v_policy.unwrap_or(v), s.t)
-                    .map_err(loop_err)?
             };
-            lc.steps += 1;
-            if let Some(un) = s.u_nominal {
-                lc.max_nominal_error = lc.max_nominal_error.max(sup(un, out.step.u_nominal));
-            }
-            if s.target
-                .is_some_and(|t| sup(t, out.next) > COMMAND_TOLERANCE)
-            {
-                lc.next_mismatches += 1;
-            }
-            if s.phase.is_some_and(|ph| ph != out.step.phase) {
-                lc.phase_mismatches += 1;
-            }
-            if s.goal.is_some_and(|g| g != out.step.goal) {
-                lc.goal_mismatches += 1;
-            }
-            v = s.u.unwrap_or(out.step.u);
+            lp.step_external(refs[k], un, s.t).map_err(loop_err)?
+        } else {
+            lp.step(refs[k], s.v_policy.unwrap_or(v), s.t)
+                .map_err(loop_err)?
+        };
+        lc.steps += 1;
+        if let Some(un) = s.u_nominal {
+            lc.max_nominal_error = lc.max_nominal_error.max(sup(un, out.step.u_nominal));
         }
-        lp.observe(refs[n - 1], times[n - 1]);
-        lc.goal_reached = lp.done();
-        (Some(cmd).filter(|c| c.steps > 0), Some(lc), start_certified)
-    } else {
-        (None, None, None)
-    };
+        if s.target
+            .is_some_and(|t| sup(t, out.next) > COMMAND_TOLERANCE)
+        {
+            lc.next_mismatches += 1;
+        }
+        if s.phase.is_some_and(|ph| ph != out.step.phase) {
+            lc.phase_mismatches += 1;
+        }
+        if s.goal.is_some_and(|g| g != out.step.goal) {
+            lc.goal_mismatches += 1;
+        }
+        v = s.u.unwrap_or(out.step.u);
+    }
+    lp.observe(refs[n - 1], run.times[n - 1]);
+    lc.goal_reached = lp.done();
+    Ok(lc)
+}
 
-    // Tracking against clearance.
+/// Tracking against clearance: the distance the arm ended from each target it was sent,
+/// against the target's distance to the nearest unsafe cell (`None`: no target recorded).
+fn tracking(
+    problem: &Problem,
+    file: &TrajectoryFile,
+    run: &Samples,
+    checker: &mut TrajectoryChecker,
+) -> Option<Tracking> {
     let mut tr = Tracking {
         steps: 0,
         max_error: 0.0,
@@ -717,13 +865,13 @@ pub fn replay(
         .as_ref()
         .and_then(|f| f.u_max)
         .unwrap_or(problem.scenario.filter.settings.u_max());
-    for k in 0..n - 1 {
+    for k in 0..run.n() - 1 {
         let Some(target) = file.steps[k].target else {
             continue;
         };
-        let q = points[k + 1];
+        let q = run.points[k + 1];
         let e = ((q[0] - target[0]).powi(2) + (q[1] - target[1]).powi(2)).sqrt();
-        let clearance = checker.distance(times[k + 1], target);
+        let clearance = checker.distance(run.times[k + 1], target);
         tr.steps += 1;
         tr.max_error = tr.max_error.max(e);
         tr.mean_error += e;
@@ -736,104 +884,92 @@ pub fn replay(
             tr.min_margin_within_bound = tr.min_margin_within_bound.min(clearance - e);
         }
     }
-    let tracking = if tr.steps > 0 {
+    if tr.steps > 0 {
         tr.mean_error /= tr.steps as f64;
         Some(tr)
     } else {
         None
-    };
+    }
+}
 
-    // The robot model against the arm (R1 to R3 of docs/FILTERS.md, "The robot").
-    let robot_check = file.robot.map(|model| {
-        let filter_kind = file
-            .filter
-            .as_ref()
-            .and_then(|f| f.kind)
-            .unwrap_or(problem.scenario.filter.kind);
-        let mut rc = RobotCheck {
-            model,
-            judged: filter_kind != FilterKind::None,
-            reference_loop,
-            max_speed: 0.0,
-            speed_excesses: 0,
-            first_speed_excess: None,
-            max_tracking_samples: 0.0,
-            max_tracking_substeps: None,
-            tracking_excesses: 0,
-            first_tracking_excess: None,
-            reference_breaks: 0,
-            first_reference_break: None,
-            reference_violations: Vec::new(),
-        };
-        let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
-        let track = |rc: &mut RobotCheck, step: usize, value: f64, sub: bool| {
-            if sub {
-                rc.max_tracking_substeps = Some(rc.max_tracking_substeps.unwrap_or(0.0).max(value));
-            } else {
-                rc.max_tracking_samples = rc.max_tracking_samples.max(value);
-            }
-            if value > model.tracking {
-                rc.tracking_excesses += 1;
-                rc.first_tracking_excess.get_or_insert(Excess {
-                    step,
-                    t: times[step],
-                    value,
-                    bound: model.tracking,
+/// The robot model against the arm (R1 to R3 of docs/FILTERS.md, "The robot").
+fn robot_check(
+    problem: &Problem,
+    file: &TrajectoryFile,
+    run: &Samples,
+    goals: &[Option<f64>],
+    model: RobotModel,
+) -> RobotCheck {
+    let (times, points, refs, n) = (&run.times, &run.points, &run.refs, run.n());
+    let filter_kind = file
+        .filter
+        .as_ref()
+        .and_then(|f| f.kind)
+        .unwrap_or(problem.scenario.filter.kind);
+    let mut rc = RobotCheck {
+        model,
+        judged: filter_kind != FilterKind::None,
+        reference_loop: run.reference_loop,
+        max_speed: 0.0,
+        speed_excesses: 0,
+        first_speed_excess: None,
+        max_tracking_samples: 0.0,
+        max_tracking_substeps: None,
+        tracking_excesses: 0,
+        first_tracking_excess: None,
+        reference_breaks: 0,
+        first_reference_break: None,
+        reference_violations: Vec::new(),
+    };
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let track = |rc: &mut RobotCheck, step: usize, value: f64, sub: bool| {
+        if sub {
+            rc.max_tracking_substeps = Some(rc.max_tracking_substeps.unwrap_or(0.0).max(value));
+        } else {
+            rc.max_tracking_samples = rc.max_tracking_samples.max(value);
+        }
+        if value > model.tracking {
+            rc.tracking_excesses += 1;
+            rc.first_tracking_excess.get_or_insert(Excess {
+                step,
+                t: times[step],
+                value,
+                bound: model.tracking,
+            });
+        }
+    };
+    // The arm starts where its reference does, up to the tracking bound.
+    track(&mut rc, 0, dist(points[0], refs[0]), false);
+    for k in 0..n - 1 {
+        let s = &file.steps[k];
+        if let Some(u) = s.u {
+            let speed = u[0].hypot(u[1]);
+            rc.max_speed = rc.max_speed.max(speed);
+            if speed > model.speed {
+                rc.speed_excesses += 1;
+                rc.first_speed_excess.get_or_insert(Excess {
+                    step: k,
+                    t: s.t,
+                    value: speed,
+                    bound: model.speed,
                 });
             }
-        };
-        // The arm starts where its reference does, up to the tracking bound.
-        track(&mut rc, 0, dist(points[0], refs[0]), false);
-        for k in 0..n - 1 {
-            let s = &file.steps[k];
-            if let Some(u) = s.u {
-                let speed = u[0].hypot(u[1]);
-                rc.max_speed = rc.max_speed.max(speed);
-                if speed > model.speed {
-                    rc.speed_excesses += 1;
-                    rc.first_speed_excess.get_or_insert(Excess {
-                        step: k,
-                        t: s.t,
-                        value: speed,
-                        bound: model.speed,
-                    });
-                }
-            }
-            if let Some(d) = s.deviation {
-                track(&mut rc, k, d, true);
-            }
-            if let Some(target) = s.target {
-                // At sample k+1 the reference is the target of step k (R1).
-                track(&mut rc, k + 1, dist(points[k + 1], target), false);
-                if reference_loop && target != refs[k + 1] {
-                    rc.reference_breaks += 1;
-                    rc.first_reference_break.get_or_insert(k);
-                }
+        }
+        if let Some(d) = s.deviation {
+            track(&mut rc, k, d, true);
+        }
+        if let Some(target) = s.target {
+            // At sample k+1 the reference is the target of step k (R1).
+            track(&mut rc, k + 1, dist(points[k + 1], target), false);
+            if run.reference_loop && target != refs[k + 1] {
+                rc.reference_breaks += 1;
+                rc.first_reference_break.get_or_insert(k);
             }
         }
-        let mut judge = TrajectoryChecker::new(&problem.schedule, &problem.grid)
-            .with_body(model.clearance())
-            .with_goal_times(&goals);
-        rc.reference_violations = judge.check(&times, &refs);
-        rc
-    });
-    Ok(EpisodeReport {
-        samples: n,
-        filter: match &file.filter {
-            Some(f) => f.kind.unwrap_or(problem.scenario.filter.kind).name(),
-            None => "unknown",
-        }
-        .to_owned(),
-        violations,
-        cell_entries,
-        engulfed_at,
-        start_certified,
-        min_clearance,
-        robustness: rho,
-        satisfied: sat,
-        commands,
-        closed_loop,
-        tracking,
-        robot: robot_check,
-    })
+    }
+    let mut judge = TrajectoryChecker::new(&problem.schedule, &problem.grid)
+        .with_body(model.clearance())
+        .with_goal_times(goals);
+    rc.reference_violations = judge.check(times, refs);
+    rc
 }

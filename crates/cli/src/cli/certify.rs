@@ -65,92 +65,18 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         )?;
     }
     let text = hclbf::io::read_scenario_text(&args.scenario)?;
-    // Every place this command writes to or reads from is checked before any work and any
-    // write: a bad `--out` must not cost a certification nor leave counterexample files.
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("reports").join(&problem.scenario.name));
-    check_out_dir(
-        &dir,
-        if args.out.is_some() {
-            "--out"
-        } else {
-            "the report folder"
-        },
-    )?;
-    let cx_dir = args
-        .counterexamples
-        .clone()
-        .unwrap_or_else(|| dir.join("counterexamples"));
-    check_out_dir(
-        &cx_dir,
-        if args.counterexamples.is_some() {
-            "--counterexamples"
-        } else {
-            "the counterexample folder (--counterexamples)"
-        },
-    )?;
-    // Robot evidence: the recorded episodes of this scenario, read up front (replayed
-    // after the solve). A folder given must exist.
-    if let Some(d) = &args.evidence
-        && !d.is_dir()
-    {
-        anyhow::bail!(
-            "--evidence {}: {}; give the folder of recorded episodes (`{DEFAULT_EVIDENCE}`)",
-            d.display(),
-            if d.exists() {
-                "is a file, not a folder"
-            } else {
-                "no such folder"
-            }
-        );
-    }
-    let evidence_dir = args.evidence.clone().or_else(|| {
-        let d = PathBuf::from(DEFAULT_EVIDENCE);
-        d.is_dir().then_some(d)
-    });
-    let evidence_files = match &evidence_dir {
-        Some(d) => Some((d, hclbf::io::read_trajectory_dir(d)?)),
-        None => None,
-    };
+    let (dir, cx_dir) = output_dirs(&args, &problem.scenario.name)?;
+    let evidence_files = evidence_files(&args)?;
     // The one solve of this command: the field audit, the runs, the prover, the robot
     // evidence and the pictures all read these fields.
     let solved = SolvedScenario::solve(problem)?;
-    let problem = solved.problem();
-    let sc = &problem.scenario;
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(0);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs")
-                .expect("valid template"),
-        );
-        b.set_message(format!("certifying {}", sc.name));
-        b
-    });
     let opts = CertifyOptions {
         cases: args.cases,
         seed: args.seed,
         prover_time_limit: args.time_limit,
         prover_progress: Some(&super::PROVE_PROGRESS),
     };
-    let mut prover_bar = None;
-    let cert = certify(&solved, &opts, &mut |done, total| {
-        if let Some(b) = &bar {
-            b.set_length(total as u64);
-            b.set_position(done as u64);
-            if done == total {
-                // The runs are done; the prover's own bar takes over.
-                b.finish_and_clear();
-                prover_bar.get_or_insert_with(super::ProverBar::start);
-            }
-        }
-    });
-    drop(prover_bar);
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    let cert = cert?;
+    let cert = certify_with_progress(&solved, &opts)?;
 
     // Robot evidence: the recorded episodes of this scenario, replayed.
     let evidence = evidence_files
@@ -183,6 +109,123 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             p.display()
         );
     }
+    print_summary(&solved, &cert, &rep, evidence.as_ref(), &dir);
+    Ok(match cert.verdict {
+        Verdict::Certified => Outcome::Ok,
+        Verdict::Inconclusive if args.allow_inconclusive => Outcome::Ok,
+        _ => Outcome::Problem,
+    })
+}
+
+/// The report folder and the counterexample folder, checked before any work and any
+/// write: a bad `--out` must not cost a certification nor leave counterexample files.
+fn output_dirs(args: &Args, scenario: &str) -> anyhow::Result<(PathBuf, PathBuf)> {
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("reports").join(scenario));
+    check_out_dir(
+        &dir,
+        if args.out.is_some() {
+            "--out"
+        } else {
+            "the report folder"
+        },
+    )?;
+    let cx_dir = args
+        .counterexamples
+        .clone()
+        .unwrap_or_else(|| dir.join("counterexamples"));
+    check_out_dir(
+        &cx_dir,
+        if args.counterexamples.is_some() {
+            "--counterexamples"
+        } else {
+            "the counterexample folder (--counterexamples)"
+        },
+    )?;
+    Ok((dir, cx_dir))
+}
+
+/// The evidence folder and its files, each read or the reason it could not be.
+type EvidenceFiles = (
+    PathBuf,
+    Vec<(String, Result<hclbf::io::TrajectoryFile, String>)>,
+);
+
+/// The recorded robot episodes of this scenario (`--evidence`, else the default folder
+/// when it exists), read up front and replayed after the solve. A folder given must exist.
+fn evidence_files(args: &Args) -> anyhow::Result<Option<EvidenceFiles>> {
+    if let Some(d) = &args.evidence
+        && !d.is_dir()
+    {
+        anyhow::bail!(
+            "--evidence {}: {}; give the folder of recorded episodes (`{DEFAULT_EVIDENCE}`)",
+            d.display(),
+            if d.exists() {
+                "is a file, not a folder"
+            } else {
+                "no such folder"
+            }
+        );
+    }
+    let evidence_dir = args.evidence.clone().or_else(|| {
+        let d = PathBuf::from(DEFAULT_EVIDENCE);
+        d.is_dir().then_some(d)
+    });
+    Ok(match evidence_dir {
+        Some(d) => {
+            let files = hclbf::io::read_trajectory_dir(&d)?;
+            Some((d, files))
+        }
+        None => None,
+    })
+}
+
+/// [`certify`] with a progress bar for the runs, then the prover's, on a terminal.
+fn certify_with_progress(
+    solved: &SolvedScenario,
+    opts: &CertifyOptions,
+) -> anyhow::Result<hclbf::certify::Certification> {
+    let sc = &solved.problem().scenario;
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs")
+                .expect("valid template"),
+        );
+        b.set_message(format!("certifying {}", sc.name));
+        b
+    });
+    let mut prover_bar = None;
+    let cert = certify(solved, opts, &mut |done, total| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+            if done == total {
+                // The runs are done; the prover's own bar takes over.
+                b.finish_and_clear();
+                prover_bar.get_or_insert_with(super::ProverBar::start);
+            }
+        }
+    });
+    drop(prover_bar);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    Ok(cert?)
+}
+
+/// The verdict, each check's figures, the counterexample files and the evidence, one line
+/// each.
+fn print_summary(
+    solved: &SolvedScenario,
+    cert: &hclbf::certify::Certification,
+    rep: &hclbf::certify::Report,
+    evidence: Option<&hclbf::certify::Evidence>,
+    dir: &std::path::Path,
+) {
+    let sc = &solved.problem().scenario;
     let verdict_word = verdict_word(cert.verdict);
     println!("verdict:   {verdict_word} ({})", sc.name);
     println!("robot:     {}", sc.robot.describe());
@@ -201,7 +244,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             replay_command(&f.path)
         );
     }
-    if let Some(ev) = &evidence {
+    if let Some(ev) = evidence {
         println!(
             "evidence:  {} robot episodes in {}; with `{}`: {} episodes, {} with an unsafe entry, {} commands not reproduced",
             ev.episodes(),
@@ -214,9 +257,4 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         );
     }
     println!("report:    {}", dir.join("report.md").display());
-    Ok(match cert.verdict {
-        Verdict::Certified => Outcome::Ok,
-        Verdict::Inconclusive if args.allow_inconclusive => Outcome::Ok,
-        _ => Outcome::Problem,
-    })
 }

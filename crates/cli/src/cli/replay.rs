@@ -242,15 +242,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         "trajectory, episode or counterexample",
     )
     .with_context(|| format!("cannot read {}", args.trajectory.display()))?;
-    let format = serde_json::from_str::<serde_json::Value>(&raw)
-        .ok()
-        .and_then(|v| v.get("format").and_then(|f| f.as_str()).map(str::to_owned));
+    // The tags that tell the files apart (parsed once): a closed-loop counterexample has
+    // `format`, a prover counterexample `kind`; anything else is read as a trajectory.
+    let (format, kind) = {
+        let doc = serde_json::from_str::<serde_json::Value>(&raw).ok();
+        let tag = |key: &str| Some(doc.as_ref()?.get(key)?.as_str()?.to_owned());
+        (tag("format"), tag("kind"))
+    };
     if format.as_deref() == Some(COUNTEREXAMPLE_FORMAT) {
         return replay_counterexample(&args, &raw);
     }
-    let kind = serde_json::from_str::<serde_json::Value>(&raw)
-        .ok()
-        .and_then(|v| v.get("kind").and_then(|f| f.as_str()).map(str::to_owned));
     if kind.as_deref() == Some(PROVE_COUNTEREXAMPLE_KIND) {
         return replay_prove_counterexample(&args, &raw);
     }
@@ -260,6 +261,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             args.trajectory.display()
         );
     };
+    replay_trajectory(&args, scenario)
+}
+
+/// Replays a trajectory file against `scenario`: the library's episode checks, the judge,
+/// and the barrier condition per step.
+fn replay_trajectory(args: &Args, scenario: &std::path::Path) -> anyhow::Result<Outcome> {
     let traj = read_trajectory(&args.trajectory)?;
     // The run is replayed with the robot model it was made with (a file written before
     // robot models existed: the ideal point).
@@ -292,15 +299,51 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     // docs/FILTERS.md), else the recorded positions.
     let refs: Vec<[f64; 2]> = traj.steps.iter().map(|s| s.q.unwrap_or(s.p)).collect();
     let dt = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
-    let violations = &report.violations;
     // Beside the checker, the judge: the formula's boxes alone, by exact distances, for the
     // body the replay's checker judges on the recorded positions (the footprint radius).
     let judge = hclbf::judge::Judge::new(&problem.formula)?
         .with_workspace(problem.grid.origin(), problem.grid.upper());
     let judgement = judge.judge(&times, &points, robot.radius);
 
-    // Barrier condition per step: with c = c* − gap of the phase's field, a step that starts
-    // in {V <= c} must end in it.
+    let (barrier_breaks, inside_steps) = barrier_steps(&solved, &times, &refs);
+    let ok = report.ok() && barrier_breaks.is_empty();
+    let replayed = Replayed {
+        report,
+        judge: &judge,
+        judgement,
+        barrier_breaks,
+        inside_steps,
+        dt,
+        ok,
+    };
+    if args.json {
+        let out = replay_json(args, problem, &replayed);
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        print_replay(args, problem, &replayed);
+    }
+    Ok(if ok { Outcome::Ok } else { Outcome::Problem })
+}
+
+/// What the replay of a trajectory found, for its JSON and its text.
+struct Replayed<'a> {
+    report: hclbf::sim::EpisodeReport,
+    judge: &'a hclbf::judge::Judge,
+    judgement: hclbf::judge::Judgement,
+    barrier_breaks: Vec<serde_json::Value>,
+    inside_steps: usize,
+    dt: f64,
+    ok: bool,
+}
+
+/// Barrier condition per step: with c = c* − gap of the phase's field, a step that starts
+/// in {V <= c} must end in it. The steps that left it, and how many started inside.
+fn barrier_steps(
+    solved: &hclbf::SolvedScenario,
+    times: &[f64],
+    refs: &[[f64; 2]],
+) -> (Vec<serde_json::Value>, usize) {
+    let problem = solved.problem();
     let grid_fields: Vec<GridField> = solved
         .fields()
         .iter()
@@ -311,7 +354,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         hclbf::compile::Progress::new(spec).with_trigger_margin(problem.scenario.robot.tracking);
     let mut barrier_breaks = Vec::new();
     let mut inside_steps = 0usize;
-    for k in 0..points.len() - 1 {
+    for k in 0..refs.len() - 1 {
         let key = problem.schedule.key_at(times[k], progress.goal());
         let Some(idx) = solved.index(&key) else {
             continue;
@@ -330,168 +373,190 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         let in_goal = f.kind_at(refs[k + 1]) == CellKind::Goal;
         progress.observe(spec, times[k + 1], refs[k + 1], in_goal);
     }
-    let ok = report.ok() && barrier_breaks.is_empty();
-    if args.json {
-        let out = json!({
-            "trajectory": args.trajectory.display().to_string(),
-            "scenario": problem.scenario.name,
-            "samples": points.len(),
-            "unsafe_entries": violations,
-            "cell_entries": report.cell_entries,
-            "judge": judgement,
-            "engulfed_at": report.engulfed_at,
-            "start_certified": report.start_certified,
-            "min_clearance": json_f64(report.min_clearance),
-            "robustness": report.robustness.map(json_f64),
-            "satisfied": report.satisfied,
-            "barrier_steps_checked": inside_steps,
-            "barrier_breaks": barrier_breaks,
-            "commands": report.commands,
-            "closed_loop": report.closed_loop,
-            "tracking": report.tracking.as_ref().map(|t| json!({
-                "steps": t.steps,
-                "max_error": t.max_error,
-                "mean_error": t.mean_error,
-                "min_target_clearance": json_f64(t.min_target_clearance),
-                "min_margin": json_f64(t.min_margin),
-                "max_error_within_bound": t.max_error_within_bound,
-                "min_margin_within_bound": json_f64(t.min_margin_within_bound),
-            })),
-            "robot": report.robot.as_ref().map(|r| json!({
-                "model": r.model,
-                "judged": r.judged,
-                "reference_loop": r.reference_loop,
-                "max_speed": r.max_speed,
-                "speed_excesses": r.speed_excesses,
-                "first_speed_excess": r.first_speed_excess,
-                "max_tracking_samples": r.max_tracking_samples,
-                "max_tracking_substeps": r.max_tracking_substeps,
-                "tracking_excesses": r.tracking_excesses,
-                "first_tracking_excess": r.first_tracking_excess,
-                "reference_breaks": r.reference_breaks,
-                "reference_entries": r.reference_violations,
-                "problems": r.problems(),
-            })),
-            "ok": ok,
-        });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+    (barrier_breaks, inside_steps)
+}
+
+/// The `--json` document of a trajectory's replay.
+fn replay_json(args: &Args, problem: &hclbf::Problem, r: &Replayed<'_>) -> serde_json::Value {
+    let Replayed {
+        report,
+        judgement,
+        barrier_breaks,
+        inside_steps,
+        ok,
+        ..
+    } = r;
+    let (violations, points) = (&report.violations, report.samples);
+    json!({
+        "trajectory": args.trajectory.display().to_string(),
+        "scenario": problem.scenario.name,
+        "samples": points,
+        "unsafe_entries": violations,
+        "cell_entries": report.cell_entries,
+        "judge": judgement,
+        "engulfed_at": report.engulfed_at,
+        "start_certified": report.start_certified,
+        "min_clearance": json_f64(report.min_clearance),
+        "robustness": report.robustness.map(json_f64),
+        "satisfied": report.satisfied,
+        "barrier_steps_checked": inside_steps,
+        "barrier_breaks": barrier_breaks,
+        "commands": report.commands,
+        "closed_loop": report.closed_loop,
+        "tracking": report.tracking.as_ref().map(|t| json!({
+            "steps": t.steps,
+            "max_error": t.max_error,
+            "mean_error": t.mean_error,
+            "min_target_clearance": json_f64(t.min_target_clearance),
+            "min_margin": json_f64(t.min_margin),
+            "max_error_within_bound": t.max_error_within_bound,
+            "min_margin_within_bound": json_f64(t.min_margin_within_bound),
+        })),
+        "robot": report.robot.as_ref().map(|r| json!({
+            "model": r.model,
+            "judged": r.judged,
+            "reference_loop": r.reference_loop,
+            "max_speed": r.max_speed,
+            "speed_excesses": r.speed_excesses,
+            "first_speed_excess": r.first_speed_excess,
+            "max_tracking_samples": r.max_tracking_samples,
+            "max_tracking_substeps": r.max_tracking_substeps,
+            "tracking_excesses": r.tracking_excesses,
+            "first_tracking_excess": r.first_tracking_excess,
+            "reference_breaks": r.reference_breaks,
+            "reference_entries": r.reference_violations,
+            "problems": r.problems(),
+        })),
+        "ok": ok,
+    })
+}
+
+/// The text lines of a trajectory's replay.
+fn print_replay(args: &Args, problem: &hclbf::Problem, r: &Replayed<'_>) {
+    let Replayed {
+        report,
+        judge,
+        judgement,
+        barrier_breaks,
+        inside_steps,
+        dt,
+        ..
+    } = r;
+    let violations = &report.violations;
+    println!(
+        "trajectory: {} ({} samples, dt {:.4} s) against {}",
+        args.trajectory.display(),
+        report.samples,
+        dt,
+        problem.scenario.name
+    );
+    let reference_loop = report.robot.as_ref().is_some_and(|r| r.reference_loop);
+    if reference_loop {
+        println!(
+            "unsafe:     {} entries of the arm's body into an active region (points and segments, exact distances); {} samples and segments in cells rounded outward from the regions (reported: the arm may be `tracking` from its reference)",
+            violations.len(),
+            report.cell_entries
+        );
     } else {
         println!(
-            "trajectory: {} ({} samples, dt {:.4} s) against {}",
-            args.trajectory.display(),
-            points.len(),
-            dt,
-            problem.scenario.name
+            "unsafe:     {} entries (points and segments)",
+            violations.len()
         );
-        let reference_loop = report.robot.as_ref().is_some_and(|r| r.reference_loop);
-        if reference_loop {
-            println!(
-                "unsafe:     {} entries of the arm's body into an active region (points and segments, exact distances); {} samples and segments in cells rounded outward from the regions (reported: the arm may be `tracking` from its reference)",
-                violations.len(),
-                report.cell_entries
-            );
+    }
+    if let Some(k) = report.engulfed_at {
+        println!(
+            "            a region appeared in the field over the point at sample {k} (assumption C3 of docs/FILTERS.md broken)"
+        );
+    }
+    for v in violations.iter().take(5) {
+        println!("  {}", describe_violation(v));
+    }
+    println!("judge:      {}", judgement.describe(judge));
+    match (report.robustness, report.satisfied) {
+        (Some(r), Some(s)) => println!(
+            "stl:        robustness {r:.6} at t = 0 ({})",
+            if s { "satisfied" } else { "violated" }
+        ),
+        _ => println!("stl:        not computed (the samples are not uniformly spaced)"),
+    }
+    println!(
+        "clearance:  {:.4} m from the nearest unsafe cell (smallest over the samples)",
+        report.min_clearance
+    );
+    if let Some(c) = &report.commands {
+        println!(
+            "filter:     recomputed on {} steps, max difference {:.3e} m/s, {} above {COMMAND_TOLERANCE:e}{}",
+            c.steps,
+            c.max_error,
+            c.mismatches,
+            c.first_mismatch
+                .map_or(String::new(), |k| format!(" (first at step {k})"))
+        );
+    }
+    if let Some(l) = &report.closed_loop {
+        let nominal = if l.policy_checked {
+            format!(
+                "nominal recomputed, max difference {:.3e} m/s",
+                l.max_nominal_error
+            )
         } else {
-            println!(
-                "unsafe:     {} entries (points and segments)",
-                violations.len()
-            );
-        }
-        if let Some(k) = report.engulfed_at {
-            println!(
-                "            a region appeared in the field over the point at sample {k} (assumption C3 of docs/FILTERS.md broken)"
-            );
-        }
-        for v in violations.iter().take(5) {
-            println!("  {}", describe_violation(v));
-        }
-        println!("judge:      {}", judgement.describe(&judge));
-        match (report.robustness, report.satisfied) {
-            (Some(r), Some(s)) => println!(
-                "stl:        robustness {r:.6} at t = 0 ({})",
-                if s { "satisfied" } else { "violated" }
-            ),
-            _ => println!("stl:        not computed (the samples are not uniformly spaced)"),
-        }
+            "external policy: the recorded nominals are the loop's input (the policy is not checked)".to_string()
+        };
         println!(
-            "clearance:  {:.4} m from the nearest unsafe cell (smallest over the samples)",
-            report.min_clearance
-        );
-        if let Some(c) = &report.commands {
-            println!(
-                "filter:     recomputed on {} steps, max difference {:.3e} m/s, {} above {COMMAND_TOLERANCE:e}{}",
-                c.steps,
-                c.max_error,
-                c.mismatches,
-                c.first_mismatch
-                    .map_or(String::new(), |k| format!(" (first at step {k})"))
-            );
-        }
-        if let Some(l) = &report.closed_loop {
-            let nominal = if l.policy_checked {
-                format!(
-                    "nominal recomputed, max difference {:.3e} m/s",
-                    l.max_nominal_error
-                )
+            "loop:       {nominal}; {} successors differ from the recorded targets; {} phase and {} goal mismatches; goals {}",
+            l.next_mismatches,
+            l.phase_mismatches,
+            l.goal_mismatches,
+            if l.goal_reached {
+                "reached"
             } else {
-                "external policy: the recorded nominals are the loop's input (the policy is not checked)".to_string()
-            };
-            println!(
-                "loop:       {nominal}; {} successors differ from the recorded targets; {} phase and {} goal mismatches; goals {}",
-                l.next_mismatches,
-                l.phase_mismatches,
-                l.goal_mismatches,
-                if l.goal_reached {
-                    "reached"
-                } else {
-                    "not reached"
-                }
-            );
-        }
-        if let Some(t) = &report.tracking {
-            println!(
-                "tracking:   |p(k+1) - target(k)| max {:.4} m, mean {:.4} m; targets at least {:.4} m from unsafe cells; margin {:.4} m (steps with |u| <= u_max: error {:.4} m, margin {:.4} m)",
-                t.max_error,
-                t.mean_error,
-                t.min_target_clearance,
-                t.min_margin,
-                t.max_error_within_bound,
-                t.min_margin_within_bound
-            );
-        }
-        println!(
-            "barrier:    {} of {} steps starting in {{V <= c}} left it",
-            barrier_breaks.len(),
-            inside_steps
-        );
-        if let Some(r) = &report.robot {
-            println!(
-                "robot:      {}{}",
-                r.model.describe(),
-                if r.judged {
-                    ""
-                } else {
-                    " (unfiltered run: reported, not judged)"
-                }
-            );
-            println!(
-                "            speed max {:.6} m/s ({} steps above the bound); arm to reference max {:.6} m at the samples{} ({} above the tracking bound); {}; reference: {} entries within the clearance",
-                r.max_speed,
-                r.speed_excesses,
-                r.max_tracking_samples,
-                r.max_tracking_substeps
-                    .map_or(String::new(), |d| format!(", {d:.6} m over the sub-steps")),
-                r.tracking_excesses,
-                if r.reference_loop {
-                    format!("reference loop, {} breaks", r.reference_breaks)
-                } else {
-                    "the filter ran on the recorded positions".to_string()
-                },
-                r.reference_violations.len()
-            );
-            for p in r.problems() {
-                println!("  FAIL {p}");
+                "not reached"
             }
+        );
+    }
+    if let Some(t) = &report.tracking {
+        println!(
+            "tracking:   |p(k+1) - target(k)| max {:.4} m, mean {:.4} m; targets at least {:.4} m from unsafe cells; margin {:.4} m (steps with |u| <= u_max: error {:.4} m, margin {:.4} m)",
+            t.max_error,
+            t.mean_error,
+            t.min_target_clearance,
+            t.min_margin,
+            t.max_error_within_bound,
+            t.min_margin_within_bound
+        );
+    }
+    println!(
+        "barrier:    {} of {} steps starting in {{V <= c}} left it",
+        barrier_breaks.len(),
+        inside_steps
+    );
+    if let Some(r) = &report.robot {
+        println!(
+            "robot:      {}{}",
+            r.model.describe(),
+            if r.judged {
+                ""
+            } else {
+                " (unfiltered run: reported, not judged)"
+            }
+        );
+        println!(
+            "            speed max {:.6} m/s ({} steps above the bound); arm to reference max {:.6} m at the samples{} ({} above the tracking bound); {}; reference: {} entries within the clearance",
+            r.max_speed,
+            r.speed_excesses,
+            r.max_tracking_samples,
+            r.max_tracking_substeps
+                .map_or(String::new(), |d| format!(", {d:.6} m over the sub-steps")),
+            r.tracking_excesses,
+            if r.reference_loop {
+                format!("reference loop, {} breaks", r.reference_breaks)
+            } else {
+                "the filter ran on the recorded positions".to_string()
+            },
+            r.reference_violations.len()
+        );
+        for p in r.problems() {
+            println!("  FAIL {p}");
         }
     }
-    Ok(if ok { Outcome::Ok } else { Outcome::Problem })
 }
