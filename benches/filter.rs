@@ -41,30 +41,36 @@ fn bench_analytic(c: &mut Criterion) {
     let p = [1.0, 0.1];
     let u = [1.0, 0.0];
     c.bench_function("halfspace/closed_form", |b| {
-        b.iter(|| project_halfspace(black_box(u), black_box([0.5, 0.05]), black_box(-0.3)))
+        b.iter(|| {
+            project_halfspace(
+                black_box(u.into()),
+                black_box(hclbf::vector(0.5, 0.05)),
+                black_box(-0.3),
+            )
+        })
     });
     let mut paper = PaperFilter::new(s);
     c.bench_function("analytic/paper/projected", |b| {
-        b.iter(|| paper.filter(&f, black_box(p), black_box(u), 0.0))
+        b.iter(|| paper.filter(&f, black_box(p.into()), black_box(u.into()), 0.0))
     });
     let mut barrier = BarrierFilter::new(s, &f).unwrap();
     c.bench_function("analytic/barrier/projected", |b| {
-        b.iter(|| barrier.filter(&f, black_box(p), black_box(u), 0.0))
+        b.iter(|| barrier.filter(&f, black_box(p.into()), black_box(u.into()), 0.0))
     });
     let mut clf = ClfCbfFilter::new(s, &f).unwrap();
     c.bench_function("analytic/clf_cbf/qp", |b| {
-        b.iter(|| clf.filter(&f, black_box(p), black_box(u), 0.0))
+        b.iter(|| clf.filter(&f, black_box(p.into()), black_box(u.into()), 0.0))
     });
     // The robot's speed bound (docs/FILTERS.md, "The robot"), below the projected
     // command's speed, so the saturation is active on every call.
     let sb = s.to_builder().speed(0.5).build().unwrap();
     let mut paper = PaperFilter::new(sb);
     c.bench_function("analytic/paper/projected+speed", |b| {
-        b.iter(|| paper.filter(&f, black_box(p), black_box(u), 0.0))
+        b.iter(|| paper.filter(&f, black_box(p.into()), black_box(u.into()), 0.0))
     });
     let mut barrier = BarrierFilter::new(sb, &f).unwrap();
     c.bench_function("analytic/barrier/projected+speed", |b| {
-        b.iter(|| barrier.filter(&f, black_box(p), black_box(u), 0.0))
+        b.iter(|| barrier.filter(&f, black_box(p.into()), black_box(u.into()), 0.0))
     });
 }
 
@@ -85,32 +91,37 @@ fn bench_grid(c: &mut Criterion) {
     // Between the second wall and the goal, pushing toward the wall.
     let p = [50.3, 50.2];
     assert!(
-        gf.value(p) <= s.level(),
+        gf.value(p.into()) <= s.level(),
         "bench start must be certified-safe"
     );
     let u = [-3.0, 0.5];
     let mut paper = PaperFilter::new(s);
     c.bench_function("grid/paper", |b| {
-        b.iter(|| paper.filter(&gf, black_box(p), black_box(u), 0.0))
+        b.iter(|| paper.filter(&gf, black_box(p.into()), black_box(u.into()), 0.0))
     });
     let mut barrier = BarrierFilter::new(s, &gf).unwrap();
     c.bench_function("grid/barrier", |b| {
-        b.iter(|| barrier.filter(&gf, black_box(p), black_box(u), 0.0))
+        b.iter(|| barrier.filter(&gf, black_box(p.into()), black_box(u.into()), 0.0))
     });
     let sb = s.to_builder().speed(1.0).build().unwrap();
     let mut barrier_speed = BarrierFilter::new(sb, &gf).unwrap();
     c.bench_function("grid/barrier+speed", |b| {
-        b.iter(|| barrier_speed.filter(&gf, black_box(p), black_box(u), 0.0))
+        b.iter(|| barrier_speed.filter(&gf, black_box(p.into()), black_box(u.into()), 0.0))
     });
     let mut clf = ClfCbfFilter::new(s, &gf).unwrap();
     c.bench_function("grid/clf_cbf", |b| {
-        b.iter(|| clf.filter(&gf, black_box(p), black_box(u), 0.0))
+        b.iter(|| clf.filter(&gf, black_box(p.into()), black_box(u.into()), 0.0))
     });
     c.bench_function("grid/value_gradient", |b| {
-        b.iter(|| (gf.value(black_box(p)), gf.gradient(black_box(p))))
+        b.iter(|| {
+            (
+                gf.value(black_box(p.into())),
+                gf.gradient(black_box(p.into())),
+            )
+        })
     });
     c.bench_function("grid/value_and_gradient", |b| {
-        b.iter(|| gf.value_and_gradient(black_box(p)))
+        b.iter(|| gf.value_and_gradient(black_box(p.into())))
     });
 }
 

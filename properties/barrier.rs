@@ -60,7 +60,7 @@ fn scenario() -> impl Strategy<Value = (QuadraticField, [f64; 2], f64)> {
         "start must be certified-safe",
         |(f, p, frac)| {
             let top = f.certified_level() - 1e-6;
-            let v = f.value(p);
+            let v = f.value(p.into());
             (v < top).then(|| {
                 let c = v + frac * (top - v);
                 (f, p, c)
@@ -74,7 +74,7 @@ fn scenario() -> impl Strategy<Value = (QuadraticField, [f64; 2], f64)> {
 /// evaluation, 1e-12): samples are points of the segment, so the true max is ≥ them.
 fn dense_check(f: &QuadraticField, p: [f64; 2], next: [f64; 2], c: f64) -> Result<(), String> {
     for q in samples(p, next) {
-        let v = f.value(q);
+        let v = f.value(q.into());
         if v > c + 1e-12 {
             return Err(format!(
                 "V({q:?}) = {v} > c = {c} on the step {p:?} → {next:?}"
@@ -96,8 +96,8 @@ proptest! {
     /// densest sample (the quadratic's deviation between samples N apart in t).
     #[test]
     fn quadratic_segment_max_matches_dense(f in quadratic_field(), a in vec2(3.0), b in vec2(3.0)) {
-        let m = f.segment_max(a, b);
-        let dense = samples(a, b).map(|q| f.value(q)).fold(f64::NEG_INFINITY, f64::max);
+        let m = f.segment_max(a.into(), b.into());
+        let dense = samples(a, b).map(|q| f.value(q.into())).fold(f64::NEG_INFINITY, f64::max);
         let d = [b[0] - a[0], b[1] - a[1]];
         // |A| ≤ ½ ‖H‖_F ‖d‖², ‖H‖_F ≤ 4 for entries in [−2, 2].
         let curv = 2.0 * (d[0] * d[0] + d[1] * d[1]);
@@ -139,10 +139,10 @@ proptest! {
     fn barrier_step_is_safe((f, p, c) in scenario(), u in vec2(50.0), dt in 0.01..0.5f64) {
         let s = FilterSettings::builder().level(c).dt(dt).build().unwrap();
         let mut filt = BarrierFilter::new(s, &f).unwrap();
-        let out = filt.filter(&f, p, u, 0.0);
+        let out = filt.filter(&f, p.into(), u.into(), 0.0);
         prop_assert!(f.value(out.next) <= c, "V(next) = {} > {c}", f.value(out.next));
-        prop_assert_eq!(out.next, [p[0] + out.command[0] * dt, p[1] + out.command[1] * dt]);
-        dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+        prop_assert_eq!(out.next, hclbf::point(p[0] + out.command[0] * dt, p[1] + out.command[1] * dt));
+        dense_check(&f, p, out.next.into(), c).map_err(TestCaseError::fail)?;
     }
 
     /// The same for clf-cbf.
@@ -151,10 +151,10 @@ proptest! {
                             u_max in 0.5..20.0f64) {
         let s = FilterSettings::builder().level(c).dt(dt).u_max(u_max).build().unwrap();
         let mut filt = ClfCbfFilter::new(s, &f).unwrap();
-        let out = filt.filter(&f, p, u, 0.0);
+        let out = filt.filter(&f, p.into(), u.into(), 0.0);
         prop_assert!(out.command[0].abs() <= u_max && out.command[1].abs() <= u_max);
         prop_assert!(f.value(out.next) <= c);
-        dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+        dense_check(&f, p, out.next.into(), c).map_err(TestCaseError::fail)?;
     }
 
     /// Recovery mode: from a start outside the certified set (c < V(p) < c*), a step of
@@ -163,14 +163,14 @@ proptest! {
     #[test]
     fn recovery_step_does_not_raise_v((f, p, c) in scenario(), drop in 0.01..1.0f64,
                                       u in vec2(50.0), dt in 0.01..0.5f64) {
-        let v = f.value(p);
+        let v = f.value(p.into());
         let level = c.min(v) - drop;
         prop_assume!(v > level);
         let s = FilterSettings::builder().level(level).dt(dt).u_max(20.0).build().unwrap();
         let mut barrier = BarrierFilter::new(s, &f).unwrap();
         let mut clf = ClfCbfFilter::new(s, &f).unwrap();
-        for out in [barrier.filter(&f, p, u, 0.0), clf.filter(&f, p, u, 0.0)] {
-            dense_check(&f, p, out.next, v).map_err(TestCaseError::fail)?;
+        for out in [barrier.filter(&f, p.into(), u.into(), 0.0), clf.filter(&f, p.into(), u.into(), 0.0)] {
+            dense_check(&f, p, out.next.into(), v).map_err(TestCaseError::fail)?;
         }
     }
 
@@ -184,11 +184,11 @@ proptest! {
         let mut filt = BarrierFilter::new(s, &f).unwrap();
         let mut p = p0;
         for _ in 0..40 {
-            let g = f.gradient(p);
+            let g = f.gradient(p.into());
             let u = [gain * g[0] + bias[0], gain * g[1] + bias[1]];
-            let out = filt.filter(&f, p, u, 0.0);
-            dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
-            p = out.next;
+            let out = filt.filter(&f, p.into(), u.into(), 0.0);
+            dense_check(&f, p, out.next.into(), c).map_err(TestCaseError::fail)?;
+            p = <[f64; 2]>::from(out.next);
         }
     }
 
@@ -200,21 +200,21 @@ proptest! {
         let dt = 0.01;
         let s = FilterSettings::builder().level(c).dt(dt).build().unwrap();
         let mut filt = BarrierFilter::new(s, &f).unwrap();
-        let g = f.gradient(p);
-        let cont_ok = g[0] * u[0] + g[1] * u[1] <= s.alpha() * (c - f.value(p));
+        let g = f.gradient(p.into());
+        let cont_ok = g[0] * u[0] + g[1] * u[1] <= s.alpha() * (c - f.value(p.into()));
         let next = [p[0] + u[0] * dt, p[1] + u[1] * dt];
         let d2 = (u[0] * dt).powi(2) + (u[1] * dt).powi(2);
         let delta = 2.0 * d2 / (SAMPLES * SAMPLES) as f64 + 1e-12;
         let e = d2.sqrt() / SAMPLES as f64 + 1e-9;
         let clear = samples(p, next).all(|q| {
-            f.value(q) <= c - delta
+            f.value(q.into()) <= c - delta
                 && f.unsafe_boxes().iter().all(|r| {
                     !in_box(q, &AxisBox { lo: [r.lo[0] - e, r.lo[1] - e], hi: [r.hi[0] + e, r.hi[1] + e] })
                 })
         });
-        let out = filt.filter(&f, p, u, 0.0);
+        let out = filt.filter(&f, p.into(), u.into(), 0.0);
         if cont_ok && clear {
-            prop_assert_eq!(out.command, u);
+            prop_assert_eq!(out.command, hclbf::Vector::from(u));
             prop_assert_eq!(out.status, FilterStatus::Accepted);
             prop_assert!(!out.intervened);
         }
@@ -243,7 +243,7 @@ fn ridge_scenario() -> impl Strategy<Value = (QuadraticField, [f64; 2], f64, [f6
             let r = std::f64::consts::SQRT_2 * w * (1.0 + lam);
             let p = [r * th.cos(), r * th.sin()];
             let top = f.certified_level() - 1e-6;
-            let c = f.value(p) + frac * (top - f.value(p));
+            let c = f.value(p.into()) + frac * (top - f.value(p.into()));
             // Displacement −2p·over, over a unit control period.
             let u = [-2.0 * p[0] * over, -2.0 * p[1] * over];
             (f, p, c, u)
@@ -261,9 +261,9 @@ proptest! {
         let s = FilterSettings::builder().level(c).dt(1.0).u_max(100.0).alpha(1e9).build().unwrap();
         let mut barrier = BarrierFilter::new(s, &f).unwrap();
         let mut clf = ClfCbfFilter::new(s, &f).unwrap();
-        for out in [barrier.filter(&f, p, u, 0.0), clf.filter(&f, p, u, 0.0)] {
+        for out in [barrier.filter(&f, p.into(), u.into(), 0.0), clf.filter(&f, p.into(), u.into(), 0.0)] {
             prop_assert!(f.value(out.next) <= c);
-            dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+            dense_check(&f, p, out.next.into(), c).map_err(TestCaseError::fail)?;
         }
     }
 }
@@ -287,14 +287,14 @@ fn paper_filter_overshoots_where_barrier_does_not() {
     let p = [0.5, 0.0];
     // Nominal zero: V = 0.25, ∇V = (1, 0), the paper projects 0 to (−0.25, 0).
     let mut paper = PaperFilter::new(s);
-    let out = paper.filter(&f, p, [0.0, 0.0], 0.0);
-    assert_eq!(out.command, [-0.25, 0.0]);
-    assert_eq!(out.next, [-1.0, 0.0]);
-    assert!(in_box(out.next, &unsafe_box));
+    let out = paper.filter(&f, p.into(), hclbf::vector(0.0, 0.0), 0.0);
+    assert_eq!(out.command, hclbf::vector(-0.25, 0.0));
+    assert_eq!(out.next, hclbf::point(-1.0, 0.0));
+    assert!(in_box(out.next.into(), &unsafe_box));
     let mut barrier = BarrierFilter::new(s, &f).unwrap();
-    let out = barrier.filter(&f, p, [-0.25, 0.0], 0.0);
+    let out = barrier.filter(&f, p.into(), hclbf::vector(-0.25, 0.0), 0.0);
     assert!(
-        !in_box(out.next, &unsafe_box) && f.value(out.next) <= 0.9,
+        !in_box(out.next.into(), &unsafe_box) && f.value(out.next) <= 0.9,
         "{out:?}"
     );
     assert_eq!(out.halvings, 1);
@@ -355,13 +355,13 @@ fn dist_to_square(q: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> f64 {
 /// Dense check of a step on a grid field, with the field's own `value` and `kind_at`.
 fn grid_dense_check(f: &Field, p: [f64; 2], next: [f64; 2], c: f64) -> Result<(), String> {
     for q in samples(p, next) {
-        let v = f.value(q);
+        let v = f.value(q.into());
         if v > c + 1e-12 {
             return Err(format!(
                 "V({q:?}) = {v} > c = {c} on the step {p:?} → {next:?}"
             ));
         }
-        if f.kind_at(q) == CellKind::Unsafe {
+        if f.kind_at(q.into()) == CellKind::Unsafe {
             return Err(format!(
                 "step {p:?} → {next:?} enters an unsafe cell at {q:?}"
             ));
@@ -377,7 +377,7 @@ fn grid_scenario() -> impl Strategy<Value = (Field, [f64; 2], f64)> {
         |(f, fp, frac)| {
             let p = at(&f, fp);
             let top = GridField::new(&f).certified_level() - 1e-6;
-            let v = f.value(p);
+            let v = f.value(p.into());
             (v < top).then(|| {
                 let c = v + frac * (top - v);
                 (f, p, c)
@@ -403,8 +403,8 @@ proptest! {
         if outside {
             b[0] = f.grid().upper()[0] + 0.1;
         }
-        let m = gf.segment_max(a, b);
-        let dense = samples(a, b).map(|q| f.value(q)).fold(f64::NEG_INFINITY, f64::max);
+        let m = gf.segment_max(a.into(), b.into());
+        let dense = samples(a, b).map(|q| f.value(q.into())).fold(f64::NEG_INFINITY, f64::max);
         if outside {
             prop_assert_eq!(m, 1.0);
         } else {
@@ -423,8 +423,8 @@ proptest! {
     fn grid_unsafe_test_matches_dense(f in grid_field(), fa in frac2(), fb in frac2()) {
         let gf = GridField::new(&f);
         let (a, b) = (at(&f, fa), at(&f, fb));
-        let hit = gf.segment_meets_unsafe(a, b);
-        if samples(a, b).any(|q| f.kind_at(q) == CellKind::Unsafe) {
+        let hit = gf.segment_meets_unsafe(a.into(), b.into());
+        if samples(a, b).any(|q| f.kind_at(q.into()) == CellKind::Unsafe) {
             prop_assert!(hit);
         }
         if hit {
@@ -434,7 +434,7 @@ proptest! {
                 .filter(|&i| f.kinds()[i] == CellKind::Unsafe)
                 .map(|i| f.grid().cell_square(i))
                 .collect();
-            prop_assert!(samples(a, b).any(|q| squares.iter().any(|(lo, hi)| dist_to_square(q, *lo, *hi) <= e)));
+            prop_assert!(samples(a, b).any(|q| squares.iter().any(|(lo, hi)| dist_to_square(q, <[f64; 2]>::from(*lo), <[f64; 2]>::from(*hi)) <= e)));
         }
     }
 
@@ -448,7 +448,7 @@ proptest! {
             for a in 0..=40 {
                 for b in 0..=40 {
                     let q = [lo[0] + (hi[0] - lo[0]) * a as f64 / 40.0, lo[1] + (hi[1] - lo[1]) * b as f64 / 40.0];
-                    prop_assert!(f.value(q) >= c - 1e-12);
+                    prop_assert!(f.value(q.into()) >= c - 1e-12);
                 }
             }
         }
@@ -462,9 +462,9 @@ proptest! {
         let s = FilterSettings::builder().level(c).dt(dt).u_max(10.0).build().unwrap();
         let mut barrier = BarrierFilter::new(s, &gf).unwrap();
         let mut clf = ClfCbfFilter::new(s, &gf).unwrap();
-        for out in [barrier.filter(&gf, p, u, 0.0), clf.filter(&gf, p, u, 0.0)] {
+        for out in [barrier.filter(&gf, p.into(), u.into(), 0.0), clf.filter(&gf, p.into(), u.into(), 0.0)] {
             prop_assert!(f.value(out.next) <= c);
-            grid_dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
+            grid_dense_check(&f, p, out.next.into(), c).map_err(TestCaseError::fail)?;
         }
     }
 
@@ -478,11 +478,11 @@ proptest! {
         let mut filt = BarrierFilter::new(s, &gf).unwrap();
         let mut p = p0;
         for _ in 0..30 {
-            let g = gf.gradient(p);
+            let g = gf.gradient(p.into());
             let u = [gain * g[0] + bias[0], gain * g[1] + bias[1]];
-            let out = filt.filter(&gf, p, u, 0.0);
-            grid_dense_check(&f, p, out.next, c).map_err(TestCaseError::fail)?;
-            p = out.next;
+            let out = filt.filter(&gf, p.into(), u.into(), 0.0);
+            grid_dense_check(&f, p, out.next.into(), c).map_err(TestCaseError::fail)?;
+            p = <[f64; 2]>::from(out.next);
         }
     }
 }

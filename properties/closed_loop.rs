@@ -246,7 +246,10 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
     // The judge, for the body the cell checker judges (the reference's clearance).
     let judge = Judge::new(&problem.formula)
         .map_err(|e| TestCaseError::fail(format!("the judge cannot read the formula: {e}")))?
-        .with_workspace(problem.grid.origin(), problem.grid.upper());
+        .with_workspace(
+            <[f64; 2]>::from(problem.grid.origin()),
+            <[f64; 2]>::from(problem.grid.upper()),
+        );
     let escape_on = case.robot != RobotModel::IDEAL_POINT;
     if escape_on {
         let solved = match hclbf::SolvedScenario::solve(problem) {

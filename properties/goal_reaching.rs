@@ -187,7 +187,7 @@ fn goal_level(field: &Field) -> f64 {
                     (lo[0] + di * h).min(up[0] - 1e-9 * h),
                     (lo[1] + dj * h).min(up[1] - 1e-9 * h),
                 ];
-                m = m.min(field.value(q));
+                m = m.min(field.value(q.into()));
             }
         }
     }
@@ -199,8 +199,12 @@ fn goal_level(field: &Field) -> f64 {
 fn fd_gradient(field: &Field, p: [f64; 2]) -> [f64; 2] {
     let d = 1e-4 * field.grid().cell();
     [
-        (field.value([p[0] + d, p[1]]) - field.value([p[0] - d, p[1]])) / (2.0 * d),
-        (field.value([p[0], p[1] + d]) - field.value([p[0], p[1] - d])) / (2.0 * d),
+        (field.value(hclbf::Point::from([p[0] + d, p[1]]))
+            - field.value(hclbf::Point::from([p[0] - d, p[1]])))
+            / (2.0 * d),
+        (field.value(hclbf::Point::from([p[0], p[1] + d]))
+            - field.value(hclbf::Point::from([p[0], p[1] - d])))
+            / (2.0 * d),
     ]
 }
 
@@ -262,17 +266,17 @@ fn classify(
     };
     let saddle_at = |q: [f64; 2]| {
         let g = fd_gradient(field, q);
-        let v = field.value(q);
+        let v = field.value(q.into());
         v > 0.0 && g[0].hypot(g[1]) * h <= 1e-6 * v
     };
     match filter {
         FilterKind::Paper => {
             // Every step obeys the rule, judged by plain evaluations of V and ∇V.
             for (k, s) in steps.iter().enumerate() {
-                let (v, g) = (field.value(s.p), field.gradient(s.p));
+                let (v, g) = (field.value(s.p.into()), field.gradient(s.p.into()));
                 let lhs = g[0] * s.u[0] + g[1] * s.u[1];
                 let tol = 1e-9 * (g[0].hypot(g[1]) * s.u[0].hypot(s.u[1]) + k_alpha * v);
-                let held = s.u == [0.0, 0.0] && g == [0.0, 0.0];
+                let held = s.u == [0.0, 0.0] && g == hclbf::vector(0.0, 0.0);
                 if !(lhs <= -k_alpha * v + tol || held) {
                     return Err(format!(
                         "paper step {k} breaks its own rule: ∇V·u = {lhs:e} > −kα V = {:e}",
@@ -308,14 +312,14 @@ fn classify(
             for k in 0..=steps.len() {
                 let q = point(k);
                 let g = fd_gradient(field, q);
-                let v = field.value(q);
+                let v = field.value(q.into());
                 if U_MAX * (g[0].abs() + g[1].abs()) < (1.0 - 1e-3) * k_alpha * v {
                     return Ok(Miss::InfeasibleBound { step: k });
                 }
             }
             for (k, s) in steps.iter().enumerate() {
                 if s.status.contains("BarrierBoundIncompatible") {
-                    if field.value(s.p) > level {
+                    if field.value(s.p.into()) > level {
                         return Ok(Miss::BarrierIncompatible { step: k });
                     }
                     return Err(format!(
@@ -338,13 +342,13 @@ fn classify(
                         s.u_nominal[1].clamp(-U_MAX, U_MAX),
                     ]
                 };
-                let v0 = field.value(s.p);
+                let v0 = field.value(s.p.into());
                 let ceiling = if v0 <= level { level } else { v0 + 1e-12 };
                 let q = [s.p[0] + full[0] * dt, s.p[1] + full[1] * dt];
                 let bad = (0..=2000).any(|i| {
                     let t = i as f64 / 2000.0;
                     let x = [s.p[0] + t * (q[0] - s.p[0]), s.p[1] + t * (q[1] - s.p[1])];
-                    field.value(x) > ceiling - 1e-9 || in_unsafe(field, x)
+                    field.value(x.into()) > ceiling - 1e-9 || in_unsafe(field, x)
                 });
                 if bad {
                     return Ok(Miss::Halved { step: k });
@@ -389,7 +393,7 @@ fn prepare(case: &Case) -> Result<Prepared, TestCaseError> {
     let h = field.grid().cell();
     let start = [lo[0] + case.offset[0] * h, lo[1] + case.offset[1] * h];
     let v_g = goal_level(&field);
-    let v0 = field.value(start);
+    let v0 = field.value(start.into());
     if !(v_g > 0.0 && v0 >= v_g) {
         return Err(TestCaseError::fail(format!(
             "goal level {v_g} / start value {v0}: V < v_g must mean a goal square"
@@ -514,7 +518,7 @@ fn check(case: &Case) -> Result<Option<Miss>, TestCaseError> {
             "goal not reached within T = {:.3} s from {:?} (V₀ = {}): {why}; final point {:?}",
             prep.bound,
             prep.cx.start,
-            prep.field.value(prep.cx.start),
+            prep.field.value(prep.cx.start.into()),
             sim.final_point
         ))),
     }
@@ -591,7 +595,10 @@ fn committed_goal_misses_keep_their_classification() {
         let level =
             hclbf::filter::BarrierField::certified_level(&hclbf::filter::GridField::new(field))
                 - hclbf::scenario::loop_defaults::AUTO_LEVEL_GAP;
-        let start_cell = field.grid().cell_of(cx.start).expect("start in the grid");
+        let start_cell = field
+            .grid()
+            .cell_of(cx.start.into())
+            .expect("start in the grid");
         assert!(
             connected_free_cells(field.kinds(), field.grid().nx()).contains(&start_cell),
             "{name}: the start is not joined to the goal"

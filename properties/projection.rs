@@ -228,7 +228,7 @@ proptest! {
     /// scaled by the problem's magnitude.
     #[test]
     fn closed_form_equals_clarabel(u in vec2(10.0), a in normal(), b in -10.0..10.0f64) {
-        let x = match project_halfspace(u, a, b) {
+        let x = match project_halfspace(u.into(), a.into(), b) {
             HalfspaceProjection::Inside(x) | HalfspaceProjection::Projected(x) => x,
             HalfspaceProjection::Empty => panic!("non-empty half-space reported empty"),
         };
@@ -241,9 +241,9 @@ proptest! {
     #[test]
     fn output_satisfies_constraint(u in vec2(1e3), a in normal(), b in -1e3..1e3f64) {
         if let HalfspaceProjection::Inside(x) | HalfspaceProjection::Projected(x) =
-            project_halfspace(u, a, b)
+            project_halfspace(u.into(), a.into(), b)
         {
-            prop_assert!(dot(a, x) - b <= 1e-13 * (norm(a) * norm(x) + b.abs()));
+            prop_assert!(dot(a, x.into()) - b <= 1e-13 * (norm(a) * norm(x.into()) + b.abs()));
         } else {
             panic!("non-empty half-space reported empty");
         }
@@ -256,22 +256,22 @@ proptest! {
                                       field in radial_field(), p in vec2(2.0),
                                       k in 0.1..5.0f64) {
         if dot(a, u) <= b {
-            prop_assert_eq!(project_halfspace(u, a, b), HalfspaceProjection::Inside(u));
+            prop_assert_eq!(project_halfspace(u.into(), a.into(), b), HalfspaceProjection::Inside(u.into()));
         } else {
-            prop_assert!(matches!(project_halfspace(u, a, b), HalfspaceProjection::Projected(_)));
+            prop_assert!(matches!(project_halfspace(u.into(), a.into(), b), HalfspaceProjection::Projected(_)));
         }
         let s = FilterSettings::builder().k_alpha(k).dt(0.01).build().unwrap();
         let mut f = PaperFilter::new(s);
-        let out = f.filter(&field, p, u, 0.0);
-        let g = field.gradient(p);
-        if dot(g, u) <= -k * field.value(p) {
-            prop_assert_eq!(out.command, u);
+        let out = f.filter(&field, p.into(), u.into(), 0.0);
+        let g = field.gradient(p.into());
+        if dot(g.into(), u) <= -k * field.value(p.into()) {
+            prop_assert_eq!(out.command, hclbf::Vector::from(u));
             prop_assert_eq!(out.status, FilterStatus::Accepted);
             prop_assert!(!out.intervened);
         } else {
             prop_assert_eq!(out.status, FilterStatus::Projected);
-            prop_assert!(dot(g, out.command) + k * field.value(p)
-                <= 1e-13 * (norm(g) * norm(out.command) + k * field.value(p).abs()));
+            prop_assert!(dot(g.into(), out.command.into()) + k * field.value(p.into())
+                <= 1e-13 * (norm(g.into()) * norm(out.command.into()) + k * field.value(p.into()).abs()));
         }
     }
 
@@ -279,23 +279,23 @@ proptest! {
     /// second call may see a violation of a few ulps and correct it by that much).
     #[test]
     fn projection_is_idempotent(u in vec2(100.0), a in normal(), b in -100.0..100.0f64) {
-        let x = match project_halfspace(u, a, b) {
+        let x = match project_halfspace(u.into(), a.into(), b) {
             HalfspaceProjection::Inside(x) | HalfspaceProjection::Projected(x) => x,
             HalfspaceProjection::Empty => panic!("non-empty half-space reported empty"),
         };
-        let y = match project_halfspace(x, a, b) {
+        let y = match project_halfspace(x, a.into(), b) {
             HalfspaceProjection::Inside(y) | HalfspaceProjection::Projected(y) => y,
             HalfspaceProjection::Empty => panic!("non-empty half-space reported empty"),
         };
-        prop_assert!(norm([x[0] - y[0], x[1] - y[1]]) <= 1e-13 * (1.0 + norm(x)));
+        prop_assert!(norm([x[0] - y[0], x[1] - y[1]]) <= 1e-13 * (1.0 + norm(x.into())));
     }
 
     /// a = 0: all of R² if b ≥ 0 (u unchanged), empty if b < 0.
     #[test]
     fn zero_normal(u in vec2(10.0), b in -10.0..10.0f64) {
-        let r = project_halfspace(u, [0.0, 0.0], b);
+        let r = project_halfspace(u.into(), hclbf::vector(0.0, 0.0), b);
         if b >= 0.0 {
-            prop_assert_eq!(r, HalfspaceProjection::Inside(u));
+            prop_assert_eq!(r, HalfspaceProjection::Inside(u.into()));
         } else {
             prop_assert_eq!(r, HalfspaceProjection::Empty);
         }
@@ -321,27 +321,27 @@ proptest! {
         let mut barrier = BarrierFilter::new(s, &field).unwrap();
         let mut clf = ClfCbfFilter::new(s, &field).unwrap();
         let outs = [
-            paper.filter(&field, p, u, 0.0),
-            barrier.filter(&field, p, u, 0.0),
-            clf.filter(&field, p, u, 0.0),
+            paper.filter(&field, p.into(), u.into(), 0.0),
+            barrier.filter(&field, p.into(), u.into(), 0.0),
+            clf.filter(&field, p.into(), u.into(), 0.0),
         ];
         for out in outs {
-            prop_assert!(out.command.iter().chain(&out.next).all(|x| x.is_finite()), "{out:?}");
+            prop_assert!(out.command.iter().chain(out.next.iter()).all(|x| x.is_finite()), "{out:?}");
             prop_assert!(out.nominal_was_nonfinite && out.intervened);
         }
         prop_assert_eq!(SafetyFilter::<QuadraticField>::stats(&paper).nonfinite_nominal, 1);
         prop_assert_eq!(SafetyFilter::<QuadraticField>::stats(&barrier).nonfinite_nominal, 1);
         prop_assert_eq!(SafetyFilter::<QuadraticField>::stats(&clf).nonfinite_nominal, 1);
         // Paper: projection of 0 onto ∇Vᵀx ≤ −kα V is −kα V/‖∇V‖² ∇V (V > 0 off the goal).
-        let g = field.gradient(p);
-        let v = field.value(p);
-        if norm(g) > 1e-6 {
-            let expect = [-s.k_alpha() * v / dot(g, g) * g[0], -s.k_alpha() * v / dot(g, g) * g[1]];
+        let g = field.gradient(p.into());
+        let v = field.value(p.into());
+        if norm(g.into()) > 1e-6 {
+            let expect = [-s.k_alpha() * v / dot(g.into(), g.into()) * g[0], -s.k_alpha() * v / dot(g.into(), g.into()) * g[1]];
             let c = outs[0].command;
             prop_assert!(norm([c[0] - expect[0], c[1] - expect[1]]) <= 1e-12 * (1.0 + norm(expect)));
         }
         // Barrier inside the certified set: zero already satisfies ∇Vᵀ0 ≤ α(c − V).
-        prop_assert_eq!(outs[1].command, [0.0, 0.0]);
+        prop_assert_eq!(outs[1].command, hclbf::Vector::zeros());
     }
 
     /// clf-cbf: the command satisfies the bound exactly and the hard barrier to
@@ -360,7 +360,7 @@ proptest! {
         let s = FilterSettings::builder().level(level).u_max(u_max).rho(rho).dt(1e-9)
             .build().unwrap();
         let mut f = ClfCbfFilter::new(s, &field).unwrap();
-        let out = f.filter(&field, [0.0, 0.0], u, 0.0);
+        let out = f.filter(&field, hclbf::point(0.0, 0.0), u.into(), 0.0);
         let b_bar = s.alpha() * (level - v);
         let infeasible = -u_max * (a[0].abs() + a[1].abs()) > b_bar;
         match out.status {
@@ -403,19 +403,19 @@ struct LevelShim {
 }
 
 impl BarrierField for LevelShim {
-    fn value(&self, p: [f64; 2]) -> f64 {
+    fn value(&self, p: hclbf::Point) -> f64 {
         self.inner.value(p)
     }
-    fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+    fn gradient(&self, p: hclbf::Point) -> hclbf::Vector {
         self.inner.gradient(p)
     }
     fn certified_level(&self) -> f64 {
         self.c_star
     }
-    fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+    fn segment_max(&self, a: hclbf::Point, b: hclbf::Point) -> f64 {
         self.inner.segment_max(a, b)
     }
-    fn segment_meets_unsafe(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+    fn segment_meets_unsafe(&self, a: hclbf::Point, b: hclbf::Point) -> bool {
         self.inner.segment_meets_unsafe(a, b)
     }
 }
@@ -423,13 +423,13 @@ impl BarrierField for LevelShim {
 /// The goal `o` of a radial field: where ∇V = 0 (∇V = 2(p − o)/R², so o = p − R²/2 ∇V).
 fn goal_of(f: &QuadraticField) -> [f64; 2] {
     let r2 = radius_of(f).powi(2);
-    let g = f.gradient([0.0, 0.0]);
+    let g = f.gradient(hclbf::point(0.0, 0.0));
     [-r2 / 2.0 * g[0], -r2 / 2.0 * g[1]]
 }
 
 /// The radius `R` of a radial field, from its curvature: ∂V/∂x grows by 2/R² per unit.
 fn radius_of(f: &QuadraticField) -> f64 {
-    let k = f.gradient([1.0, 0.0])[0] - f.gradient([0.0, 0.0])[0];
+    let k = f.gradient(hclbf::point(1.0, 0.0))[0] - f.gradient(hclbf::point(0.0, 0.0))[0];
     (2.0 / k).sqrt()
 }
 
@@ -476,14 +476,14 @@ proptest! {
         let gf = GridField::new(&f);
         let s = FilterSettings::builder().k_alpha(k).dt(0.01).build().unwrap();
         let mut pf = PaperFilter::new(s);
-        let out = pf.filter(&gf, fp, u, 0.0);
-        let (v, g) = (f.value(fp), f.gradient(fp));
+        let out = pf.filter(&gf, fp.into(), u.into(), 0.0);
+        let (v, g) = (f.value(fp.into()), f.gradient(fp.into()));
         prop_assert!(out.command.iter().all(|x| x.is_finite()));
-        if dot(g, u) <= -k * v {
-            prop_assert_eq!(out.command, u);
+        if dot(g.into(), u) <= -k * v {
+            prop_assert_eq!(out.command, hclbf::Vector::from(u));
             prop_assert_eq!(out.status, FilterStatus::Accepted);
-        } else if g == [0.0, 0.0] {
-            prop_assert_eq!(out.command, [0.0, 0.0]);
+        } else if g == hclbf::vector(0.0, 0.0) {
+            prop_assert_eq!(out.command, hclbf::Vector::zeros());
             let empty = matches!(
                 out.status,
                 FilterStatus::Infeasible { reason: Infeasibility::EmptyHalfspace, .. }
@@ -491,8 +491,8 @@ proptest! {
             prop_assert!(empty, "status {:?}", out.status);
         } else {
             prop_assert_eq!(out.status, FilterStatus::Projected);
-            prop_assert!(dot(g, out.command) + k * v
-                <= 1e-12 * (norm(g) * norm(out.command) + k * v.abs()));
+            prop_assert!(dot(g.into(), out.command.into()) + k * v
+                <= 1e-12 * (norm(g.into()) * norm(out.command.into()) + k * v.abs()));
         }
     }
 }
@@ -519,16 +519,16 @@ proptest! {
                 [3.0, 3.0], [0.0, 0.0], [3.0 - 1e-15, 1.0], [-0.0, 2.9999999999999996],
             ]),
         ]) {
-        let (v, g) = f.value_and_gradient(fp);
-        let (v0, g0) = (f.value(fp), f.gradient(fp));
+        let (v, g) = f.value_and_gradient(fp.into());
+        let (v0, g0) = (f.value(fp.into()), f.gradient(fp.into()));
         prop_assert_eq!(v.to_bits(), v0.to_bits());
         prop_assert_eq!([g[0].to_bits(), g[1].to_bits()], [g0[0].to_bits(), g0[1].to_bits()]);
         // Outside the half-open grid box (as `Grid::cell_of` defines it): V = 1, ∇V = 0.
-        if f.grid().cell_of(fp).is_none() {
-            prop_assert_eq!((v, g), (1.0, [0.0, 0.0]));
+        if f.grid().cell_of(fp.into()).is_none() {
+            prop_assert_eq!((v, g), (1.0, hclbf::Vector::zeros()));
         }
         let gf = GridField::new(&f);
-        let (vb, gb) = BarrierField::value_and_gradient(&gf, fp);
+        let (vb, gb) = BarrierField::value_and_gradient(&gf, fp.into());
         prop_assert_eq!(vb.to_bits(), v0.to_bits());
         prop_assert_eq!([gb[0].to_bits(), gb[1].to_bits()], [g0[0].to_bits(), g0[1].to_bits()]);
     }

@@ -117,8 +117,8 @@ proptest! {
         for t in ts {
             let p = [lo[0] + t[0] * w[0], lo[1] + t[1] * w[1]];
             let p = [p[0].clamp(r.lo[0], r.hi[0]), p[1].clamp(r.lo[1], r.hi[1])];
-            prop_assert!(b.value.contains(f.value(p)), "{p:?}: {} not in {:?}", f.value(p), b.value);
-            let g = f.gradient(p);
+            prop_assert!(b.value.contains(f.value(p.into())), "{p:?}: {} not in {:?}", f.value(p.into()), b.value);
+            let g = f.gradient(p.into());
             prop_assert!(b.gradient[0].contains(g[0]) && b.gradient[1].contains(g[1]),
                 "{p:?}: {g:?} not in {:?}", b.gradient);
         }
@@ -132,7 +132,10 @@ fn sampled_distance_to_unsafe(f: &Field, a: [f64; 2], b: [f64; 2]) -> f64 {
     let g = f.grid();
     let squares: Vec<([f64; 2], [f64; 2])> = (0..g.len())
         .filter(|&idx| f.kinds()[idx] == CellKind::Unsafe)
-        .map(|idx| g.cell_square(idx))
+        .map(|idx| {
+            let (lo, hi) = g.cell_square(idx);
+            (lo.into(), hi.into())
+        })
         .collect();
     let mut m = f64::INFINITY;
     for k in 0..=2000 {
@@ -196,22 +199,22 @@ proptest! {
         'runs: for s in &starts {
             let mut p = [s[0] * side, s[1] * side];
             for u in &us {
-                if f.value(p) > level {
+                if f.value(p.into()) > level {
                     break;
                 }
-                let out = filter.filter(&gf, p, *u, 0.0);
+                let out = filter.filter(&gf, p.into(), hclbf::Vector::from(*u), 0.0);
                 let next = out.next;
                 let vn = f.value(next);
                 let near = if clearance == 0.0 {
-                    sampled_hits_unsafe(&f, p, next)
+                    sampled_hits_unsafe(&f, p, next.into())
                 } else {
-                    sampled_distance_to_unsafe(&f, p, next) <= clearance
+                    sampled_distance_to_unsafe(&f, p, next.into()) <= clearance
                 };
                 if vn.is_nan() || vn > level || near {
                     violated = Some((p, *u));
                     break 'runs;
                 }
-                p = next;
+                p = <[f64; 2]>::from(next);
             }
         }
         prop_assert!(!(violated.is_some() && proved),
@@ -219,10 +222,10 @@ proptest! {
         // Every counterexample the prover reports is one by the independent reference too.
         if let Some(cx) = proof.counterexample {
             let vn = f.value(cx.out.next);
-            let d = sampled_distance_to_unsafe(&f, cx.p, cx.out.next);
+            let d = sampled_distance_to_unsafe(&f, cx.p, cx.out.next.into());
             // Dense sampling can miss a corner graze by up to the sample spacing.
             let spacing = ((cx.out.next[0] - cx.p[0]).hypot(cx.out.next[1] - cx.p[1])) / 2000.0;
-            prop_assert!(f.value(cx.p) <= level);
+            prop_assert!(f.value(cx.p.into()) <= level);
             prop_assert!(vn.is_nan() || vn > level || d <= clearance + spacing + 1e-12,
                 "prover counterexample {cx:?} is not one: V(next) = {vn}, distance {d}");
         }
@@ -256,12 +259,12 @@ proptest! {
             for j in 0..n {
                 let p = [(i as f64 + 0.5) * 0.1 * sc.n as f64 / n as f64,
                          (j as f64 + 0.5) * 0.1 * sc.n as f64 / n as f64];
-                if f.value(p) > level {
+                if f.value(p.into()) > level {
                     continue;
                 }
                 for u in [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0],
                           [1.0, 1.0], [-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0]] {
-                    let next = filter.filter(&gf, p, u, 0.0).next;
+                    let next = filter.filter(&gf, p.into(), u.into(), 0.0).next;
                     let through = (0..=2000).any(|k| {
                         let t = k as f64 / 2000.0;
                         let q = [p[0] + t * (next[0] - p[0]), p[1] + t * (next[1] - p[1])];

@@ -90,7 +90,7 @@ proptest! {
     /// met to a few ulps from below (not needlessly slow).
     #[test]
     fn saturation_bounds_the_speed_and_keeps_the_direction(c in any::<SpeedCase>()) {
-        let (v, saturated) = saturate(c.u, c.speed);
+        let (v, saturated) = saturate(c.u.into(), c.speed);
         let n = c.u[0].hypot(c.u[1]);
         prop_assert!(v[0].hypot(v[1]) <= c.speed, "{v:?} exceeds {}", c.speed);
         if n <= c.speed {
@@ -120,7 +120,7 @@ proptest! {
         speed in prop_oneof![1e-6..10.0f64, 1e-200..1e-190f64, 1e190..1e200f64, Just(1e-140), Just(1e140)],
     ) {
         let u = [speed * (1.0 + delta) * theta.cos(), speed * (1.0 + delta) * theta.sin()];
-        let (v, saturated) = saturate(u, speed);
+        let (v, saturated) = saturate(u.into(), speed);
         prop_assert!(v.iter().all(|x| x.is_finite()));
         prop_assert!(v[0].hypot(v[1]) <= speed, "{v:?} exceeds {speed}");
         if u[0].hypot(u[1]) <= speed {
@@ -154,10 +154,10 @@ proptest! {
             Box::new(ClfCbfFilter::new(s, &f).unwrap()),
         ];
         for filt in filters.iter_mut() {
-            let out = filt.filter(&f, c.p, c.u, 0.0);
+            let out = filt.filter(&f, c.p.into(), c.u.into(), 0.0);
             let speed = out.command[0].hypot(out.command[1]);
             prop_assert!(speed <= c.speed, "{}: |u| = {speed} > {}", filt.name(), c.speed);
-            if filt.name() != "paper" && f.value(c.p) <= s.level() {
+            if filt.name() != "paper" && f.value(c.p.into()) <= s.level() {
                 let b = &f.unsafe_boxes()[0];
                 for k in 0..=400 {
                     let t = f64::from(k) / 400.0;
@@ -194,7 +194,7 @@ proptest! {
         let hi = [lo[0] + side, lo[1] + side];
         let g = gaps(lo, hi, b_lo, b_hi);
         let slack = 1e-9 * side;
-        let meets = r.meets_square_within(lo, hi, side, clearance);
+        let meets = r.meets_square_within(lo.into(), hi.into(), side, clearance);
         if g[0].hypot(g[1]) <= clearance {
             prop_assert!(meets, "gap {g:?} within {clearance} but the cell is free");
         }
@@ -205,7 +205,7 @@ proptest! {
         let inside = (0..2).all(|k| {
             lo[k] - clearance - slack >= b_lo[k] && hi[k] + clearance + slack <= b_hi[k]
         });
-        let kept = r.contains_square_within(lo, hi, side, clearance);
+        let kept = r.contains_square_within(lo.into(), hi.into(), side, clearance);
         let near = (0..2).any(|k| {
             ((lo[k] - clearance - slack) - b_lo[k]).abs() < 1e-12
                 || ((hi[k] + clearance + slack) - b_hi[k]).abs() < 1e-12

@@ -11,7 +11,7 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
-pub use hclbf_core::{compile, field, filter, grid, solve, stl};
+pub use hclbf_core::{compile, field, filter, geometry, grid, solve, stl};
 
 pub mod certify;
 pub mod check;
@@ -27,6 +27,7 @@ pub mod sim;
 
 pub use compile::{CompileError, CompiledSpec, PhaseKey, Schedule, compile_formula};
 pub use field::{Field, FieldError, stall_cells};
+pub use geometry::{DIM, Point, Vector, point, vector};
 pub use grid::{CellKind, Grid, GridError, Mask, MaskError, unreachable_free_cells};
 pub use problem::{PhaseField, Problem, ProblemError, SolvedPhase, SolvedScenario};
 // Two verdicts, named apart at the root: the prover's (`proved`, `counterexample`,

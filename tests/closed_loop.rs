@@ -33,8 +33,12 @@ fn check_trace(f: &Field, trace: &[hclbf::sim::FieldLoopStep], c: f64) {
                 s.p[0] + t * (s.out.next[0] - s.p[0]),
                 s.p[1] + t * (s.out.next[1] - s.p[1]),
             ];
-            assert!(f.value(q) <= c + 1e-12, "V = {} > {c} at {q:?}", f.value(q));
-            assert_ne!(f.kind_at(q), CellKind::Unsafe, "unsafe at {q:?}");
+            assert!(
+                f.value(q.into()) <= c + 1e-12,
+                "V = {} > {c} at {q:?}",
+                f.value(q.into())
+            );
+            assert_ne!(f.kind_at(q.into()), CellKind::Unsafe, "unsafe at {q:?}");
         }
     }
 }
@@ -55,7 +59,11 @@ fn every_policy_stays_safe_through_barrier_and_clf_cbf() {
     let adm = Admittance::new(1.0).unwrap();
     // Far from the goal V rounds to within 1e-4 of 1 (above c*): start where V < c.
     let p0 = [15.0, 15.0];
-    assert!(gf.value(p0) <= c, "start V = {}", gf.value(p0));
+    assert!(
+        gf.value(p0.into()) <= c,
+        "start V = {}",
+        gf.value(p0.into())
+    );
     let goal = [21.0, 21.0];
     let policies: Vec<Box<dyn Policy + '_>> = vec![
         Box::new(GoalPolicy::new(1.0, 0.2).unwrap()),
@@ -99,9 +107,9 @@ fn paper_filter_descends_with_small_steps_near_the_goal() {
     // The decrease condition forces dV/dt ≤ −kα V along the flow; with small steps V
     // must fall well below its start value.
     assert!(
-        gf.value(end) < 0.5 * gf.value(p0),
+        gf.value(end) < 0.5 * gf.value(p0.into()),
         "V: {} → {}",
-        gf.value(p0),
+        gf.value(p0.into()),
         gf.value(end)
     );
 }
@@ -140,7 +148,7 @@ fn barrier_recovers_from_a_far_start() {
     let mut pol = GoalPolicy::new(1.0, 0.2).unwrap();
     let adm = Admittance::new(1.0).unwrap();
     let p0 = [3.0, 3.0];
-    assert!(gf.value(p0) > c);
+    assert!(gf.value(p0.into()) > c);
     let trace = run_field_loop(&gf, &mut filt, &mut pol, adm, p0, [21.0, 21.0], 1000);
     for st in &trace {
         for k in 0..=200 {
@@ -149,13 +157,13 @@ fn barrier_recovers_from_a_far_start() {
                 st.p[0] + t * (st.out.next[0] - st.p[0]),
                 st.p[1] + t * (st.out.next[1] - st.p[1]),
             ];
-            assert_ne!(f.kind_at(q), CellKind::Unsafe, "unsafe at {q:?}");
-            assert!(f.value(q) <= gf.value(st.p).max(c) + 1e-12);
+            assert_ne!(f.kind_at(q.into()), CellKind::Unsafe, "unsafe at {q:?}");
+            assert!(f.value(q.into()) <= gf.value(st.p.into()).max(c) + 1e-12);
         }
     }
     let end = trace.last().unwrap().out.next;
     assert!(
-        gf.value(end) < gf.value(p0),
+        gf.value(end) < gf.value(p0.into()),
         "no progress: stuck at {end:?}"
     );
 }

@@ -21,6 +21,7 @@ const RANKS: &[(&str, &[(&str, u32)])] = &[
         "crates/core/src",
         &[
             ("stl", 0),
+            ("geometry", 0),
             ("grid", 0),
             ("compile", 1),
             ("field", 1),
@@ -32,6 +33,7 @@ const RANKS: &[(&str, &[(&str, u32)])] = &[
         "src",
         &[
             ("stl", 0),
+            ("geometry", 0),
             ("grid", 0),
             ("compile", 1),
             ("field", 1),
@@ -54,7 +56,9 @@ const RANKS: &[(&str, &[(&str, u32)])] = &[
 ];
 
 /// Core modules re-exported by `hclbf`; they are not files of `src/`.
-const REEXPORTED: &[&str] = &["stl", "grid", "compile", "field", "solve", "filter"];
+const REEXPORTED: &[&str] = &[
+    "stl", "geometry", "grid", "compile", "field", "solve", "filter",
+];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).unwrap() {

@@ -130,7 +130,7 @@ fn step_is_unsafe(f: &Field, a: [f64; 2], b: [f64; 2]) -> bool {
             let idx = g.index2(i, j).unwrap();
             if f.kinds()[idx] == CellKind::Unsafe {
                 let (lo, hi) = g.cell_square(idx);
-                if segment_meets_box(a, b, lo, hi) {
+                if segment_meets_box(a, b, lo.into(), hi.into()) {
                     return true;
                 }
             }
@@ -169,7 +169,7 @@ fn cases() -> Vec<Case> {
         let g = field.grid();
         let goals: Vec<[f64; 2]> = (0..g.len())
             .filter(|&i| field.kinds()[i] == CellKind::Goal)
-            .map(|i| g.center(i))
+            .map(|i| g.center(i).into())
             .collect();
         let n = goals.len() as f64;
         let goal = [
@@ -181,7 +181,7 @@ fn cases() -> Vec<Case> {
         while starts.len() < problem.scenario.starts.len() + 10 {
             let i = rng.below(g.len());
             if field.kinds()[i] == CellKind::Free {
-                starts.push(g.center(i));
+                starts.push(<[f64; 2]>::from(g.center(i)));
             }
         }
         let anywhere = starts.len();
@@ -191,7 +191,7 @@ fn cases() -> Vec<Case> {
         while safe < 10 {
             let i = rng.below(g.len());
             if field.kinds()[i] == CellKind::Free && field.value(g.center(i)) <= level {
-                starts.push(g.center(i));
+                starts.push(<[f64; 2]>::from(g.center(i)));
                 safe += 1;
             }
         }
@@ -254,7 +254,7 @@ fn unfiltered_it_collides_and_filtered_it_never_enters_an_unsafe_cell() {
             }
             // Filtered, from starts in the certified safe set {V ≤ c} (elsewhere the
             // barrier promises nothing).
-            if gf.value(p0) > c {
+            if gf.value(p0.into()) > c {
                 skipped += 1;
                 continue;
             }
@@ -267,7 +267,7 @@ fn unfiltered_it_collides_and_filtered_it_never_enters_an_unsafe_cell() {
                 let trace = run_field_loop(&gf, filt.as_mut(), &mut pol, adm, p0, case.goal, STEPS);
                 for st in &trace {
                     assert!(
-                        !step_is_unsafe(f, st.p, st.out.next),
+                        !step_is_unsafe(f, st.p, st.out.next.into()),
                         "{}: {} from {p0:?} enters an unsafe cell at {:?} → {:?}",
                         case.name,
                         filt.name(),

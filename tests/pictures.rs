@@ -92,7 +92,7 @@ fn share(
         .collect();
     let hits = cells
         .iter()
-        .filter(|&&i| at(buf, width, pixel(area, grid.center(i))) == colour)
+        .filter(|&&i| at(buf, width, pixel(area, <[f64; 2]>::from(grid.center(i)))) == colour)
         .count();
     (hits, cells.len())
 }

@@ -113,7 +113,7 @@ fn lemma_clearance_follows_the_distance_of_the_certified_set_to_the_wall() {
             .counterexample
             .expect("a goal point is within 0.6 of the wall");
         assert!(
-            f.value(cx.p) <= 1e-3 && cx.p[0] - 0.9 <= 0.6 + 1e-12,
+            f.value(cx.p.into()) <= 1e-3 && cx.p[0] - 0.9 <= 0.6 + 1e-12,
             "{cx:?}"
         );
         let again = replay(&f, kind, s.settings, 0.6, cx.p, cx.u).unwrap();
@@ -129,7 +129,7 @@ fn lemma_clearance_follows_the_distance_of_the_certified_set_to_the_wall() {
     }
     // The premise "V > 1e-3 one cell left of the goal" (x = 1.3) on every row.
     for j in 0..6 {
-        assert!(f.value([1.3, 0.05 + 0.1 * j as f64]) > 1e-3);
+        assert!(f.value(hclbf::point(1.3, 0.05 + 0.1 * j as f64)) > 1e-3);
     }
 }
 
@@ -233,7 +233,7 @@ fn removing_an_obstacle_grows_the_certified_set_and_adding_one_shrinks_it() {
     match adding {
         SwitchVerdict::Counterexample { p, v_from, v_to } => {
             assert!(v_from <= 0.9 && v_to > 0.9);
-            assert_eq!((b.value(p), a.value(p)), (v_from, v_to));
+            assert_eq!((b.value(p.into()), a.value(p.into())), (v_from, v_to));
         }
         v => panic!("expected a counterexample, got {v:?}"),
     }
@@ -259,7 +259,7 @@ fn sampling_finds_the_thin_wall_crossing_too() {
     for i in 0..32 {
         for j in 0..12 {
             let p = [0.025 + 0.05 * i as f64, 0.025 + 0.05 * j as f64];
-            if f.value(p) > level {
+            if f.value(p.into()) > level {
                 continue;
             }
             for u in [
@@ -272,7 +272,14 @@ fn sampling_finds_the_thin_wall_crossing_too() {
                 [1.0, -1.0],
                 [-1.0, 1.0],
             ] {
-                let next = SafetyFilter::<GridField>::filter(&mut paper, &gf, p, u, 0.0).next;
+                let next = SafetyFilter::<GridField>::filter(
+                    &mut paper,
+                    &gf,
+                    hclbf::Point::from(p),
+                    hclbf::Vector::from(u),
+                    0.0,
+                )
+                .next;
                 let hits_wall = (0..=1000).any(|k| {
                     let t = k as f64 / 1000.0;
                     let q = [p[0] + t * (next[0] - p[0]), p[1] + t * (next[1] - p[1])];
@@ -409,7 +416,10 @@ fn recovery_time_bound_holds_for_the_real_filter() {
         s.settings = s.settings.to_builder().speed(speed).build().unwrap();
         let squares: Vec<_> = (0..f.grid().len())
             .filter(|&i| f.kinds()[i] == CellKind::Unsafe)
-            .map(|i| f.grid().cell_square(i))
+            .map(|i| {
+                let (lo, hi) = f.grid().cell_square(i);
+                (lo.into(), hi.into())
+            })
             .collect();
         let rs = RecoverySettings::default();
         let rec = prove_recovery(&f, &s, &rs)
@@ -434,7 +444,7 @@ fn recovery_time_bound_holds_for_the_real_filter() {
                 (0.001, 0.999),
             ] {
                 let mut p = [lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1])];
-                let v0 = gf.value(p);
+                let v0 = gf.value(p.into());
                 let floor = s.settings.level() + rs.eta;
                 let (strict, k) = match (rec.steps_from(v0), rec.steps_from_off_collar(v0)) {
                     (Some(k), _) => (true, k),
@@ -460,13 +470,13 @@ fn recovery_time_bound_holds_for_the_real_filter() {
                         "{name}: start {:?} (V {v0}) still at V {v} after the proved {k} steps",
                         lo
                     );
-                    let out = filter.filter(&gf, p, [0.0, 0.0], 0.0);
+                    let out = filter.filter(&gf, p.into(), hclbf::vector(0.0, 0.0), 0.0);
                     let vn = gf.value(out.next);
                     assert!(
-                        out.halvings == 0 && out.next != p && vn < v,
+                        out.halvings == 0 && out.next != hclbf::Point::from(p) && vn < v,
                         "{name}: from {p:?} (V {v}) the step was not a full descent: {out:?}, V next {vn}"
                     );
-                    p = out.next;
+                    p = <[f64; 2]>::from(out.next);
                     v = vn;
                     steps += 1;
                 }
@@ -520,8 +530,8 @@ fn an_adversarial_nominal_stalls_recovery() {
         let (v, next) = nominals
             .iter()
             .map(|&u| {
-                let out = filter.filter(&gf, p, u, 0.0);
-                (gf.value(out.next), out.next)
+                let out = filter.filter(&gf, p.into(), u.into(), 0.0);
+                (gf.value(out.next), out.next.into())
             })
             .fold((f64::NEG_INFINITY, p), |a, b| if b.0 > a.0 { b } else { a });
         p = next;

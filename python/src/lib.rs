@@ -648,7 +648,7 @@ impl Controller {
             .cell
             .with_dependent_mut(|_, lp| {
                 let idx = lp.phase_at(t);
-                let value = lp.grid_field(idx).value(p);
+                let value = lp.grid_field(idx).value(p.into());
                 lp.filter_in(idx, p, u, t)
                     .map(|f| (f, idx, value, lp.goal()))
             })
@@ -661,7 +661,7 @@ impl Controller {
         let p = point_arg("p", &p)?;
         let t = finite_time(t)?;
         let lp = self.cell.borrow_dependent();
-        Ok(lp.grid_field(lp.phase_at(t)).value(p))
+        Ok(lp.grid_field(lp.phase_at(t)).value(p.into()))
     }
 
     /// Index of the current goal.

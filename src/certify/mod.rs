@@ -329,7 +329,7 @@ pub fn random_starts(solved: &SolvedScenario, n: usize, seed: u64) -> Vec<[f64; 
         let u = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
         let v = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
         let p = [lo[0] + u * (hi[0] - lo[0]), lo[1] + v * (hi[1] - lo[1])];
-        if gf.value(p) <= c && pf.field.kind_at(p) == CellKind::Free {
+        if gf.value(p.into()) <= c && pf.field.kind_at(p.into()) == CellKind::Free {
             out.push(p);
         }
     }
@@ -438,7 +438,7 @@ impl RunPlan {
         let (steps, dt) = (*steps, *dt);
         let judge = Judge::new(&problem.formula)
             .map_err(CertifyError::Judge)?
-            .with_workspace(problem.grid.origin(), problem.grid.upper());
+            .with_workspace(problem.grid.origin().into(), problem.grid.upper().into());
         let total = starts.len() * policies.len();
         let mut runs = Vec::with_capacity(total);
         for (k, &(start, scenario_start)) in starts.iter().enumerate() {

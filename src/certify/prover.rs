@@ -377,7 +377,7 @@ fn start_figures(solved: &SolvedScenario, r: &prove::Report) -> Vec<String> {
     {
         let f = ph.field();
         for p0 in &solved.problem().scenario.starts {
-            let v0 = f.value(*p0);
+            let v0 = f.value(crate::Point::from(*p0));
             let what = if v0 <= pp.level {
                 "inside the certified set".to_owned()
             } else if let Some(k) = rec.steps_from(v0) {

@@ -214,7 +214,7 @@ fn check_starts(
     findings: &mut Vec<Finding>,
 ) {
     for (k, &p) in problem.scenario.starts.iter().enumerate() {
-        let Some(idx) = problem.grid.cell_of(p) else {
+        let Some(idx) = problem.grid.cell_of(p.into()) else {
             findings.push(Finding {
                 severity: Severity::Error,
                 check: "start-outside",

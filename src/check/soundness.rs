@@ -607,7 +607,7 @@ pub fn check_violations(case: &ViolationCase) -> Result<(), String> {
     conjuncts(f, &mut parts);
     for &sel in &case.points {
         let p = point_in(&case.grid, f, sel);
-        if case.grid.cell_of(p).is_none() {
+        if case.grid.cell_of(p.into()).is_none() {
             continue; // outside the grid: unsafe by the border convention
         }
         for c in &parts {
@@ -851,7 +851,7 @@ pub fn run_of(case: &RunCase) -> Result<RunOutcome, String> {
         progress.observe(
             &schedule.spec,
             t,
-            p,
+            p.into(),
             mask.kind(cells[pick]) == CellKind::Goal,
         );
         points.push(p);

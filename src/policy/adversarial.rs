@@ -155,7 +155,7 @@ impl TowardNearestUnsafe {
 pub fn unsafe_centres(field: &Field) -> Vec<[f64; 2]> {
     (0..field.grid().len())
         .filter(|&i| field.kinds()[i] == CellKind::Unsafe)
-        .map(|i| field.grid().center(i))
+        .map(|i| field.grid().center(i).into())
         .collect()
 }
 
@@ -190,7 +190,7 @@ impl<F: BarrierField + ?Sized> Policy for AlongGradient<'_, F> {
         "adversarial-gradient"
     }
     fn force(&mut self, p: [f64; 2], _v: [f64; 2], _t: f64, _goal: [f64; 2]) -> [f64; 2] {
-        full_force(self.field.gradient(p), self.f_max)
+        full_force(<[f64; 2]>::from(self.field.gradient(p.into())), self.f_max)
     }
 }
 

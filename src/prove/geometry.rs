@@ -119,7 +119,14 @@ pub fn segment_violation(field: &Field, a: [f64; 2], b: [f64; 2], e: f64) -> Opt
                 continue;
             }
             let (lo, hi) = g.cell_square(idx);
-            let d = segment_box_distance(a, b, &Rect { lo, hi });
+            let d = segment_box_distance(
+                a,
+                b,
+                &Rect {
+                    lo: lo.into(),
+                    hi: hi.into(),
+                },
+            );
             if d <= e {
                 return Some((idx, d));
             }

@@ -196,7 +196,7 @@ fn search(
             probes.extend([r.lo, r.hi, [r.lo[0], r.hi[1]], [r.hi[0], r.lo[1]]]);
         }
         for p in probes {
-            let (vf, vt) = (from.value(p), to.value(p));
+            let (vf, vt) = (from.value(p.into()), to.value(p.into()));
             if vf <= c_from && vt > c_to {
                 stop.store(true, Ordering::Relaxed);
                 return Cell::Cx(p, vf, vt, examined);

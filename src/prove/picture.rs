@@ -14,7 +14,7 @@ pub fn proof_overlay(proof: &FieldProof) -> Overlay {
             .push(vec![lo, [hi[0], lo[1]], hi, [lo[0], hi[1]], lo]);
     }
     if let Some(cx) = &proof.counterexample {
-        o.paths.push(vec![cx.p, cx.out.next]);
+        o.paths.push(vec![cx.p, cx.out.next.into()]);
         o.marks.push(cx.p);
     }
     o

@@ -66,12 +66,12 @@ pub fn check_point<'a>(
     c: f64,
     clearance: f64,
 ) -> Option<(FilterOutput, StepViolation)> {
-    let v = gf.value(p);
+    let v = gf.value(p.into());
     // Written so that a NaN value counts as not certified / violated.
     if v.is_nan() || v > c {
         return None;
     }
-    let out = filter.filter(gf, p, u, 0.0);
+    let out = filter.filter(gf, p.into(), u.into(), 0.0);
     let next = out.next;
     if !(next[0].is_finite() && next[1].is_finite()) {
         return Some((out, StepViolation::NonFinite));
@@ -80,7 +80,7 @@ pub fn check_point<'a>(
     if vn.is_nan() || vn > c {
         return Some((out, StepViolation::LeavesSet { value_next: vn }));
     }
-    segment_violation(gf.field(), p, next, clearance)
+    segment_violation(gf.field(), p, next.into(), clearance)
         .map(|(cell, distance)| (out, StepViolation::NearUnsafe { cell, distance }))
 }
 

@@ -702,7 +702,10 @@ fn inside_quarters(field: &Field, idx: usize) -> [Rect; 4] {
     }
     let c = g.center(idx);
     [
-        Rect { lo, hi: c },
+        Rect {
+            lo: lo.into(),
+            hi: c.into(),
+        },
         Rect {
             lo: [c[0], lo[1]],
             hi: [hi[0], c[1]],
@@ -711,7 +714,10 @@ fn inside_quarters(field: &Field, idx: usize) -> [Rect; 4] {
             lo: [lo[0], c[1]],
             hi: [c[0], hi[1]],
         },
-        Rect { lo: c, hi },
+        Rect {
+            lo: c.into(),
+            hi: hi.into(),
+        },
     ]
 }
 
@@ -734,7 +740,7 @@ fn probe<'a>(
     p: [f64; 2],
 ) -> Option<Stuck> {
     use crate::filter::BarrierField;
-    let v = gf.value(p);
+    let v = gf.value(p.into());
     // (A NaN value is not outside the band either.)
     if v.is_nan() || v <= ctx.c + ctx.eta {
         return None;
@@ -742,7 +748,7 @@ fn probe<'a>(
     let m = ctx.nominal;
     let held = [[0.0, 0.0], [m, m], [-m, m], [m, -m], [-m, -m]]
         .into_iter()
-        .map(|u| (u, filter.filter(gf, p, u, 0.0)))
+        .map(|u| (u, filter.filter(gf, p.into(), u.into(), 0.0)))
         .find(|(_, out)| {
             matches!(
                 out.status,
@@ -750,7 +756,7 @@ fn probe<'a>(
                     reason: Infeasibility::StepRejected | Infeasibility::EmptyHalfspace,
                     ..
                 }
-            ) && out.next == p
+            ) && out.next == p.into()
         });
     held.map(|(u, _)| Stuck { p, u, value: v })
 }
@@ -1057,7 +1063,10 @@ mod tests {
         };
         let pi = p.intervals();
         let hull = Rect::from_intervals([pi[0] + d[0], pi[1] + d[1]]).hull(&p);
-        let idx = field.grid().cell_of(p.centre()).unwrap();
+        let idx = field
+            .grid()
+            .cell_of(crate::Point::from(p.centre()))
+            .unwrap();
         ctx.clear_of_unsafe(idx, &p, d, &hull, 2e-10)
     }
 

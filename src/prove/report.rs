@@ -70,8 +70,8 @@ pub fn counterexample_file(
         p: cx.p,
         u: cx.u,
         dt: s.settings.dt(),
-        command: cx.out.command,
-        next: cx.out.next.map(Float),
+        command: cx.out.command.into(),
+        next: cx.out.next.map(Float).into(),
         violation: cx.violation.describe(s.settings.level(), s.clearance),
     }
 }

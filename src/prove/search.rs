@@ -404,7 +404,10 @@ pub(super) fn quarters(field: &Field, idx: usize) -> [Rect; 4] {
     }
     let c = g.center(idx);
     [
-        Rect { lo, hi: c },
+        Rect {
+            lo: lo.into(),
+            hi: c.into(),
+        },
         Rect {
             lo: [c[0], lo[1]],
             hi: [hi[0], c[1]],
@@ -413,7 +416,10 @@ pub(super) fn quarters(field: &Field, idx: usize) -> [Rect; 4] {
             lo: [lo[0], c[1]],
             hi: [c[0], hi[1]],
         },
-        Rect { lo: c, hi },
+        Rect {
+            lo: c.into(),
+            hi: hi.into(),
+        },
     ]
 }
 

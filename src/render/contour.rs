@@ -80,7 +80,7 @@ mod tests {
         let grid = Grid::new([0.0, 0.0], 0.1, [12, 12]).unwrap();
         let kinds: Vec<CellKind> = (0..grid.len())
             .map(|i| {
-                let [x, y] = grid.center(i);
+                let [x, y]: [f64; 2] = grid.center(i).into();
                 if x < 0.2 && y < 0.2 {
                     CellKind::Goal
                 } else if (0.6..0.8).contains(&x) && (0.3..0.9).contains(&y) {
@@ -100,7 +100,10 @@ mod tests {
             for p in [a, b] {
                 // 1e-12: V is linear along the edge the crossing lies on, so the only error
                 // is the interpolation's rounding.
-                assert!((field.value([p.0, p.1]) - c).abs() < 1e-12, "{p:?}");
+                assert!(
+                    (field.value(crate::point(p.0, p.1)) - c).abs() < 1e-12,
+                    "{p:?}"
+                );
             }
         }
     }

@@ -534,8 +534,8 @@ fn draw_panel<DB: DrawingBackend>(
         let mut px = x0 + spacing / 2.0;
         while px < x1 {
             let p = [px, py];
-            let d = field.direction(p);
-            if field.kind_at(p) == CellKind::Free && d != [0.0, 0.0] {
+            let d = field.direction(p.into());
+            if field.kind_at(p.into()) == CellKind::Free && d != crate::vector(0.0, 0.0) {
                 let len = 0.4 * spacing;
                 let a = (px - d[0] * len, py - d[1] * len);
                 let b = (px + d[0] * len, py + d[1] * len);

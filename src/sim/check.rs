@@ -365,7 +365,7 @@ impl TrajectoryChecker {
                     continue;
                 }
                 let (a, b) = grid.cell_square(c);
-                if clip(p, q, a, b) {
+                if clip(p, q, a.into(), b.into()) {
                     return Some(Some(c));
                 }
             }
@@ -504,7 +504,7 @@ fn unsafe_rects(mask: &Mask) -> Vec<([f64; 2], [f64; 2])> {
                     row.push((i0, i, r));
                 }
                 None => {
-                    rects.push((lo, hi));
+                    rects.push((lo.into(), hi.into()));
                     row.push((i0, i, rects.len() - 1));
                 }
             }

@@ -43,10 +43,10 @@ where
     for k in 0..steps {
         let t = k as f64 * dt;
         let nominal = admittance.nominal(policy, p, v, t, goal);
-        let out = filter.filter(field, p, nominal, t);
+        let out = filter.filter(field, p.into(), nominal.into(), t);
         trace.push(FieldLoopStep { t, p, nominal, out });
-        p = out.next;
-        v = out.command;
+        p = out.next.into();
+        v = out.command.into();
     }
     trace
 }

@@ -169,8 +169,8 @@ pub fn goal_times(solved: &SolvedScenario, times: &[f64], points: &[[f64; 2]]) -
         let Some(idx) = solved.index(&key) else {
             break;
         };
-        let in_goal = solved.fields()[idx].field.kind_at(points[k + 1]) == CellKind::Goal;
-        progress.observe(spec, times[k + 1], points[k + 1], in_goal);
+        let in_goal = solved.fields()[idx].field.kind_at(points[k + 1].into()) == CellKind::Goal;
+        progress.observe(spec, times[k + 1], points[k + 1].into(), in_goal);
     }
     progress.reached().to_vec()
 }
@@ -520,8 +520,8 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
     pub fn observe(&mut self, p: [f64; 2], t: f64) {
         let spec = &self.problem.schedule.spec;
         if let Some(idx) = self.pending.take() {
-            let in_goal = self.solved.fields()[idx].field.kind_at(p) == CellKind::Goal;
-            self.progress.observe(spec, t, p, in_goal);
+            let in_goal = self.solved.fields()[idx].field.kind_at(p.into()) == CellKind::Goal;
+            self.progress.observe(spec, t, p.into(), in_goal);
         }
         self.set_key(self.problem.schedule.key_at(t, self.progress.goal()));
         self.observed_at = Some(t);
@@ -582,7 +582,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             && self.solved.escape(idx).is_some_and(|e| {
                 e.mask
                     .grid()
-                    .cell_of(p)
+                    .cell_of(p.into())
                     .is_some_and(|c| e.mask.kind(c) == CellKind::Free)
             })
     }
@@ -624,10 +624,10 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
             .expect("built above")
             .as_mut()
             .expect("escaping is never unfiltered");
-        let out = f.filter(eg, p, u, t);
+        let out = f.filter(eg, p.into(), u.into(), t);
         Ok(Filtered {
-            command: out.command,
-            next: out.next,
+            command: out.command.into(),
+            next: out.next.into(),
             intervened: true,
             status: format!("escaping, {}", status_text(&out)),
             halvings: out.halvings,
@@ -651,10 +651,10 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         let gf = &self.grid_fields[idx];
         Ok(match self.filters[idx].as_mut().expect("built above") {
             Some(f) => {
-                let out = f.filter(gf, p, u, t);
+                let out = f.filter(gf, p.into(), u.into(), t);
                 Filtered {
-                    command: out.command,
-                    next: out.next,
+                    command: out.command.into(),
+                    next: out.next.into(),
                     intervened: out.intervened,
                     status: status_text(&out),
                     halvings: out.halvings,
@@ -737,7 +737,7 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
                 admittance.nominal(&mut a, p, v, t, target)
             }
         };
-        let value = gf.value(p);
+        let value = gf.value(p.into());
         let f = self.filter_in(idx, p, u_nominal, t)?;
         self.pending = Some(idx);
         self.last_command = f.command;

@@ -725,7 +725,7 @@ fn recompute_loop(
     let mut lp = ClosedLoop::new(solved, &opts, nominal).map_err(loop_err)?;
     let start_certified = opts.filter.uses_level().then(|| {
         let gf = lp.grid_field(lp.phase_at(run.times[0]));
-        gf.value(run.refs[0]) <= opts.level.for_certified_level(gf.certified_level())
+        gf.value(run.refs[0].into()) <= opts.level.for_certified_level(gf.certified_level())
     });
     let commands = filter_alone(solved, &mut lp, file, run, path)?;
     let closed_loop = whole_loop(&mut lp, file, run, path)?;

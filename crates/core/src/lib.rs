@@ -13,12 +13,14 @@
 pub mod compile;
 pub mod field;
 pub mod filter;
+pub mod geometry;
 pub mod grid;
 pub mod solve;
 pub mod stl;
 
 pub use compile::{CompileError, CompiledSpec, PhaseKey, Schedule, compile_formula};
 pub use field::{Field, FieldError, stall_cells};
+pub use geometry::{DIM, Point, Vector, point, vector};
 pub use grid::{CellKind, Grid, GridError, Mask, MaskError, unreachable_free_cells};
 pub use solve::{
     Direct, LaplaceSolver, Multigrid, Solution, SolveError, SolveSettings, SolveStats, Sor,

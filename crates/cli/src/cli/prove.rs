@@ -237,8 +237,8 @@ fn print_text(solved: &SolvedScenario, r: &Report) {
                 "    counterexample: p = {:?}, u = {:?} → command {:?}, next {:?}: {}",
                 cx.p,
                 cx.u,
-                cx.out.command,
-                cx.out.next,
+                <[f64; 2]>::from(cx.out.command),
+                <[f64; 2]>::from(cx.out.next),
                 cx.violation.describe(pp.level, r.settings.clearance)
             );
         }

@@ -200,8 +200,8 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
             "scenario": scenario.display().to_string(),
             "phase": ph.label(),
             "p": p, "u": u,
-            "command": found.as_ref().map(|(o, _)| o.command),
-            "next": found.as_ref().map(|(o, _)| o.next.map(json_f64)),
+            "command": found.as_ref().map(|(o, _)| <[f64; 2]>::from(o.command)),
+            "next": found.as_ref().map(|(o, _)| <[f64; 2]>::from(o.next).map(json_f64)),
             "violation": now,
             "recorded_violation": recorded,
         });
@@ -220,8 +220,8 @@ fn replay_prove_counterexample(args: &Args, text: &str) -> anyhow::Result<Outcom
         match &found {
             Some((o, _)) => println!(
                 "  reproduced: command {:?}, next {:?}: {}\n  recorded:   {}",
-                o.command,
-                o.next,
+                <[f64; 2]>::from(o.command),
+                <[f64; 2]>::from(o.next),
                 now.as_deref().unwrap_or(""),
                 recorded
             ),
@@ -301,8 +301,10 @@ fn replay_trajectory(args: &Args, scenario: &std::path::Path) -> anyhow::Result<
     let dt = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
     // Beside the checker, the judge: the formula's boxes alone, by exact distances, for the
     // body the replay's checker judges on the recorded positions (the footprint radius).
-    let judge = hclbf::judge::Judge::new(&problem.formula)?
-        .with_workspace(problem.grid.origin(), problem.grid.upper());
+    let judge = hclbf::judge::Judge::new(&problem.formula)?.with_workspace(
+        <[f64; 2]>::from(problem.grid.origin()),
+        <[f64; 2]>::from(problem.grid.upper()),
+    );
     let judgement = judge.judge(&times, &points, robot.radius);
 
     let (barrier_breaks, inside_steps) = barrier_steps(&solved, &times, &refs);
@@ -361,7 +363,7 @@ fn barrier_steps(
         };
         let gf = &grid_fields[idx];
         let c = gf.certified_level() - loop_defaults::AUTO_LEVEL_GAP;
-        let (v0, v1) = (gf.value(refs[k]), gf.value(refs[k + 1]));
+        let (v0, v1) = (gf.value(refs[k].into()), gf.value(refs[k + 1].into()));
         if v0 <= c {
             inside_steps += 1;
             if v1 > c {
@@ -370,8 +372,8 @@ fn barrier_steps(
             }
         }
         let f = &solved.fields()[idx].field;
-        let in_goal = f.kind_at(refs[k + 1]) == CellKind::Goal;
-        progress.observe(spec, times[k + 1], refs[k + 1], in_goal);
+        let in_goal = f.kind_at(refs[k + 1].into()) == CellKind::Goal;
+        progress.observe(spec, times[k + 1], refs[k + 1].into(), in_goal);
     }
     (barrier_breaks, inside_steps)
 }

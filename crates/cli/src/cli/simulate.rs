@@ -242,8 +242,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     );
     // Beside the cell checker, the judge: the formula's boxes alone, for the same body (the
     // reference's clearance), by exact distances.
-    let judge = hclbf::judge::Judge::new(&problem.formula)?
-        .with_workspace(problem.grid.origin(), problem.grid.upper());
+    let judge = hclbf::judge::Judge::new(&problem.formula)?.with_workspace(
+        <[f64; 2]>::from(problem.grid.origin()),
+        <[f64; 2]>::from(problem.grid.upper()),
+    );
     let times: Vec<f64> = (0..=sim.steps.len()).map(|k| k as f64 * dt).collect();
     let mut points: Vec<[f64; 2]> = sim.steps.iter().map(|s| s.p).collect();
     points.push(sim.final_point);

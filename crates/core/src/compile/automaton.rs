@@ -116,7 +116,7 @@ impl Progress {
 
     /// Records the run at point `p` and time `t`, `in_goal`: whether it is in one of the
     /// current goal's cells. Returns whether the current goal changed.
-    pub fn observe(&mut self, spec: &CompiledSpec, t: f64, p: [f64; 2], in_goal: bool) -> bool {
+    pub fn observe(&mut self, spec: &CompiledSpec, t: f64, p: crate::Point, in_goal: bool) -> bool {
         let before = self.goal();
         match self.interrupt {
             Some(r) => {
@@ -214,7 +214,7 @@ mod tests {
     impl Progress {
         /// `observe` at a point in no trigger box.
         fn observe_at(&mut self, spec: &CompiledSpec, t: f64, in_goal: bool) -> bool {
-            self.observe(spec, t, [1e9, 1e9], in_goal)
+            self.observe(spec, t, crate::geometry::point(1e9, 1e9), in_goal)
         }
     }
 
@@ -226,30 +226,30 @@ mod tests {
         let mut p = Progress::new(&s);
         assert!(!p.done() && p.reached()[1] == Some(0.0));
         assert!(
-            p.observe(&s, 1.0, [0.5, 0.0], false),
+            p.observe(&s, 1.0, crate::geometry::point(0.5, 0.0), false),
             "a trigger: the response is current"
         );
         assert_eq!(p.goal(), 1);
         assert_eq!(p.window(&s), Some([1.0, 5.0]));
         assert!(
-            !p.observe(&s, 2.0, [0.5, 0.0], false),
+            !p.observe(&s, 2.0, crate::geometry::point(0.5, 0.0), false),
             "a second trigger at 2"
         );
         assert!(
-            p.observe(&s, 3.0, [2.0, 6.0], true),
+            p.observe(&s, 3.0, crate::geometry::point(2.0, 6.0), true),
             "met: both triggers discharged"
         );
         assert_eq!(p.goal(), 0);
         assert_eq!(p.reached()[1], Some(3.0));
-        p.observe(&s, 4.0, [6.0, 6.0], true);
+        p.observe(&s, 4.0, crate::geometry::point(6.0, 6.0), true);
         assert!(p.done());
         // A trigger whose window passes is a missed obligation.
         let mut q = Progress::new(&s);
-        q.observe(&s, 1.0, [0.5, 0.0], false);
-        q.observe(&s, 5.5, [2.0, 0.0], false);
+        q.observe(&s, 1.0, crate::geometry::point(0.5, 0.0), false);
+        q.observe(&s, 5.5, crate::geometry::point(2.0, 0.0), false);
         assert_eq!(q.reached()[1], None);
         assert_eq!(q.goal(), 0, "not pursued again");
-        q.observe(&s, 6.0, [6.0, 0.0], true);
+        q.observe(&s, 6.0, crate::geometry::point(6.0, 0.0), true);
         assert!(!q.done());
     }
 
@@ -259,29 +259,29 @@ mod tests {
     fn a_response_with_a_delay_counts_from_tau_plus_c_to_tau_plus_d() {
         let s = spec("F[0,30] (x > 5) & G[0,20] ((x >= 0 & x <= 1) -> F[2,4] (y > 5))");
         let mut p = Progress::new(&s);
-        p.observe(&s, 1.0, [0.5, 0.0], false);
+        p.observe(&s, 1.0, crate::geometry::point(0.5, 0.0), false);
         assert_eq!(p.window(&s), Some([3.0, 5.0]));
-        p.observe(&s, 2.0, [2.0, 6.0], true);
+        p.observe(&s, 2.0, crate::geometry::point(2.0, 6.0), true);
         assert_eq!(
             (p.goal(), p.reached()[1]),
             (1, None),
             "too early: still pending"
         );
-        p.observe(&s, 5.0, [2.0, 0.0], false);
+        p.observe(&s, 5.0, crate::geometry::point(2.0, 0.0), false);
         assert_eq!(
             (p.goal(), p.reached()[1]),
             (1, None),
             "at tau + d: not yet missed"
         );
-        p.observe(&s, 5.5, [2.0, 0.0], false);
+        p.observe(&s, 5.5, crate::geometry::point(2.0, 0.0), false);
         assert_eq!(
             (p.goal(), p.reached()[1]),
             (0, None),
             "after tau + d: missed"
         );
         let mut q = Progress::new(&s);
-        q.observe(&s, 1.0, [0.5, 0.0], false);
-        q.observe(&s, 5.0, [2.0, 6.0], true);
+        q.observe(&s, 1.0, crate::geometry::point(0.5, 0.0), false);
+        q.observe(&s, 5.0, crate::geometry::point(2.0, 6.0), true);
         assert_eq!(
             (q.goal(), q.reached()[1]),
             (0, Some(5.0)),
@@ -293,10 +293,10 @@ mod tests {
     fn a_trigger_margin_counts_positions_near_the_box() {
         let s = spec("F[0,30] (x > 5) & G[0,20] ((x >= 0 & x <= 1) -> F[0,4] (y > 5))");
         let mut exact = Progress::new(&s);
-        exact.observe(&s, 1.0, [1.004, 0.0], false);
+        exact.observe(&s, 1.0, crate::geometry::point(1.004, 0.0), false);
         assert_eq!(exact.goal(), 0, "outside the box: no trigger");
         let mut near = Progress::new(&s).with_trigger_margin(0.005);
-        near.observe(&s, 1.0, [1.004, 0.0], false);
+        near.observe(&s, 1.0, crate::geometry::point(1.004, 0.0), false);
         assert_eq!(near.goal(), 1, "within the tracking bound: a trigger");
     }
 

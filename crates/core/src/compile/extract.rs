@@ -501,9 +501,17 @@ mod tests {
         assert_eq!(c.goals.len(), 1);
         assert_eq!(c.constraints.len(), 1);
         assert_eq!(c.constraints[0].kind, ConstraintKind::KeepOut);
-        assert!(c.constraints[0].region.contains([0.0, 0.0]));
-        assert!(!c.constraints[0].region.contains([0.06, 0.0]));
-        assert!(c.goals[0].regions[0].contains([0.25, 0.25]));
+        assert!(
+            c.constraints[0]
+                .region
+                .contains(crate::geometry::point(0.0, 0.0))
+        );
+        assert!(
+            !c.constraints[0]
+                .region
+                .contains(crate::geometry::point(0.06, 0.0))
+        );
+        assert!(c.goals[0].regions[0].contains(crate::geometry::point(0.25, 0.25)));
     }
 
     #[test]
@@ -530,10 +538,10 @@ mod tests {
                 ([0.0, 40.0], false)
             ]
         );
-        assert!(c.goals[0].regions[0].contains([0.0, 7.0]));
-        assert!(!c.goals[0].regions[0].contains([0.2, 0.0]));
-        assert!(c.goals[1].regions[0].contains([3.0, 0.6]));
-        assert!(c.goals[2].regions[0].contains([3.0, -0.6]));
+        assert!(c.goals[0].regions[0].contains(crate::geometry::point(0.0, 7.0)));
+        assert!(!c.goals[0].regions[0].contains(crate::geometry::point(0.2, 0.0)));
+        assert!(c.goals[1].regions[0].contains(crate::geometry::point(3.0, 0.6)));
+        assert!(c.goals[2].regions[0].contains(crate::geometry::point(3.0, -0.6)));
         assert_eq!(c.latest_deadline(2), 35.0);
         assert_eq!(c.horizon(), 40.0);
         assert_eq!(

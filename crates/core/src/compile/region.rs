@@ -3,10 +3,11 @@
 
 use serde::Serialize;
 
+use crate::geometry::{DIM, Point};
 use crate::stl::CmpOp;
 
 /// Variables a region may constrain, in axis order.
-pub const AXES: [&str; 2] = ["x", "y"];
+pub const AXES: [&str; DIM] = ["x", "y"];
 
 /// Cell squares are widened by this fraction of the cell side before a safety test against a
 /// region (keep-out, keep-in), so that rounding in `origin + i * cell` can only make a cell
@@ -126,17 +127,17 @@ impl AxisRange {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Region {
     /// Ranges along x and y.
-    pub axes: [AxisRange; 2],
+    pub axes: [AxisRange; DIM],
     /// Per axis, the coordinates excluded by `!=` literals.
-    pub excluded: [Vec<f64>; 2],
+    pub excluded: [Vec<f64>; DIM],
 }
 
 impl Region {
     /// The whole plane.
     pub fn everything() -> Region {
         Region {
-            axes: [AxisRange::ALL; 2],
-            excluded: [Vec::new(), Vec::new()],
+            axes: [AxisRange::ALL; DIM],
+            excluded: std::array::from_fn(|_| Vec::new()),
         }
     }
 
@@ -150,13 +151,13 @@ impl Region {
     }
 
     /// Whether the point lies in the region.
-    pub fn contains(&self, p: [f64; 2]) -> bool {
-        (0..2).all(|k| self.axes[k].contains(p[k]) && !self.excluded[k].contains(&p[k]))
+    pub fn contains(&self, p: Point) -> bool {
+        (0..DIM).all(|k| self.axes[k].contains(p[k]) && !self.excluded[k].contains(&p[k]))
     }
 
     /// Whether the region holds no point.
     pub fn is_empty(&self) -> bool {
-        (0..2).any(|k| {
+        (0..DIM).any(|k| {
             let r = &self.axes[k];
             r.is_empty() || (r.lo.value == r.hi.value && self.excluded[k].contains(&r.lo.value))
         })
@@ -171,17 +172,17 @@ impl Region {
     /// box. Used for keep-out: a `true` here makes the cell unsafe. The `!=` lines are not
     /// subtracted (a square meeting the box only on such a line is still called meeting),
     /// which errs toward unsafe.
-    pub fn meets_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
+    pub fn meets_square(&self, lo: Point, hi: Point, side: f64) -> bool {
         let e = SQUARE_SLACK * side;
-        (0..2).all(|k| self.axes[k].meets_closed(lo[k] - e, hi[k] + e))
+        (0..DIM).all(|k| self.axes[k].meets_closed(lo[k] - e, hi[k] + e))
     }
 
     /// Whether the closed square `[lo, hi]`, widened by [`SQUARE_SLACK`]·`side`, lies
     /// inside the region. Used for keep-in: a `false` makes the cell unsafe, and widening
     /// makes that conservative.
-    pub fn contains_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
+    pub fn contains_square(&self, lo: Point, hi: Point, side: f64) -> bool {
         let e = SQUARE_SLACK * side;
-        (0..2).all(|k| {
+        (0..DIM).all(|k| {
             self.axes[k].contains_closed(lo[k] - e, hi[k] + e) && !self.cut(k, lo[k] - e, hi[k] + e)
         })
     }
@@ -190,36 +191,24 @@ impl Region {
     /// [`SQUARE_SLACK`]·`side`) meets the box: the cell holds a point within `clearance`
     /// (in the max norm, so within it in the Euclidean norm too) of the region. Used for
     /// keep-out regions around a robot's body; `clearance = 0` is [`Region::meets_square`].
-    pub fn meets_square_within(
-        &self,
-        lo: [f64; 2],
-        hi: [f64; 2],
-        side: f64,
-        clearance: f64,
-    ) -> bool {
+    pub fn meets_square_within(&self, lo: Point, hi: Point, side: f64, clearance: f64) -> bool {
         if clearance == 0.0 {
             return self.meets_square(lo, hi, side);
         }
         let e = SQUARE_SLACK * side + clearance;
-        (0..2).all(|k| self.axes[k].meets_closed(lo[k] - e, hi[k] + e))
+        (0..DIM).all(|k| self.axes[k].meets_closed(lo[k] - e, hi[k] + e))
     }
 
     /// Whether the closed square `[lo, hi]` grown by `clearance` on every side (and by
     /// [`SQUARE_SLACK`]·`side`) lies inside the region: every point of the cell keeps a
     /// disc of radius `clearance` inside a keep-in region. `clearance = 0` is
     /// [`Region::contains_square`].
-    pub fn contains_square_within(
-        &self,
-        lo: [f64; 2],
-        hi: [f64; 2],
-        side: f64,
-        clearance: f64,
-    ) -> bool {
+    pub fn contains_square_within(&self, lo: Point, hi: Point, side: f64, clearance: f64) -> bool {
         if clearance == 0.0 {
             return self.contains_square(lo, hi, side);
         }
         let e = SQUARE_SLACK * side + clearance;
-        (0..2).all(|k| {
+        (0..DIM).all(|k| {
             self.axes[k].contains_closed(lo[k] - e, hi[k] + e) && !self.cut(k, lo[k] - e, hi[k] + e)
         })
     }
@@ -228,9 +217,9 @@ impl Region {
     /// the region. Used for goals: a goal box whose edges fall on cell edges (up to the
     /// rounding of `origin + i·cell`) keeps its border cells. Goals carry no safety claim;
     /// a goal cell may stick out of its box by at most the slack.
-    pub fn holds_square(&self, lo: [f64; 2], hi: [f64; 2], side: f64) -> bool {
+    pub fn holds_square(&self, lo: Point, hi: Point, side: f64) -> bool {
         let e = SQUARE_SLACK * side;
-        (0..2).all(|k| {
+        (0..DIM).all(|k| {
             self.axes[k].contains_closed(lo[k] + e, hi[k] - e) && !self.cut(k, lo[k] + e, hi[k] - e)
         })
     }
@@ -262,8 +251,8 @@ mod tests {
         let mut r = Region::everything();
         r.restrict(0, CmpOp::Gt, 1.0);
         r.restrict(0, CmpOp::Le, 2.0);
-        assert!(!r.contains([1.0, 0.0]));
-        assert!(r.contains([2.0, 0.0]));
+        assert!(!r.contains(crate::geometry::point(1.0, 0.0)));
+        assert!(r.contains(crate::geometry::point(2.0, 0.0)));
         // A square ending exactly at the open end does not meet it (up to the slack).
         assert!(!r.axes[0].meets_closed(0.0, 1.0));
         assert!(r.axes[0].meets_closed(0.0, 1.0 + 1e-12));
@@ -281,18 +270,55 @@ mod tests {
         r.restrict(1, CmpOp::Le, 1.0);
         // A cell 0.05 left of the box: met within 0.06, not within 0.04.
         let (lo, hi) = ([0.85, 0.4], [0.95, 0.5]);
-        assert!(!r.meets_square(lo, hi, 0.1));
-        assert!(r.meets_square_within(lo, hi, 0.1, 0.06));
-        assert!(!r.meets_square_within(lo, hi, 0.1, 0.04));
+        assert!(!r.meets_square(
+            crate::geometry::Point::from(lo),
+            crate::geometry::Point::from(hi),
+            0.1
+        ));
+        assert!(r.meets_square_within(
+            crate::geometry::Point::from(lo),
+            crate::geometry::Point::from(hi),
+            0.1,
+            0.06
+        ));
+        assert!(!r.meets_square_within(
+            crate::geometry::Point::from(lo),
+            crate::geometry::Point::from(hi),
+            0.1,
+            0.04
+        ));
         // A cell inside, 0.05 from the left edge: kept in within 0.04, not within 0.06.
         let (lo, hi) = ([1.05, 0.4], [1.15, 0.5]);
-        assert!(r.contains_square(lo, hi, 0.1));
-        assert!(r.contains_square_within(lo, hi, 0.1, 0.04));
-        assert!(!r.contains_square_within(lo, hi, 0.1, 0.06));
+        assert!(r.contains_square(
+            crate::geometry::Point::from(lo),
+            crate::geometry::Point::from(hi),
+            0.1
+        ));
+        assert!(r.contains_square_within(
+            crate::geometry::Point::from(lo),
+            crate::geometry::Point::from(hi),
+            0.1,
+            0.04
+        ));
+        assert!(!r.contains_square_within(
+            crate::geometry::Point::from(lo),
+            crate::geometry::Point::from(hi),
+            0.1,
+            0.06
+        ));
         // Zero clearance is the plain test, bit for bit.
         assert_eq!(
-            r.meets_square_within(lo, hi, 0.1, 0.0),
-            r.meets_square(lo, hi, 0.1)
+            r.meets_square_within(
+                crate::geometry::Point::from(lo),
+                crate::geometry::Point::from(hi),
+                0.1,
+                0.0
+            ),
+            r.meets_square(
+                crate::geometry::Point::from(lo),
+                crate::geometry::Point::from(hi),
+                0.1
+            )
         );
     }
 
@@ -300,9 +326,17 @@ mod tests {
     fn equality_is_a_closed_point() {
         let mut r = Region::everything();
         r.restrict(1, CmpOp::Eq, 0.5);
-        assert!(r.contains([7.0, 0.5]));
-        assert!(!r.contains([7.0, 0.5000001]));
-        assert!(r.meets_square([0.0, 0.4], [1.0, 0.5], 0.1));
-        assert!(!r.contains_square([0.0, 0.4], [1.0, 0.5], 0.1));
+        assert!(r.contains(crate::geometry::point(7.0, 0.5)));
+        assert!(!r.contains(crate::geometry::point(7.0, 0.5000001)));
+        assert!(r.meets_square(
+            crate::geometry::point(0.0, 0.4),
+            crate::geometry::point(1.0, 0.5),
+            0.1
+        ));
+        assert!(!r.contains_square(
+            crate::geometry::point(0.0, 0.4),
+            crate::geometry::point(1.0, 0.5),
+            0.1
+        ));
     }
 }

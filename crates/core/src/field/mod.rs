@@ -22,6 +22,7 @@ mod stall;
 
 pub use stall::{Descent, descend, stall_cells};
 
+use crate::geometry::{Point, Vector};
 use crate::grid::{CellKind, Grid, Mask};
 use std::sync::OnceLock;
 
@@ -156,14 +157,14 @@ impl Field {
     }
 
     /// Kind of the cell containing `p`; `Unsafe` outside the grid or for NaN input.
-    pub fn kind_at(&self, p: [f64; 2]) -> CellKind {
+    pub fn kind_at(&self, p: Point) -> CellKind {
         self.grid
             .cell_of(p)
             .map_or(CellKind::Unsafe, |i| self.kinds[i])
     }
 
     /// V(p) = 1 − W(p), bilinear in cell-centre values; 1 outside the grid or for NaN.
-    pub fn value(&self, p: [f64; 2]) -> f64 {
+    pub fn value(&self, p: Point) -> f64 {
         match self.local(p) {
             Some(t) => 1.0 - self.interp(t).0,
             None => 1.0,
@@ -172,14 +173,14 @@ impl Field {
 
     /// ∇V(p) in world units (derivative of the bilinear interpolant); `[0, 0]` outside
     /// the grid or for NaN input.
-    pub fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+    pub fn gradient(&self, p: Point) -> Vector {
         match self.local(p) {
             Some(t) => {
                 let (_, gx, gy) = self.interp(t);
                 let h = self.grid.cell();
-                [-gx / h, -gy / h]
+                Vector::new(-gx / h, -gy / h)
             }
-            None => [0.0, 0.0],
+            None => Vector::zeros(),
         }
     }
 
@@ -187,35 +188,35 @@ impl Field {
     /// `(self.value(p), self.gradient(p))` (same interpolation, same operations), at
     /// about half the cost. The filters need both at every step.
     #[inline]
-    pub fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+    pub fn value_and_gradient(&self, p: Point) -> (f64, Vector) {
         match self.local(p) {
             Some(t) => {
                 let (w, gx, gy) = self.interp(t);
                 let h = self.grid.cell();
-                (1.0 - w, [-gx / h, -gy / h])
+                (1.0 - w, Vector::new(-gx / h, -gy / h))
             }
-            None => (1.0, [0.0, 0.0]),
+            None => (1.0, Vector::zeros()),
         }
     }
 
     /// Unit vector along −∇V(p), computed from log W so that it survives where W
     /// underflows; `[0, 0]` outside the grid, for NaN input, or where the interpolant
     /// is flat or identically zero.
-    pub fn direction(&self, p: [f64; 2]) -> [f64; 2] {
+    pub fn direction(&self, p: Point) -> Vector {
         let Some(t) = self.local(p) else {
-            return [0.0, 0.0];
+            return Vector::zeros();
         };
         let (_, gx, gy) = self.interp_scaled(t);
         let n = gx.hypot(gy);
         if n > 0.0 && n.is_finite() {
-            [gx / n, gy / n]
+            Vector::new(gx / n, gy / n)
         } else {
-            [0.0, 0.0]
+            Vector::zeros()
         }
     }
 
     /// log W(p) of the interpolant (−∞ where it is 0, and outside the grid or for NaN).
-    pub fn log_w_at(&self, p: [f64; 2]) -> f64 {
+    pub fn log_w_at(&self, p: Point) -> f64 {
         let Some(t) = self.local(p) else {
             return f64::NEG_INFINITY;
         };
@@ -277,7 +278,7 @@ impl Field {
     /// The inside test is `Grid::cell_of`'s, on the very same quotients (so the
     /// half-open box and NaN handling agree bit for bit), without computing the index.
     #[inline]
-    fn local(&self, p: [f64; 2]) -> Option<[f64; 2]> {
+    fn local(&self, p: Point) -> Option<[f64; 2]> {
         let o = self.grid.origin();
         let h = self.grid.cell();
         let [nx, ny] = self.grid.shape();

@@ -16,12 +16,12 @@ fn small() -> Field {
 fn value_at_centres_and_midpoints() {
     let f = small();
     // Centre of cell (1, 0) is (1.75, -0.75): V = 1 - 0.5.
-    assert!((f.value([1.75, -0.75]) - 0.5).abs() < 1e-15);
+    assert!((f.value(crate::geometry::point(1.75, -0.75)) - 0.5).abs() < 1e-15);
     // Midway between centres of (0,0) and (1,0), and (0,1),(1,1): mean of four W.
     let w = (1.0 + 0.5 + 0.4 + 0.2) / 4.0;
-    assert!((f.value([1.5, -0.5]) - (1.0 - w)).abs() < 1e-15);
+    assert!((f.value(crate::geometry::point(1.5, -0.5)) - (1.0 - w)).abs() < 1e-15);
     // Gradient there: dW/dx = ((0.5-1) + (0.2-0.4))/2 per cell, cell = 0.5.
-    let g = f.gradient([1.5, -0.5]);
+    let g = f.gradient(crate::geometry::point(1.5, -0.5));
     assert!((g[0] - 0.35 / 0.5).abs() < 1e-14, "{g:?}");
     assert!((g[1] - ((1.0 - 0.4) + (0.5 - 0.2)) / 2.0 / 0.5).abs() < 1e-14);
 }
@@ -39,10 +39,10 @@ fn outside_nan_and_huge_inputs_are_safe() {
         [f64::NEG_INFINITY, -0.5],
         [1e300, -1e300],
     ] {
-        assert_eq!(f.value(p), 1.0, "{p:?}");
-        assert_eq!(f.gradient(p), [0.0, 0.0]);
-        assert_eq!(f.direction(p), [0.0, 0.0]);
-        assert_eq!(f.kind_at(p), CellKind::Unsafe);
+        assert_eq!(f.value(p.into()), 1.0, "{p:?}");
+        assert_eq!(f.gradient(p.into()), crate::geometry::vector(0.0, 0.0));
+        assert_eq!(f.direction(p.into()), crate::geometry::vector(0.0, 0.0));
+        assert_eq!(f.kind_at(p.into()), CellKind::Unsafe);
     }
     // Lower corner and borders are inside and finite (ghost W = 0 beyond them).
     for p in [
@@ -51,12 +51,12 @@ fn outside_nan_and_huge_inputs_are_safe() {
         [2.4999999, -0.0000001],
         [1.75, -1.0],
     ] {
-        let v = f.value(p);
-        let g = f.gradient(p);
+        let v = f.value(p.into());
+        let g = f.gradient(p.into());
         assert!(v.is_finite() && (0.0..=1.0).contains(&v), "{p:?}");
         assert!(g[0].is_finite() && g[1].is_finite());
     }
-    assert_eq!(f.kind_at([1.1, -0.9]), CellKind::Goal);
+    assert_eq!(f.kind_at(crate::geometry::point(1.1, -0.9)), CellKind::Goal);
 }
 
 #[test]
@@ -71,7 +71,7 @@ fn min_on_cell_matches_dense_sampling() {
                 // Stay inside the half-open square so `value` does not hit the outside rule.
                 let x = lo[0] + (hi[0] - lo[0]) * (a as f64 / 40.0) * (1.0 - 1e-12);
                 let y = lo[1] + (hi[1] - lo[1]) * (b as f64 / 40.0) * (1.0 - 1e-12);
-                sampled = sampled.min(f.value([x, y]));
+                sampled = sampled.min(f.value(crate::geometry::point(x, y)));
             }
         }
         assert!(exact <= sampled + 1e-12, "cell {idx}: {exact} > {sampled}");
@@ -87,15 +87,19 @@ fn direction_survives_underflow() {
     use CellKind::*;
     let m = Mask::new(g, vec![Free, Free, Goal]).unwrap();
     let f = Field::from_log_w(&m, vec![-2001.0, -2000.0, 0.0]).unwrap();
-    assert_eq!(f.gradient([0.6, 0.5]), [0.0, 0.0], "W underflows");
-    let d = f.direction([0.6, 0.5]);
+    assert_eq!(
+        f.gradient(crate::geometry::point(0.6, 0.5)),
+        crate::geometry::vector(0.0, 0.0),
+        "W underflows"
+    );
+    let d = f.direction(crate::geometry::point(0.6, 0.5));
     // The same patch shifted into the f64 range gives the reference direction.
     let g = Field::from_log_w(&m, vec![-11.0, -10.0, 0.0]).unwrap();
-    let r = g.gradient([0.6, 0.5]);
+    let r = g.gradient(crate::geometry::point(0.6, 0.5));
     let n = r[0].hypot(r[1]);
     assert!(d[0] > 0.0, "points towards the goal: {d:?}");
     assert!((d[0] + r[0] / n).abs() < 1e-12 && (d[1] + r[1] / n).abs() < 1e-12);
-    assert!((f.log_w_at([1.5, 0.5]) - -2000.0).abs() < 1e-9);
+    assert!((f.log_w_at(crate::geometry::point(1.5, 0.5)) - -2000.0).abs() < 1e-9);
 }
 
 #[test]
@@ -128,15 +132,19 @@ fn gradient_is_the_derivative_of_value_on_a_solved_field() {
             if near_kink(local[0]) || near_kink(local[1]) {
                 continue;
             }
-            let g = f.gradient(p);
-            let dx = (f.value([p[0] + h, p[1]]) - f.value([p[0] - h, p[1]])) / (2.0 * h);
-            let dy = (f.value([p[0], p[1] + h]) - f.value([p[0], p[1] - h])) / (2.0 * h);
+            let g = f.gradient(p.into());
+            let dx = (f.value(crate::geometry::Point::from([p[0] + h, p[1]]))
+                - f.value(crate::geometry::Point::from([p[0] - h, p[1]])))
+                / (2.0 * h);
+            let dy = (f.value(crate::geometry::Point::from([p[0], p[1] + h]))
+                - f.value(crate::geometry::Point::from([p[0], p[1] - h])))
+                / (2.0 * h);
             // Bilinear: exact in x and y separately, so only rounding (~1e-16/h) remains.
             assert!(
                 (g[0] - dx).abs() <= 1e-8 && (g[1] - dy).abs() <= 1e-8,
                 "{p:?}: {g:?} vs {dx},{dy}"
             );
-            let v = f.value(p);
+            let v = f.value(p.into());
             assert!((0.0..=1.0).contains(&v));
             checked += 1;
         }
@@ -156,7 +164,7 @@ fn min_on_cell_bounds_a_solved_field_from_below() {
             for b in 0..=16 {
                 let x = lo[0] + (hi[0] - lo[0]) * (a as f64 / 16.0) * (1.0 - 1e-12);
                 let y = lo[1] + (hi[1] - lo[1]) * (b as f64 / 16.0) * (1.0 - 1e-12);
-                sampled = sampled.min(f.value([x, y]));
+                sampled = sampled.min(f.value(crate::geometry::point(x, y)));
             }
         }
         let exact = f.min_on_cell(idx);

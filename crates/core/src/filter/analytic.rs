@@ -4,6 +4,7 @@
 
 use super::BarrierField;
 use super::segment::segment_meets_box;
+use crate::geometry::{Point, Vector};
 
 /// An axis-aligned closed box `[lo, hi]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,11 +70,11 @@ impl QuadraticField {
             self.h[0][0] * d[0] + self.h[0][1] * d[1],
             self.h[1][0] * d[0] + self.h[1][1] * d[1],
         ];
-        let ga = self.gradient(a);
+        let ga = self.gradient_at(a);
         (
             0.5 * (d[0] * hd[0] + d[1] * hd[1]),
             ga[0] * d[0] + ga[1] * d[1],
-            self.value(a),
+            self.value_at(a),
         )
     }
 
@@ -99,7 +100,7 @@ impl QuadraticField {
                 (-self.g[1] * self.h[0][0] + self.g[0] * self.h[1][0]) / det,
             ];
             if (r.lo[0]..=r.hi[0]).contains(&p[0]) && (r.lo[1]..=r.hi[1]).contains(&p[1]) {
-                m = m.min(self.value(p));
+                m = m.min(self.value_at(p));
             }
         }
         m
@@ -107,11 +108,11 @@ impl QuadraticField {
 
     fn segment_min(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
         let (qa, qb, _) = self.quad_coeffs(a, b);
-        let mut m = self.value(a).min(self.value(b));
+        let mut m = self.value_at(a).min(self.value_at(b));
         if qa > 0.0 {
             let t = -qb / (2.0 * qa);
             if t > 0.0 && t < 1.0 {
-                m = m.min(self.value(lerp(a, b, t)));
+                m = m.min(self.value_at(lerp(a, b, t)));
             }
         }
         m
@@ -122,38 +123,50 @@ fn lerp(a: [f64; 2], b: [f64; 2], t: f64) -> [f64; 2] {
     [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
 }
 
-impl BarrierField for QuadraticField {
-    fn value(&self, p: [f64; 2]) -> f64 {
+// The field's own arithmetic works on coordinate arrays; the trait's points and vectors
+// are converted at the boundary (bit for bit).
+impl QuadraticField {
+    fn value_at(&self, p: [f64; 2]) -> f64 {
         let hp = [
             self.h[0][0] * p[0] + self.h[0][1] * p[1],
             self.h[1][0] * p[0] + self.h[1][1] * p[1],
         ];
         self.v0 + self.g[0] * p[0] + self.g[1] * p[1] + 0.5 * (p[0] * hp[0] + p[1] * hp[1])
     }
-    fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+    fn gradient_at(&self, p: [f64; 2]) -> [f64; 2] {
         [
             self.g[0] + self.h[0][0] * p[0] + self.h[0][1] * p[1],
             self.g[1] + self.h[1][0] * p[0] + self.h[1][1] * p[1],
         ]
     }
+}
+
+impl BarrierField for QuadraticField {
+    fn value(&self, p: Point) -> f64 {
+        self.value_at(p.into())
+    }
+    fn gradient(&self, p: Point) -> Vector {
+        self.gradient_at(p.into()).into()
+    }
     fn certified_level(&self) -> f64 {
         self.c_star
     }
-    fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+    fn segment_max(&self, a: Point, b: Point) -> f64 {
+        let (a, b): ([f64; 2], [f64; 2]) = (a.into(), b.into());
         let (qa, qb, _) = self.quad_coeffs(a, b);
-        let mut m = self.value(a).max(self.value(b));
+        let mut m = self.value_at(a).max(self.value_at(b));
         if qa < 0.0 {
             let t = -qb / (2.0 * qa);
             if t > 0.0 && t < 1.0 {
-                m = m.max(self.value(lerp(a, b, t)));
+                m = m.max(self.value_at(lerp(a, b, t)));
             }
         }
         m
     }
-    fn segment_meets_unsafe(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+    fn segment_meets_unsafe(&self, a: Point, b: Point) -> bool {
         self.unsafe_boxes
             .iter()
-            .any(|r| segment_meets_box(a, b, r.lo, r.hi))
+            .any(|r| segment_meets_box(a.into(), b.into(), r.lo, r.hi))
     }
 }
 
@@ -180,15 +193,19 @@ mod tests {
         let f = QuadraticField::radial([0.3, -0.2], 2.0, vec![]);
         let p = [0.7, 0.4];
         let e = 1e-6;
-        let g = f.gradient(p);
+        let g = f.gradient(p.into());
         let fd = [
-            (f.value([p[0] + e, p[1]]) - f.value([p[0] - e, p[1]])) / (2.0 * e),
-            (f.value([p[0], p[1] + e]) - f.value([p[0], p[1] - e])) / (2.0 * e),
+            (f.value(crate::geometry::Point::from([p[0] + e, p[1]]))
+                - f.value(crate::geometry::Point::from([p[0] - e, p[1]])))
+                / (2.0 * e),
+            (f.value(crate::geometry::Point::from([p[0], p[1] + e]))
+                - f.value(crate::geometry::Point::from([p[0], p[1] - e])))
+                / (2.0 * e),
         ];
         assert!((g[0] - fd[0]).abs() < 1e-8 && (g[1] - fd[1]).abs() < 1e-8);
         // ‖p − o‖²/R² directly.
         let direct = ((0.4f64).powi(2) + (0.6f64).powi(2)) / 4.0;
-        assert!((f.value(p) - direct).abs() < 1e-15);
+        assert!((f.value(p.into()) - direct).abs() < 1e-15);
     }
 
     #[test]
@@ -212,6 +229,13 @@ mod tests {
     fn concave_segment_max_is_interior() {
         // V = 1 − ‖p‖²: along the segment from (−1, 0.5) to (1, 0.5) the max is at x = 0.
         let f = QuadraticField::new(1.0, [0.0, 0.0], [[-2.0, 0.0], [0.0, -2.0]], vec![]);
-        assert!((f.segment_max([-1.0, 0.5], [1.0, 0.5]) - 0.75).abs() < 1e-15);
+        assert!(
+            (f.segment_max(
+                crate::geometry::point(-1.0, 0.5),
+                crate::geometry::point(1.0, 0.5)
+            ) - 0.75)
+                .abs()
+                < 1e-15
+        );
     }
 }

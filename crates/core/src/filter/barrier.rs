@@ -7,6 +7,7 @@ use super::{
     HalfspaceProjection, Infeasibility, SafetyFilter, check_level, finite2, hold,
     project_halfspace, sanitize,
 };
+use crate::geometry::{Point, Vector};
 
 /// The `barrier` filter. Away from obstacles (`V` well below `c`) the constraint is slack
 /// and the policy's command passes unchanged.
@@ -29,10 +30,10 @@ impl BarrierFilter {
         })
     }
 
-    fn step<F: BarrierField + ?Sized>(&self, field: &F, p: [f64; 2], u: [f64; 2]) -> FilterOutput {
+    fn step<F: BarrierField + ?Sized>(&self, field: &F, p: Point, u: Vector) -> FilterOutput {
         let s = &self.settings;
         let (un, nonfinite) = sanitize(u);
-        if !finite2(p) {
+        if !finite2(p.coords) {
             return hold(p, u, Infeasibility::NonFinitePosition, nonfinite);
         }
         if check_level(s, field).is_err() {
@@ -49,7 +50,7 @@ impl BarrierFilter {
                 // Outside the certified set at a critical point of V: no continuous
                 // command helps, but holding the position is still checked below.
                 (
-                    [0.0, 0.0],
+                    Vector::zeros(),
                     FilterStatus::Infeasible {
                         reason: Infeasibility::EmptyHalfspace,
                         fallback: Fallback::ZeroVelocity,
@@ -129,18 +130,33 @@ mod tests {
         let mut b = BarrierFilter::new(s, &f).unwrap();
         let p = [0.5, 0.0];
         // ∇V = (1, 0), α (c − V) = 0.25: (0.1, 0) is kept, (5, 0) projected to (0.25, 0).
-        let o1 = b.filter(&f, p, [0.1, 0.0], 0.0);
+        let o1 = b.filter(
+            &f,
+            crate::geometry::Point::from(p),
+            crate::geometry::vector(0.1, 0.0),
+            0.0,
+        );
         assert_eq!(
             (o1.command, o1.status),
-            ([0.1, 0.0], FilterStatus::Accepted)
+            (crate::geometry::vector(0.1, 0.0), FilterStatus::Accepted)
         );
-        let o2 = b.filter(&f, p, [5.0, 0.0], 0.0);
+        let o2 = b.filter(
+            &f,
+            crate::geometry::Point::from(p),
+            crate::geometry::vector(5.0, 0.0),
+            0.0,
+        );
         assert_eq!(
             (o2.command, o2.status),
-            ([0.25, 0.0], FilterStatus::Projected)
+            (crate::geometry::vector(0.25, 0.0), FilterStatus::Projected)
         );
-        let o3 = b.filter(&f, p, [f64::NAN, 0.0], 0.0);
-        assert!(o3.nominal_was_nonfinite && o3.command == [0.0, 0.0]);
+        let o3 = b.filter(
+            &f,
+            crate::geometry::Point::from(p),
+            crate::geometry::vector(f64::NAN, 0.0),
+            0.0,
+        );
+        assert!(o3.nominal_was_nonfinite && o3.command == crate::geometry::vector(0.0, 0.0));
         let st = SafetyFilter::<QuadraticField>::stats(&b);
         assert_eq!(
             (st.steps, st.accepted, st.projected, st.nonfinite_nominal),

@@ -15,6 +15,7 @@ use super::{
     BarrierField, Fallback, FilterError, FilterOutput, FilterSettings, FilterStats, FilterStatus,
     Infeasibility, SafetyFilter, check_level, finite2, hold, sanitize,
 };
+use crate::geometry::{Point, Vector};
 
 /// Relative tolerance to which the QP solution must satisfy the (row-normalised) hard
 /// barrier: the closed form's vertices and edge minimisers satisfy it to a few ulps; 1e-7
@@ -51,7 +52,7 @@ impl ClfCbfFilter {
 
     /// Solve the QP for gradient `a`, value `v`, nominal `u`. Returns the velocity part and
     /// the decision, or the infeasibility (with the fallback command).
-    fn solve(&mut self, a: [f64; 2], v: f64, u: [f64; 2]) -> ([f64; 2], FilterStatus) {
+    fn solve(&mut self, a: Vector, v: f64, u: Vector) -> (Vector, FilterStatus) {
         #[cfg(test)]
         {
             self.unclamped = None;
@@ -66,7 +67,7 @@ impl ClfCbfFilter {
             // s = 0 and ũ = u is feasible with zero cost: the optimum, returned bit-exact.
             return (u, FilterStatus::Accepted);
         }
-        let descent = [-m * sign(a[0]), -m * sign(a[1])];
+        let descent = Vector::new(-m * sign(a[0]), -m * sign(a[1]));
         // min over the box of ∇Vᵀũ is −u_max ‖∇V‖₁.
         if -m * (a[0].abs() + a[1].abs()) > b_bar {
             return (
@@ -81,7 +82,7 @@ impl ClfCbfFilter {
             reason: Infeasibility::SolverFailed,
             fallback: Fallback::BoxDescent,
         };
-        let Some(x) = super::qp::clf_cbf_qp(a, b_bar, b_lyap, s.rho(), m, u) else {
+        let Some(x) = super::qp::clf_cbf_qp(a.into(), b_bar, b_lyap, s.rho(), m, u.into()) else {
             return (descent, failed);
         };
         #[cfg(test)]
@@ -89,12 +90,12 @@ impl ClfCbfFilter {
             self.unclamped = Some(x);
         }
         // Clamp: a candidate may exceed the box by the few ulps its feasibility test allows.
-        let x = [x[0].clamp(-m, m), x[1].clamp(-m, m)];
+        let x = Vector::new(x[0].clamp(-m, m), x[1].clamp(-m, m));
         let sc = a[0].abs().max(a[1].abs());
         let (an, inv) = if sc > 0.0 {
             ([a[0] / sc, a[1] / sc], 1.0 / sc)
         } else {
-            (a, 1.0)
+            ([a[0], a[1]], 1.0)
         };
         let viol = an[0] * x[0] + an[1] * x[1] - b_bar * inv;
         if !(finite2(x) && viol <= QP_BARRIER_TOL * (1.0 + (b_bar * inv).abs() + m)) {
@@ -103,15 +104,10 @@ impl ClfCbfFilter {
         (x, FilterStatus::Projected)
     }
 
-    fn step<F: BarrierField + ?Sized>(
-        &mut self,
-        field: &F,
-        p: [f64; 2],
-        u: [f64; 2],
-    ) -> FilterOutput {
+    fn step<F: BarrierField + ?Sized>(&mut self, field: &F, p: Point, u: Vector) -> FilterOutput {
         let s = self.settings;
         let (un, nonfinite) = sanitize(u);
-        if !finite2(p) {
+        if !finite2(p.coords) {
             return hold(p, u, Infeasibility::NonFinitePosition, nonfinite);
         }
         if check_level(&s, field).is_err() {
@@ -192,7 +188,7 @@ mod tests {
             );
             let s = FilterSettings::builder().level(0.5).u_max(u_max).build().unwrap();
             let mut f = ClfCbfFilter::new(s, &field).unwrap();
-            let (x, status) = f.solve([a.0, a.1], v, [u.0, u.1]);
+            let (x, status) = f.solve(crate::geometry::vector(a.0, a.1), v, crate::geometry::vector(u.0, u.1));
             if status == FilterStatus::Projected {
                 let raw = f.unclamped.expect("a projected solution went through the QP");
                 let tol = 1e-7 * (1.0 + u_max);
@@ -215,7 +211,11 @@ mod tests {
             .build()
             .unwrap();
         let mut f = ClfCbfFilter::new(s, &field).unwrap();
-        let (_, status) = f.solve([1.0, 0.0], 0.25, [0.0, 10.0]);
+        let (_, status) = f.solve(
+            crate::geometry::vector(1.0, 0.0),
+            0.25,
+            crate::geometry::vector(0.0, 10.0),
+        );
         assert_eq!(status, FilterStatus::Projected);
         let raw = f.unclamped.unwrap();
         assert!((raw[1] - 1.0).abs() <= 1e-7, "{raw:?}");

@@ -3,6 +3,8 @@
 //! The grid's solved field implements it (bilinear interpolation); so do the analytic
 //! fields in [`super::analytic`], which serve as independent references in the tests.
 
+use crate::geometry::{Point, Vector};
+
 /// A scalar field `V` on the plane with a certified unsafe set, as seen by a safety filter.
 ///
 /// Contract (the sampled-data theorem in `docs/FILTERS.md` relies on it):
@@ -17,39 +19,39 @@
 ///   as unsafe (`V` there is at least `c*`).
 pub trait BarrierField {
     /// `V(p)`.
-    fn value(&self, p: [f64; 2]) -> f64;
+    fn value(&self, p: Point) -> f64;
     /// `∇V(p)` in world units.
-    fn gradient(&self, p: [f64; 2]) -> [f64; 2];
+    fn gradient(&self, p: Point) -> Vector;
     /// `(V(p), ∇V(p))`, bit for bit `(self.value(p), self.gradient(p))`; fields that can
     /// share the work of the two (the grid: one patch lookup) override it.
-    fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+    fn value_and_gradient(&self, p: Point) -> (f64, Vector) {
         (self.value(p), self.gradient(p))
     }
     /// `c*`: a lower bound of `V` over the unsafe set.
     fn certified_level(&self) -> f64;
     /// `max { V(a + t (b − a)) : t ∈ [0, 1] }`.
-    fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64;
+    fn segment_max(&self, a: Point, b: Point) -> f64;
     /// Whether the closed segment `[a, b]` meets an unsafe region (conservative).
-    fn segment_meets_unsafe(&self, a: [f64; 2], b: [f64; 2]) -> bool;
+    fn segment_meets_unsafe(&self, a: Point, b: Point) -> bool;
 }
 
 impl<F: BarrierField + ?Sized> BarrierField for &F {
-    fn value(&self, p: [f64; 2]) -> f64 {
+    fn value(&self, p: Point) -> f64 {
         (**self).value(p)
     }
-    fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+    fn gradient(&self, p: Point) -> Vector {
         (**self).gradient(p)
     }
-    fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+    fn value_and_gradient(&self, p: Point) -> (f64, Vector) {
         (**self).value_and_gradient(p)
     }
     fn certified_level(&self) -> f64 {
         (**self).certified_level()
     }
-    fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+    fn segment_max(&self, a: Point, b: Point) -> f64 {
         (**self).segment_max(a, b)
     }
-    fn segment_meets_unsafe(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+    fn segment_meets_unsafe(&self, a: Point, b: Point) -> bool {
         (**self).segment_meets_unsafe(a, b)
     }
 }

@@ -4,6 +4,7 @@
 use super::BarrierField;
 use super::segment::{bilinear_segment_max, for_each_cell_piece, segment_meets_box};
 use crate::field::Field;
+use crate::geometry::{Point, Vector};
 use crate::grid::CellKind;
 
 /// Relative (to the cell size) inflation of unsafe squares in
@@ -38,7 +39,7 @@ impl<'a> GridField<'a> {
     }
 
     /// Whether `p` lies in the grid's half-open box (where the interpolant is defined).
-    fn inside(&self, p: [f64; 2]) -> bool {
+    fn inside(&self, p: Point) -> bool {
         self.field.grid().cell_of(p).is_some()
     }
 
@@ -55,14 +56,14 @@ impl<'a> GridField<'a> {
 }
 
 impl BarrierField for GridField<'_> {
-    fn value(&self, p: [f64; 2]) -> f64 {
+    fn value(&self, p: Point) -> f64 {
         self.field.value(p)
     }
-    fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+    fn gradient(&self, p: Point) -> Vector {
         self.field.gradient(p)
     }
     #[inline]
-    fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+    fn value_and_gradient(&self, p: Point) -> (f64, Vector) {
         self.field.value_and_gradient(p)
     }
     fn certified_level(&self) -> f64 {
@@ -73,16 +74,18 @@ impl BarrierField for GridField<'_> {
     /// otherwise the segment lies in the (convex) grid box and is split at the lines
     /// through cell centres, where the interpolation patches meet. On each patch V = 1 − W
     /// with W bilinear, so `max V = 1 − min W` is exact per piece.
-    fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
-        if !(a.iter().chain(&b).all(|x| x.is_finite())) {
+    fn segment_max(&self, a: Point, b: Point) -> f64 {
+        if !(a.iter().chain(b.iter()).all(|x| x.is_finite())) {
             return f64::INFINITY;
         }
         if !(self.inside(a) && self.inside(b)) {
             return 1.0;
         }
+        // The segment kernels work on coordinate arrays.
+        let (a, b): ([f64; 2], [f64; 2]) = (a.into(), b.into());
         let g = self.field.grid();
         let h = g.cell();
-        let o = g.origin();
+        let o: [f64; 2] = g.origin().into();
         let centre0 = [o[0] + 0.5 * h, o[1] + 0.5 * h];
         let (nx, ny) = (g.nx() as i64, g.ny() as i64);
         let mut m = f64::NEG_INFINITY;
@@ -111,13 +114,14 @@ impl BarrierField for GridField<'_> {
     /// of the segment within one cell is tested against the unsafe squares among that
     /// cell and its 8 neighbours (a piece can touch a neighbour's square only on the
     /// shared border).
-    fn segment_meets_unsafe(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        if !(a.iter().chain(&b).all(|x| x.is_finite()) && self.inside(a) && self.inside(b)) {
+    fn segment_meets_unsafe(&self, a: Point, b: Point) -> bool {
+        if !(a.iter().chain(b.iter()).all(|x| x.is_finite()) && self.inside(a) && self.inside(b)) {
             return true;
         }
+        let (a, b): ([f64; 2], [f64; 2]) = (a.into(), b.into());
         let g = self.field.grid();
         let h = g.cell();
-        let o = g.origin();
+        let o: [f64; 2] = g.origin().into();
         let e = SQUARE_INFLATION * h;
         let (nx, ny) = (g.nx() as i64, g.ny() as i64);
         let kinds = self.field.kinds();

@@ -1,12 +1,14 @@
 //! The closed-form Euclidean projection onto a half-space `{x : aᵀx ≤ b}` in R².
 
+use crate::geometry::Vector;
+
 /// Result of [`project_halfspace`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum HalfspaceProjection {
     /// `u` already satisfies `aᵀu ≤ b`; returned unchanged (bit-exact).
-    Inside([f64; 2]),
+    Inside(Vector),
     /// `u` violated the constraint; this is `u − (aᵀu − b)/‖a‖² · a`.
-    Projected([f64; 2]),
+    Projected(Vector),
     /// The half-space is empty (`a = 0` and `b < 0`), or the data or the result are not
     /// finite.
     Empty,
@@ -18,7 +20,7 @@ pub enum HalfspaceProjection {
 /// The computation is done on `a` and `b` divided by the power of two at or below
 /// `max(|a₀|, |a₁|)`, which avoids
 /// overflow and underflow of `‖a‖²` for extreme gradients without changing the set.
-pub fn project_halfspace(u: [f64; 2], a: [f64; 2], b: f64) -> HalfspaceProjection {
+pub fn project_halfspace(u: Vector, a: Vector, b: f64) -> HalfspaceProjection {
     if !(u[0].is_finite() && u[1].is_finite() && a[0].is_finite() && a[1].is_finite()) || b.is_nan()
     {
         return HalfspaceProjection::Empty;
@@ -34,14 +36,14 @@ pub fn project_halfspace(u: [f64; 2], a: [f64; 2], b: f64) -> HalfspaceProjectio
     // A power of two: the scaling is exact, so the Inside decision is the unscaled
     // `aᵀu ≤ b` whenever that one does not overflow.
     let s = pow2_below(m);
-    let (a, b) = ([a[0] / s, a[1] / s], b / s);
+    let (a, b) = (Vector::new(a[0] / s, a[1] / s), b / s);
     let viol = a[0] * u[0] + a[1] * u[1] - b;
     if viol <= 0.0 {
         return HalfspaceProjection::Inside(u);
     }
     // ‖a‖² ∈ [1, 8) after scaling.
     let k = viol / (a[0] * a[0] + a[1] * a[1]);
-    let out = [u[0] - k * a[0], u[1] - k * a[1]];
+    let out = Vector::new(u[0] - k * a[0], u[1] - k * a[1]);
     if out[0].is_finite() && out[1].is_finite() {
         HalfspaceProjection::Projected(out)
     } else {
@@ -82,7 +84,11 @@ mod tests {
     fn any_one_non_finite_input_is_empty() {
         let (u, a, b) = ([1.0, 2.0], [1.0, -0.5], -0.25);
         assert!(matches!(
-            project_halfspace(u, a, b),
+            project_halfspace(
+                crate::geometry::Vector::from(u),
+                crate::geometry::Vector::from(a),
+                b
+            ),
             HalfspaceProjection::Projected(_)
         ));
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
@@ -94,29 +100,49 @@ mod tests {
                     a[k - 2] = bad;
                 }
                 assert_eq!(
-                    project_halfspace(u, a, b),
+                    project_halfspace(
+                        crate::geometry::Vector::from(u),
+                        crate::geometry::Vector::from(a),
+                        b
+                    ),
                     HalfspaceProjection::Empty,
                     "input {k} = {bad}"
                 );
             }
         }
         assert_eq!(
-            project_halfspace(u, a, f64::NAN),
+            project_halfspace(
+                crate::geometry::Vector::from(u),
+                crate::geometry::Vector::from(a),
+                f64::NAN
+            ),
             HalfspaceProjection::Empty
         );
         // A projection that overflows in one component only (the real result is
         // (0.85e308, −2.55e308)) is refused, not half returned.
         assert_eq!(
-            project_halfspace([1.7e308, -1.7e308], [1.0, 1.0], -1.7e308),
+            project_halfspace(
+                crate::geometry::vector(1.7e308, -1.7e308),
+                crate::geometry::vector(1.0, 1.0),
+                -1.7e308
+            ),
             HalfspaceProjection::Empty
         );
         // An infinite bound is a set like any other: all of R², or none of it.
         assert_eq!(
-            project_halfspace(u, a, f64::INFINITY),
-            HalfspaceProjection::Inside(u)
+            project_halfspace(
+                crate::geometry::Vector::from(u),
+                crate::geometry::Vector::from(a),
+                f64::INFINITY
+            ),
+            HalfspaceProjection::Inside(u.into())
         );
         assert_eq!(
-            project_halfspace(u, a, f64::NEG_INFINITY),
+            project_halfspace(
+                crate::geometry::Vector::from(u),
+                crate::geometry::Vector::from(a),
+                f64::NEG_INFINITY
+            ),
             HalfspaceProjection::Empty
         );
     }
@@ -128,7 +154,11 @@ mod tests {
     #[test]
     fn the_projection_does_not_depend_on_the_scale_of_the_constraint() {
         let (u, a, b) = ([1.0, 2.0], [1.0, -0.5], -0.25);
-        let HalfspaceProjection::Projected(x) = project_halfspace(u, a, b) else {
+        let HalfspaceProjection::Projected(x) = project_halfspace(
+            crate::geometry::Vector::from(u),
+            crate::geometry::Vector::from(a),
+            b,
+        ) else {
             panic!("projects")
         };
         // By hand: aᵀu − b = 0.25, ‖a‖² = 1.25, so x = u − 0.2 a = (0.8, 2.1).
@@ -137,7 +167,11 @@ mod tests {
             "{x:?}"
         );
         for lambda in [1e-300, 3e-200, 1e-10, 0.3, 4.0, 7.5e9, 1e200, 1e300] {
-            let y = match project_halfspace(u, [a[0] * lambda, a[1] * lambda], b * lambda) {
+            let y = match project_halfspace(
+                crate::geometry::Vector::from(u),
+                crate::geometry::Vector::from([a[0] * lambda, a[1] * lambda]),
+                b * lambda,
+            ) {
                 HalfspaceProjection::Projected(y) => y,
                 other => panic!("λ = {lambda}: {other:?}"),
             };
@@ -151,11 +185,19 @@ mod tests {
     #[test]
     fn zero_normal_cases() {
         assert_eq!(
-            project_halfspace([1.0, 2.0], [0.0, 0.0], 0.0),
-            HalfspaceProjection::Inside([1.0, 2.0])
+            project_halfspace(
+                crate::geometry::vector(1.0, 2.0),
+                crate::geometry::vector(0.0, 0.0),
+                0.0
+            ),
+            HalfspaceProjection::Inside(crate::geometry::vector(1.0, 2.0))
         );
         assert_eq!(
-            project_halfspace([1.0, 2.0], [0.0, 0.0], -1.0),
+            project_halfspace(
+                crate::geometry::vector(1.0, 2.0),
+                crate::geometry::vector(0.0, 0.0),
+                -1.0
+            ),
             HalfspaceProjection::Empty
         );
     }
@@ -164,11 +206,19 @@ mod tests {
     fn hand_computed_projection() {
         // a = (1, 1), b = 0, u = (1, 1): u* = u − 2/2 (1, 1) = 0.
         assert_eq!(
-            project_halfspace([1.0, 1.0], [1.0, 1.0], 0.0),
-            HalfspaceProjection::Projected([0.0, 0.0])
+            project_halfspace(
+                crate::geometry::vector(1.0, 1.0),
+                crate::geometry::vector(1.0, 1.0),
+                0.0
+            ),
+            HalfspaceProjection::Projected(crate::geometry::vector(0.0, 0.0))
         );
         // Huge gradient: no overflow.
-        match project_halfspace([1.0, 0.0], [1e300, 0.0], 0.0) {
+        match project_halfspace(
+            crate::geometry::vector(1.0, 0.0),
+            crate::geometry::vector(1e300, 0.0),
+            0.0,
+        ) {
             HalfspaceProjection::Projected(x) => assert!(x[0].abs() < 1e-15 && x[1] == 0.0),
             o => panic!("{o:?}"),
         }

@@ -32,6 +32,8 @@ mod sampled;
 pub mod segment;
 mod settings;
 
+use crate::geometry::{Point, Vector};
+
 pub use barrier::BarrierFilter;
 pub use clf_cbf::{ClfCbfFilter, QP_BARRIER_TOL};
 pub use error::FilterError;
@@ -52,7 +54,7 @@ pub trait SafetyFilter<F: BarrierField + ?Sized> {
     fn settings(&self) -> &FilterSettings;
     /// Filter the nominal velocity `u` at position `p` and time `t` (the current filters
     /// are time-invariant; `t` is part of the interface for time-varying ones).
-    fn filter(&mut self, field: &F, p: [f64; 2], u: [f64; 2], t: f64) -> FilterOutput;
+    fn filter(&mut self, field: &F, p: Point, u: Vector, t: f64) -> FilterOutput;
     /// Counters since construction.
     fn stats(&self) -> FilterStats;
 }
@@ -61,11 +63,11 @@ pub trait SafetyFilter<F: BarrierField + ?Sized> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FilterOutput {
     /// The velocity to apply. Always finite.
-    pub command: [f64; 2],
+    pub command: Vector,
     /// The successor `p + command · Δt`, computed exactly as the filter checked it (use
     /// this point, not a recomputation, to keep the sampled-data guarantee bit-for-bit).
     /// Equal to `p` when `p` is not finite.
-    pub next: [f64; 2],
+    pub next: Point,
     /// Whether `command` differs from the nominal `u`.
     pub intervened: bool,
     /// The filter's decision.
@@ -173,7 +175,13 @@ macro_rules! time_invariant_filter {
             fn settings(&self) -> &FilterSettings {
                 &self.settings
             }
-            fn filter(&mut self, field: &F, p: [f64; 2], u: [f64; 2], _t: f64) -> FilterOutput {
+            fn filter(
+                &mut self,
+                field: &F,
+                p: $crate::geometry::Point,
+                u: $crate::geometry::Vector,
+                _t: f64,
+            ) -> FilterOutput {
                 let out = self.step(field, p, u);
                 self.stats.record(&out);
                 out
@@ -186,16 +194,16 @@ macro_rules! time_invariant_filter {
 }
 pub(crate) use time_invariant_filter;
 
-fn finite2(x: [f64; 2]) -> bool {
+fn finite2(x: Vector) -> bool {
     x[0].is_finite() && x[1].is_finite()
 }
 
 /// Replace a non-finite nominal by zero; the flag says whether it happened.
-fn sanitize(u: [f64; 2]) -> ([f64; 2], bool) {
+fn sanitize(u: Vector) -> (Vector, bool) {
     if finite2(u) {
         (u, false)
     } else {
-        ([0.0, 0.0], true)
+        (Vector::zeros(), true)
     }
 }
 
@@ -205,9 +213,9 @@ fn sanitize(u: [f64; 2]) -> ([f64; 2], bool) {
 pub(crate) fn checked_output<F: BarrierField + ?Sized>(
     field: &F,
     s: &FilterSettings,
-    p: [f64; 2],
-    u: [f64; 2],
-    cont: [f64; 2],
+    p: Point,
+    u: Vector,
+    cont: Vector,
     status: FilterStatus,
     nonfinite: bool,
 ) -> FilterOutput {
@@ -261,7 +269,7 @@ fn check_level<F: BarrierField + ?Sized>(s: &FilterSettings, field: &F) -> Resul
 /// `surely_within`), which keeps the step near the cost of the projection alone. Where that
 /// test cannot decide (extreme magnitudes), `hypot` decides, and the scale is lowered an ulp
 /// at a time until it passes (a zero scale always does).
-pub fn saturate(u: [f64; 2], speed: f64) -> ([f64; 2], bool) {
+pub fn saturate(u: Vector, speed: f64) -> (Vector, bool) {
     if speed == f64::INFINITY {
         return (u, false);
     }
@@ -280,7 +288,7 @@ pub fn saturate(u: [f64; 2], speed: f64) -> ([f64; 2], bool) {
     };
     let mut s = (speed / n) * (1.0 - SATURATION_SHORTFALL);
     loop {
-        let v = [u[0] * s, u[1] * s];
+        let v = Vector::new(u[0] * s, u[1] * s);
         let v2 = v[0] * v[0] + v[1] * v[1];
         if compare_norm(v2, speed) == Some(std::cmp::Ordering::Less) || v[0].hypot(v[1]) <= speed {
             return (v, true);
@@ -313,11 +321,11 @@ fn compare_norm(n2: f64, speed: f64) -> Option<std::cmp::Ordering> {
 }
 
 /// The output for a step where nothing can be evaluated: hold the position.
-fn hold(p: [f64; 2], u: [f64; 2], reason: Infeasibility, nonfinite: bool) -> FilterOutput {
+fn hold(p: Point, u: Vector, reason: Infeasibility, nonfinite: bool) -> FilterOutput {
     FilterOutput {
-        command: [0.0, 0.0],
+        command: Vector::zeros(),
         next: p,
-        intervened: u != [0.0, 0.0],
+        intervened: u != Vector::zeros(),
         status: FilterStatus::Infeasible {
             reason,
             fallback: Fallback::ZeroVelocity,
@@ -345,28 +353,38 @@ mod guard_tests {
     }
 
     impl BarrierField for Broken {
-        fn value(&self, p: [f64; 2]) -> f64 {
+        fn value(&self, p: crate::geometry::Point) -> f64 {
             if self.value && p[0] > 0.4 {
                 f64::NAN
             } else {
-                self.inner.value(p)
+                self.inner.value(p.into())
             }
         }
-        fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+        fn gradient(&self, p: crate::geometry::Point) -> crate::geometry::Vector {
             if !self.value && p[0] > 0.4 {
-                [f64::INFINITY, 0.0]
+                crate::geometry::vector(f64::INFINITY, 0.0)
             } else {
-                self.inner.gradient(p)
+                crate::geometry::Vector::from(<[f64; 2]>::from(self.inner.gradient(p.into())))
             }
         }
         fn certified_level(&self) -> f64 {
             self.inner.certified_level()
         }
-        fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
-            self.inner.segment_max(a, b)
+        fn segment_max(&self, a: crate::geometry::Point, b: crate::geometry::Point) -> f64 {
+            self.inner.segment_max(
+                crate::geometry::Point::from(a),
+                crate::geometry::Point::from(b),
+            )
         }
-        fn segment_meets_unsafe(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-            self.inner.segment_meets_unsafe(a, b)
+        fn segment_meets_unsafe(
+            &self,
+            a: crate::geometry::Point,
+            b: crate::geometry::Point,
+        ) -> bool {
+            self.inner.segment_meets_unsafe(
+                crate::geometry::Point::from(a),
+                crate::geometry::Point::from(b),
+            )
         }
     }
 
@@ -389,9 +407,19 @@ mod guard_tests {
             ];
             for (name, f) in &mut filters {
                 // Where the field is whole the command moves the point.
-                let ok = f.filter(&field, [0.2, 0.0], [0.1, 0.0], 0.0);
-                assert_ne!(ok.command, [0.0, 0.0], "{name}");
-                let o = f.filter(&field, [0.5, 0.0], [0.1, 0.0], 0.0);
+                let ok = f.filter(
+                    &field,
+                    crate::geometry::point(0.2, 0.0),
+                    crate::geometry::vector(0.1, 0.0),
+                    0.0,
+                );
+                assert_ne!(ok.command, crate::geometry::Vector::zeros(), "{name}");
+                let o = f.filter(
+                    &field,
+                    crate::geometry::point(0.5, 0.0),
+                    crate::geometry::vector(0.1, 0.0),
+                    0.0,
+                );
                 assert!(
                     matches!(
                         o.status,
@@ -404,7 +432,14 @@ mod guard_tests {
                     if value { "value" } else { "gradient" },
                     o.status
                 );
-                assert_eq!((o.command, o.next), ([0.0, 0.0], [0.5, 0.0]), "{name}");
+                assert_eq!(
+                    (o.command, o.next),
+                    (
+                        crate::geometry::vector(0.0, 0.0),
+                        crate::geometry::point(0.5, 0.0)
+                    ),
+                    "{name}"
+                );
             }
         }
     }

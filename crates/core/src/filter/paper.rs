@@ -6,6 +6,7 @@ use super::{
     BarrierField, FilterOutput, FilterSettings, FilterStats, FilterStatus, HalfspaceProjection,
     Infeasibility, SafetyFilter, finite2, hold, project_halfspace, sanitize, successor,
 };
+use crate::geometry::{Point, Vector};
 
 /// The `paper` filter. `∇V = 0` with `V > 0` makes the half-space empty: the filter then
 /// reports `Infeasible { EmptyHalfspace, ZeroVelocity }` and holds the position.
@@ -24,9 +25,9 @@ impl PaperFilter {
         }
     }
 
-    fn step<F: BarrierField + ?Sized>(&self, field: &F, p: [f64; 2], u: [f64; 2]) -> FilterOutput {
+    fn step<F: BarrierField + ?Sized>(&self, field: &F, p: Point, u: Vector) -> FilterOutput {
         let (un, nonfinite) = sanitize(u);
-        if !finite2(p) {
+        if !finite2(p.coords) {
             return hold(p, u, Infeasibility::NonFinitePosition, nonfinite);
         }
         let (v, a) = field.value_and_gradient(p);
@@ -47,7 +48,7 @@ impl PaperFilter {
             status
         };
         let next = successor(p, command, self.settings.dt());
-        if !finite2(next) {
+        if !finite2(next.coords) {
             return hold(p, u, Infeasibility::EmptyHalfspace, nonfinite);
         }
         FilterOutput {
@@ -111,13 +112,27 @@ mod tests {
         let mut f = PaperFilter::new(s);
         // At p = (0.5, 0): V = 0.25, ∇V = (1, 0); the rule is u₀ ≤ −kα V = −0.5.
         let p = [0.5, 0.0];
-        let kept = f.filter(&field, p, [-0.6, 0.3], 0.0);
+        let kept = f.filter(
+            &field,
+            crate::geometry::Point::from(p),
+            crate::geometry::vector(-0.6, 0.3),
+            0.0,
+        );
         assert_eq!(
             (kept.command, kept.status, kept.intervened),
-            ([-0.6, 0.3], FilterStatus::Accepted, false)
+            (
+                crate::geometry::vector(-0.6, 0.3),
+                FilterStatus::Accepted,
+                false
+            )
         );
         assert!((kept.next[0] - 0.44).abs() < 1e-15 && (kept.next[1] - 0.03).abs() < 1e-15);
-        let projected = f.filter(&field, p, [0.1, 0.3], 0.0);
+        let projected = f.filter(
+            &field,
+            crate::geometry::Point::from(p),
+            crate::geometry::vector(0.1, 0.3),
+            0.0,
+        );
         assert_eq!(projected.status, FilterStatus::Projected);
         assert!(projected.intervened);
         assert!(

@@ -2,21 +2,22 @@
 //! period provably stays in the certified sublevel set and meets no unsafe region.
 
 use super::{BarrierField, finite2};
+use crate::geometry::{Point, Vector};
 
 /// `p + u Δt`, the one successor formula used everywhere (so the point the filter
 /// checked is bit-for-bit the point the loop moves to).
 #[inline]
-pub fn successor(p: [f64; 2], u: [f64; 2], dt: f64) -> [f64; 2] {
-    [p[0] + u[0] * dt, p[1] + u[1] * dt]
+pub fn successor(p: Point, u: Vector, dt: f64) -> Point {
+    Point::new(p[0] + u[0] * dt, p[1] + u[1] * dt)
 }
 
 /// Result of [`sampled_step`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampledStep {
     /// The (possibly halved) command; zero when `accepted` is false.
-    pub command: [f64; 2],
+    pub command: Vector,
     /// `successor(p, command, dt)`.
-    pub next: [f64; 2],
+    pub next: Point,
     /// How many halvings were applied before the step passed.
     pub halvings: u32,
     /// Whether a halving passed the check (otherwise the command is zero).
@@ -46,8 +47,8 @@ pub const RECOVERY_SLACK: f64 = 1e-12;
 /// is exact in floating point.
 pub fn sampled_step<F: BarrierField + ?Sized>(
     field: &F,
-    p: [f64; 2],
-    u: [f64; 2],
+    p: Point,
+    u: Vector,
     dt: f64,
     level: f64,
     max_halvings: u32,
@@ -65,7 +66,7 @@ pub fn sampled_step<F: BarrierField + ?Sized>(
     let mut cmd = u;
     for k in 0..=max_halvings {
         let next = successor(p, cmd, dt);
-        if finite2(next)
+        if finite2(next.coords)
             && field.value(next) <= ceiling
             && field.segment_max(p, next) <= ceiling
             && !field.segment_meets_unsafe(p, next)
@@ -77,10 +78,10 @@ pub fn sampled_step<F: BarrierField + ?Sized>(
                 accepted: true,
             };
         }
-        cmd = [cmd[0] * 0.5, cmd[1] * 0.5];
+        cmd = Vector::new(cmd[0] * 0.5, cmd[1] * 0.5);
     }
     SampledStep {
-        command: [0.0, 0.0],
+        command: Vector::zeros(),
         next: p,
         halvings: max_halvings,
         accepted: false,
@@ -111,19 +112,19 @@ mod tests {
     struct Scripted(Trap);
 
     impl BarrierField for Scripted {
-        fn value(&self, p: [f64; 2]) -> f64 {
+        fn value(&self, p: crate::geometry::Point) -> f64 {
             match self.0 {
                 Trap::Value if p[0] > 0.2 => p[0] + 1.0,
                 _ => p[0],
             }
         }
-        fn gradient(&self, _: [f64; 2]) -> [f64; 2] {
-            [1.0, 0.0]
+        fn gradient(&self, _: crate::geometry::Point) -> crate::geometry::Vector {
+            crate::geometry::vector(1.0, 0.0)
         }
         fn certified_level(&self) -> f64 {
             1.0
         }
-        fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+        fn segment_max(&self, a: crate::geometry::Point, b: crate::geometry::Point) -> f64 {
             let long = (b[0] - a[0]).hypot(b[1] - a[1]) > 0.2;
             let bump = if matches!(self.0, Trap::SegmentMax) && long {
                 1.0
@@ -132,7 +133,11 @@ mod tests {
             };
             a[0].max(b[0]) + bump
         }
-        fn segment_meets_unsafe(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        fn segment_meets_unsafe(
+            &self,
+            a: crate::geometry::Point,
+            b: crate::geometry::Point,
+        ) -> bool {
             matches!(self.0, Trap::Unsafe) && a[0].min(b[0]) <= 0.2 && 0.2 <= a[0].max(b[0])
         }
     }
@@ -141,12 +146,19 @@ mod tests {
     /// at x = 0.25, inside the level but in the trap; the one halving ends at 0.125, clear
     /// of it. Without the trap's check the full step would pass.
     fn expect_one_halving(trap: Trap) {
-        let s = sampled_step(&Scripted(trap), [0.0, 0.0], [1.0, 0.0], 0.25, 0.5, 4);
+        let s = sampled_step(
+            &Scripted(trap),
+            crate::geometry::point(0.0, 0.0),
+            crate::geometry::vector(1.0, 0.0),
+            0.25,
+            0.5,
+            4,
+        );
         assert_eq!(
             s,
             SampledStep {
-                command: [0.5, 0.0],
-                next: [0.125, 0.0],
+                command: crate::geometry::vector(0.5, 0.0),
+                next: crate::geometry::point(0.125, 0.0),
                 halvings: 1,
                 accepted: true,
             }
@@ -174,15 +186,20 @@ mod tests {
     fn a_halving_halves_both_components() {
         let s = sampled_step(
             &Scripted(Trap::Unsafe),
-            [0.0, 0.0],
-            [1.0, 1.0],
+            crate::geometry::point(0.0, 0.0),
+            crate::geometry::vector(1.0, 1.0),
             0.25,
             0.5,
             4,
         );
         assert_eq!(
             (s.accepted, s.halvings, s.command, s.next),
-            (true, 1, [0.5, 0.5], [0.125, 0.125])
+            (
+                true,
+                1,
+                crate::geometry::vector(0.5, 0.5),
+                crate::geometry::point(0.125, 0.125)
+            )
         );
     }
 
@@ -191,40 +208,89 @@ mod tests {
         // The same step on the plain field: the traps, not the geometry, cause the halving.
         struct Plain;
         impl BarrierField for Plain {
-            fn value(&self, p: [f64; 2]) -> f64 {
+            fn value(&self, p: crate::geometry::Point) -> f64 {
                 p[0]
             }
-            fn gradient(&self, _: [f64; 2]) -> [f64; 2] {
-                [1.0, 0.0]
+            fn gradient(&self, _: crate::geometry::Point) -> crate::geometry::Vector {
+                crate::geometry::vector(1.0, 0.0)
             }
             fn certified_level(&self) -> f64 {
                 1.0
             }
-            fn segment_max(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+            fn segment_max(&self, a: crate::geometry::Point, b: crate::geometry::Point) -> f64 {
                 a[0].max(b[0])
             }
-            fn segment_meets_unsafe(&self, _: [f64; 2], _: [f64; 2]) -> bool {
+            fn segment_meets_unsafe(
+                &self,
+                _: crate::geometry::Point,
+                _: crate::geometry::Point,
+            ) -> bool {
                 false
             }
         }
-        let s = sampled_step(&Plain, [0.0, 0.0], [1.0, 0.0], 0.25, 0.5, 4);
-        assert_eq!((s.halvings, s.next), (0, [0.25, 0.0]));
+        let s = sampled_step(
+            &Plain,
+            crate::geometry::point(0.0, 0.0),
+            crate::geometry::vector(1.0, 0.0),
+            0.25,
+            0.5,
+            4,
+        );
+        assert_eq!((s.halvings, s.next), (0, crate::geometry::point(0.25, 0.0)));
         // Recovery (V = 0.7 above the level 0.5): the ceiling is V(p) itself plus the
         // slack, so a step along the level set (V unchanged) passes whole, and one that
         // lowers V too; one that raises V is halved down to nothing.
-        let s = sampled_step(&Plain, [0.7, 0.0], [0.0, 1.0], 0.25, 0.5, 4);
+        let s = sampled_step(
+            &Plain,
+            crate::geometry::point(0.7, 0.0),
+            crate::geometry::vector(0.0, 1.0),
+            0.25,
+            0.5,
+            4,
+        );
         assert!(s.accepted, "along the level set");
-        assert_eq!((s.halvings, s.next), (0, [0.7, 0.25]));
-        let s = sampled_step(&Plain, [0.7, 0.0], [-1.0, 0.0], 0.25, 0.5, 4);
-        assert_eq!((s.halvings, s.next), (0, [0.7 - 0.25, 0.0]));
-        let s = sampled_step(&Plain, [0.7, 0.0], [1.0, 0.0], 0.25, 0.5, 4);
-        assert!(!s.accepted && s.next == [0.7, 0.0]);
+        assert_eq!((s.halvings, s.next), (0, crate::geometry::point(0.7, 0.25)));
+        let s = sampled_step(
+            &Plain,
+            crate::geometry::point(0.7, 0.0),
+            crate::geometry::vector(-1.0, 0.0),
+            0.25,
+            0.5,
+            4,
+        );
+        assert_eq!(
+            (s.halvings, s.next),
+            (0, crate::geometry::point(0.7 - 0.25, 0.0))
+        );
+        let s = sampled_step(
+            &Plain,
+            crate::geometry::point(0.7, 0.0),
+            crate::geometry::vector(1.0, 0.0),
+            0.25,
+            0.5,
+            4,
+        );
+        assert!(!s.accepted && s.next == crate::geometry::point(0.7, 0.0));
     }
 
     /// `successor` is `p + u Δt` in both components (the loop moves to this very point).
     #[test]
     fn the_successor_is_p_plus_u_dt() {
-        assert_eq!(successor([1.0, 2.0], [3.0, -4.0], 0.5), [2.5, 0.0]);
-        assert_eq!(successor([-1.0, 0.25], [0.5, 0.5], 2.0), [0.0, 1.25]);
+        assert_eq!(
+            successor(
+                crate::geometry::point(1.0, 2.0),
+                crate::geometry::vector(3.0, -4.0),
+                0.5
+            ),
+            crate::geometry::point(2.5, 0.0)
+        );
+        assert_eq!(
+            successor(
+                crate::geometry::point(-1.0, 0.25),
+                crate::geometry::vector(0.5, 0.5),
+                2.0
+            ),
+            crate::geometry::point(0.0, 1.25)
+        );
     }
 }

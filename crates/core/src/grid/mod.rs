@@ -10,6 +10,7 @@ pub mod generate;
 
 pub use components::{goal_components, unreachable_free_cells};
 
+use nalgebra::Point;
 use serde::{Deserialize, Serialize};
 
 /// Largest number of cells a [`Grid`] may hold (2^27 ≈ 134 M). The solvers keep several
@@ -70,7 +71,7 @@ pub enum GridError {
 /// Geometry of a D-dimensional grid of cubic cells (D = 2 by default).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grid<const D: usize = 2> {
-    origin: [f64; D],
+    origin: Point<f64, D>,
     cell: f64,
     shape: [usize; D],
     len: usize,
@@ -79,7 +80,12 @@ pub struct Grid<const D: usize = 2> {
 impl<const D: usize> Grid<D> {
     /// A grid whose lower corner is `origin`, with cells of side `cell` and `shape[k]`
     /// cells along axis `k`.
-    pub fn new(origin: [f64; D], cell: f64, shape: [usize; D]) -> Result<Self, GridError> {
+    pub fn new(
+        origin: impl Into<Point<f64, D>>,
+        cell: f64,
+        shape: [usize; D],
+    ) -> Result<Self, GridError> {
+        let origin: Point<f64, D> = origin.into();
         for (axis, &value) in origin.iter().enumerate() {
             if !value.is_finite() {
                 return Err(GridError::NonFiniteOrigin { axis, value });
@@ -123,7 +129,7 @@ impl<const D: usize> Grid<D> {
     }
 
     /// World coordinates of the lower corner.
-    pub fn origin(&self) -> [f64; D] {
+    pub fn origin(&self) -> Point<f64, D> {
         self.origin
     }
 
@@ -138,8 +144,8 @@ impl<const D: usize> Grid<D> {
     }
 
     /// World coordinates of the upper corner.
-    pub fn upper(&self) -> [f64; D] {
-        std::array::from_fn(|k| self.origin[k] + self.shape[k] as f64 * self.cell)
+    pub fn upper(&self) -> Point<f64, D> {
+        std::array::from_fn(|k| self.origin[k] + self.shape[k] as f64 * self.cell).into()
     }
 
     /// Linear index of the cell with integer coordinates `c`, or `None` outside.
@@ -170,14 +176,14 @@ impl<const D: usize> Grid<D> {
     }
 
     /// World coordinates of the centre of cell `idx`.
-    pub fn center(&self, idx: usize) -> [f64; D] {
+    pub fn center(&self, idx: usize) -> Point<f64, D> {
         let c = self.coords(idx);
-        std::array::from_fn(|k| self.origin[k] + (c[k] as f64 + 0.5) * self.cell)
+        std::array::from_fn(|k| self.origin[k] + (c[k] as f64 + 0.5) * self.cell).into()
     }
 
     /// The cell containing world point `p` (cells are half-open `[lo, hi)`), or `None`
     /// outside the grid or when a coordinate is NaN.
-    pub fn cell_of(&self, p: [f64; D]) -> Option<usize> {
+    pub fn cell_of(&self, p: Point<f64, D>) -> Option<usize> {
         let mut c = [0usize; D];
         for k in 0..D {
             let t = (p[k] - self.origin[k]) / self.cell;
@@ -191,11 +197,11 @@ impl<const D: usize> Grid<D> {
     }
 
     /// Lower and upper world corners of cell `idx`.
-    pub fn cell_square(&self, idx: usize) -> ([f64; D], [f64; D]) {
+    pub fn cell_square(&self, idx: usize) -> (Point<f64, D>, Point<f64, D>) {
         let c = self.coords(idx);
-        let lo = std::array::from_fn(|k| self.origin[k] + c[k] as f64 * self.cell);
-        let hi = std::array::from_fn(|k| self.origin[k] + (c[k] + 1) as f64 * self.cell);
-        (lo, hi)
+        let lo: [f64; D] = std::array::from_fn(|k| self.origin[k] + c[k] as f64 * self.cell);
+        let hi: [f64; D] = std::array::from_fn(|k| self.origin[k] + (c[k] + 1) as f64 * self.cell);
+        (lo.into(), hi.into())
     }
 
     /// Face neighbours of `idx` inside the grid (at most 2·D; border cells have fewer,
@@ -334,17 +340,23 @@ mod tests {
         assert_eq!(g.len(), 12);
         assert_eq!(g.index([1, 2]), Some(9));
         assert_eq!(g.coords(9), [1, 2]);
-        assert_eq!(g.center(9), [-0.25, 3.25]);
-        assert_eq!(g.cell_of([-0.25, 3.25]), Some(9));
-        assert_eq!(g.cell_of([-1.0, 2.0]), Some(0));
+        assert_eq!(g.center(9), crate::geometry::point(-0.25, 3.25));
+        assert_eq!(g.cell_of(crate::geometry::point(-0.25, 3.25)), Some(9));
+        assert_eq!(g.cell_of(crate::geometry::point(-1.0, 2.0)), Some(0));
         assert_eq!(
-            g.cell_of([1.0, 2.0]),
+            g.cell_of(crate::geometry::point(1.0, 2.0)),
             None,
             "upper face is outside (half-open)"
         );
-        assert_eq!(g.cell_of([f64::NAN, 2.1]), None);
-        assert_eq!(g.cell_of([1e300, 2.1]), None);
-        assert_eq!(g.cell_square(9), ([-0.5, 3.0], [0.0, 3.5]));
+        assert_eq!(g.cell_of(crate::geometry::point(f64::NAN, 2.1)), None);
+        assert_eq!(g.cell_of(crate::geometry::point(1e300, 2.1)), None);
+        assert_eq!(
+            g.cell_square(9),
+            (
+                nalgebra::Point::from([-0.5, 3.0]),
+                nalgebra::Point::from([0.0, 3.5])
+            )
+        );
         let mut n: Vec<_> = g.neighbors(0).collect();
         n.sort();
         assert_eq!(n, vec![1, 4]);

@@ -15,7 +15,7 @@
 //!    decades per round). The stored log W then resolves W far below the `f64` range.
 //!
 //! ```
-//! use hclbf_core::{CellKind, Grid, LaplaceSolver, Mask, stall_cells};
+//! use hclbf_core::{CellKind, Grid, LaplaceSolver, Mask, point, stall_cells};
 //! use hclbf_core::solve::default_solver;
 //!
 //! // A 2 m × 1 m workspace in 5 cm cells, a wall, and a goal in the far corner.
@@ -26,10 +26,10 @@
 //! let sol = default_solver().solve(&mask, None).unwrap();
 //! let f = &sol.field;
 //! assert!(stall_cells(f).is_empty());
-//! let p = [0.3, 0.2];
+//! let p = point(0.3, 0.2);
 //! let (v, g) = (f.value(p), f.gradient(p));
 //! assert!(v > 0.0 && v < 1.0 && g[0].is_finite());
-//! assert_eq!(f.value([5.0, 0.2]), 1.0); // outside the workspace
+//! assert_eq!(f.value(point(5.0, 0.2)), 1.0); // outside the workspace
 //! ```
 //!
 //! [`Multigrid`] is the default ([`default_solver`]); [`Sor`] and [`Direct`] are references.
