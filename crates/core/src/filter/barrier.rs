@@ -4,8 +4,7 @@
 use super::Fallback;
 use super::{
     BarrierField, FilterError, FilterOutput, FilterSettings, FilterStats, FilterStatus,
-    HalfspaceProjection, Infeasibility, SafetyFilter, check_level, finite2, hold,
-    project_halfspace, sanitize,
+    HalfspaceProjection, Infeasibility, check_level, finite2, hold, project_halfspace, sanitize,
 };
 use crate::geometry::{Point, Vector};
 
@@ -95,6 +94,7 @@ impl super::FilterDef for BarrierDef {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::filter::SafetyFilter;
     use crate::filter::analytic::QuadraticField;
 
     fn field() -> QuadraticField {

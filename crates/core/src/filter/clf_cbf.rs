@@ -13,7 +13,7 @@
 
 use super::{
     BarrierField, Fallback, FilterError, FilterOutput, FilterSettings, FilterStats, FilterStatus,
-    Infeasibility, SafetyFilter, check_level, finite2, hold, sanitize,
+    Infeasibility, check_level, finite2, hold, sanitize,
 };
 use crate::geometry::{Point, Vector};
 
@@ -165,6 +165,7 @@ impl super::FilterDef for ClfCbfDef {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::filter::SafetyFilter;
     use crate::filter::analytic::{AxisBox, QuadraticField};
     use proptest::prelude::*;
 

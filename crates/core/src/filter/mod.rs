@@ -165,14 +165,15 @@ impl FilterStats {
 }
 
 /// `SafetyFilter` for a filter struct with `settings` and `stats` fields and a
-/// time-invariant `step(field, p, u)`: the trait's `filter` is that step, counted.
+/// time-invariant `step(field, p, u)`: the trait's `filter` is that step, counted. Every
+/// name is written in full, so a filter module needs no import for it.
 macro_rules! time_invariant_filter {
     ($filter:ty, $def:expr) => {
-        impl<F: BarrierField + ?Sized> SafetyFilter<F> for $filter {
+        impl<F: $crate::filter::BarrierField + ?Sized> $crate::filter::SafetyFilter<F> for $filter {
             fn name(&self) -> &'static str {
-                super::FilterDef::name(&$def)
+                $crate::filter::FilterDef::name(&$def)
             }
-            fn settings(&self) -> &FilterSettings {
+            fn settings(&self) -> &$crate::filter::FilterSettings {
                 &self.settings
             }
             fn filter(
@@ -181,12 +182,12 @@ macro_rules! time_invariant_filter {
                 p: $crate::geometry::Point,
                 u: $crate::geometry::Vector,
                 _t: f64,
-            ) -> FilterOutput {
+            ) -> $crate::filter::FilterOutput {
                 let out = self.step(field, p, u);
                 self.stats.record(&out);
                 out
             }
-            fn stats(&self) -> FilterStats {
+            fn stats(&self) -> $crate::filter::FilterStats {
                 self.stats
             }
         }

@@ -4,7 +4,7 @@
 
 use super::{
     BarrierField, FilterOutput, FilterSettings, FilterStats, FilterStatus, HalfspaceProjection,
-    Infeasibility, SafetyFilter, finite2, hold, project_halfspace, sanitize, successor,
+    Infeasibility, finite2, hold, project_halfspace, sanitize, successor,
 };
 use crate::geometry::{Point, Vector};
 
@@ -100,6 +100,7 @@ mod tests {
     //! suites check them from the root crate).
 
     use super::*;
+    use crate::filter::SafetyFilter;
 
     #[test]
     fn the_rule_keeps_or_projects_by_hand() {
