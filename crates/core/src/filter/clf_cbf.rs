@@ -165,7 +165,6 @@ impl super::FilterDef for ClfCbfDef {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::filter::SafetyFilter;
     use crate::filter::analytic::{AxisBox, QuadraticField};
     use proptest::prelude::*;
 

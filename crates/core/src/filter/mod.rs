@@ -358,14 +358,14 @@ mod guard_tests {
             if self.value && p[0] > 0.4 {
                 f64::NAN
             } else {
-                self.inner.value(p.into())
+                self.inner.value(p)
             }
         }
         fn gradient(&self, p: crate::geometry::Point) -> crate::geometry::Vector {
             if !self.value && p[0] > 0.4 {
                 crate::geometry::vector(f64::INFINITY, 0.0)
             } else {
-                crate::geometry::Vector::from(<[f64; 2]>::from(self.inner.gradient(p.into())))
+                crate::geometry::Vector::from(<[f64; 2]>::from(self.inner.gradient(p)))
             }
         }
         fn certified_level(&self) -> f64 {
