@@ -148,30 +148,22 @@ proptest! {
             .speed(c.speed)
             .build()
             .unwrap();
-        let mut filters: Vec<Box<dyn SafetyFilter<QuadraticField>>> = vec![
-            Box::new(PaperFilter::new(s)),
-            Box::new(BarrierFilter::new(s, &f).unwrap()),
-            Box::new(ClfCbfFilter::new(s, &f).unwrap()),
-        ];
-        for filt in filters.iter_mut() {
-            let out = filt.filter(&f, c.p.into(), c.u.into(), 0.0);
-            let speed = out.command[0].hypot(out.command[1]);
-            prop_assert!(speed <= c.speed, "{}: |u| = {speed} > {}", filt.name(), c.speed);
-            if filt.name() != "paper" && f.value(c.p.into()) <= s.level() {
-                let b = &f.unsafe_boxes()[0];
-                for k in 0..=400 {
-                    let t = f64::from(k) / 400.0;
-                    let q = [
-                        c.p[0] + t * (out.next[0] - c.p[0]),
-                        c.p[1] + t * (out.next[1] - c.p[1]),
-                    ];
-                    let inside = (b.lo[0]..=b.hi[0]).contains(&q[0])
-                        && (b.lo[1]..=b.hi[1]).contains(&q[1]);
-                    prop_assert!(!inside, "{}: the step meets the unsafe box at {q:?}", filt.name());
-                }
-                prop_assert!(f.value(out.next) <= s.level() + 1e-9);
-            }
-        }
+        speed_and_step_hold(&c, &f, s)?;
+    }
+
+    /// The same claims under any valid settings (`FilterSettings`' `Arbitrary`: gains,
+    /// periods, bounds, halvings and margins over their ranges, the speed bound finite or
+    /// none), the level put below the field's `c*`.
+    #[test]
+    fn every_filter_respects_the_speed_bound_under_any_settings(
+        c in any::<FieldCase>(),
+        s in any::<FilterSettings>(),
+    ) {
+        let f = c.field();
+        let level = (f.certified_level() * c.level_fraction)
+            .min(f.certified_level() - 1e-6);
+        let s = s.to_builder().level(level).build().unwrap();
+        speed_and_step_hold(&c, &f, s)?;
     }
 
     /// Clearance is conservative: a cell within `clearance` (Euclidean) of a keep-out box
@@ -214,4 +206,48 @@ proptest! {
             prop_assert_eq!(kept, inside);
         }
     }
+}
+
+/// Every filter's command at `c.p` for nominal `c.u` is within the speed bound of `s`; for
+/// `barrier` and `clf-cbf` from a certified start, the step misses the unsafe box (dense
+/// sampling) and ends in {V ≤ c}.
+fn speed_and_step_hold(
+    c: &FieldCase,
+    f: &QuadraticField,
+    s: FilterSettings,
+) -> Result<(), TestCaseError> {
+    let mut filters: Vec<Box<dyn SafetyFilter<QuadraticField>>> = vec![
+        Box::new(PaperFilter::new(s)),
+        Box::new(BarrierFilter::new(s, f).unwrap()),
+        Box::new(ClfCbfFilter::new(s, f).unwrap()),
+    ];
+    for filt in filters.iter_mut() {
+        let out = filt.filter(f, c.p.into(), c.u.into(), 0.0);
+        let speed = out.command[0].hypot(out.command[1]);
+        prop_assert!(
+            speed <= s.speed(),
+            "{}: |u| = {speed} > {}",
+            filt.name(),
+            s.speed()
+        );
+        if filt.name() != "paper" && f.value(c.p.into()) <= s.level() {
+            let b = &f.unsafe_boxes()[0];
+            for k in 0..=400 {
+                let t = f64::from(k) / 400.0;
+                let q = [
+                    c.p[0] + t * (out.next[0] - c.p[0]),
+                    c.p[1] + t * (out.next[1] - c.p[1]),
+                ];
+                let inside =
+                    (b.lo[0]..=b.hi[0]).contains(&q[0]) && (b.lo[1]..=b.hi[1]).contains(&q[1]);
+                prop_assert!(
+                    !inside,
+                    "{}: the step meets the unsafe box at {q:?}",
+                    filt.name()
+                );
+            }
+            prop_assert!(f.value(out.next) <= s.level() + 1e-9);
+        }
+    }
+    Ok(())
 }

@@ -216,9 +216,156 @@ fn positive(name: &'static str, value: f64) -> Result<(), FilterError> {
     }
 }
 
+/// As files write it: every value by name, the speed bound `"inf"` when there is none (JSON
+/// has no infinity). Reading validates as [`FilterSettingsBuilder::build`] does (keys left
+/// out keep their [`defaults`]), so a deserialised `FilterSettings` is as valid as a built one.
+impl serde::Serialize for FilterSettings {
+    fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct as _;
+        let mut st = ser.serialize_struct("FilterSettings", 9)?;
+        st.serialize_field("alpha", &self.alpha)?;
+        st.serialize_field("dt", &self.dt)?;
+        st.serialize_field("k_alpha", &self.k_alpha)?;
+        st.serialize_field("level", &self.level)?;
+        st.serialize_field("margin", &self.margin)?;
+        st.serialize_field("max_halvings", &self.max_halvings)?;
+        st.serialize_field("rho", &self.rho)?;
+        if self.speed == f64::INFINITY {
+            st.serialize_field("speed", "inf")?;
+        } else {
+            st.serialize_field("speed", &self.speed)?;
+        }
+        st.serialize_field("u_max", &self.u_max)?;
+        st.end()
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for FilterSettings {
+    fn deserialize<D: serde::Deserializer<'de>>(de: D) -> Result<Self, D::Error> {
+        #[derive(serde::Deserialize)]
+        #[serde(untagged)]
+        enum Speed {
+            Number(f64),
+            Text(String),
+        }
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Raw {
+            alpha: Option<f64>,
+            dt: Option<f64>,
+            k_alpha: Option<f64>,
+            level: Option<f64>,
+            margin: Option<f64>,
+            max_halvings: Option<u32>,
+            rho: Option<f64>,
+            speed: Option<Speed>,
+            u_max: Option<f64>,
+        }
+        let r = Raw::deserialize(de)?;
+        let mut b = FilterSettings::builder();
+        let set =
+            |b: FilterSettingsBuilder,
+             v: Option<f64>,
+             f: fn(FilterSettingsBuilder, f64) -> FilterSettingsBuilder| match v {
+                Some(x) => f(b, x),
+                None => b,
+            };
+        b = set(b, r.alpha, FilterSettingsBuilder::alpha);
+        b = set(b, r.dt, FilterSettingsBuilder::dt);
+        b = set(b, r.k_alpha, FilterSettingsBuilder::k_alpha);
+        b = set(b, r.level, FilterSettingsBuilder::level);
+        b = set(b, r.margin, FilterSettingsBuilder::margin);
+        b = set(b, r.rho, FilterSettingsBuilder::rho);
+        b = set(b, r.u_max, FilterSettingsBuilder::u_max);
+        if let Some(h) = r.max_halvings {
+            b = b.max_halvings(h);
+        }
+        match r.speed {
+            None => {}
+            Some(Speed::Number(x)) => b = b.speed(x),
+            Some(Speed::Text(t)) if t == "inf" => b = b.speed(f64::INFINITY),
+            Some(Speed::Text(t)) => {
+                return Err(serde::de::Error::custom(format!(
+                    "speed `{t}` is neither a number nor \"inf\""
+                )));
+            }
+        }
+        b.build().map_err(serde::de::Error::custom)
+    }
+}
+
+/// Any valid settings, for property suites: each value over the range the filters are
+/// meant for (gains and periods over several decades, the speed bound finite or none, the
+/// level in (0, 1)), built and so validated.
+impl proptest::arbitrary::Arbitrary for FilterSettings {
+    type Parameters = ();
+    type Strategy = proptest::strategy::BoxedStrategy<FilterSettings>;
+
+    fn arbitrary_with(_: ()) -> Self::Strategy {
+        use proptest::prelude::*;
+        let decades = |lo: f64, hi: f64| (lo.log10()..hi.log10()).prop_map(|e| 10f64.powf(e));
+        (
+            (decades(0.1, 10.0), decades(0.1, 10.0), decades(1e-3, 0.2)),
+            (
+                decades(0.01, 2.0),
+                prop_oneof![Just(f64::INFINITY), decades(0.01, 2.0)],
+            ),
+            (
+                0.05..0.95f64,
+                decades(1.0, 1e4),
+                1u32..=60,
+                decades(1e-12, 1e-6),
+            ),
+        )
+            .prop_map(
+                |((k_alpha, alpha, dt), (u_max, speed), (level, rho, h, margin))| {
+                    FilterSettings::builder()
+                        .k_alpha(k_alpha)
+                        .alpha(alpha)
+                        .dt(dt)
+                        .u_max(u_max)
+                        .speed(speed)
+                        .level(level)
+                        .rho(rho)
+                        .max_halvings(h)
+                        .margin(margin)
+                        .build()
+                        .expect("every value is drawn inside its valid range")
+                },
+            )
+            .boxed()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    proptest::proptest! {
+        /// Written and read back, any valid settings are themselves bit for bit, the
+        /// speed bound `∞` included.
+        #[test]
+        fn settings_round_trip_through_json(s in proptest::arbitrary::any::<FilterSettings>()) {
+            let text = serde_json::to_string(&s).unwrap();
+            let back: FilterSettings = serde_json::from_str(&text).unwrap();
+            proptest::prop_assert_eq!(back, s, "{}", text);
+        }
+    }
+
+    #[test]
+    fn reading_settings_validates_them_and_names_the_key() {
+        let s: FilterSettings = serde_json::from_str(r#"{"dt": 0.01, "speed": "inf"}"#).unwrap();
+        assert_eq!(
+            (s.dt(), s.speed(), s.u_max()),
+            (0.01, f64::INFINITY, defaults::U_MAX)
+        );
+        let e = serde_json::from_str::<FilterSettings>(r#"{"dt": -1}"#).unwrap_err();
+        assert!(e.to_string().contains("dt"), "{e}");
+        let e = serde_json::from_str::<FilterSettings>(r#"{"speed": "fast"}"#).unwrap_err();
+        assert!(e.to_string().contains("fast"), "{e}");
+        let e = serde_json::from_str::<FilterSettings>(r#"{"gain": 1}"#).unwrap_err();
+        assert!(e.to_string().contains("gain"), "{e}");
+    }
 
     #[test]
     fn defaults_are_valid() {
