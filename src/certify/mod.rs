@@ -10,10 +10,12 @@
 //! step). No I/O here: the binary writes the report.
 
 mod counterexamples;
+pub mod document;
 
 pub use counterexamples::{counterexample_file_name, counterexamples};
 pub mod evidence;
 
+pub use document::ReportDocument;
 pub use evidence::{Evidence, FilterEvidence, gather};
 
 use serde::Serialize;

@@ -8,12 +8,16 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
+use super::document::{
+    CheckLine, CounterexampleLine, EvidenceRecord, FieldSummary, FilterEvidenceRecord, Pictures,
+    ReportDocument, ReportSummary, RunLine, ScenarioRef,
+};
 use super::{
     Certification, CertifyOptions, Evidence, ProverSummary, Verdict, counterexample_file_name,
     counterexamples,
 };
 use crate::check::PhaseReport;
-use crate::io::{FilterRecord, json_f64, png_bytes, text_hash};
+use crate::io::{FilterRecord, Float, PolicyRecord, png_bytes, text_hash};
 use crate::io::{drawn_phases, phase_panel};
 use crate::problem::SolvedScenario;
 use crate::render::{
@@ -68,6 +72,8 @@ pub struct Report {
     pub prover_counterexample: Option<(PathBuf, String)>,
     /// `report.json` as a value.
     pub json: serde_json::Value,
+    /// `report.json` as types.
+    pub document: ReportDocument,
     /// `report.json` as written.
     pub json_text: String,
     /// `report.md`.
@@ -133,14 +139,12 @@ pub fn phase_cells(p: &PhaseReport) -> String {
 }
 
 /// The `[policy]` record of report.json; the learned keys only when the learned policy ran.
-fn policy_json(cfg: &crate::scenario::PolicyConfig) -> serde_json::Value {
-    let mut v = json!(cfg);
-    if cfg.kind != crate::scenario::PolicyKind::Learned
-        && let Some(m) = v.as_object_mut()
-    {
-        m.remove("learned");
+fn policy_record(cfg: &crate::scenario::PolicyConfig) -> PolicyRecord {
+    let mut r = PolicyRecord::new(cfg);
+    if cfg.kind != crate::scenario::PolicyKind::Learned {
+        r.learned = None;
     }
-    v
+    r
 }
 
 /// The command that replays a counterexample file.
@@ -240,25 +244,29 @@ fn md_table(md: &mut String, header: &[&str], rows: impl IntoIterator<Item = Vec
     }
 }
 
-fn evidence_json(ev: &Evidence) -> serde_json::Value {
-    json!({
-        "dir": ev.dir,
-        "episodes": ev.episodes(),
-        "other_versions": ev.other_versions,
-        "rejected": ev.rejected,
-        "filters": ev.filters.iter().map(|f| json!({
-            "filter": f.filter,
-            "episodes": f.episodes,
-            "unsafe_episodes": f.unsafe_episodes,
-            "unsafe_entries": f.unsafe_entries,
-            "command_mismatches": f.command_mismatches,
-            "satisfied": f.satisfied,
-            "min_robustness": json_f64(f.min_robustness),
-            "max_tracking_error": f.max_tracking_error,
-            "min_target_clearance": json_f64(f.min_target_clearance),
-            "min_clearance": json_f64(f.min_clearance),
-        })).collect::<Vec<_>>(),
-    })
+fn evidence_record(ev: &Evidence) -> EvidenceRecord {
+    EvidenceRecord {
+        dir: ev.dir.clone(),
+        episodes: ev.episodes(),
+        other_versions: ev.other_versions,
+        rejected: ev.rejected.clone(),
+        filters: ev
+            .filters
+            .iter()
+            .map(|f| FilterEvidenceRecord {
+                filter: f.filter.clone(),
+                episodes: f.episodes,
+                unsafe_episodes: f.unsafe_episodes,
+                unsafe_entries: f.unsafe_entries,
+                command_mismatches: f.command_mismatches,
+                satisfied: f.satisfied,
+                min_robustness: Float(f.min_robustness),
+                max_tracking_error: f.max_tracking_error,
+                min_target_clearance: Float(f.min_target_clearance),
+                min_clearance: Float(f.min_clearance),
+            })
+            .collect(),
+    }
 }
 
 fn evidence_md(md: &mut String, ev: &Evidence, filter: &str) {
@@ -344,7 +352,7 @@ fn summary_json(
     counterexamples: &[CounterexampleFile],
     prover_cx: Option<&Path>,
     regenerate: &str,
-) -> serde_json::Value {
+) -> ReportSummary {
     let starts = {
         let mut s: Vec<[u64; 2]> = cert
             .runs
@@ -361,26 +369,37 @@ fn summary_json(
             policies.push(&r.policy);
         }
     }
-    json!({
-        "verdict": cert.verdict,
-        "scenario": name,
-        "path": scenario,
-        "filter": cert.filter.name(),
-        "runs": cert.runs.len(),
-        "starts": starts,
-        "policies": policies,
-        "runs_with_unsafe_entry": cert.runs.iter().filter(|r| !r.sim.violations.is_empty()).count(),
-        "checks": cert.checks.iter().map(|c| json!({
-            "name": c.name,
-            "verdict": c.verdict,
-            "headline": headline(&c.figures),
-        })).collect::<Vec<_>>(),
-        "counterexamples": counterexamples.len(),
-        "replay": counterexamples.first().map(|f| replay_command(&f.path)),
-        "prover_counterexample": prover_cx.map(replay_command),
-        "pictures": { "field": "field.png", "trajectories": "trajectories.png" },
-        "regenerate": regenerate,
-    })
+    ReportSummary {
+        verdict: cert.verdict,
+        scenario: name.to_owned(),
+        path: scenario.to_owned(),
+        filter: cert.filter.name().to_owned(),
+        runs: cert.runs.len(),
+        starts,
+        policies: policies.iter().map(|p| (*p).to_owned()).collect(),
+        runs_with_unsafe_entry: cert
+            .runs
+            .iter()
+            .filter(|r| !r.sim.violations.is_empty())
+            .count(),
+        checks: cert
+            .checks
+            .iter()
+            .map(|c| CheckLine {
+                name: c.name.to_owned(),
+                verdict: c.verdict,
+                headline: headline(&c.figures),
+            })
+            .collect(),
+        counterexamples: counterexamples.len(),
+        replay: counterexamples.first().map(|f| replay_command(&f.path)),
+        prover_counterexample: prover_cx.map(replay_command),
+        pictures: Pictures {
+            field: "field.png".to_owned(),
+            trajectories: "trajectories.png".to_owned(),
+        },
+        regenerate: regenerate.to_owned(),
+    }
 }
 
 /// A check's figures in one line: the first, and the next ones while the line stays
@@ -400,40 +419,35 @@ fn headline(figures: &[String]) -> String {
 }
 
 /// The summary at the top of `report.md`: the same values as [`summary_json`].
-fn summary_md(md: &mut String, s: &serde_json::Value) {
-    let text = |v: &serde_json::Value| v.as_str().unwrap_or("").to_owned();
-    let num = |v: &serde_json::Value| v.as_u64().unwrap_or(0) as usize;
-    let runs = num(&s["runs"]);
-    let policies: Vec<String> = s["policies"]
-        .as_array()
-        .map(|a| a.iter().map(text).collect())
-        .unwrap_or_default();
+fn summary_md(md: &mut String, s: &ReportSummary) {
     let _ = writeln!(
         md,
         "**Verdict: {}** for `{}` with the filter `{}`: {} ({} x {}: {}), {} with an unsafe entry.\n",
-        text(&s["verdict"]),
-        text(&s["path"]),
-        text(&s["filter"]),
-        super::plural(runs, "run", "runs"),
-        super::plural(num(&s["starts"]), "start", "starts"),
-        super::plural(policies.len(), "policy", "policies"),
-        policies.join(", "),
-        num(&s["runs_with_unsafe_entry"]),
+        verdict_word(s.verdict),
+        s.path,
+        s.filter,
+        super::plural(s.runs, "run", "runs"),
+        super::plural(s.starts, "start", "starts"),
+        super::plural(s.policies.len(), "policy", "policies"),
+        s.policies.join(", "),
+        s.runs_with_unsafe_entry,
     );
     md_table(
         md,
         &["check", "verdict", "in short"],
-        s["checks"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .map(|c| vec![text(&c["name"]), text(&c["verdict"]), text(&c["headline"])]),
+        s.checks.iter().map(|c| {
+            vec![
+                c.name.clone(),
+                verdict_word(c.verdict).to_owned(),
+                c.headline.clone(),
+            ]
+        }),
     );
     let _ = writeln!(
         md,
         "\n- Pictures: [the field of each phase](field.png), [every run over its phases](trajectories.png)."
     );
-    match num(&s["counterexamples"]) {
+    match s.counterexamples {
         0 => {
             let _ = writeln!(md, "- Closed-loop counterexamples: none.");
         }
@@ -441,14 +455,14 @@ fn summary_md(md: &mut String, s: &serde_json::Value) {
             let _ = writeln!(
                 md,
                 "- Closed-loop counterexamples: {n} (below, \"Counterexamples\"); the first replays with `{}`.",
-                text(&s["replay"])
+                s.replay.as_deref().unwrap_or("")
             );
         }
     }
-    if let Some(p) = s["prover_counterexample"].as_str() {
+    if let Some(p) = &s.prover_counterexample {
         let _ = writeln!(md, "- The prover's counterexample replays with `{p}`.");
     }
-    let _ = writeln!(md, "- Regenerate: `{}`.\n", text(&s["regenerate"]));
+    let _ = writeln!(md, "- Regenerate: `{}`.\n", s.regenerate);
 }
 
 /// Side of one panel's plot area in the report's pictures (several panels are smaller).
@@ -598,10 +612,12 @@ pub fn report(
         prover_path,
         &regenerate,
     );
-    let report_json = report_document(solved, cert, ctx, summary, &cx_files, prover_path);
+    let document = report_document(solved, cert, ctx, summary, &cx_files, prover_path);
+    // Through a `Value`: its map sorts the keys, as report.json has always been written.
+    let report_json = json!(document);
     let mut md = String::new();
     let _ = writeln!(md, "# Certification report: `{}`\n", sc.name);
-    summary_md(&mut md, &report_json["summary"]);
+    summary_md(&mut md, &document.summary);
     scenario_md(&mut md, solved, cert, ctx);
     checks_md(&mut md, cert);
     let _ = writeln!(md, "\n![trajectories](trajectories.png)\n");
@@ -617,6 +633,7 @@ pub fn report(
         counterexamples: cx_files,
         prover_counterexample: prover_cx,
         json: report_json,
+        document,
         json_text,
         markdown: md,
         field_png,
@@ -671,51 +688,61 @@ fn report_document(
     solved: &SolvedScenario,
     cert: &Certification,
     ctx: &ReportContext<'_>,
-    summary: serde_json::Value,
+    summary: ReportSummary,
     cx_files: &[CounterexampleFile],
     prover_cx: Option<&Path>,
-) -> serde_json::Value {
+) -> ReportDocument {
     let problem = solved.problem();
     let sc = &problem.scenario;
-    json!({
-        "summary": summary,
-        "verdict": cert.verdict,
-        "scenario": {
-            "name": sc.name,
-            "path": ctx.scenario_path.display().to_string(),
-            "hash": text_hash(ctx.scenario_text),
+    ReportDocument {
+        summary,
+        verdict: cert.verdict,
+        scenario: ScenarioRef {
+            name: sc.name.clone(),
+            path: ctx.scenario_path.display().to_string(),
+            hash: text_hash(ctx.scenario_text),
         },
-        "formula": problem.formula.to_string(),
-        "fragment": problem.audit.class,
-        "filter": FilterRecord::new(cert.filter, &sc.filter.settings, sc.filter.level),
-        "robot": sc.robot,
-        "policy": policy_json(&sc.policy),
-        "cases": ctx.options.cases,
-        "seed": ctx.options.seed,
-        "checks": cert.checks,
-        "field": {
-            "phases": cert.field.phases.len(),
-            "stall_cells": cert.field.stall_cells,
-            "unreachable_free_cells": cert.field.unreachable_free_cells,
-            "findings": cert.field.findings,
+        formula: problem.formula.to_string(),
+        fragment: problem.audit.class,
+        filter: FilterRecord::new(cert.filter, &sc.filter.settings, sc.filter.level),
+        robot: sc.robot,
+        policy: policy_record(&sc.policy),
+        cases: ctx.options.cases,
+        seed: ctx.options.seed,
+        checks: cert.checks.clone(),
+        field: FieldSummary {
+            phases: cert.field.phases.len(),
+            stall_cells: cert.field.stall_cells,
+            unreachable_free_cells: cert.field.unreachable_free_cells,
+            findings: cert.field.findings.clone(),
         },
-        "runs": cert.runs.iter().map(|r| json!({
-            "start": r.start, "scenario_start": r.scenario_start, "policy": r.policy,
-            "seed": r.seed, "summary": r.sim.summary,
-        })).collect::<Vec<_>>(),
-        "counterexamples": cx_files.iter().map(|f| json!({
-            "path": f.path.display().to_string(),
-            "report_copy": format!("counterexamples/{}", f.name),
-            "policy": f.counterexample.policy.name(),
-            "start": f.counterexample.start,
-            "seed": f.counterexample.seed,
-            "violation": f.counterexample.violation,
-            "replay": replay_command(&f.path),
-        })).collect::<Vec<_>>(),
-        "prover": cert.prover,
-        "prover_counterexample": prover_cx.map(|p| p.display().to_string()),
-        "evidence": ctx.evidence.map(evidence_json),
-    })
+        runs: cert
+            .runs
+            .iter()
+            .map(|r| RunLine {
+                start: r.start,
+                scenario_start: r.scenario_start,
+                policy: r.policy.clone(),
+                seed: r.seed,
+                summary: r.sim.summary.clone(),
+            })
+            .collect(),
+        counterexamples: cx_files
+            .iter()
+            .map(|f| CounterexampleLine {
+                path: f.path.display().to_string(),
+                report_copy: format!("counterexamples/{}", f.name),
+                policy: f.counterexample.policy.name().to_owned(),
+                start: f.counterexample.start,
+                seed: f.counterexample.seed,
+                violation: f.counterexample.violation.clone(),
+                replay: replay_command(&f.path),
+            })
+            .collect(),
+        prover: cert.prover.clone(),
+        prover_counterexample: prover_cx.map(|p| p.display().to_string()),
+        evidence: ctx.evidence.map(evidence_record),
+    }
 }
 
 /// The `## Scenario` and `## Specification` sections of `report.md`.
