@@ -12,7 +12,14 @@ fn bench_force(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut actor = hclbf::io::load_actor(&root.join("policies/cube_sac.safetensors")).unwrap();
     c.bench_function("learned/safetensors_force", |b| {
-        b.iter(|| actor.force(black_box([0.1, -0.2]), [0.05, 0.0], 0.0, [0.25, 0.25]))
+        b.iter(|| {
+            actor.force(
+                black_box(hclbf::point(0.1, -0.2)),
+                hclbf::vector(0.05, 0.0),
+                0.0,
+                hclbf::point(0.25, 0.25),
+            )
+        })
     });
     let spec = ActorSpec {
         f_max: 1.0,
@@ -23,7 +30,14 @@ fn bench_force(c: &mut Criterion) {
     let bytes = std::fs::read(root.join("tests/fixtures/onnx/actor.onnx")).unwrap();
     let mut onnx = OnnxPolicy::from_onnx(&bytes, spec, "actor.onnx").unwrap();
     c.bench_function("learned/onnx_force", |b| {
-        b.iter(|| onnx.force(black_box([0.1, -0.2]), [0.05, 0.0], 0.0, [0.25, 0.25]))
+        b.iter(|| {
+            onnx.force(
+                black_box(hclbf::point(0.1, -0.2)),
+                hclbf::vector(0.05, 0.0),
+                0.0,
+                hclbf::point(0.25, 0.25),
+            )
+        })
     });
 }
 

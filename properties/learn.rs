@@ -89,7 +89,7 @@ proptest! {
         g in prop::array::uniform2(-5.0f64..5.0),
     ) {
         let mut pol = shipped();
-        let f = pol.force(p, v, 0.0, g);
+        let f = pol.force(p.into(), v.into(), 0.0, g.into());
         let fm = pol.spec().f_max;
         prop_assert!(f.iter().all(|x| x.is_finite() && x.abs() <= fm), "{f:?}");
     }

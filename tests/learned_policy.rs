@@ -47,7 +47,12 @@ fn reaches_the_goal_in_the_cube_environment() {
         env.reset_to(x, g);
         loop {
             // The policy sees exactly what the trainer's observation holds.
-            let f = pol.force(env.position(), env.velocity(), 0.0, env.goal());
+            let f = pol.force(
+                hclbf::Point::from(env.position()),
+                hclbf::Vector::from(env.velocity()),
+                0.0,
+                hclbf::Point::from(env.goal()),
+            );
             let a = [(f[0] / cfg.f_max) as f32, (f[1] / cfg.f_max) as f32];
             match env.step(a).end {
                 StepEnd::Running => {}
@@ -73,9 +78,9 @@ fn reaches_the_goal_in_the_kinematic_admittance_loop() {
     for (x, g) in tasks() {
         let (mut p, mut v) = (x, [0.0, 0.0]);
         for k in 0..1000 {
-            let u = adm.nominal(&mut pol, p, v, k as f64 * 0.01, g);
+            let u = adm.nominal(&mut pol, p.into(), v.into(), k as f64 * 0.01, g.into());
             p = [p[0] + u[0] * 0.01, p[1] + u[1] * 0.01];
-            v = u;
+            v = <[f64; 2]>::from(u);
             if (p[0] - g[0]).hypot(p[1] - g[1]) < 0.02 {
                 reached += 1;
                 break;
@@ -243,14 +248,20 @@ fn unfiltered_it_collides_and_filtered_it_never_enters_an_unsafe_cell() {
             episodes_anywhere += usize::from(n < case.anywhere);
             let (mut p, mut v) = (p0, [0.0, 0.0]);
             for k in 0..STEPS {
-                let u = adm.nominal(&mut pol, p, v, k as f64 * 0.01, case.goal);
+                let u = adm.nominal(
+                    &mut pol,
+                    p.into(),
+                    v.into(),
+                    k as f64 * 0.01,
+                    case.goal.into(),
+                );
                 let q = [p[0] + u[0] * 0.01, p[1] + u[1] * 0.01];
                 if step_is_unsafe(f, p, q) {
                     case_collided += 1;
                     case_collided_anywhere += usize::from(n < case.anywhere);
                     break;
                 }
-                (p, v) = (q, u);
+                (p, v) = (q, u.into());
             }
             // Filtered, from starts in the certified safe set {V ≤ c} (elsewhere the
             // barrier promises nothing).
@@ -347,7 +358,12 @@ fn onnx_actor_matches_numpy_and_wrong_sizes_are_errors() {
     }
     // Through the Policy interface: obs row 0 is (g − p)/0.4 = (0.5, −0.25), v/0.5 = (0, 0.1).
     let mut p = pol.clone();
-    let f = p.force([0.0, 0.0], [0.0, 0.05], 0.0, [0.2, -0.1]);
+    let f = p.force(
+        hclbf::point(0.0, 0.0),
+        hclbf::vector(0.0, 0.05),
+        0.0,
+        hclbf::point(0.2, -0.1),
+    );
     let a0 = act[0].as_array().unwrap();
     for k in 0..2 {
         assert!((f[k] - 2.0 * a0[k].as_f64().unwrap()).abs() < 2e-5, "{f:?}");

@@ -223,7 +223,12 @@ mod tests {
         assert_eq!(a, b);
         assert_eq!(a.hash(), b.hash());
         let mut p = a.policy();
-        let f = p.force([0.0, 0.0], [0.0, 0.0], 0.0, [0.2, 0.1]);
+        let f = p.force(
+            crate::point(0.0, 0.0),
+            crate::vector(0.0, 0.0),
+            0.0,
+            crate::point(0.2, 0.1),
+        );
         assert!(f.iter().all(|x| x.is_finite() && x.abs() <= a.spec().f_max));
     }
 

@@ -4,6 +4,7 @@ use super::{Policy, PolicyError, check_positive};
 use crate::field::Field;
 use crate::filter::BarrierField;
 use crate::grid::CellKind;
+use crate::{Point, Vector};
 
 /// Full force `f_max` toward the nearest of a fixed set of targets (typically the
 /// unsafe cell centres, see [`unsafe_centres`]). Zero force exactly on a target.
@@ -163,9 +164,9 @@ impl Policy for TowardNearestUnsafe {
     fn name(&self) -> &str {
         "adversarial-nearest"
     }
-    fn force(&mut self, p: [f64; 2], _v: [f64; 2], _t: f64, _goal: [f64; 2]) -> [f64; 2] {
-        let q = self.targets[self.buckets.nearest(&self.targets, p)];
-        full_force([q[0] - p[0], q[1] - p[1]], self.f_max)
+    fn force(&mut self, p: Point, _v: Vector, _t: f64, _goal: Point) -> Vector {
+        let q = self.targets[self.buckets.nearest(&self.targets, p.into())];
+        crate::Vector::from(full_force([q[0] - p[0], q[1] - p[1]], self.f_max))
     }
 }
 
@@ -189,8 +190,11 @@ impl<F: BarrierField + ?Sized> Policy for AlongGradient<'_, F> {
     fn name(&self) -> &str {
         "adversarial-gradient"
     }
-    fn force(&mut self, p: [f64; 2], _v: [f64; 2], _t: f64, _goal: [f64; 2]) -> [f64; 2] {
-        full_force(<[f64; 2]>::from(self.field.gradient(p.into())), self.f_max)
+    fn force(&mut self, p: Point, _v: Vector, _t: f64, _goal: Point) -> Vector {
+        crate::Vector::from(full_force(
+            <[f64; 2]>::from(self.field.gradient(p)),
+            self.f_max,
+        ))
     }
 }
 
@@ -257,9 +261,22 @@ mod tests {
     #[test]
     fn nearest_target_is_chosen() {
         let mut a = TowardNearestUnsafe::new(vec![[10.0, 0.0], [0.0, 2.0]], 3.0).unwrap();
-        let f = a.force([0.0, 0.0], [0.0; 2], 0.0, [0.0; 2]);
-        assert_eq!(f, [0.0, 3.0]);
-        assert_eq!(a.force([0.0, 2.0], [0.0; 2], 0.0, [0.0; 2]), [0.0, 0.0]);
+        let f = a.force(
+            crate::point(0.0, 0.0),
+            crate::Vector::from([0.0; 2]),
+            0.0,
+            crate::Point::from([0.0; 2]),
+        );
+        assert_eq!(f, crate::vector(0.0, 3.0));
+        assert_eq!(
+            a.force(
+                crate::point(0.0, 2.0),
+                crate::Vector::from([0.0; 2]),
+                0.0,
+                crate::Point::from([0.0; 2])
+            ),
+            crate::vector(0.0, 0.0)
+        );
         assert_eq!(
             TowardNearestUnsafe::new(vec![], 1.0),
             Err(PolicyError::NoTargets)
@@ -271,8 +288,21 @@ mod tests {
         // V = ‖p‖²: ∇V(1, 1) ∝ (1, 1).
         let f = QuadraticField::radial([0.0, 0.0], 1.0, vec![]);
         let mut a = AlongGradient::new(&f, 2.0).unwrap();
-        let g = a.force([1.0, 1.0], [0.0; 2], 0.0, [0.0; 2]);
+        let g = a.force(
+            crate::point(1.0, 1.0),
+            crate::Vector::from([0.0; 2]),
+            0.0,
+            crate::Point::from([0.0; 2]),
+        );
         assert!((g[0] - 2f64.sqrt()).abs() < 1e-15 && (g[1] - 2f64.sqrt()).abs() < 1e-15);
-        assert_eq!(a.force([0.0, 0.0], [0.0; 2], 0.0, [0.0; 2]), [0.0, 0.0]);
+        assert_eq!(
+            a.force(
+                crate::point(0.0, 0.0),
+                crate::Vector::from([0.0; 2]),
+                0.0,
+                crate::Point::from([0.0; 2])
+            ),
+            crate::vector(0.0, 0.0)
+        );
     }
 }

@@ -2,6 +2,7 @@
 
 use super::{Policy, PolicyError, check, check_positive};
 use crate::grid::generate::SplitMix64;
+use crate::{Point, Vector};
 
 /// `F = K (x_goal − x) − D v`, optionally saturated at `‖F‖ ≤ f_max`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,16 +40,16 @@ impl Policy for GoalPolicy {
     fn name(&self) -> &str {
         "goal"
     }
-    fn force(&mut self, p: [f64; 2], v: [f64; 2], _t: f64, goal: [f64; 2]) -> [f64; 2] {
+    fn force(&mut self, p: Point, v: Vector, _t: f64, goal: Point) -> Vector {
         let f = [
             self.k * (goal[0] - p[0]) - self.d * v[0],
             self.k * (goal[1] - p[1]) - self.d * v[1],
         ];
         let n = f[0].hypot(f[1]);
         if n > self.f_max {
-            [f[0] * self.f_max / n, f[1] * self.f_max / n]
+            crate::Vector::from([f[0] * self.f_max / n, f[1] * self.f_max / n])
         } else {
-            f
+            crate::Vector::from(f)
         }
     }
 }
@@ -80,8 +81,8 @@ impl Policy for RandomPolicy {
     fn name(&self) -> &str {
         "random"
     }
-    fn force(&mut self, _p: [f64; 2], _v: [f64; 2], _t: f64, _goal: [f64; 2]) -> [f64; 2] {
-        [self.unit() * self.f_max, self.unit() * self.f_max]
+    fn force(&mut self, _p: Point, _v: Vector, _t: f64, _goal: Point) -> Vector {
+        crate::vector(self.unit() * self.f_max, self.unit() * self.f_max)
     }
 }
 
@@ -94,7 +95,7 @@ pub struct FnPolicy<F> {
 
 impl<F> FnPolicy<F>
 where
-    F: FnMut([f64; 2], [f64; 2], f64, [f64; 2]) -> [f64; 2],
+    F: FnMut(Point, Vector, f64, Point) -> Vector,
 {
     /// A policy named `name` computing `f(p, v, t, goal)`.
     pub fn new(name: impl Into<String>, f: F) -> Self {
@@ -107,12 +108,12 @@ where
 
 impl<F> Policy for FnPolicy<F>
 where
-    F: FnMut([f64; 2], [f64; 2], f64, [f64; 2]) -> [f64; 2],
+    F: FnMut(Point, Vector, f64, Point) -> Vector,
 {
     fn name(&self) -> &str {
         &self.name
     }
-    fn force(&mut self, p: [f64; 2], v: [f64; 2], t: f64, goal: [f64; 2]) -> [f64; 2] {
+    fn force(&mut self, p: Point, v: Vector, t: f64, goal: Point) -> Vector {
         (self.f)(p, v, t, goal)
     }
 }
@@ -135,11 +136,21 @@ mod tests {
         let mut g = GoalPolicy::new(2.0, 0.5).unwrap();
         // 2 (1 − 0, 3 − 1) − 0.5 (1, −2) = (1.5, 5).
         assert_eq!(
-            g.force([0.0, 1.0], [1.0, -2.0], 0.0, [1.0, 3.0]),
-            [1.5, 5.0]
+            g.force(
+                crate::point(0.0, 1.0),
+                crate::vector(1.0, -2.0),
+                0.0,
+                crate::point(1.0, 3.0)
+            ),
+            crate::vector(1.5, 5.0)
         );
         let mut s = g.with_saturation(1.0).unwrap();
-        let f = s.force([0.0, 0.0], [0.0, 0.0], 0.0, [3.0, 4.0]);
+        let f = s.force(
+            crate::point(0.0, 0.0),
+            crate::vector(0.0, 0.0),
+            0.0,
+            crate::point(3.0, 4.0),
+        );
         assert!((f[0] - 0.6).abs() < 1e-15 && (f[1] - 0.8).abs() < 1e-15);
         assert!(GoalPolicy::new(0.0, 1.0).is_err() && GoalPolicy::new(1.0, -1.0).is_err());
     }
@@ -149,8 +160,14 @@ mod tests {
         let a = Admittance::new(0.5).unwrap();
         let mut g = GoalPolicy::new(1.0, 0.0).unwrap();
         assert_eq!(
-            a.nominal(&mut g, [0.0, 0.0], [0.0, 0.0], 0.0, [2.0, -4.0]),
-            [1.0, -2.0]
+            a.nominal(
+                &mut g,
+                crate::point(0.0, 0.0),
+                crate::vector(0.0, 0.0),
+                0.0,
+                crate::point(2.0, -4.0)
+            ),
+            crate::vector(1.0, -2.0)
         );
         assert!(Admittance::new(f64::NAN).is_err());
     }
@@ -161,9 +178,15 @@ mod tests {
         let mut b = RandomPolicy::new(3.0, 7).unwrap();
         let mut c = RandomPolicy::new(3.0, 8).unwrap();
         let z = [0.0, 0.0];
-        let xs: Vec<_> = (0..1000).map(|_| a.force(z, z, 0.0, z)).collect();
-        let ys: Vec<_> = (0..1000).map(|_| b.force(z, z, 0.0, z)).collect();
-        let zs: Vec<_> = (0..1000).map(|_| c.force(z, z, 0.0, z)).collect();
+        let xs: Vec<_> = (0..1000)
+            .map(|_| a.force(z.into(), z.into(), 0.0, z.into()))
+            .collect();
+        let ys: Vec<_> = (0..1000)
+            .map(|_| b.force(z.into(), z.into(), 0.0, z.into()))
+            .collect();
+        let zs: Vec<_> = (0..1000)
+            .map(|_| c.force(z.into(), z.into(), 0.0, z.into()))
+            .collect();
         assert_eq!(xs, ys);
         assert_ne!(xs, zs);
         assert!(xs.iter().flatten().all(|x| x.abs() <= 3.0));
@@ -174,10 +197,18 @@ mod tests {
 
     #[test]
     fn learned_hook_boxes() {
-        let mut p: Box<dyn Policy> = Box::new(FnPolicy::new("model", |p: [f64; 2], _v, _t, _g| {
-            [-p[0], -p[1]]
+        let mut p: Box<dyn Policy> = Box::new(FnPolicy::new("model", |p: Point, _v, _t, _g| {
+            crate::vector(-p[0], -p[1])
         }));
         assert_eq!(p.name(), "model");
-        assert_eq!(p.force([1.0, 2.0], [0.0; 2], 0.0, [0.0; 2]), [-1.0, -2.0]);
+        assert_eq!(
+            p.force(
+                crate::point(1.0, 2.0),
+                Vector::zeros(),
+                0.0,
+                Point::origin()
+            ),
+            crate::vector(-1.0, -2.0)
+        );
     }
 }

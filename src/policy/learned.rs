@@ -2,6 +2,7 @@
 //! [`crate::policy::cube`]) to the pre-tanh mean action; the force is `f_max · tanh(mean)`.
 //! This is SAC's deterministic action (no sampling at run time).
 
+use crate::{Point, Vector};
 use std::collections::HashMap;
 
 use super::Policy;
@@ -160,13 +161,15 @@ impl Policy for LearnedPolicy {
     }
     /// Non-finite inputs give a non-finite force, which the filters reject to their
     /// documented fallback.
-    fn force(&mut self, p: [f64; 2], v: [f64; 2], _t: f64, goal: [f64; 2]) -> [f64; 2] {
-        let m = self.mlp.forward(&self.observation(p, v, goal));
+    fn force(&mut self, p: Point, v: Vector, _t: f64, goal: Point) -> Vector {
+        let m = self
+            .mlp
+            .forward(&self.observation(p.into(), v.into(), goal.into()));
         let f = |x: f32| self.spec.f_max * f64::from(x).tanh();
         if m.iter().all(|x| x.is_finite()) {
-            [f(m[0]), f(m[1])]
+            crate::vector(f(m[0]), f(m[1]))
         } else {
-            [f64::NAN, f64::NAN]
+            crate::vector(f64::NAN, f64::NAN)
         }
     }
 }
@@ -204,14 +207,24 @@ mod tests {
     #[test]
     fn force_is_scaled_tanh_of_the_mean() {
         let mut p = LearnedPolicy::new(linear(4, 2), SPEC, "t").unwrap();
-        let f = p.force([0.1, 0.0], [0.0, 0.0], 0.0, [0.5, -0.4]);
+        let f = p.force(
+            crate::point(0.1, 0.0),
+            crate::vector(0.0, 0.0),
+            0.0,
+            crate::point(0.5, -0.4),
+        );
         let want = [2.0 * (0.4f64 / 0.4).tanh(), 2.0 * (-0.4f64 / 0.4).tanh()];
         // f32 arithmetic in the network: 1e-6 relative.
         assert!(
             (f[0] - want[0]).abs() < 1e-6 && (f[1] - want[1]).abs() < 1e-6,
             "{f:?}"
         );
-        let nan = p.force([f64::NAN, 0.0], [0.0; 2], 0.0, [0.0; 2]);
+        let nan = p.force(
+            crate::point(f64::NAN, 0.0),
+            crate::Vector::from([0.0; 2]),
+            0.0,
+            crate::Point::from([0.0; 2]),
+        );
         assert!(nan.iter().all(|x| x.is_nan()));
     }
 

@@ -41,6 +41,7 @@ pub use mlp::{Dense, Mlp};
 pub use onnx::{ONNX_ACT_LAYOUT, OnnxPolicy};
 pub use rng::Rng;
 
+use crate::{Point, Vector};
 use thiserror::Error;
 
 /// A nominal policy.
@@ -49,14 +50,14 @@ pub trait Policy {
     fn name(&self) -> &str;
     /// The force on the object at position `p`, velocity `v`, time `t`, current goal
     /// `goal` (world units).
-    fn force(&mut self, p: [f64; 2], v: [f64; 2], t: f64, goal: [f64; 2]) -> [f64; 2];
+    fn force(&mut self, p: Point, v: Vector, t: f64, goal: Point) -> Vector;
 }
 
 impl<P: Policy + ?Sized> Policy for Box<P> {
     fn name(&self) -> &str {
         (**self).name()
     }
-    fn force(&mut self, p: [f64; 2], v: [f64; 2], t: f64, goal: [f64; 2]) -> [f64; 2] {
+    fn force(&mut self, p: Point, v: Vector, t: f64, goal: Point) -> Vector {
         (**self).force(p, v, t, goal)
     }
 }
@@ -143,18 +144,18 @@ impl Admittance {
         self.alpha
     }
     /// `α F` (non-finite forces give non-finite velocities, for the filter to reject).
-    pub fn velocity(&self, f: [f64; 2]) -> [f64; 2] {
-        [self.alpha * f[0], self.alpha * f[1]]
+    pub fn velocity(&self, f: Vector) -> Vector {
+        Vector::new(self.alpha * f[0], self.alpha * f[1])
     }
     /// The nominal velocity of `policy`: `α F(p, v, t, goal)`.
     pub fn nominal<P: Policy + ?Sized>(
         &self,
         policy: &mut P,
-        p: [f64; 2],
-        v: [f64; 2],
+        p: Point,
+        v: Vector,
         t: f64,
-        goal: [f64; 2],
-    ) -> [f64; 2] {
+        goal: Point,
+    ) -> Vector {
         self.velocity(policy.force(p, v, t, goal))
     }
 }

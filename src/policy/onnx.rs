@@ -7,6 +7,7 @@
 //! force is `f_max · action`. The scales are not in the ONNX file, so the caller gives them
 //! as an [`ActorSpec`].
 
+use crate::{Point, Vector};
 use std::sync::Arc;
 
 use tract_onnx::prelude::*;
@@ -124,7 +125,7 @@ impl Policy for OnnxPolicy {
     fn name(&self) -> &str {
         &self.name
     }
-    fn force(&mut self, p: [f64; 2], v: [f64; 2], _t: f64, goal: [f64; 2]) -> [f64; 2] {
+    fn force(&mut self, p: Point, v: Vector, _t: f64, goal: Point) -> Vector {
         let s = &self.spec;
         let obs = [
             ((goal[0] - p[0]) / s.pos_scale) as f32,
@@ -137,9 +138,9 @@ impl Policy for OnnxPolicy {
         // the force bound.
         let f = |x: f32| s.f_max * f64::from(x).clamp(-1.0, 1.0);
         if a.iter().all(|x| x.is_finite()) {
-            [f(a[0]), f(a[1])]
+            crate::vector(f(a[0]), f(a[1]))
         } else {
-            [f64::NAN, f64::NAN]
+            crate::vector(f64::NAN, f64::NAN)
         }
     }
 }

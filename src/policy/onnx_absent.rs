@@ -3,6 +3,7 @@
 //! that names the feature, and no value of the type can exist.
 
 use super::{ACT_DIM, ActorError, ActorSpec, OBS_DIM, Policy};
+use crate::{Point, Vector};
 
 /// Layout of an ONNX actor's output, in words.
 pub const ONNX_ACT_LAYOUT: &str = "[a_x, a_y] in [-1, 1] after tanh; force = f_max * a";
@@ -40,7 +41,7 @@ impl Policy for OnnxPolicy {
     fn name(&self) -> &str {
         match *self {}
     }
-    fn force(&mut self, _p: [f64; 2], _v: [f64; 2], _t: f64, _goal: [f64; 2]) -> [f64; 2] {
+    fn force(&mut self, _p: Point, _v: Vector, _t: f64, _goal: Point) -> Vector {
         match *self {}
     }
 }

@@ -42,9 +42,14 @@ where
     let mut trace = Vec::with_capacity(steps);
     for k in 0..steps {
         let t = k as f64 * dt;
-        let nominal = admittance.nominal(policy, p, v, t, goal);
-        let out = filter.filter(field, p.into(), nominal.into(), t);
-        trace.push(FieldLoopStep { t, p, nominal, out });
+        let nominal = admittance.nominal(policy, p.into(), v.into(), t, goal.into());
+        let out = filter.filter(field, p.into(), nominal, t);
+        trace.push(FieldLoopStep {
+            t,
+            p,
+            nominal: <[f64; 2]>::from(nominal),
+            out,
+        });
         p = out.next.into();
         v = out.command.into();
     }

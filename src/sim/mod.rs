@@ -722,19 +722,25 @@ impl<'a, N: BorrowMut<Nominal>> ClosedLoop<'a, N> {
         let u_nominal = match (external, self.nominal.borrow_mut()) {
             (Some(u), _) => u,
             (None, Nominal::External) => return Err(SimError::ExternalNominal),
-            (None, Nominal::Policy(pol)) => admittance.nominal(pol.as_mut(), p, v, t, target),
+            (None, Nominal::Policy(pol)) => <[f64; 2]>::from(admittance.nominal(
+                pol.as_mut(),
+                p.into(),
+                v.into(),
+                t,
+                target.into(),
+            )),
             (None, Nominal::Adversarial { f_max }) => {
                 let adv = self.nearest[idx].get_or_insert_with(|| {
                     TowardNearestUnsafe::new(unsafe_centres(&pf.field), *f_max).ok()
                 });
-                match adv {
-                    Some(a) => admittance.nominal(a, p, v, t, target),
-                    None => [0.0, 0.0],
-                }
+                <[f64; 2]>::from(match adv {
+                    Some(a) => admittance.nominal(a, p.into(), v.into(), t, target.into()),
+                    None => crate::vector(0.0, 0.0),
+                })
             }
             (None, Nominal::AdversarialGradient { f_max }) => {
                 let mut a = AlongGradient::new(gf, *f_max)?;
-                admittance.nominal(&mut a, p, v, t, target)
+                <[f64; 2]>::from(admittance.nominal(&mut a, p.into(), v.into(), t, target.into()))
             }
         };
         let value = gf.value(p.into());
